@@ -1,0 +1,34 @@
+"""Errors raised by bodyimage. Each message says what was wrong and what to do."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class BodyImageError(Exception):
+    """Base class of every error raised on purpose by bodyimage."""
+
+
+class UnknownNameError(BodyImageError, KeyError):
+    """A joint, muscle, group, site, keyframe or other name does not exist."""
+
+    def __init__(self, kind: str, name: str, known: Iterable[str]):
+        known = sorted(known)
+        close = difflib.get_close_matches(name, known, n=3)
+        hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+        shown = ", ".join(known[:12]) + (", ..." if len(known) > 12 else "")
+        super().__init__(f"Unknown {kind} {name!r}.{hint} Known {kind}s: {shown}")
+        self.kind = kind
+        self.name = name
+
+    def __str__(self) -> str:  # KeyError would quote the message otherwise.
+        return str(self.args[0])
+
+
+class ModelError(BodyImageError):
+    """A robot model file is missing, unreadable, or lacks something bodyimage needs."""
+
+
+class InvalidInputError(BodyImageError, ValueError):
+    """A user-supplied value (array shape, number, file content) is not acceptable."""

@@ -1,0 +1,166 @@
+"""Geometric muscle model: lengths l_geo(θ) and moment arms R(θ) = −∂l/∂θ, batched.
+
+Computed through MuJoCo on the nominal model (straight-line spatial tendons through via-point
+sites). Lengths in m, angles in rad, moment arms in m (m per rad). Convention: a muscle with a
+positive moment arm about a joint drives that joint's angle up when it pulls; joint torque is
+τ = Rᵀ t for tensions t ≥ 0.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from scipy.optimize import linprog
+
+from bodyimage.robot.model import MuscleGroup, RobotModel
+
+
+class GeometricMuscleModel:
+    """Muscle lengths and moment arms of the nominal robot at any batch of postures.
+
+    Args:
+        robot: the nominal robot model.
+    """
+
+    def __init__(self, robot: RobotModel):
+        self.robot = robot
+        self.model = robot.model
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        # Straight spatial tendons: the length is the sum of site-to-site segment lengths. The
+        # segment table lets lengths come from mj_kinematics' site positions alone (the fast path),
+        # checked against mj_tendon in the tests.
+        seg_a, seg_b, seg_t = [], [], []
+        for t in range(m.ntendon):
+            adr, num = m.tendon_adr[t], m.tendon_num[t]
+            for k in range(num - 1):
+                w0, w1 = adr + k, adr + k + 1
+                if m.wrap_type[w0] != mujoco.mjtWrap.mjWRAP_SITE or (
+                    m.wrap_type[w1] != mujoco.mjtWrap.mjWRAP_SITE
+                ):
+                    raise ValueError(
+                        f"Muscle {robot.muscle_names[t]!r} wraps; the geometric model draws "
+                        "straight lines between via-point sites only."
+                    )
+                seg_a.append(m.wrap_objid[w0])
+                seg_b.append(m.wrap_objid[w1])
+                seg_t.append(t)
+        self._seg_a = np.array(seg_a)
+        self._seg_b = np.array(seg_b)
+        self._seg_t = np.array(seg_t)
+        self._used_sites = np.unique(np.concatenate([self._seg_a, self._seg_b]))
+        remap = {s: i for i, s in enumerate(self._used_sites)}
+        self._seg_a_local = np.array([remap[s] for s in seg_a])
+        self._seg_b_local = np.array([remap[s] for s in seg_b])
+        # Dense scatter of MuJoCo's sparse tendon Jacobian.
+        rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
+        cols = np.concatenate(
+            [m.ten_J_colind[a : a + n] for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
+        )
+        self._jac_flat = rows * m.nv + cols
+        self._jac_src = np.concatenate(
+            [np.arange(a, a + n) for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
+        )
+
+    # ------------------------------------------------------------------------------ lengths
+    def lengths(self, qpos: np.ndarray, muscles: tuple[str, ...] | None = None) -> np.ndarray:
+        """Geometric muscle lengths at each posture.
+
+        Args:
+            qpos: joint angles, shape (N, nq) or (nq,), rad, qpos order.
+            muscles: names to return (all muscles in tendon order if None).
+
+        Returns:
+            Lengths in m, shape (N, n_muscles) (or (n_muscles,) for a single posture).
+        """
+        single = np.ndim(qpos) == 1
+        q = self.robot.check_qpos(qpos)
+        m, d = self.model, self.data
+        sites = np.empty((len(q), len(self._used_sites), 3))
+        used = self._used_sites
+        for i in range(len(q)):
+            d.qpos[:] = q[i]
+            mujoco.mj_kinematics(m, d)
+            sites[i] = d.site_xpos[used]
+        seg = np.linalg.norm(sites[:, self._seg_a_local] - sites[:, self._seg_b_local], axis=2)
+        out = np.zeros((len(q), m.ntendon))
+        np.add.at(out, (slice(None), self._seg_t), seg)
+        if muscles is not None:
+            out = out[:, self.robot.muscle_index(muscles)]
+        return out[0] if single else out
+
+    # ------------------------------------------------------------------------------ moment arms
+    def lengths_and_moment_arms(
+        self,
+        qpos: np.ndarray,
+        muscles: tuple[str, ...] | None = None,
+        joints: tuple[str, ...] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Lengths and moment arms R = −∂l/∂θ from MuJoCo's tendon Jacobian.
+
+        Args:
+            qpos: joint angles, shape (N, nq) or (nq,), rad.
+            muscles: muscle names (rows), all if None.
+            joints: joint names (columns), all if None.
+
+        Returns:
+            (lengths (N, n_muscles) in m, moment arms (N, n_muscles, n_joints) in m).
+        """
+        single = np.ndim(qpos) == 1
+        q = self.robot.check_qpos(qpos)
+        m, d = self.model, self.data
+        lengths = np.empty((len(q), m.ntendon))
+        jac = np.zeros((len(q), m.ntendon * m.nv))
+        for i in range(len(q)):
+            d.qpos[:] = q[i]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_tendon(m, d)
+            lengths[i] = d.ten_length
+            jac[i, self._jac_flat] = d.ten_J[self._jac_src]
+        arms = -jac.reshape(len(q), m.ntendon, m.nv)
+        if muscles is not None:
+            idx = self.robot.muscle_index(muscles)
+            lengths, arms = lengths[:, idx], arms[:, idx]
+        if joints is not None:
+            arms = arms[:, :, self.robot.qpos_index(joints)]
+        if single:
+            return lengths[0], arms[0]
+        return lengths, arms
+
+    def moment_arms(
+        self,
+        qpos: np.ndarray,
+        muscles: tuple[str, ...] | None = None,
+        joints: tuple[str, ...] | None = None,
+    ) -> np.ndarray:
+        """Moment arms R = −∂l/∂θ in m, shape (N, n_muscles, n_joints); see above."""
+        return self.lengths_and_moment_arms(qpos, muscles, joints)[1]
+
+    def group_moment_arms(self, qpos: np.ndarray, group: MuscleGroup) -> np.ndarray:
+        """Moment arms of one group's muscles about the group's joints, (N, n_muscles, n_joints)."""
+        return self.moment_arms(qpos, group.muscles, group.joints)
+
+
+def positively_spans(arms: np.ndarray, rank_tol: float = 1e-9) -> bool:
+    """Whether non-negative tensions reach every joint-torque direction.
+
+    The columns rᵢ (torque per unit tension of muscle i) positively span Rⁿ iff they span Rⁿ and
+    some strictly positive combination of them is zero (then any torque is reachable by adding
+    enough of that null combination to a signed solution). Solved as an LP: find t ≥ 1, Σ tᵢ rᵢ = 0.
+
+    Args:
+        arms: moment arms of one group at one posture, shape (n_muscles, n_joints).
+    """
+    a = np.asarray(arms, dtype=float).T  # (n_joints, n_muscles): torque = a @ t
+    n_joints, n_muscles = a.shape
+    if np.linalg.matrix_rank(a, tol=rank_tol) < n_joints:
+        return False
+    res = linprog(
+        c=np.ones(n_muscles),
+        A_eq=a,
+        b_eq=np.zeros(n_joints),
+        bounds=[(1.0, None)] * n_muscles,
+        method="highs",
+    )
+    return bool(res.status == 0)
