@@ -1,3 +1,3 @@
-"""bodyimage: toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex)."""
+"""bodyimage: toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulders)."""
 
 __version__ = "0.1.0"

@@ -47,9 +47,9 @@ class WheelGeometry:
         radius: rim radius (m), to the centre line of the rim.
         centre: wheel centre in the torso frame (m).
         tilt: angle of the wheel plane from vertical (rad).
-        grip_clock: angular position of each hand's grip point on the rim at wheel angle 0, measured
-            from 12 o'clock, positive counterclockwise (rad): left hand at 9 o'clock (+90°), right at
-            3 o'clock (−90°).
+        grip_clock: angular position of each hand's grip point on the rim at wheel angle 0,
+            measured from 12 o'clock, positive counterclockwise (rad): left hand at 9 o'clock
+            (+90°), right at 3 o'clock (−90°).
         grip_obliquity: angle between the fist's axis and the rim tangent, about the palm normal
             (rad). A relaxed driving grip lets the rim cross the palm obliquely so that the hand
             continues the forearm; −35° puts the wrist near neutral (~13° extension) at the grip.
