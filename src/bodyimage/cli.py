@@ -40,8 +40,8 @@ def model_info(
     except BodyImageError as exc:
         fail(str(exc))
     m = robot.model
-    joints = Table(title="Joints (rad ranges shown in degrees)")
-    for col in ("joint", "min [deg]", "max [deg]", "home [deg]", "initial [deg]", "drive"):
+    joints = Table(title="Joints (angles in degrees)")
+    for col in ("joint", "min (deg)", "max (deg)", "home (deg)", "initial (deg)", "drive"):
         joints.add_column(col)
     home, init = robot.keyframe("home"), robot.keyframe("initial")
     servo = {j for s in ("left", "right") for j in robot.servo_joints(s)}
@@ -66,7 +66,7 @@ def model_info(
     console.print(groups)
 
     bodies = Table(title=f"Bodies (total {robot.total_mass:.2f} kg)")
-    for col in ("body", "mass [kg]", "inertia diag [kg m^2]"):
+    for col in ("body", "mass (kg)", "inertia diag (kg m²)"):
         bodies.add_column(col)
     for b in range(1, m.nbody):
         bodies.add_row(
@@ -101,6 +101,18 @@ def model_render(
             console.print(f"wrote {path}")
     except BodyImageError as exc:
         fail(str(exc))
+
+
+@app.command("demo")
+def demo(
+    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    output: Path = typer.Option(Path("out/demo"), "--output", "-o", help="Output folder."),
+) -> None:
+    """The main job, end to end: for now the model summary and its rendered views."""
+    console.rule(f"bodyimage demo (seed {seed})")
+    model_info(None)
+    for key in ("home", "initial"):
+        model_render(output, key, 640, 480)
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -47,11 +47,8 @@ class GeometricMuscleModel:
                 seg_t.append(t)
         self._seg_a = np.array(seg_a)
         self._seg_b = np.array(seg_b)
-        self._seg_t = np.array(seg_t)
-        self._used_sites = np.unique(np.concatenate([self._seg_a, self._seg_b]))
-        remap = {s: i for i, s in enumerate(self._used_sites)}
-        self._seg_a_local = np.array([remap[s] for s in seg_a])
-        self._seg_b_local = np.array([remap[s] for s in seg_b])
+        self._seg_to_tendon = np.zeros((len(seg_t), m.ntendon))
+        self._seg_to_tendon[np.arange(len(seg_t)), seg_t] = 1.0
         # Dense scatter of MuJoCo's sparse tendon Jacobian.
         rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
         cols = np.concatenate(
@@ -76,15 +73,19 @@ class GeometricMuscleModel:
         single = np.ndim(qpos) == 1
         q = self.robot.check_qpos(qpos)
         m, d = self.model, self.data
-        sites = np.empty((len(q), len(self._used_sites), 3))
-        used = self._used_sites
-        for i in range(len(q)):
-            d.qpos[:] = q[i]
-            mujoco.mj_kinematics(m, d)
-            sites[i] = d.site_xpos[used]
-        seg = np.linalg.norm(sites[:, self._seg_a_local] - sites[:, self._seg_b_local], axis=2)
         out = np.zeros((len(q), m.ntendon))
-        np.add.at(out, (slice(None), self._seg_t), seg)
+        chunk = 2048  # keeps the site buffer in cache
+        sites = np.empty((chunk, m.nsite, 3))
+        qpos, site_xpos, kinematics = d.qpos, d.site_xpos, mujoco.mj_kinematics
+        for start in range(0, len(q), chunk):
+            block = q[start : start + chunk]
+            for i in range(len(block)):  # the hot loop: ~6 µs per posture
+                qpos[:] = block[i]
+                kinematics(m, d)
+                sites[i] = site_xpos
+            s = sites[: len(block)]
+            seg = np.linalg.norm(s[:, self._seg_a] - s[:, self._seg_b], axis=2)
+            out[start : start + len(block)] = seg @ self._seg_to_tendon
         if muscles is not None:
             out = out[:, self.robot.muscle_index(muscles)]
         return out[0] if single else out

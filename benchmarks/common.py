@@ -1,0 +1,43 @@
+"""Shared helpers of the benchmark scripts: machine facts and JSON output."""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def pin_one_core() -> None:
+    """Run on one core: single-threaded BLAS/torch and, where possible, CPU affinity."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    if hasattr(os, "sched_setaffinity"):
+        try:
+            os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+        except OSError:
+            pass
+
+
+def machine() -> dict:
+    import mujoco
+    import numpy
+
+    return {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "mujoco": mujoco.__version__,
+        "numpy": numpy.__version__,
+    }
+
+
+def write_result(name: str, result: dict) -> Path:
+    """Write ``benchmarks/results/{name}.json`` atomically and return its path."""
+    from bodyimage.io import atomic_write_json
+
+    result = {"benchmark": name, "machine": machine(), **result}
+    return atomic_write_json(RESULTS / f"{name}.json", result)
