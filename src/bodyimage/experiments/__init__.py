@@ -1,0 +1,1 @@
+"""Experiments: Table I, learning, steering; each returns a metrics dict."""

@@ -1,0 +1,1 @@
+"""Rendering, plots, HTML report and video."""
