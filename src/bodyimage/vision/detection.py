@@ -1,0 +1,277 @@
+"""ArUco detection and per-marker pose in the camera frame, with quality checks.
+
+Camera frame: OpenCV's (x right, y down, z forward along the optical axis), metres. Marker frame:
+origin at the marker centre, x toward the marker image's right edge, y toward its top edge, z out
+of the printed face toward the viewer (OpenCV's ``SOLVEPNP_IPPE_SQUARE`` convention).
+
+A marker gives no pose, with a reason, when it is not seen, is too small in the image, seen at a
+grazing angle, its pose is ambiguous (the two planar solutions fit about equally well), or the
+best solution reprojects badly (blur, noise, partial occlusion).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from bodyimage.exceptions import InvalidInputError
+
+
+@dataclass(frozen=True)
+class DetectionLimits:
+    """Acceptance thresholds of a marker pose.
+
+    Attributes:
+        max_reprojection_px: RMS corner reprojection error of the chosen solution (px). Sub-pixel
+            corners of a sharp marker fit to ~0.1 px; 1 px means a corner is off.
+        min_ambiguity_ratio: ratio of the second solution's reprojection error to the first's
+            above which the best solution is taken as it is. Below it the two IPPE solutions are
+            hard to tell apart (the planar-pose ambiguity): they are accepted only if they agree to
+            ``ambiguity_tolerance``, or if a prior orientation picks one clearly.
+        ambiguity_tolerance: orientation difference (rad) below which two ambiguous solutions
+            are the same pose for our purposes.
+        max_viewing_angle: largest angle between the marker normal and the line of sight (rad); at
+            grazing angles the corners crowd together and the orientation is unreliable.
+        min_side_px: shortest marker side in the image (px).
+    """
+
+    max_reprojection_px: float = 1.0
+    min_ambiguity_ratio: float = 4.0
+    ambiguity_tolerance: float = np.radians(0.5)
+    max_viewing_angle: float = np.radians(70.0)
+    min_side_px: float = 16.0
+
+
+@dataclass(frozen=True)
+class MarkerObservation:
+    """Pose of one marker in the camera frame.
+
+    Attributes:
+        marker_id: ArUco id.
+        corners: image corners (4, 2) in px, OpenCV order (top-left, top-right, bottom-right,
+            bottom-left of the marker image).
+        rotation: camera ← marker rotation (3, 3).
+        translation: marker centre in the camera frame (3,), m.
+        reprojection_px: RMS reprojection error of the chosen solution (px).
+        ambiguity_ratio: second-best / best reprojection error of the two planar solutions.
+        viewing_angle: angle between the marker normal and the line of sight (rad).
+    """
+
+    marker_id: int
+    corners: np.ndarray
+    rotation: np.ndarray
+    translation: np.ndarray
+    reprojection_px: float
+    ambiguity_ratio: float
+    viewing_angle: float
+
+    def transform(self) -> np.ndarray:
+        """Homogeneous camera ← marker transform (4, 4)."""
+        t = np.eye(4)
+        t[:3, :3] = self.rotation
+        t[:3, 3] = self.translation
+        return t
+
+
+@dataclass
+class Detections:
+    """What one image gave: accepted marker poses and, for the rest, why not."""
+
+    observations: dict[int, MarkerObservation] = field(default_factory=dict)
+    rejected: dict[int, str] = field(default_factory=dict)
+
+    def reason(self, marker_id: int) -> str | None:
+        """Why ``marker_id`` has no pose (None if it has one)."""
+        if marker_id in self.observations:
+            return None
+        return self.rejected.get(marker_id, f"marker {marker_id} not seen")
+
+
+def intrinsics_from_fovy(fovy: float, width: int, height: int) -> np.ndarray:
+    """Pinhole camera matrix of a MuJoCo camera with vertical field of view ``fovy`` (rad)."""
+    f = 0.5 * height / np.tan(0.5 * fovy)
+    return np.array([[f, 0.0, 0.5 * width], [0.0, f, 0.5 * height], [0.0, 0.0, 1.0]])
+
+
+class MarkerDetector:
+    """ArUco detection (OpenCV ``ArucoDetector``) and pose (``solvePnP``, IPPE square).
+
+    Args:
+        intrinsics: camera matrix (3, 3) in px.
+        marker_sizes: printed side length (m) of every marker id to estimate.
+        dictionary: OpenCV predefined ArUco dictionary id.
+        limits: acceptance thresholds.
+    """
+
+    def __init__(
+        self,
+        intrinsics: np.ndarray,
+        marker_sizes: Mapping[int, float],
+        dictionary: int = cv2.aruco.DICT_4X4_50,
+        limits: DetectionLimits | None = None,
+    ):
+        k = np.asarray(intrinsics, dtype=float)
+        if k.shape != (3, 3):
+            raise InvalidInputError(f"Camera intrinsics must be 3x3; got shape {k.shape}.")
+        for mid, size in marker_sizes.items():
+            if not size > 0:
+                raise InvalidInputError(f"Marker {mid} has a non-positive size {size!r} m.")
+        self.intrinsics = k
+        self.marker_sizes = dict(marker_sizes)
+        self.limits = limits or DetectionLimits()
+        params = cv2.aruco.DetectorParameters()
+        # Corners are refined below by fitting lines to the four outer edges, which is several
+        # times more accurate than OpenCV's corner refiners on small markers.
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
+        self._detector = cv2.aruco.ArucoDetector(
+            cv2.aruco.getPredefinedDictionary(dictionary), params
+        )
+
+    def detect(
+        self, image: np.ndarray, priors: Mapping[int, np.ndarray] | None = None
+    ) -> Detections:
+        """Find the known markers in an RGB (H, W, 3) or grey (H, W) uint8 image.
+
+        Args:
+            image: the camera image.
+            priors: optional expected camera ← marker rotation per marker id, used only to
+                resolve the planar-pose ambiguity (it must be within 45° of one solution and at
+                least twice as far from the other).
+        """
+        img = np.asarray(image)
+        if img.dtype != np.uint8 or img.ndim not in (2, 3):
+            raise InvalidInputError(
+                f"Expected a uint8 grey or RGB image; got dtype {img.dtype}, shape {img.shape}."
+            )
+        grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
+        corners, ids, _ = self._detector.detectMarkers(grey)
+        out = Detections()
+        if ids is None:
+            return out
+        seen: dict[int, list[np.ndarray]] = {}
+        for c, i in zip(corners, ids.ravel(), strict=True):
+            seen.setdefault(int(i), []).append(c.reshape(4, 2).astype(float))
+        for mid, found in seen.items():
+            if mid not in self.marker_sizes:
+                continue
+            if len(found) > 1:
+                out.rejected[mid] = f"marker {mid} seen {len(found)} times (a false detection)"
+                continue
+            refined = refine_corners(grey, found[0])
+            if refined is None:
+                out.rejected[mid] = f"marker {mid}: its edges could not be located (blur, noise)"
+                continue
+            result = self._pose(mid, refined, (priors or {}).get(mid))
+            if isinstance(result, str):
+                out.rejected[mid] = result
+            else:
+                out.observations[mid] = result
+        return out
+
+    def _pose(
+        self, mid: int, corners: np.ndarray, prior: np.ndarray | None
+    ) -> MarkerObservation | str:
+        lim = self.limits
+        sides = np.linalg.norm(corners - np.roll(corners, 1, axis=0), axis=1)
+        if sides.min() < lim.min_side_px:
+            return f"marker {mid} too small in the image ({sides.min():.1f} px side)"
+        s = 0.5 * self.marker_sizes[mid]
+        obj = np.array([[-s, s, 0.0], [s, s, 0.0], [s, -s, 0.0], [-s, -s, 0.0]])
+        n, rvecs, tvecs, errors = cv2.solvePnPGeneric(
+            obj, corners, self.intrinsics, None, flags=cv2.SOLVEPNP_IPPE_SQUARE
+        )
+        if n == 0:
+            return f"marker {mid}: no pose solution"
+        errors = np.asarray(errors, dtype=float).ravel()
+        rots = [cv2.Rodrigues(r)[0] for r in rvecs]
+        order = np.argsort(errors)
+        best = int(order[0])
+        ratio = float(errors[order[1]] / max(errors[best], 1e-9)) if n > 1 else np.inf
+        if ratio < lim.min_ambiguity_ratio:
+            other = int(order[1])
+            if _angle_between(rots[best], rots[other]) > lim.ambiguity_tolerance:
+                if prior is None:
+                    return f"marker {mid} pose ambiguous (two solutions {ratio:.1f}x apart)"
+                d_best, d_other = (_angle_between(prior, rots[k]) for k in (best, other))
+                if d_other < d_best:
+                    best, other, d_best, d_other = other, best, d_other, d_best
+                if d_best > np.radians(45.0) or d_other < 2.0 * d_best:
+                    return f"marker {mid} pose ambiguous and the prior does not decide it"
+        err = float(errors[best])
+        rot = rots[best]
+        t = np.asarray(tvecs[best], dtype=float).ravel()
+        view = float(np.arccos(np.clip(-rot[:, 2] @ (t / np.linalg.norm(t)), -1.0, 1.0)))
+        if view > lim.max_viewing_angle:
+            return f"marker {mid} seen at a grazing angle ({np.degrees(view):.0f} deg)"
+        if err > lim.max_reprojection_px:
+            return f"marker {mid} reprojects badly ({err:.2f} px): blurred, noisy or occluded"
+        return MarkerObservation(mid, corners, rot, t, err, ratio, view)
+
+
+def refine_corners(grey: np.ndarray, corners: np.ndarray) -> np.ndarray | None:
+    """Sub-pixel corners from lines fitted to the marker's four outer edges.
+
+    Along each edge, the dark-to-bright step (black border to white quiet zone) is located at
+    its half-intensity crossing on short profiles normal to the edge; a line is fitted through
+    those points and adjacent lines are intersected. Returns None if an edge has no clear step.
+    """
+    c = np.asarray(corners, dtype=float)
+    side = np.linalg.norm(c - np.roll(c, -1, axis=0), axis=1).mean()
+    reach = float(np.clip(side / 6.0 * 0.7, 1.0, 4.0))  # stay inside the one-cell black border
+    offsets = np.linspace(-reach, reach, int(8 * reach) + 1)
+    centre = c.mean(axis=0)
+    lines = []
+    for i in range(4):
+        a, b = c[i], c[(i + 1) % 4]
+        d = (b - a) / np.linalg.norm(b - a)
+        n = np.array([-d[1], d[0]])
+        if n @ (a - centre) < 0:
+            n = -n  # outward normal: dark inside, bright outside
+        ts = np.linspace(0.12, 0.88, 24)
+        base = a[None, :] + ts[:, None] * (b - a)[None, :]
+        pts = base[:, None, :] + offsets[None, :, None] * n[None, None, :]
+        prof = cv2.remap(
+            grey.astype(np.float32),
+            pts[..., 0].astype(np.float32),
+            pts[..., 1].astype(np.float32),
+            cv2.INTER_LINEAR,
+        )
+        lo, hi = prof.min(axis=1), prof.max(axis=1)
+        good = (hi - lo) > 30.0
+        if good.sum() < 6:
+            return None
+        edge_pts = []
+        for k in np.flatnonzero(good):
+            half = 0.5 * (lo[k] + hi[k])
+            above = np.flatnonzero(prof[k] >= half)
+            j = above[0] if len(above) else 0
+            if j == 0:
+                continue
+            f0, f1 = prof[k, j - 1], prof[k, j]
+            u = offsets[j - 1] + (half - f0) / (f1 - f0) * (offsets[j] - offsets[j - 1])
+            edge_pts.append(base[k] + u * n)
+        if len(edge_pts) < 6:
+            return None
+        e = np.array(edge_pts)
+        mean = e.mean(axis=0)
+        direction = np.linalg.svd(e - mean)[2][0]
+        lines.append((mean, direction))
+    out = np.empty((4, 2))
+    for i in range(4):
+        (p1, d1), (p2, d2) = lines[i - 1], lines[i]
+        mat = np.column_stack([d1, -d2])
+        if abs(np.linalg.det(mat)) < 1e-6:
+            return None
+        s1, _ = np.linalg.solve(mat, p2 - p1)
+        out[i] = p1 + s1 * d1
+    if np.abs(out - c).max() > 3.0:  # refinement must stay near the detector's corners
+        return None
+    return out
+
+
+def _angle_between(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle (rad) of the rotation taking ``a`` to ``b``."""
+    return float(np.arccos(np.clip((np.trace(a.T @ b) - 1.0) / 2.0, -1.0, 1.0)))

@@ -1,0 +1,141 @@
+"""Marker detection and pose on synthetic camera images with a known marker pose."""
+
+import cv2
+import numpy as np
+import pytest
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.vision.detection import MarkerDetector, intrinsics_from_fovy
+
+W, H = 640, 480
+K = intrinsics_from_fovy(np.radians(60), W, H)
+DICT = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50)
+
+
+def rot_x(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+# A marker facing the camera: its z axis points back at the camera (camera z forward, y down).
+FACING = rot_x(np.pi)
+
+
+def draw_marker(rot, t, marker_id=1, size=0.045, canvas=None, supersample=4):
+    """Project a printed marker (with a white quiet zone) into a grey image, anti-aliased.
+
+    Drawn at ``supersample`` times the resolution and area-averaged down, as a camera's pixels
+    integrate light; pixel centres sit at integer coordinates at both scales.
+    """
+    px = 240
+    border = px // 6  # quiet zone of 1/6 of the marker side on each side
+    tex = np.full((px + 2 * border, px + 2 * border), 255, np.uint8)
+    tex[border:-border, border:-border] = cv2.aruco.generateImageMarker(DICT, marker_id, px)
+    ss = supersample
+    k_hi = K.copy()
+    k_hi[:2] *= ss
+    k_hi[:2, 2] += (ss - 1) / 2
+    s = size / 2 * (px + 2 * border) / px
+    obj = np.array([[-s, s, 0], [s, s, 0], [s, -s, 0], [-s, -s, 0]], float)
+    img_pts, _ = cv2.projectPoints(obj, cv2.Rodrigues(rot)[0], t, k_hi, None)
+    n = tex.shape[0]
+    src = np.array([[-0.5, -0.5], [n - 0.5, -0.5], [n - 0.5, n - 0.5], [-0.5, n - 0.5]], np.float32)
+    hmat = cv2.getPerspectiveTransform(src, img_pts.reshape(4, 2).astype(np.float32))
+    size_hi = (W * ss, H * ss)
+    warped = cv2.warpPerspective(tex, hmat, size_hi, flags=cv2.INTER_LINEAR, borderValue=0)
+    mask = cv2.warpPerspective(np.full_like(tex, 255), hmat, size_hi, borderValue=0)
+    hi = (
+        np.full((H * ss, W * ss), 90, np.uint8)
+        if canvas is None
+        else cv2.resize(canvas, size_hi, interpolation=cv2.INTER_NEAREST)
+    )
+    hi = np.where(mask > 128, warped, hi).astype(np.uint8)
+    return cv2.resize(hi, (W, H), interpolation=cv2.INTER_AREA)
+
+
+def angle(a, b):
+    return np.degrees(np.arccos(np.clip((np.trace(a.T @ b) - 1) / 2, -1, 1)))
+
+
+@pytest.fixture()
+def detector():
+    return MarkerDetector(K, {0: 0.07, 1: 0.045, 2: 0.045})
+
+
+@pytest.mark.parametrize("tilt_deg", [20, 35, 50])
+def test_pose_of_a_tilted_marker(detector, tilt_deg):
+    rot = rot_y(np.radians(tilt_deg)) @ FACING
+    t = np.array([0.05, 0.03, 0.45])
+    det = detector.detect(draw_marker(rot, t))
+    obs = det.observations[1]
+    # A 4.5 cm marker at 0.45 m is ~40 px wide at 640x480: sub-0.2 px corners give ~1 deg.
+    assert np.linalg.norm(obs.translation - t) < 2e-3
+    assert angle(obs.rotation, rot) < 1.5
+    assert obs.reprojection_px < 0.5
+    assert obs.viewing_angle == pytest.approx(
+        np.arccos(-rot[:, 2] @ t / np.linalg.norm(t)), abs=np.radians(1.5)
+    )
+
+
+def test_missing_marker_has_a_reason(detector):
+    det = detector.detect(draw_marker(rot_y(0.4) @ FACING, np.array([0, 0, 0.45]), marker_id=1))
+    assert 2 not in det.observations
+    assert det.reason(2) == "marker 2 not seen"
+    assert det.reason(1) is None
+
+
+def test_occluded_marker_gives_no_pose(detector):
+    img = draw_marker(rot_y(0.4) @ FACING, np.array([0, 0, 0.45]))
+    img[:, 300:] = 30  # a forearm covering half of the marker
+    det = detector.detect(img)
+    assert 1 not in det.observations
+    assert det.reason(1)
+
+
+def test_grazing_angle_is_rejected(detector):
+    rot = rot_y(np.radians(78)) @ FACING
+    det = detector.detect(draw_marker(rot, np.array([0, 0, 0.35]), size=0.07, marker_id=0))
+    assert 0 not in det.observations
+    assert "grazing" in det.reason(0) or "not seen" in det.reason(0)
+
+
+def test_noise_gives_no_wrong_pose(detector):
+    rot = rot_y(np.radians(30)) @ FACING
+    t = np.array([0.0, 0.0, 0.45])
+    rng = np.random.default_rng(0)
+    img = draw_marker(rot, t).astype(float) + rng.normal(0, 60, (H, W))
+    det = detector.detect(np.clip(img, 0, 255).astype(np.uint8))
+    if 1 in det.observations:  # if it passes, it must be right
+        obs = det.observations[1]
+        assert np.linalg.norm(obs.translation - t) < 5e-3 and angle(obs.rotation, rot) < 3
+    else:
+        assert det.reason(1)
+    pure_noise = rng.integers(0, 256, (H, W), dtype=np.uint8)
+    assert detector.detect(pure_noise).observations == {}
+
+
+def test_frontal_ambiguity_is_resolved_or_reported(detector):
+    """Nearly frontal and small: the two planar solutions are close in error."""
+    rot = rot_y(np.radians(8)) @ FACING
+    t = np.array([0.0, 0.0, 0.9])
+    img = cv2.GaussianBlur(draw_marker(rot, t), (3, 3), 0.8)
+    det = detector.detect(img)
+    if 1 in det.observations:
+        assert angle(det.observations[1].rotation, rot) < 3.0
+    with_prior = detector.detect(img, priors={1: rot})
+    assert 1 in with_prior.observations
+    assert angle(with_prior.observations[1].rotation, rot) < 3.0
+
+
+def test_bad_inputs(detector):
+    with pytest.raises(InvalidInputError, match="uint8"):
+        detector.detect(np.zeros((4, 4), float))
+    with pytest.raises(InvalidInputError, match="3x3"):
+        MarkerDetector(np.eye(2), {1: 0.05})
+    with pytest.raises(InvalidInputError, match="non-positive size"):
+        MarkerDetector(K, {1: 0.0})
