@@ -1,0 +1,158 @@
+"""The scapulohumeral-rhythm posture generation of the paper (§III), step by step.
+
+1. Start from the initial posture (keyframe ``initial``, scapula at its neutral zero).
+2. Fix the scapula and solve the hand IK with the glenohumeral, elbow, forearm and wrist joints.
+3. Set each coupled scapula joint to ``A ×`` the matching shoulder angle of that solution
+   (``θ_scapula = A · θ_shoulder`` in the model's joint coordinates, whose zero is the anatomical
+   neutral), clipped to the scapula joint's range; a clip is reported.
+4. Fix the moved scapula and solve the hand IK again with the same joints.
+
+``A`` defaults to 1/2.7 (the paper's human reference value); the coupled pairs default to
+roll↔roll and yaw↔yaw as in the paper's Table I.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bodyimage.exceptions import InvalidInputError, UnknownNameError
+from bodyimage.posture.ik import HandIK, IKResult
+from bodyimage.posture.target import HandTarget
+from bodyimage.robot.model import DEFAULT_RHYTHM_PAIRS, SCAPULA_JOINTS, SHOULDER_JOINTS, SIDES
+
+DEFAULT_RHYTHM_RATIO = 1.0 / 2.7
+
+
+@dataclass(frozen=True)
+class RhythmResult:
+    """Outcome of the four-step rhythm procedure for one hand target.
+
+    Attributes:
+        side: the arm that was solved.
+        ratio: the rhythm ratio ``A`` used.
+        fixed_scapula: result of step 2 (scapula held at the initial posture).
+        final: result of step 4 (scapula moved by the rhythm, then held); equal to
+            ``fixed_scapula`` when the procedure ran without scapula motion.
+        scapula_commanded: ``A × θ_shoulder`` of each coupled scapula joint before clipping (rad).
+        clipped: coupled scapula joints whose commanded value lay outside their range.
+        scapula: whether steps 3 and 4 were run.
+    """
+
+    side: str
+    ratio: float
+    fixed_scapula: IKResult
+    final: IKResult
+    scapula_commanded: dict[str, float] = field(default_factory=dict)
+    clipped: tuple[str, ...] = ()
+    scapula: bool = True
+
+    @property
+    def converged(self) -> bool:
+        """Whether the final stage reached the target within tolerance."""
+        return self.final.converged
+
+    @property
+    def qpos(self) -> np.ndarray:
+        """Full joint vector (nq,) of the final stage (rad)."""
+        return self.final.qpos
+
+
+class RhythmIK:
+    """Posture generation with the scapulohumeral rhythm on top of :class:`HandIK`.
+
+    Args:
+        ik: the hand-pose IK solver (default: a new one on the nominal model).
+        ratio: rhythm ratio ``A`` (dimensionless); ``θ_scapula = A · θ_shoulder``.
+        pairs: (scapula joint, shoulder joint) base names without side prefix, for example
+            ``(("scapula_roll", "shoulder_roll"), ("scapula_yaw", "shoulder_yaw"))``.
+        initial: the initial posture of step 1, a full qpos (rad) or keyframe name.
+    """
+
+    def __init__(
+        self,
+        ik: HandIK | None = None,
+        *,
+        ratio: float = DEFAULT_RHYTHM_RATIO,
+        pairs: Iterable[tuple[str, str]] = DEFAULT_RHYTHM_PAIRS,
+        initial: np.ndarray | str = "initial",
+    ):
+        self.ik = ik if ik is not None else HandIK()
+        self.robot = self.ik.robot
+        ratio = float(ratio)
+        if not np.isfinite(ratio):
+            raise InvalidInputError(f"rhythm ratio must be a finite number; got {ratio}.")
+        self.ratio = ratio
+        self.pairs = tuple((str(a), str(b)) for a, b in pairs)
+        seen = set()
+        for scap, shoulder in self.pairs:
+            if scap not in SCAPULA_JOINTS:
+                raise UnknownNameError("scapula joint", scap, SCAPULA_JOINTS)
+            if shoulder not in SHOULDER_JOINTS:
+                raise UnknownNameError("shoulder joint", shoulder, SHOULDER_JOINTS)
+            if scap in seen:
+                raise InvalidInputError(f"scapula joint {scap!r} appears in two rhythm pairs.")
+            seen.add(scap)
+        self.initial = self.ik._full_qpos(initial, "initial")
+        self._side = {}
+        for side in SIDES:
+            scap_names = tuple(f"{side}_{j}" for j in SCAPULA_JOINTS)
+            scap_idx = self.robot.qpos_index([f"{side}_{a}" for a, _ in self.pairs])
+            shoulder_idx = self.robot.qpos_index([f"{side}_{b}" for _, b in self.pairs])
+            lim = self.robot.joint_limits([f"{side}_{a}" for a, _ in self.pairs])
+            self._side[side] = (scap_names, scap_idx, shoulder_idx, lim)
+
+    def solve(
+        self, target: HandTarget, *, scapula: bool = True, initial: np.ndarray | None = None
+    ) -> RhythmResult:
+        """Run the procedure for one target (body frame).
+
+        Args:
+            target: hand target.
+            scapula: run steps 3 and 4 (scapula motion); False stops after step 2.
+            initial: full qpos (rad) of step 1; default the solver's initial posture.
+
+        Returns:
+            Both stages, the commanded scapula angles and which were clipped.
+        """
+        if not isinstance(target, HandTarget):
+            raise InvalidInputError(f"target must be a HandTarget; got {type(target).__name__}.")
+        q_init = self.initial if initial is None else self.ik._full_qpos(initial, "initial")
+        scap_names, scap_idx, shoulder_idx, lim = self._side[target.side]
+        ik = self.ik
+        # Steps 1-2: from the initial posture, scapula fixed.
+        first = ik.solve(target, q_init, frozen=scap_names)
+        if not scapula:
+            return RhythmResult(target.side, self.ratio, first, first, {}, (), False)
+        # Step 3: the rhythm, clipped to the scapula range.
+        commanded = self.ratio * first.qpos[shoulder_idx]
+        moved = np.minimum(np.maximum(commanded, lim[:, 0]), lim[:, 1])
+        clipped = tuple(
+            name
+            for name, c, m in zip(
+                (self.robot.joint_names[i] for i in scap_idx), commanded, moved, strict=True
+            )
+            if c != m
+        )
+        q_mid = first.qpos.copy()
+        q_mid[scap_idx] = moved
+        # Step 4: fix the moved scapula and solve again, starting from step 2's solution.
+        final = ik.solve(target, q_mid, frozen=scap_names)
+        names = [self.robot.joint_names[i] for i in scap_idx]
+        return RhythmResult(
+            side=target.side,
+            ratio=self.ratio,
+            fixed_scapula=first,
+            final=final,
+            scapula_commanded=dict(zip(names, commanded.tolist(), strict=True)),
+            clipped=clipped,
+            scapula=True,
+        )
+
+    def solve_many(
+        self, targets: Sequence[HandTarget], *, scapula: bool = True
+    ) -> list[RhythmResult]:
+        """Run the procedure for each target, in order."""
+        return [self.solve(t, scapula=scapula) for t in targets]

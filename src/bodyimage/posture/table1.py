@@ -1,0 +1,82 @@
+"""The paper's Table I: one hand target solved without and with the scapulohumeral rhythm."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from bodyimage.posture.rhythm import DEFAULT_RHYTHM_RATIO, RhythmIK
+from bodyimage.posture.target import HandTarget
+from bodyimage.robot.wheel import WheelGeometry
+
+# Table I's columns: scapula roll and yaw, shoulder roll and yaw, elbow.
+TABLE1_JOINTS: tuple[str, ...] = (
+    "scapula_roll",
+    "scapula_yaw",
+    "shoulder_roll",
+    "shoulder_yaw",
+    "elbow_pitch",
+)
+
+
+def table1(
+    rhythm: RhythmIK | None = None,
+    *,
+    side: str = "right",
+    wheel: WheelGeometry | None = None,
+    ratio: float = DEFAULT_RHYTHM_RATIO,
+) -> dict[str, Any]:
+    """Table I for the hand target at the wheel's grip point (wheel angle 0), body frame.
+
+    Args:
+        rhythm: the rhythm solver (default: a new one with ``ratio``).
+        side: which hand (the paper's table is the right hand).
+        wheel: wheel geometry (default: :class:`WheelGeometry`).
+        ratio: rhythm ratio ``A`` if ``rhythm`` is not given.
+
+    Returns:
+        A JSON-ready dict in SI units (rad, m): the target, for each of ``no_scapula`` (step 2)
+        and ``with_scapula`` (step 4) the Table I joints, every joint of the arm, the hand
+        errors and convergence; ``hand_distance_m`` between the two hand positions; and
+        ``finding``: whether each glenohumeral/elbow angle is smaller in magnitude with the
+        scapula.
+    """
+    rhythm = rhythm if rhythm is not None else RhythmIK(ratio=ratio)
+    wheel = wheel if wheel is not None else WheelGeometry()
+    robot = rhythm.robot
+    target = HandTarget.from_pose(side, wheel.grip_point(side), wheel.grip_rotation(side))
+    result = rhythm.solve(target)
+    arm = robot.arm_joints(side)
+    rows = {}
+    hands = {}
+    for key, stage in (("no_scapula", result.fixed_scapula), ("with_scapula", result.final)):
+        q = stage.qpos
+        rows[key] = {
+            "table": {j: float(q[robot.qpos_index(f"{side}_{j}")[0]]) for j in TABLE1_JOINTS},
+            "joints": robot.as_dict(q, arm),
+            "converged": stage.converged,
+            "position_error_m": stage.position_error,
+            "orientation_error_rad": stage.orientation_error,
+        }
+        hands[key] = robot.site_pose(q, f"{side}_hand_grip")
+    distance = float(np.linalg.norm(hands["no_scapula"][0] - hands["with_scapula"][0]))
+    rot = hands["no_scapula"][1].T @ hands["with_scapula"][1]
+    angle = float(np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0)))
+    less = {
+        j: abs(rows["with_scapula"]["table"][j]) < abs(rows["no_scapula"]["table"][j])
+        for j in ("shoulder_roll", "shoulder_yaw", "elbow_pitch")
+    }
+    return {
+        "side": side,
+        "rhythm_ratio": rhythm.ratio,
+        "target": {
+            "position": target.position.tolist(),
+            "quaternion": target.quaternion.tolist(),
+        },
+        **rows,
+        "clipped": list(result.clipped),
+        "hand_distance_m": distance,
+        "hand_rotation_rad": angle,
+        "finding": {"moves_less": less, "same_hand_pose": distance <= 1e-4},
+    }

@@ -1,0 +1,117 @@
+"""Hand targets: a pose of ``{side}_hand_grip`` in the body (``torso``) frame."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.model import SIDES
+
+
+def _vector(value: Any, length: int, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(
+            f"{what} must be a list of {length} numbers; got {value!r}."
+        ) from exc
+    if arr.shape != (length,):
+        raise InvalidInputError(f"{what} must have {length} numbers; got shape {arr.shape}.")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"{what} contains NaN or infinite values: {arr.tolist()}.")
+    return arr
+
+
+@dataclass(frozen=True)
+class HandTarget:
+    """Target pose of one hand's grip site, in the body frame.
+
+    Attributes:
+        side: ``left`` or ``right``: which arm and which ``{side}_hand_grip`` site.
+        position: grip-site position in the torso frame (m), shape (3,).
+        quaternion: grip-site orientation in the torso frame, ``[w, x, y, z]``, unit norm
+            (normalised on construction), or None for a position-only target.
+    """
+
+    side: str
+    position: np.ndarray
+    quaternion: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.side not in SIDES:
+            raise InvalidInputError(f"arm must be one of {list(SIDES)}; got {self.side!r}.")
+        object.__setattr__(self, "position", _vector(self.position, 3, "position"))
+        if self.quaternion is not None:
+            quat = _vector(self.quaternion, 4, "quaternion")
+            norm = float(np.linalg.norm(quat))
+            if norm < 1e-9:
+                raise InvalidInputError(
+                    "quaternion has zero norm; give [w, x, y, z] of a rotation."
+                )
+            object.__setattr__(self, "quaternion", quat / norm)
+
+    @classmethod
+    def from_pose(cls, side: str, position: np.ndarray, rotation: np.ndarray | None) -> HandTarget:
+        """A target from a position (m) and a 3x3 rotation matrix (torso frame), or None."""
+        if rotation is None:
+            return cls(side, position)
+        rot = np.asarray(rotation, dtype=float)
+        if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
+            raise InvalidInputError(f"rotation must be a finite 3x3 matrix; got shape {rot.shape}.")
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, rot.ravel())
+        return cls(side, position, quat)
+
+    @classmethod
+    def from_dict(cls, obj: Any, index: int | None = None) -> HandTarget:
+        """Parse ``{"arm", "position", "quaternion"?}``; errors name the target and field."""
+        where = "target" if index is None else f"target {index}"
+        if not isinstance(obj, Mapping):
+            raise InvalidInputError(f"{where}: must be an object with 'arm' and 'position'.")
+        unknown = sorted(set(obj) - {"arm", "position", "quaternion"})
+        if unknown:
+            raise InvalidInputError(f"{where}: unknown field(s) {unknown}.")
+        for key in ("arm", "position"):
+            if key not in obj:
+                raise InvalidInputError(f"{where}: field '{key}' is missing.")
+        arm = obj["arm"]
+        if arm not in SIDES:
+            raise InvalidInputError(f"{where}: field 'arm' must be 'left' or 'right'; got {arm!r}.")
+        try:
+            position = _vector(_plain(obj["position"]), 3, "position")
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"{where}: field 'position': {exc}") from exc
+        quat = obj.get("quaternion")
+        if quat is not None:
+            try:
+                quat = _vector(_plain(quat), 4, "quaternion")
+                return cls(arm, position, quat)
+            except InvalidInputError as exc:
+                raise InvalidInputError(f"{where}: field 'quaternion': {exc}") from exc
+        return cls(arm, position)
+
+    @property
+    def rotation(self) -> np.ndarray | None:
+        """Target orientation as a 3x3 rotation matrix (torso frame), or None."""
+        if self.quaternion is None:
+            return None
+        mat = np.zeros(9)
+        mujoco.mju_quat2Mat(mat, self.quaternion)
+        return mat.reshape(3, 3)
+
+
+def _plain(value: Any) -> Any:
+    """Reject non-numeric JSON entries (strings, booleans, nested lists) before NumPy sees them."""
+    if isinstance(value, list | tuple):
+        for v in value:
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise InvalidInputError(f"entries must be numbers; got {v!r}.")
+            if isinstance(v, float) and not math.isfinite(v):
+                raise InvalidInputError(f"entries must be finite; got {v!r}.")
+    return value
