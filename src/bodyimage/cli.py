@@ -115,6 +115,105 @@ def demo(
         model_render(output, key, 640, 480)
 
 
+def _read_ik_targets(path: Path) -> list:
+    """Parse a TARGETS.json file; errors name the target index and field."""
+    import json
+
+    from bodyimage.exceptions import InvalidInputError
+    from bodyimage.posture.target import HandTarget
+
+    try:
+        payload = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InvalidInputError(f"Cannot read targets file {path}: {exc}") from exc
+    if not isinstance(payload, dict) or not isinstance(payload.get("targets"), list):
+        raise InvalidInputError(f"{path}: expected an object with a 'targets' list.")
+    return [HandTarget.from_dict(t, i) for i, t in enumerate(payload["targets"])]
+
+
+@app.command("ik")
+def ik_command(
+    input_path: Path = typer.Option(..., "--input", help="TARGETS.json (body frame, metres)."),
+    output: Path = typer.Option(..., "--output", help="RESULT.json to write."),
+    no_scapula: bool = typer.Option(False, "--no-scapula", help="Stop after the fixed-scapula IK."),
+    rhythm_ratio: float = typer.Option(1.0 / 2.7, "--rhythm-ratio", help="Rhythm ratio A."),
+) -> None:
+    """Hand-pose IK with the scapulohumeral rhythm for each target in a JSON file."""
+    import time
+
+    from bodyimage.io import atomic_write_json
+    from bodyimage.posture.rhythm import RhythmIK
+
+    try:
+        targets = _read_ik_targets(input_path)
+        rhythm = RhythmIK(ratio=rhythm_ratio)
+    except BodyImageError as exc:
+        fail(str(exc))
+    robot = rhythm.robot
+    results = []
+    for target in targets:
+        t0 = time.perf_counter()
+        res = rhythm.solve(target, scapula=not no_scapula)
+        elapsed = time.perf_counter() - t0
+        arm = robot.arm_joints(target.side)
+        results.append(
+            {
+                "arm": target.side,
+                "converged": res.converged,
+                "position_error_m": res.final.position_error,
+                "orientation_error_rad": res.final.orientation_error,
+                "joints": robot.as_dict(res.final.qpos, arm),
+                "stages": {
+                    "fixed_scapula": robot.as_dict(res.fixed_scapula.qpos, arm),
+                    "final": robot.as_dict(res.final.qpos, arm),
+                },
+                "clipped": list(res.clipped),
+                "time_s": elapsed,
+            }
+        )
+    atomic_write_json(
+        output, {"rhythm_ratio": rhythm.ratio, "scapula": not no_scapula, "results": results}
+    )
+    n_ok = sum(r["converged"] for r in results)
+    console.print(f"{n_ok}/{len(results)} targets converged; wrote {output}")
+
+
+@app.command("table1")
+def table1_command(
+    output: Path | None = typer.Option(None, "--output", help="Also write the JSON (radians)."),
+) -> None:
+    """The paper's Table I: right hand at the wheel's grip point, without and with the scapula."""
+    from bodyimage.io import atomic_write_json
+    from bodyimage.posture.table1 import TABLE1_JOINTS, table1
+
+    try:
+        result = table1()
+    except BodyImageError as exc:
+        fail(str(exc))
+    table = Table(title=f"Table I (right hand at the wheel grip, A = {result['rhythm_ratio']:.4f})")
+    table.add_column("")
+    short = {"scapula": "sc", "shoulder": "sh", "roll": "r", "yaw": "y", "elbow": "elbow"}
+    for j in TABLE1_JOINTS:
+        parts = j.split("_")
+        label = "elbow" if parts[0] == "elbow" else f"{short[parts[0]]}-{short[parts[1]]}"
+        table.add_column(f"{label} [deg]", justify="right")
+    table.add_column("hand err [mm]", justify="right")
+    for row in result["rows"]:
+        table.add_row(
+            row["label"],
+            *(f"{np.degrees(row[j]):.2f}" for j in TABLE1_JOINTS),
+            f"{row['hand_error_m'] * 1e3:.2e}",
+        )
+    console.print(table)
+    console.print(
+        f"hands {result['hand_distance_m'] * 1e3:.2e} mm apart; glenohumeral and elbow angles "
+        f"smaller with the scapula: {result['finding']['moves_less']}"
+    )
+    if output is not None:
+        atomic_write_json(output, result)
+        console.print(f"wrote {output}")
+
+
 def main() -> None:  # pragma: no cover - console entry point
     app()
 

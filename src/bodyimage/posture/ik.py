@@ -262,10 +262,13 @@ class HandIK:
                 ok, q, it, ep, er = self._attempt(arm, seed, ref_arm, mask, g)
                 iterations += it
                 if ok and g == 0.0 and gain > 0.0:
-                    ok2, q2, it2, ep2, er2 = self._attempt(arm, q, ref_arm, mask, gain)
-                    iterations += it2
-                    if ok2:
-                        q, ep, er = q2, ep2, er2
+                    # Polish toward the reference posture; gentler if the full step fails.
+                    for g2 in (gain, 0.25 * gain):
+                        ok2, q2, it2, ep2, er2 = self._attempt(arm, q, ref_arm, mask, g2)
+                        iterations += it2
+                        if ok2:
+                            q, ep, er = q2, ep2, er2
+                            break
                 score = ep * ep + (0.0 if er is None else (self.orientation_weight * er) ** 2)
                 if ok or best is None or score < best[0]:
                     best = (score, q, ep, er)

@@ -36,7 +36,8 @@ def table1(
         ratio: rhythm ratio ``A`` if ``rhythm`` is not given.
 
     Returns:
-        A JSON-ready dict in SI units (rad, m): the target, for each of ``no_scapula`` (step 2)
+        A JSON-ready dict in SI units (rad, m): the target; ``rows``, one per line of the table
+        (``label``, the Table I joints, ``hand_error_m``); for each of ``no_scapula`` (step 2)
         and ``with_scapula`` (step 4) the Table I joints, every joint of the arm, the hand
         errors and convergence; ``hand_distance_m`` between the two hand positions; and
         ``finding``: whether each glenohumeral/elbow angle is smaller in magnitude with the
@@ -67,6 +68,16 @@ def table1(
         j: abs(rows["with_scapula"]["table"][j]) < abs(rows["no_scapula"]["table"][j])
         for j in ("shoulder_roll", "shoulder_yaw", "elbow_pitch")
     }
+    labels = {"no_scapula": "No scapula", "with_scapula": "With scapula"}
+    table_rows = [
+        {
+            "label": labels[key],
+            **rows[key]["table"],
+            "hand_error_m": rows[key]["position_error_m"],
+            "hand_orientation_error_rad": rows[key]["orientation_error_rad"],
+        }
+        for key in ("no_scapula", "with_scapula")
+    ]
     return {
         "side": side,
         "rhythm_ratio": rhythm.ratio,
@@ -74,6 +85,7 @@ def table1(
             "position": target.position.tolist(),
             "quaternion": target.quaternion.tolist(),
         },
+        "rows": table_rows,
         **rows,
         "clipped": list(result.clipped),
         "hand_distance_m": distance,

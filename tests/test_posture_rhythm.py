@@ -1,0 +1,173 @@
+"""The four-step scapulohumeral-rhythm procedure and the Table I finding."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+from posture_helpers import fk_targets, hand_errors
+
+from bodyimage.exceptions import InvalidInputError, UnknownNameError
+from bodyimage.posture import HandIK, RhythmIK, table1
+from bodyimage.robot.model import RobotModel
+
+POS_TOL = 1e-4  # m
+ORI_TOL = np.radians(0.1)  # rad
+A = 1.0 / 2.7
+REACH = 0.28 + 0.25  # glenohumeral centre to wrist centre, elbow straight (m)
+
+
+@pytest.fixture(scope="module")
+def robot() -> RobotModel:
+    return RobotModel()
+
+
+@pytest.fixture(scope="module")
+def rhythm(robot: RobotModel) -> RhythmIK:
+    return RhythmIK(HandIK(robot))
+
+
+@pytest.fixture(scope="module")
+def solved(robot, rhythm):
+    targets, qs = fk_targets(robot, 2000, seed=2024)
+    return targets, qs, rhythm.solve_many(targets)
+
+
+def _reachable_after_rhythm(robot: RobotModel, result, q_gen: np.ndarray) -> bool:
+    """Necessary condition for step 4: the wrist centre the target implies is within the arm's
+    reach of the glenohumeral centre the moved scapula puts in place."""
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = result.final.qpos  # the scapula of step 3
+    mujoco.mj_kinematics(robot.model, data)
+    shoulder = data.xpos[robot.body_id(f"{result.side}_upper_arm")].copy()
+    data.qpos[:] = q_gen  # any posture reaching the target has this wrist centre
+    mujoco.mj_kinematics(robot.model, data)
+    wrist = data.xpos[robot.body_id(f"{result.side}_hand")]
+    return bool(np.linalg.norm(wrist - shoulder) <= REACH)
+
+
+def test_first_stage_converges(robot, solved):
+    targets, _, results = solved
+    ok = [
+        r.fixed_scapula.converged
+        and max(
+            hand_errors(robot, r.fixed_scapula.qpos, t)[0] / POS_TOL,
+            hand_errors(robot, r.fixed_scapula.qpos, t)[1] / ORI_TOL,
+        )
+        <= 1.0
+        for t, r in zip(targets, results, strict=True)
+    ]
+    assert np.mean(ok) >= 0.995
+
+
+def test_final_stage_converges_where_reachable(robot, solved):
+    """Step 4 reaches ≥ 99.5% of the targets the moved scapula leaves within the arm's reach.
+
+    The remaining targets are out of reach after step 3 on this model (a straight-ish arm whose
+    shoulder the scapula lifts away from the hand); the procedure cannot reach them, by geometry.
+    """
+    targets, qs, results = solved
+    reachable = np.array(
+        [_reachable_after_rhythm(robot, r, q) for r, q in zip(results, qs, strict=True)]
+    )
+    ok = np.array(
+        [
+            r.final.converged
+            and hand_errors(robot, r.final.qpos, t)[0] <= POS_TOL
+            and hand_errors(robot, r.final.qpos, t)[1] <= ORI_TOL
+            for t, r in zip(targets, results, strict=True)
+        ]
+    )
+    assert reachable.sum() >= 0.8 * len(targets)
+    assert ok[reachable].mean() >= 0.995
+    assert not ok[~reachable].any()  # out of reach is really out of reach
+    for r in results:
+        assert robot.within_limits(r.final.qpos)
+
+
+def test_coupled_scapula_follows_first_stage_shoulder(robot, solved):
+    _, _, results = solved
+    n_clipped = 0
+    for r in results:
+        side = r.side
+        q1, q2 = r.fixed_scapula.qpos, r.final.qpos
+        for a in ("roll", "yaw"):
+            scap = robot.qpos_index(f"{side}_scapula_{a}")[0]
+            sh = robot.qpos_index(f"{side}_shoulder_{a}")[0]
+            lo, hi = robot.joint_limits([f"{side}_scapula_{a}"])[0]
+            want = A * q1[sh]
+            assert r.scapula_commanded[f"{side}_scapula_{a}"] == pytest.approx(want, abs=1e-12)
+            if f"{side}_scapula_{a}" in r.clipped:
+                n_clipped += 1
+                assert not lo <= want <= hi
+                assert q2[scap] == (hi if want > hi else lo)
+            else:
+                assert abs(q2[scap] - want) <= 1e-9
+        pitch = robot.qpos_index(f"{side}_scapula_pitch")[0]
+        assert q2[pitch] == q1[pitch] == 0.0
+        assert np.all(q1[robot.qpos_index(robot.arm_joints(side)[:3])] == 0.0)
+    assert n_clipped < len(results)
+
+
+def test_table1_finding(robot):
+    result = table1()
+    no, with_ = result["no_scapula"], result["with_scapula"]
+    assert no["converged"] and with_["converged"]
+    assert result["hand_distance_m"] <= 1e-4
+    assert result["hand_rotation_rad"] <= ORI_TOL
+    assert no["table"]["scapula_roll"] == 0.0 and no["table"]["scapula_yaw"] == 0.0
+    assert with_["table"]["scapula_roll"] == pytest.approx(A * no["table"]["shoulder_roll"])
+    assert with_["table"]["scapula_yaw"] == pytest.approx(A * no["table"]["shoulder_yaw"])
+    for j in ("shoulder_roll", "shoulder_yaw", "elbow_pitch"):
+        assert abs(with_["table"][j]) < abs(no["table"][j]), j
+    assert all(result["finding"]["moves_less"].values())
+    assert [row["label"] for row in result["rows"]] == ["No scapula", "With scapula"]
+
+
+def test_ratio_zero_keeps_scapula_and_posture(robot, solved):
+    targets, _, results = solved
+    zero = RhythmIK(HandIK(robot), ratio=0.0)
+    for t, r in zip(targets[:20], results[:20], strict=True):
+        z = zero.solve(t)
+        np.testing.assert_allclose(z.final.qpos, r.fixed_scapula.qpos, atol=1e-6)
+
+
+def test_no_scapula_stops_after_step_two(robot, rhythm, solved):
+    targets, _, results = solved
+    res = rhythm.solve(targets[0], scapula=False)
+    assert res.final is res.fixed_scapula and not res.scapula
+    np.testing.assert_array_equal(res.final.qpos, results[0].fixed_scapula.qpos)
+
+
+def test_custom_pairs_and_clipping_reported(robot, solved):
+    targets, _, _ = solved
+    pitch = RhythmIK(HandIK(robot), ratio=2.0, pairs=(("scapula_pitch", "shoulder_pitch"),))
+    seen_clip = False
+    for t in targets[:30]:
+        r = pitch.solve(t)
+        name = f"{t.side}_scapula_pitch"
+        lo, hi = robot.joint_limits([name])[0]
+        want = 2.0 * r.fixed_scapula.qpos[robot.qpos_index(f"{t.side}_shoulder_pitch")[0]]
+        got = r.final.qpos[robot.qpos_index(name)[0]]
+        assert got == pytest.approx(np.clip(want, lo, hi), abs=1e-12)
+        assert (name in r.clipped) == (not lo <= want <= hi)
+        seen_clip |= name in r.clipped
+        for a in ("roll", "yaw"):  # not coupled: stay at the initial posture's zero
+            assert r.final.qpos[robot.qpos_index(f"{t.side}_scapula_{a}")[0]] == 0.0
+    assert seen_clip
+
+
+def test_deterministic(robot, solved):
+    targets, _, results = solved
+    again = RhythmIK(HandIK(robot)).solve_many(targets[:30])
+    for a, b in zip(again, results[:30], strict=True):
+        np.testing.assert_array_equal(a.final.qpos, b.final.qpos)
+
+
+def test_bad_configuration(robot):
+    with pytest.raises(UnknownNameError):
+        RhythmIK(HandIK(robot), pairs=(("scapula_twist", "shoulder_roll"),))
+    with pytest.raises(InvalidInputError):
+        RhythmIK(HandIK(robot), pairs=(("scapula_roll", "shoulder_roll"),) * 2)
+    with pytest.raises(InvalidInputError):
+        RhythmIK(HandIK(robot), ratio=float("nan"))
