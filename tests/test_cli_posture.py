@@ -6,11 +6,11 @@ import json
 
 import numpy as np
 import pytest
-from posture_helpers import fk_targets
 from typer.testing import CliRunner
 
 from bodyimage.cli import app
 from bodyimage.robot.model import RobotModel
+from posture_helpers import fk_targets
 
 runner = CliRunner()
 

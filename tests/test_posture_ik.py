@@ -5,11 +5,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from posture_helpers import fk_targets, hand_errors
 
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.posture import HandIK, HandTarget
 from bodyimage.robot.model import RobotModel
+from posture_helpers import fk_targets, hand_errors
 
 POS_TOL = 1e-4  # m
 ORI_TOL = np.radians(0.1)  # rad
