@@ -32,3 +32,19 @@ class ModelError(BodyImageError):
 
 class InvalidInputError(BodyImageError, ValueError):
     """A user-supplied value (array shape, number, file content) is not acceptable."""
+
+
+class BodyImageMismatchError(InvalidInputError):
+    """A saved body image does not match the robot (or its two files do not match each other)."""
+
+    def __init__(self, path: str, differences: list[str]):
+        listed = "\n  - ".join(differences)
+        super().__init__(
+            f"Body image {path} does not match this robot:\n  - {listed}\n"
+            "Pretrain a new body image for this robot (or load the robot it was made for)."
+        )
+        self.differences = differences
+
+
+class InfeasibleTensionsError(BodyImageError):
+    """No tensions within the limits hold the posture against gravity and the load."""

@@ -1,0 +1,172 @@
+"""BodyImageController: target joint angles θ* to muscle-length, tension and servo commands.
+
+Per muscle group: holding tensions t* from the nominal model's gravity (and the expected hand
+load) on the geometric moment arms (a QP, ``tensions.py``), then lengths l* from the body-image
+inverse (``inverse.py``) starting at the geometric lengths l_geo(θ*). Forearm and wrist joints go
+to their position servos directly. One MuJoCo pass at θ* gives l_geo, the moment arms and the
+gravity torques; the networks are evaluated with NumPy from their weights.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from bodyimage.control.inverse import inverse_lengths
+from bodyimage.control.tensions import HoldingTorques, TensionLimits, solve_tensions
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.model import RobotModel
+from bodyimage.selfimage.body_image import BodyImage
+
+
+@dataclass(frozen=True)
+class MuscleCommand:
+    """Commands for one control step.
+
+    Attributes:
+        lengths: muscle-length targets l*, (n_muscles,) m, tendon order.
+        tensions: holding tensions t*, (n_muscles,) N, tendon order.
+        servo_angles: forearm and wrist targets, (6,) rad, in ``servo_joints`` order.
+        servo_joints: names of the servo joints (left arm then right arm).
+        feasible: every group's tensions hold the posture within the limits.
+        torque_residual: ``{group: Rᵀ t* − τ}`` in N m (zero when feasible).
+        angle_error: ``{group: θ* − f(l*, t*)}`` in rad.
+    """
+
+    lengths: np.ndarray
+    tensions: np.ndarray
+    servo_angles: np.ndarray
+    servo_joints: tuple[str, ...]
+    feasible: bool
+    torque_residual: dict[str, np.ndarray]
+    angle_error: dict[str, np.ndarray]
+
+
+class BodyImageController:
+    """Turns target joint angles into muscle commands through the body image.
+
+    Args:
+        body_image: the self-body image (its robot is the nominal model used for gravity and
+            the geometric prior).
+        robot: the nominal robot; defaults to ``body_image.robot``.
+        limits: tension limits for the QP, N (default :class:`TensionLimits`).
+        reference: tension the QP stays closest to (scalar or (n_muscles,) N); the minimum
+            tension if None.
+        iterations: maximum Gauss–Newton iterations of the inverse.
+    """
+
+    def __init__(
+        self,
+        body_image: BodyImage,
+        robot: RobotModel | None = None,
+        limits: TensionLimits | None = None,
+        reference: float | np.ndarray | None = None,
+        iterations: int = 5,
+    ):
+        self.body_image = body_image
+        self.robot = robot or body_image.robot
+        self.limits = limits = limits or TensionLimits()
+        self.iterations = iterations
+        m = self.robot.model
+        self.model, self.data = m, mujoco.MjData(m)
+        self.holding = HoldingTorques(self.robot)
+        ref = limits.minimum if reference is None else reference
+        self.reference = np.broadcast_to(np.asarray(ref, dtype=float), (m.ntendon,)).copy()
+        self.servo_joints = tuple(j for s in ("left", "right") for j in self.robot.servo_joints(s))
+        self._servo_idx = self.robot.qpos_index(self.servo_joints)
+        self._limits = self.robot.joint_limits()
+        self._groups = {
+            name: (self.robot.muscle_index(g.muscles), self.robot.qpos_index(g.joints))
+            for name, g in self.robot.groups.items()
+        }
+        # Dense scatter of MuJoCo's sparse tendon Jacobian (as in GeometricMuscleModel).
+        rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
+        cols = np.concatenate(
+            [m.ten_J_colind[a : a + n] for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
+        )
+        self._jac_flat = rows * m.nv + cols
+        self._jac_src = np.concatenate(
+            [np.arange(a, a + n) for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
+        )
+
+    def _qpos(self, theta_star: np.ndarray | dict[str, float]) -> np.ndarray:
+        if isinstance(theta_star, dict):
+            q = self.robot.as_qpos(theta_star)
+        else:
+            q = np.asarray(theta_star, dtype=float)
+            if q.shape != (self.model.nq,):
+                raise InvalidInputError(
+                    f"θ* must be a full qpos of shape ({self.model.nq},) or a {{joint: rad}} dict; "
+                    f"got shape {q.shape}."
+                )
+        if not np.all(np.isfinite(q)):
+            raise InvalidInputError("θ* contains NaN or infinite values.")
+        lo, hi = self._limits[:, 0], self._limits[:, 1]
+        bad = np.flatnonzero((q < lo - 1e-6) | (q > hi + 1e-6))
+        if len(bad):
+            names = [self.robot.joint_names[i] for i in bad]
+            raise InvalidInputError(f"θ* is outside the joint ranges of {names}; clip it first.")
+        return q
+
+    def geometry(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Geometric lengths (n_muscles,) m and moment arms (n_muscles, nv) m at ``qpos``."""
+        m, d = self.model, self.data
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_tendon(m, d)
+        jac = np.zeros(m.ntendon * m.nv)
+        jac[self._jac_flat] = d.ten_J[self._jac_src]
+        return d.ten_length.copy(), -jac.reshape(m.ntendon, m.nv)
+
+    def command(
+        self,
+        theta_star: np.ndarray | dict[str, float],
+        load: dict[str, np.ndarray] | None = None,
+        measured_tensions: np.ndarray | None = None,
+    ) -> MuscleCommand:
+        """Commands that hold and reach θ*.
+
+        Args:
+            theta_star: target posture: full qpos (nq,) in rad, or ``{joint: rad}`` on top of
+                keyframe ``initial``.
+            load: expected external wrench on the hands, ``{side: (3,) or (6,)}`` in the body
+                frame (see :class:`HoldingTorques`).
+            measured_tensions: if given, (n_muscles,) N, the network is inverted at the tensions
+                the muscles actually carry instead of t* (a refinement once the robot moves).
+        """
+        q = self._qpos(theta_star)
+        l_geo, arms = self.geometry(q)
+        tau = self.holding.compute(q, load)
+        nets = self.body_image.numpy_networks()
+        lengths = l_geo.copy()
+        tensions = np.empty(self.model.ntendon)
+        residual, error = {}, {}
+        feasible = True
+        if measured_tensions is not None:
+            measured_tensions = np.asarray(measured_tensions, dtype=float)
+            if measured_tensions.shape != (self.model.ntendon,):
+                raise InvalidInputError(
+                    f"Measured tensions must have shape ({self.model.ntendon},); got "
+                    f"{measured_tensions.shape}."
+                )
+        for name, (mi, ji) in self._groups.items():
+            sol = solve_tensions(arms[np.ix_(mi, ji)], tau[ji], self.limits, self.reference[mi])
+            tensions[mi] = sol.tensions
+            residual[name] = sol.residual
+            feasible &= sol.feasible
+            t_in = sol.tensions if measured_tensions is None else measured_tensions[mi]
+            inv = inverse_lengths(nets[name], q[ji], t_in, l_geo[mi], self.iterations)
+            lengths[mi] = inv.lengths
+            error[name] = inv.error
+        return MuscleCommand(
+            lengths,
+            tensions,
+            q[self._servo_idx].copy(),
+            self.servo_joints,
+            bool(feasible),
+            residual,
+            error,
+        )

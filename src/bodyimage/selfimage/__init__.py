@@ -1,0 +1,34 @@
+"""Self-body image: per-group networks from muscle length and tension to joint angles."""
+
+from bodyimage.selfimage.body_image import BodyImage, robot_fingerprint
+from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport, update
+from bodyimage.selfimage.network import GroupNetwork, Normalisation, NumpyGroupNetwork
+from bodyimage.selfimage.pretrain import (
+    PretrainConfig,
+    PretrainReport,
+    evaluate_geometric,
+    geometric_samples,
+    pretrain,
+    pretraining_domain,
+)
+from bodyimage.selfimage.samples import GroupSamples
+
+__all__ = [
+    "BodyImage",
+    "GroupNetwork",
+    "GroupSamples",
+    "Normalisation",
+    "NumpyGroupNetwork",
+    "PretrainConfig",
+    "PretrainReport",
+    "Replay",
+    "TeacherData",
+    "UpdateConfig",
+    "UpdateReport",
+    "evaluate_geometric",
+    "geometric_samples",
+    "pretrain",
+    "pretraining_domain",
+    "robot_fingerprint",
+    "update",
+]

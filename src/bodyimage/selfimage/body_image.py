@@ -1,0 +1,390 @@
+"""BodyImage: the four group networks, batched evaluation, Jacobians, and atomic save/load.
+
+Files: ``body_image.pt`` (a plain state dict: ``{group}.{parameter}``) and ``body_image.json``
+(format version, groups with joint and muscle names, joint limits, normalisation, hidden size, a
+fingerprint of the geometric robot model and the SHA-256 of the ``.pt`` bytes). Each file is
+written atomically; the JSON goes last and names the weights it belongs to, so a save that stops
+between the two is detected on load.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from bodyimage.exceptions import BodyImageMismatchError, InvalidInputError
+from bodyimage.io import atomic_write_bytes
+from bodyimage.robot.model import MuscleGroup, RobotModel
+from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.selfimage.network import DTYPE, GroupNetwork, Normalisation, NumpyGroupNetwork
+
+FORMAT = "bodyimage.body_image"
+VERSION = 1
+WEIGHTS_FILE = "body_image.pt"
+METADATA_FILE = "body_image.json"
+
+
+def robot_fingerprint(robot: RobotModel) -> dict[str, Any]:
+    """What a body image depends on: names, joint limits and geometric lengths.
+
+    The hash covers joint and muscle names, joint ranges and the geometric muscle lengths (rounded
+    to 1 µm) at the keyframes and at eight fixed postures, so a scene that includes the robot
+    has the same fingerprint as the robot file, and any change that moves a muscle does not.
+
+    Returns:
+        ``{"hash": hex, "lengths_initial": {muscle: m}}``.
+    """
+    geo = GeometricMuscleModel(robot)
+    lim = robot.joint_limits()
+    probes = [robot.keyframe(k) for k in sorted(robot.keyframe_names)]
+    probes += list(np.random.default_rng(0).uniform(lim[:, 0], lim[:, 1], (8, len(lim))))
+    lengths = geo.lengths(np.array(probes))
+    content = {
+        "joints": list(robot.joint_names),
+        "muscles": list(robot.muscle_names),
+        "ranges_urad": np.round(lim * 1e6).astype(np.int64).tolist(),
+        "lengths_um": np.round(lengths * 1e6).astype(np.int64).tolist(),
+    }
+    digest = hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
+    initial = geo.lengths(robot.keyframe("initial"))
+    return {
+        "hash": digest,
+        "lengths_initial": dict(zip(robot.muscle_names, initial.tolist(), strict=True)),
+    }
+
+
+class BodyImage:
+    """The self-body image: one :class:`GroupNetwork` per muscle group of the robot.
+
+    Args:
+        robot: the nominal robot (names, groups, limits).
+        networks: ``{group name: network}`` for every group of ``robot.groups``.
+        info: free JSON-ready provenance (for example the pretraining report).
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        networks: dict[str, GroupNetwork],
+        info: dict[str, Any] | None = None,
+    ):
+        missing = sorted(set(robot.groups) - set(networks))
+        extra = sorted(set(networks) - set(robot.groups))
+        if missing or extra:
+            raise InvalidInputError(
+                f"A body image needs one network per group {sorted(robot.groups)}; missing "
+                f"{missing}, unknown {extra}."
+            )
+        for name, net in networks.items():
+            g = robot.groups[name]
+            if (net.n_muscles, net.n_joints) != (len(g.muscles), len(g.joints)):
+                raise InvalidInputError(
+                    f"Network of group {name!r} maps {net.n_muscles} muscles to {net.n_joints} "
+                    f"joints; the group has {len(g.muscles)} and {len(g.joints)}."
+                )
+        self.robot = robot
+        self.networks = {name: networks[name] for name in robot.groups}
+        self.info = dict(info or {})
+        self._muscle_index = {n: robot.muscle_index(g.muscles) for n, g in robot.groups.items()}
+        self._qpos_index = {n: robot.qpos_index(g.joints) for n, g in robot.groups.items()}
+        self._revision = 0
+        self._numpy: tuple[int, dict[str, NumpyGroupNetwork]] | None = None
+        self._fingerprint: dict[str, Any] | None = None
+
+    # ------------------------------------------------------------------------------ building
+    @classmethod
+    def untrained(
+        cls,
+        robot: RobotModel,
+        hidden: int = 64,
+        normalisations: dict[str, Normalisation] | None = None,
+        seed: int = 0,
+    ) -> BodyImage:
+        """Randomly initialised networks (tension weights zero), seeded."""
+        gen = torch.Generator().manual_seed(seed)
+        nets = {}
+        for name, g in robot.groups.items():
+            norm = None if normalisations is None else normalisations[name]
+            net = GroupNetwork(len(g.muscles), len(g.joints), hidden, norm)
+            with torch.no_grad():
+                n_in = 2 * len(g.muscles)
+                bound = 1.0 / np.sqrt(len(g.muscles))
+                net.hidden.weight.copy_(
+                    (torch.rand(hidden, n_in, generator=gen, dtype=DTYPE) * 2 - 1) * bound * 1.7
+                )
+                net.hidden.weight[:, len(g.muscles) :] = 0.0
+                net.hidden.bias.copy_(torch.rand(hidden, generator=gen, dtype=DTYPE) * 2 - 1)
+                b2 = 1.0 / np.sqrt(hidden)
+                net.output.weight.copy_(
+                    (torch.rand(len(g.joints), hidden, generator=gen, dtype=DTYPE) * 2 - 1) * b2
+                )
+                net.output.bias.zero_()
+            nets[name] = net
+        return cls(robot, nets)
+
+    @property
+    def groups(self) -> dict[str, MuscleGroup]:
+        """The robot's muscle groups, in order."""
+        return self.robot.groups
+
+    def muscle_index(self, group: str) -> np.ndarray:
+        """Indices of a group's muscles in the robot's tendon order."""
+        return self._muscle_index[group]
+
+    def qpos_index(self, group: str) -> np.ndarray:
+        """qpos indices of a group's joints."""
+        return self._qpos_index[group]
+
+    def mark_changed(self) -> None:
+        """Call after changing network weights in place (invalidates the NumPy snapshot)."""
+        self._revision += 1
+
+    # ------------------------------------------------------------------------------ evaluation
+    def group_angles(self, group: str, lengths: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+        """One group's joint angles (rad) from its lengths (m) and tensions (N), batched."""
+        net = self.networks[group]
+        with torch.no_grad():
+            out = net(torch.as_tensor(lengths, dtype=DTYPE), torch.as_tensor(tensions, dtype=DTYPE))
+        return out.numpy()
+
+    def joint_angles(self, lengths: np.ndarray, tensions: np.ndarray) -> dict[str, np.ndarray]:
+        """Joint angles of every group from all muscles' lengths and tensions.
+
+        Args:
+            lengths: muscle lengths in tendon order, (n_muscles,) or (N, n_muscles), m.
+            tensions: muscle tensions, same shape, N.
+
+        Returns:
+            ``{group: angles}``, each (n_joints,) or (N, n_joints), rad, in the group's joint order.
+        """
+        lengths, tensions = self._check_inputs(lengths, tensions)
+        return {
+            name: self.group_angles(name, lengths[..., idx], tensions[..., idx])
+            for name, idx in self._muscle_index.items()
+        }
+
+    def joint_angles_qpos(
+        self, lengths: np.ndarray, tensions: np.ndarray, base: np.ndarray | str = "initial"
+    ) -> np.ndarray:
+        """Joint angles as a qpos: learned joints from the networks, the rest from ``base``."""
+        angles = self.joint_angles(lengths, tensions)
+        base_q = self.robot.keyframe(base) if isinstance(base, str) else np.asarray(base, float)
+        shape = np.shape(lengths)[:-1] + (self.robot.model.nq,)
+        q = np.broadcast_to(base_q, shape).copy()
+        for name, a in angles.items():
+            q[..., self._qpos_index[name]] = a
+        return q
+
+    def jacobian(self, group: str, lengths: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+        """∂θ/∂l of one group, (N, n_joints, n_muscles) in rad/m, by torch.func (batched)."""
+        net = self.networks[group]
+        lengths = torch.as_tensor(np.atleast_2d(lengths), dtype=DTYPE)
+        tensions = torch.as_tensor(np.atleast_2d(tensions), dtype=DTYPE)
+        jac = torch.func.vmap(torch.func.jacrev(net, argnums=0))(lengths, tensions)
+        return jac.detach().numpy()
+
+    def numpy_networks(self) -> dict[str, NumpyGroupNetwork]:
+        """NumPy snapshots of the networks for the control path (refreshed after changes)."""
+        if self._numpy is None or self._numpy[0] != self._revision:
+            self._numpy = (self._revision, {n: net.to_numpy() for n, net in self.networks.items()})
+        return self._numpy[1]
+
+    def _check_inputs(
+        self, lengths: np.ndarray, tensions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        lengths = np.asarray(lengths, dtype=float)
+        tensions = np.asarray(tensions, dtype=float)
+        n = self.robot.model.ntendon
+        if lengths.shape[-1:] != (n,) or tensions.shape != lengths.shape:
+            raise InvalidInputError(
+                f"Lengths and tensions must both have shape (..., {n}) in tendon order; got "
+                f"{lengths.shape} and {tensions.shape}."
+            )
+        return lengths, tensions
+
+    # ------------------------------------------------------------------------------ files
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        """Plain state dict ``{group}.{parameter or buffer}``."""
+        return {
+            f"{g}.{k}": v.detach().clone()
+            for g, net in self.networks.items()
+            for k, v in net.state_dict().items()
+        }
+
+    def fingerprint(self) -> dict[str, Any]:
+        """The robot fingerprint (cached; see :func:`robot_fingerprint`)."""
+        if self._fingerprint is None:
+            self._fingerprint = robot_fingerprint(self.robot)
+        return self._fingerprint
+
+    def metadata(self, weights_sha256: str) -> dict[str, Any]:
+        """The JSON metadata written beside the weights."""
+        fp = self.fingerprint()
+        groups = {}
+        for name, g in self.groups.items():
+            net = self.networks[name]
+            groups[name] = {
+                "joints": list(g.joints),
+                "muscles": list(g.muscles),
+                "joint_limits": self.robot.joint_limits(g.joints).tolist(),
+                "hidden": net.hidden_size,
+                "normalisation": net.normalisation.as_dict(),
+                "geometric_lengths_initial": [fp["lengths_initial"][m] for m in g.muscles],
+            }
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "robot_hash": fp["hash"],
+            "weights_file": WEIGHTS_FILE,
+            "weights_sha256": weights_sha256,
+            "groups": groups,
+            "info": self.info,
+        }
+
+    def save(self, directory: str | Path) -> tuple[Path, Path]:
+        """Write ``body_image.pt`` and ``body_image.json`` into ``directory``, atomically each.
+
+        Returns:
+            (weights path, metadata path).
+        """
+        directory = Path(directory)
+        buf = io.BytesIO()
+        torch.save(self.state_dict(), buf)
+        payload = buf.getvalue()
+        meta = self.metadata(hashlib.sha256(payload).hexdigest())
+        # Serialise both before touching either file: a save that fails here changes nothing.
+        text = (json.dumps(meta, indent=2, allow_nan=False) + "\n").encode()
+        pt = atomic_write_bytes(directory / WEIGHTS_FILE, payload)
+        js = atomic_write_bytes(directory / METADATA_FILE, text)
+        return pt, js
+
+    @classmethod
+    def load(cls, directory: str | Path, robot: RobotModel) -> BodyImage:
+        """Load a saved body image and check it against ``robot``.
+
+        Args:
+            directory: the folder holding ``body_image.pt`` and ``body_image.json`` (or the path
+                of either file).
+            robot: the nominal robot the body image must belong to.
+
+        Raises:
+            BodyImageMismatchError: listing every difference found.
+        """
+        directory = Path(directory)
+        if directory.suffix in (".pt", ".json"):
+            directory = directory.parent
+        pt, js = directory / WEIGHTS_FILE, directory / METADATA_FILE
+        for p in (pt, js):
+            if not p.is_file():
+                raise InvalidInputError(f"Body image file {p} not found; save one with save().")
+        try:
+            meta = json.loads(js.read_text())
+        except json.JSONDecodeError as exc:
+            raise InvalidInputError(f"Body image metadata {js} is not valid JSON: {exc}") from exc
+        payload = pt.read_bytes()
+        diffs = _metadata_differences(meta, payload, robot)
+        if diffs:
+            raise BodyImageMismatchError(str(directory), diffs)
+        state = torch.load(io.BytesIO(payload), weights_only=True)
+        nets = {}
+        for name, g in robot.groups.items():
+            gm = meta["groups"][name]
+            net = GroupNetwork(len(g.muscles), len(g.joints), int(gm["hidden"]))
+            prefix = f"{name}."
+            sub = {k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)}
+            try:
+                net.load_state_dict(sub)
+            except RuntimeError as exc:
+                raise BodyImageMismatchError(
+                    str(directory), [f"weights of group {name!r} do not fit its network: {exc}"]
+                ) from exc
+            nets[name] = net
+        return cls(robot, nets, info=meta.get("info"))
+
+    def copy(self) -> BodyImage:
+        """An independent deep copy (same robot)."""
+        nets = {}
+        for name, net in self.networks.items():
+            new = GroupNetwork(net.n_muscles, net.n_joints, net.hidden_size)
+            new.load_state_dict(net.state_dict())
+            nets[name] = new
+        out = BodyImage(self.robot, nets, info=json.loads(json.dumps(self.info)))
+        out._fingerprint = self._fingerprint
+        return out
+
+
+def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotModel) -> list[str]:
+    """Every way the saved metadata and weights differ from what ``robot`` needs."""
+    diffs: list[str] = []
+    if meta.get("format") != FORMAT:
+        return [f"format is {meta.get('format')!r}, expected {FORMAT!r}"]
+    if meta.get("version") != VERSION:
+        diffs.append(f"format version is {meta.get('version')}, this code reads {VERSION}")
+    sha = hashlib.sha256(payload).hexdigest()
+    if meta.get("weights_sha256") != sha:
+        diffs.append(
+            f"{WEIGHTS_FILE} (sha256 {sha[:12]}) is not the file the metadata describes "
+            f"(sha256 {str(meta.get('weights_sha256'))[:12]}); the two were not saved together"
+        )
+    groups = meta.get("groups", {})
+    if set(groups) != set(robot.groups):
+        diffs.append(f"groups are {sorted(groups)}, the robot has {sorted(robot.groups)}")
+    fp = robot_fingerprint(robot)
+    specific = False
+    for name in sorted(set(groups) & set(robot.groups)):
+        g, gm = robot.groups[name], groups[name]
+        for kind, have, want in (
+            ("joints", gm.get("joints"), list(g.joints)),
+            ("muscles", gm.get("muscles"), list(g.muscles)),
+        ):
+            if have != want:
+                only_file = [x for x in have or [] if x not in want]
+                only_robot = [x for x in want if x not in (have or [])]
+                detail = (
+                    f"only in file {only_file}, only in robot {only_robot}"
+                    if only_file or only_robot
+                    else f"same names in another order: file {have}, robot {want}"
+                )
+                diffs.append(f"group {name!r} {kind} differ: {detail}")
+                specific = True
+        if gm.get("joints") == list(g.joints):
+            saved = np.asarray(gm.get("joint_limits"), dtype=float)
+            now = robot.joint_limits(g.joints)
+            if saved.shape != now.shape or not np.allclose(saved, now, atol=1e-9):
+                for j, a, b in zip(g.joints, saved.tolist(), now.tolist(), strict=False):
+                    if not np.allclose(a, b, atol=1e-9):
+                        diffs.append(
+                            f"joint range of {j!r} differs: file [{np.degrees(a[0]):.2f}°, "
+                            f"{np.degrees(a[1]):.2f}°], robot [{np.degrees(b[0]):.2f}°, "
+                            f"{np.degrees(b[1]):.2f}°]"
+                        )
+                specific = True
+        if gm.get("muscles") == list(g.muscles):
+            saved = np.asarray(gm.get("geometric_lengths_initial"), dtype=float)
+            now = np.array([fp["lengths_initial"][m] for m in g.muscles])
+            if saved.shape == now.shape:
+                off = np.abs(saved - now)
+                bad = [
+                    f"{m} ({d * 1e3:.3f} mm)"
+                    for m, d in zip(g.muscles, off, strict=True)
+                    if d > 1e-6
+                ]
+                if bad:
+                    diffs.append(
+                        f"geometric lengths at keyframe 'initial' differ in group {name!r}: "
+                        + ", ".join(bad)
+                    )
+                    specific = True
+    if meta.get("robot_hash") != fp["hash"] and not specific:
+        diffs.append(
+            f"robot model fingerprint differs (file {str(meta.get('robot_hash'))[:12]}, robot "
+            f"{fp['hash'][:12]}): names, limits and lengths at 'initial' agree, so the muscle "
+            "geometry differs at other postures (or the keyframes differ)"
+        )
+    return diffs

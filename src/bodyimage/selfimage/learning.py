@@ -1,0 +1,355 @@
+"""Online learning of the body image from teacher data (paper §IV-B, after [kawaharazuka2019long]).
+
+Teacher samples are (measured muscle lengths, measured tensions, joint angles estimated from
+vision). An update runs a few epochs of Adam per group on the new samples mixed with replayed
+earlier teacher samples and with geometric pretraining samples, so that the rest of the
+workspace is not forgotten. Geometric samples whose joint angles lie within
+``exclusion_radius`` of any teacher sample are not replayed there: near teacher data the teacher
+is right and the geometric model is what is being corrected.
+
+The loop that produces teacher data (rhythm IK → command → plant → vision) plugs in as::
+
+    teacher = TeacherData.for_robot(robot)            # or TeacherData.load(path, robot)
+    replay = Replay.from_pretraining(robot)
+    for round_ in ...:
+        for target in targets:
+            ...                                       # command, settle, measure, estimate
+            teacher.append(lengths, tensions, qpos_hat, valid={group: accepted}, round_=round_)
+        teacher.save(path)
+        update(body_image, teacher, replay)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.io import atomic_write_bytes
+from bodyimage.robot.model import RobotModel
+from bodyimage.selfimage.body_image import BodyImage
+from bodyimage.selfimage.network import DTYPE
+from bodyimage.selfimage.pretrain import PretrainConfig, training_samples
+from bodyimage.selfimage.samples import GroupSamples
+
+TEACHER_FORMAT = "bodyimage.teacher_data.v1"
+
+
+class TeacherData:
+    """Teacher samples accumulated over learning rounds; appendable, saved atomically as npz.
+
+    Each sample holds every muscle's measured length (m) and tension (N), the estimated full
+    qpos (rad), the round it was collected in, and per group whether the estimate was accepted
+    (rejected groups of a sample are never used for training).
+
+    Args:
+        muscles: muscle names in tendon order.
+        joints: joint names in qpos order.
+        groups: group names in the order of the ``valid`` columns.
+    """
+
+    def __init__(self, muscles: tuple[str, ...], joints: tuple[str, ...], groups: tuple[str, ...]):
+        self.muscles, self.joints, self.groups = tuple(muscles), tuple(joints), tuple(groups)
+        nm, nj, ng = len(muscles), len(joints), len(groups)
+        self.lengths = np.zeros((0, nm))
+        self.tensions = np.zeros((0, nm))
+        self.qpos = np.zeros((0, nj))
+        self.valid = np.zeros((0, ng), dtype=bool)
+        self.rounds = np.zeros(0, dtype=np.int64)
+
+    @classmethod
+    def for_robot(cls, robot: RobotModel) -> TeacherData:
+        """Empty teacher data with the robot's names."""
+        return cls(robot.muscle_names, robot.joint_names, tuple(robot.groups))
+
+    def __len__(self) -> int:
+        return len(self.rounds)
+
+    def append(
+        self,
+        lengths: np.ndarray,
+        tensions: np.ndarray,
+        qpos: np.ndarray,
+        valid: dict[str, bool] | np.ndarray | bool = True,
+        round_: int = 0,
+    ) -> None:
+        """Append one sample ((n,) arrays) or a batch ((N, n) arrays).
+
+        Args:
+            lengths: measured muscle lengths, tendon order, m.
+            tensions: measured tensions, N.
+            qpos: estimated joint angles, full qpos, rad.
+            valid: per group acceptance: a ``{group: bool}`` dict (missing groups rejected),
+                an (N, n_groups) / (n_groups,) bool array, or one bool for all groups.
+            round_: learning round the samples belong to.
+        """
+        lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
+        tensions = np.atleast_2d(np.asarray(tensions, dtype=float))
+        qpos = np.atleast_2d(np.asarray(qpos, dtype=float))
+        n = len(lengths)
+        if (
+            lengths.shape != (n, len(self.muscles))
+            or tensions.shape != lengths.shape
+            or qpos.shape != (n, len(self.joints))
+        ):
+            raise InvalidInputError(
+                f"Teacher samples need lengths and tensions of shape (N, {len(self.muscles)}) and "
+                f"qpos of shape (N, {len(self.joints)}); got {lengths.shape}, {tensions.shape}, "
+                f"{qpos.shape}."
+            )
+        if isinstance(valid, dict):
+            unknown = sorted(set(valid) - set(self.groups))
+            if unknown:
+                raise InvalidInputError(f"Unknown groups {unknown}; known: {list(self.groups)}.")
+            v = np.array([[bool(valid.get(g, False)) for g in self.groups]] * n)
+        else:
+            v = np.broadcast_to(np.asarray(valid, dtype=bool), (n, len(self.groups))).copy()
+        finite = (
+            np.isfinite(lengths).all(1) & np.isfinite(tensions).all(1) & np.isfinite(qpos).all(1)
+        )
+        v &= finite[:, None]
+        self.lengths = np.concatenate([self.lengths, lengths])
+        self.tensions = np.concatenate([self.tensions, tensions])
+        self.qpos = np.concatenate([self.qpos, np.where(np.isfinite(qpos), qpos, 0.0)])
+        self.valid = np.concatenate([self.valid, v])
+        self.rounds = np.concatenate([self.rounds, np.full(n, int(round_), dtype=np.int64)])
+
+    def group_samples(
+        self, robot: RobotModel, group: str, mask: np.ndarray | None = None
+    ) -> tuple[GroupSamples, np.ndarray]:
+        """Accepted samples of one group (optionally only where ``mask``), and their indices."""
+        g = robot.group(group)
+        keep = self.valid[:, self.groups.index(group)].copy()
+        if mask is not None:
+            keep &= mask
+        idx = np.flatnonzero(keep)
+        mi, qi = robot.muscle_index(g.muscles), robot.qpos_index(g.joints)
+        return (
+            GroupSamples(
+                self.lengths[idx][:, mi], self.tensions[idx][:, mi], self.qpos[idx][:, qi]
+            ),
+            idx,
+        )
+
+    def save(self, path: str | Path) -> Path:
+        """Write all samples to ``path`` (npz) atomically."""
+        import io
+
+        buf = io.BytesIO()
+        np.savez(
+            buf,
+            format=np.array(TEACHER_FORMAT),
+            muscles=np.array(self.muscles),
+            joints=np.array(self.joints),
+            groups=np.array(self.groups),
+            lengths=self.lengths,
+            tensions=self.tensions,
+            qpos=self.qpos,
+            valid=self.valid,
+            rounds=self.rounds,
+        )
+        return atomic_write_bytes(Path(path), buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | Path, robot: RobotModel | None = None) -> TeacherData:
+        """Read teacher data saved by :meth:`save`; with ``robot``, check the names match."""
+        path = Path(path)
+        if not path.is_file():
+            raise InvalidInputError(f"Teacher data file {path} not found.")
+        with np.load(path, allow_pickle=False) as f:
+            if str(f["format"]) != TEACHER_FORMAT:
+                raise InvalidInputError(f"{path} is not teacher data ({TEACHER_FORMAT}).")
+            data = cls(
+                tuple(str(x) for x in f["muscles"]),
+                tuple(str(x) for x in f["joints"]),
+                tuple(str(x) for x in f["groups"]),
+            )
+            data.lengths, data.tensions, data.qpos = f["lengths"], f["tensions"], f["qpos"]
+            data.valid, data.rounds = f["valid"], f["rounds"]
+        if robot is not None:
+            for kind, have, want in (
+                ("muscles", data.muscles, robot.muscle_names),
+                ("joints", data.joints, robot.joint_names),
+                ("groups", data.groups, tuple(robot.groups)),
+            ):
+                if have != want:
+                    raise InvalidInputError(
+                        f"Teacher data {path} was recorded with other {kind}: only in file "
+                        f"{sorted(set(have) - set(want))}, only in robot "
+                        f"{sorted(set(want) - set(have))} (or a different order)."
+                    )
+        return data
+
+
+@dataclass(frozen=True)
+class UpdateConfig:
+    """Settings of one online-learning update.
+
+    Attributes:
+        epochs: passes over the new samples.
+        batch_new: new teacher samples per mini-batch.
+        batch_teacher: replayed earlier teacher samples per mini-batch.
+        batch_geometric: replayed geometric samples per mini-batch.
+        geometric_weight: loss weight of geometric samples (teacher samples weigh 1).
+        lr: Adam learning rate.
+        max_steps: cap on Adam steps per group and update (bounds the update time).
+    """
+
+    epochs: int = 4
+    batch_new: int = 64
+    batch_teacher: int = 64
+    batch_geometric: int = 64
+    geometric_weight: float = 0.5
+    lr: float = 3e-4
+    max_steps: int = 40
+
+
+class Replay:
+    """Replay memory: the geometric pretraining samples per group, minus those near teacher data.
+
+    Args:
+        geometric: ``{group: samples}`` of the geometric model (the pretraining set).
+        exclusion_radius: geometric samples within this joint-space distance (rad, Euclidean
+            over the group's joints) of a teacher sample are no longer replayed.
+        seed: seed of the replay draws.
+    """
+
+    def __init__(
+        self, geometric: dict[str, GroupSamples], exclusion_radius: float = 0.1, seed: int = 0
+    ):
+        self.geometric = geometric
+        self.exclusion_radius = exclusion_radius
+        self.rng = np.random.default_rng(seed)
+        self._trees = {g: cKDTree(s.angles) for g, s in geometric.items()}
+        self._allowed = {g: np.ones(len(s), dtype=bool) for g, s in geometric.items()}
+        self._seen: dict[str, set[int]] = {g: set() for g in geometric}
+
+    @classmethod
+    def from_pretraining(
+        cls, robot: RobotModel, config: PretrainConfig | None = None, **kwargs
+    ) -> Replay:
+        """Replay of the pretraining samples (regenerated deterministically from ``config``)."""
+        return cls(training_samples(robot, config or PretrainConfig()), **kwargs)
+
+    def exclude_near(self, group: str, angles: np.ndarray, ids: np.ndarray) -> None:
+        """Stop replaying geometric samples near the teacher samples ``ids`` (angles (N, n))."""
+        new = [k for k, i in enumerate(ids) if int(i) not in self._seen[group]]
+        if not new or self.exclusion_radius <= 0:
+            return
+        hits = self._trees[group].query_ball_point(angles[new], self.exclusion_radius)
+        for h in hits:
+            self._allowed[group][h] = False
+        self._seen[group].update(int(ids[k]) for k in new)
+
+    def allowed_fraction(self, group: str) -> float:
+        """Fraction of the group's geometric samples still replayed."""
+        return float(self._allowed[group].mean())
+
+    def draw(self, group: str, n: int) -> GroupSamples:
+        """``n`` random allowed geometric samples of ``group`` (fewer if fewer remain)."""
+        pool = np.flatnonzero(self._allowed[group])
+        if len(pool) == 0 or n <= 0:
+            s = self.geometric[group]
+            return s.take(np.zeros(0, dtype=int))
+        return self.geometric[group].take(self.rng.choice(pool, size=min(n, len(pool))))
+
+
+@dataclass
+class UpdateReport:
+    """Per group: samples used, steps, training loss before/after (RMS deg), seconds."""
+
+    new_samples: dict[str, int] = field(default_factory=dict)
+    steps: dict[str, int] = field(default_factory=dict)
+    rms_before_deg: dict[str, float] = field(default_factory=dict)
+    rms_after_deg: dict[str, float] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+def update(
+    body_image: BodyImage,
+    teacher: TeacherData,
+    replay: Replay | None,
+    config: UpdateConfig = UpdateConfig(),
+    new: np.ndarray | None = None,
+) -> UpdateReport:
+    """One online-learning update of every group that has new accepted teacher samples.
+
+    Args:
+        body_image: updated in place.
+        teacher: all teacher data so far.
+        replay: geometric replay (None: teacher data only, which forgets the rest).
+        config: update settings.
+        new: boolean mask (len(teacher),) of the new samples; default: the latest round.
+
+    Returns:
+        What was done, per group.
+    """
+    start = time.perf_counter()
+    robot = body_image.robot
+    report = UpdateReport()
+    if len(teacher) == 0:
+        return report
+    if new is None:
+        new = teacher.rounds == teacher.rounds.max()
+    new = np.asarray(new, dtype=bool)
+    if new.shape != (len(teacher),):
+        raise InvalidInputError(f"`new` must be a bool mask of shape ({len(teacher)},).")
+    rng = replay.rng if replay is not None else np.random.default_rng(0)
+    for name in robot.groups:
+        fresh, fresh_ids = teacher.group_samples(robot, name, new)
+        if len(fresh) == 0:
+            continue
+        old, _ = teacher.group_samples(robot, name, ~new)
+        if replay is not None:
+            everything, all_ids = teacher.group_samples(robot, name)
+            replay.exclude_near(name, everything.angles, all_ids)
+        net = body_image.networks[name]
+        opt = torch.optim.Adam(net.parameters(), lr=config.lr)
+        scale = net.output_scale.detach()
+        centre = net.output_centre.detach()
+        steps_per_epoch = max(1, int(np.ceil(len(fresh) / config.batch_new)))
+        n_steps = min(config.max_steps, config.epochs * steps_per_epoch)
+        order = np.concatenate(
+            [rng.permutation(len(fresh)) for _ in range(int(np.ceil(n_steps / steps_per_epoch)))]
+        )
+        losses = []
+        for step in range(n_steps):
+            parts = [fresh.take(_cyclic(order, step * config.batch_new, config.batch_new))]
+            weights = [np.ones(len(parts[0]))]
+            if len(old) and config.batch_teacher:
+                parts.append(old.take(rng.integers(0, len(old), config.batch_teacher)))
+                weights.append(np.ones(config.batch_teacher))
+            if replay is not None and config.batch_geometric:
+                geo = replay.draw(name, config.batch_geometric)
+                if len(geo):
+                    parts.append(geo)
+                    weights.append(np.full(len(geo), config.geometric_weight))
+            batch = GroupSamples.concatenate(parts)
+            w = torch.as_tensor(np.concatenate(weights), dtype=DTYPE)
+            z = net.normalise(
+                torch.as_tensor(batch.lengths, dtype=DTYPE),
+                torch.as_tensor(batch.tensions, dtype=DTYPE),
+            )
+            y = torch.as_tensor(batch.angles, dtype=DTYPE)
+            err = (net.forward_normalised(z) * scale + centre - y) ** 2
+            loss = (w[:, None] * err).sum() / (w.sum() * err.shape[1])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            losses.append(float(loss.detach()))
+        report.new_samples[name] = len(fresh)
+        report.steps[name] = n_steps
+        report.rms_before_deg[name] = float(np.degrees(np.sqrt(losses[0])))
+        report.rms_after_deg[name] = float(np.degrees(np.sqrt(losses[-1])))
+    body_image.mark_changed()
+    report.seconds = time.perf_counter() - start
+    return report
+
+
+def _cyclic(order: np.ndarray, start: int, n: int) -> np.ndarray:
+    return order[np.arange(start, start + n) % len(order)]

@@ -1,0 +1,185 @@
+"""GroupNetwork: one muscle group's body image, muscle lengths and tensions to joint angles.
+
+Paper §IV-B: a network with one hidden layer per group of functionally close muscles and joints.
+Inputs are the group's muscle lengths (m) and tensions (N), normalised by a stored affine map
+(whitening of the lengths, which are strongly correlated, and standardisation of the tensions);
+outputs are the group's joint angles (rad), de-normalised by the stored joint-range centre and
+half-width. Float64 throughout: the inverse used for control needs sub-0.01° consistency.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.selfimage.samples import GroupSamples
+
+DTYPE = torch.float64
+
+
+@dataclass(frozen=True)
+class Normalisation:
+    """Affine normalisation of one group network.
+
+    The network sees ``z = T (x − mean)`` with ``x = [lengths (m), tensions (N)]`` and returns
+    ``θ = centre + scale ⊙ y`` (rad).
+
+    Attributes:
+        input_mean: mean of x, shape (2 n_muscles,).
+        input_transform: T, shape (2 n_muscles, 2 n_muscles).
+        output_centre: joint-angle centre, shape (n_joints,), rad.
+        output_scale: joint-angle half-width, shape (n_joints,), rad.
+    """
+
+    input_mean: np.ndarray
+    input_transform: np.ndarray
+    output_centre: np.ndarray
+    output_scale: np.ndarray
+
+    @staticmethod
+    def fit(samples: GroupSamples, joint_limits: np.ndarray, floor: float = 1e-8) -> Normalisation:
+        """Normalisation from training samples and the group's joint limits (n_joints, 2) in rad.
+
+        Lengths are whitened (PCA, eigenvalues floored at ``floor`` times the largest): muscle
+        lengths of a group lie near a manifold of the joint dimension, and whitening gives the
+        optimiser a well-conditioned input. Tensions are standardised per muscle.
+        """
+        n = samples.lengths.shape[1]
+        x = np.hstack([samples.lengths, samples.tensions])
+        mean = x.mean(axis=0)
+        w, v = np.linalg.eigh(np.cov(samples.lengths.T))
+        w = np.maximum(w, w.max() * floor)
+        transform = np.zeros((2 * n, 2 * n))
+        transform[:n, :n] = (v / np.sqrt(w)) @ v.T
+        transform[n:, n:] = np.diag(1.0 / np.maximum(samples.tensions.std(axis=0), 1e-9))
+        lim = np.asarray(joint_limits, dtype=float)
+        return Normalisation(
+            mean, transform, 0.5 * (lim[:, 0] + lim[:, 1]), 0.5 * (lim[:, 1] - lim[:, 0])
+        )
+
+    def as_dict(self) -> dict[str, list]:
+        """JSON-ready lists."""
+        return {
+            "input_mean": self.input_mean.tolist(),
+            "input_transform": self.input_transform.tolist(),
+            "output_centre": self.output_centre.tolist(),
+            "output_scale": self.output_scale.tolist(),
+        }
+
+
+class GroupNetwork(torch.nn.Module):
+    """One hidden layer (tanh) from a group's (lengths, tensions) to its joint angles.
+
+    The normalisation is stored as buffers, so the plain state dict holds everything.
+
+    Args:
+        n_muscles: muscles in the group.
+        n_joints: joints in the group.
+        hidden: hidden units.
+        normalisation: the affine input/output maps (identity if None).
+    """
+
+    def __init__(
+        self, n_muscles: int, n_joints: int, hidden: int, normalisation: Normalisation | None = None
+    ):
+        super().__init__()
+        self.n_muscles, self.n_joints, self.hidden_size = n_muscles, n_joints, hidden
+        self.hidden = torch.nn.Linear(2 * n_muscles, hidden, dtype=DTYPE)
+        self.output = torch.nn.Linear(hidden, n_joints, dtype=DTYPE)
+        if normalisation is None:
+            normalisation = Normalisation(
+                np.zeros(2 * n_muscles),
+                np.eye(2 * n_muscles),
+                np.zeros(n_joints),
+                np.ones(n_joints),
+            )
+        self.register_buffer("input_mean", torch.zeros(2 * n_muscles, dtype=DTYPE))
+        self.register_buffer("input_transform", torch.eye(2 * n_muscles, dtype=DTYPE))
+        self.register_buffer("output_centre", torch.zeros(n_joints, dtype=DTYPE))
+        self.register_buffer("output_scale", torch.ones(n_joints, dtype=DTYPE))
+        self.set_normalisation(normalisation)
+
+    def set_normalisation(self, norm: Normalisation) -> None:
+        """Replace the stored normalisation (shapes must match)."""
+        for name, value in (
+            ("input_mean", norm.input_mean),
+            ("input_transform", norm.input_transform),
+            ("output_centre", norm.output_centre),
+            ("output_scale", norm.output_scale),
+        ):
+            buf = getattr(self, name)
+            value = torch.as_tensor(np.asarray(value), dtype=DTYPE)
+            if value.shape != buf.shape:
+                raise InvalidInputError(
+                    f"Normalisation {name} has shape {tuple(value.shape)}; the network needs "
+                    f"{tuple(buf.shape)}."
+                )
+            buf.copy_(value)
+
+    @property
+    def normalisation(self) -> Normalisation:
+        """The stored normalisation as NumPy arrays."""
+        return Normalisation(
+            self.input_mean.detach().numpy().copy(),
+            self.input_transform.detach().numpy().copy(),
+            self.output_centre.detach().numpy().copy(),
+            self.output_scale.detach().numpy().copy(),
+        )
+
+    def normalise(self, lengths: torch.Tensor, tensions: torch.Tensor) -> torch.Tensor:
+        """Normalised input z, shape (N, 2 n_muscles)."""
+        x = torch.cat([lengths, tensions], dim=-1)
+        return (x - self.input_mean) @ self.input_transform.T
+
+    def forward_normalised(self, z: torch.Tensor) -> torch.Tensor:
+        """Normalised output y from normalised input z."""
+        return self.output(torch.tanh(self.hidden(z)))
+
+    def forward(self, lengths: torch.Tensor, tensions: torch.Tensor) -> torch.Tensor:
+        """Joint angles (rad), shape (..., n_joints), from lengths (m) and tensions (N)."""
+        y = self.forward_normalised(self.normalise(lengths, tensions))
+        return self.output_centre + self.output_scale * y
+
+    def to_numpy(self) -> NumpyGroupNetwork:
+        """A NumPy snapshot with the normalisation folded into the weights (for control)."""
+        t = self.input_transform.detach().numpy()
+        mean = self.input_mean.detach().numpy()
+        w1 = self.hidden.weight.detach().numpy() @ t
+        b1 = self.hidden.bias.detach().numpy() - w1 @ mean
+        scale = self.output_scale.detach().numpy()
+        w2 = scale[:, None] * self.output.weight.detach().numpy()
+        b2 = self.output_centre.detach().numpy() + scale * self.output.bias.detach().numpy()
+        return NumpyGroupNetwork(w1.copy(), b1.copy(), w2.copy(), b2.copy(), self.n_muscles)
+
+
+@dataclass(frozen=True)
+class NumpyGroupNetwork:
+    """θ = W2 tanh(W1 [l, t] + b1) + b2 with normalisation folded in; fast single evaluations.
+
+    Attributes:
+        w1: (hidden, 2 n_muscles); b1: (hidden,); w2: (n_joints, hidden); b2: (n_joints,).
+        n_muscles: muscles in the group.
+    """
+
+    w1: np.ndarray
+    b1: np.ndarray
+    w2: np.ndarray
+    b2: np.ndarray
+    n_muscles: int
+
+    def angles(self, lengths: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+        """Joint angles (rad), shape (..., n_joints), from lengths (m) and tensions (N)."""
+        x = np.concatenate([lengths, tensions], axis=-1)
+        return np.tanh(x @ self.w1.T + self.b1) @ self.w2.T + self.b2
+
+    def angles_and_jacobian(
+        self, lengths: np.ndarray, tensions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles (n_joints,) in rad and ∂θ/∂l (n_joints, n_muscles) in rad/m, one sample."""
+        x = np.concatenate([lengths, tensions])
+        h = np.tanh(self.w1 @ x + self.b1)
+        jac = (self.w2 * (1.0 - h * h)) @ self.w1[:, : self.n_muscles]
+        return self.w2 @ h + self.b2, jac

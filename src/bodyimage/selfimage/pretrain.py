@@ -1,0 +1,344 @@
+"""Pretraining the body image on the geometric model (paper §IV-B: "the initial model ... is
+generated from the geometric model").
+
+Samples are (l_geo(θ), t) → θ with θ drawn uniformly over the joint ranges and densely (Gaussian)
+around the task posture (keyframe ``initial``), and t drawn uniformly over the working tension
+range: the geometric model ignores tension, so the networks learn to ignore it until teacher data
+says otherwise. Training is Adam (one-cycle) then full-batch L-BFGS, float64, seeded.
+
+Domain: the shoulder's roll and yaw axes align at shoulder pitch −90° (a gimbal singularity of
+the roll-pitch-yaw glenohumeral chain). There the arm's configuration, and therefore every muscle
+length, depends only on roll + yaw, so joint angles are not a function of muscle lengths and no
+network can return them; near it the map is ill-conditioned. The default domain keeps shoulder
+pitch in [−60°, 40°], the task side of the singularity (the task posture is at −20°).
+
+Left and right groups are sampled with the same seed. On a mirror-symmetric geometric model their
+data are then identical and the fit is done once and copied (detected by hashing the data, so an
+asymmetric model simply gets two fits).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.model import MuscleGroup, RobotModel
+from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.selfimage.body_image import BodyImage
+from bodyimage.selfimage.network import DTYPE, GroupNetwork, Normalisation
+from bodyimage.selfimage.samples import GroupSamples
+
+REGIONS = ("range", "task")
+
+
+@dataclass(frozen=True)
+class PretrainConfig:
+    """Pretraining settings. Angles in rad, tensions in N.
+
+    Attributes:
+        hidden: hidden units per group network.
+        range_samples: training postures drawn uniformly over the domain, per group.
+        task_samples: training postures drawn around keyframe ``initial``, per group.
+        task_std: standard deviation of the task-region postures about ``initial``, rad.
+        tension_range: working tension range the inputs are drawn from, N.
+        range_overrides: (joint suffix, low, high) replacing a joint's range in the domain.
+        adam_epochs: Adam epochs before L-BFGS.
+        adam_lr: Adam peak learning rate (one-cycle schedule).
+        batch_size: Adam mini-batch size.
+        lbfgs_iterations: maximum L-BFGS iterations.
+        target_rms_deg: L-BFGS stops early at this training RMS error, degrees.
+        seed: seed of the samples and the initial weights.
+    """
+
+    hidden: int = 64
+    range_samples: int = 12000
+    task_samples: int = 6000
+    task_std: float = 0.2
+    tension_range: tuple[float, float] = (10.0, 300.0)
+    range_overrides: tuple[tuple[str, float, float], ...] = (
+        ("shoulder_pitch", float(np.radians(-60.0)), float(np.radians(40.0))),
+    )
+    adam_epochs: int = 20
+    adam_lr: float = 1e-2
+    batch_size: int = 1024
+    lbfgs_iterations: int = 800
+    target_rms_deg: float = 0.05
+    seed: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+
+@dataclass
+class PretrainReport:
+    """What pretraining did: per-group training RMS (deg), seconds, and shared fits."""
+
+    train_rms_deg: dict[str, float] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+    copied_from: dict[str, str] = field(default_factory=dict)
+    cached: bool = False
+
+    def as_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+# ---------------------------------------------------------------------------------- sampling
+def pretraining_domain(robot: RobotModel, config: PretrainConfig = PretrainConfig()) -> np.ndarray:
+    """Joint limits of the pretraining domain, (nq, 2) rad: the ranges with the overrides."""
+    lim = robot.joint_limits().copy()
+    for suffix, lo, hi in config.range_overrides:
+        hits = [i for i, n in enumerate(robot.joint_names) if n.endswith(f"_{suffix}")]
+        if not hits:
+            raise InvalidInputError(f"Range override {suffix!r} names no joint of the robot.")
+        for i in hits:
+            lim[i] = (max(lo, lim[i, 0]), min(hi, lim[i, 1]))
+    return lim
+
+
+def _group_seed(
+    config_seed: int, group: MuscleGroup, region: str, salt: int
+) -> np.random.Generator:
+    kind = group.name.removeprefix(f"{group.side}_")  # same stream for left and right
+    kind_id = int.from_bytes(hashlib.sha256(kind.encode()).digest()[:4], "little")
+    return np.random.default_rng([config_seed, kind_id, REGIONS.index(region), salt])
+
+
+def sample_group_postures(
+    robot: RobotModel,
+    group: MuscleGroup,
+    n: int,
+    region: str,
+    config: PretrainConfig = PretrainConfig(),
+    rng: np.random.Generator | None = None,
+) -> np.ndarray:
+    """Postures for one group: its joints sampled, the others at keyframe ``initial``.
+
+    Args:
+        region: ``range`` (uniform over the domain) or ``task`` (Gaussian about ``initial`` with
+            ``config.task_std``, clipped to the domain).
+
+    Returns:
+        Full qpos, shape (n, nq), rad.
+    """
+    if region not in REGIONS:
+        raise InvalidInputError(f"Region must be one of {REGIONS}; got {region!r}.")
+    rng = rng or np.random.default_rng(config.seed)
+    idx = robot.qpos_index(group.joints)
+    lim = pretraining_domain(robot, config)[idx]
+    q0 = robot.keyframe("initial")
+    if region == "range":
+        angles = rng.uniform(lim[:, 0], lim[:, 1], (n, len(idx)))
+    else:
+        angles = np.clip(q0[idx] + rng.normal(0.0, config.task_std, (n, len(idx))), *lim.T)
+    q = np.tile(q0, (n, 1))
+    q[:, idx] = angles
+    return q
+
+
+def geometric_samples(
+    robot: RobotModel,
+    group: MuscleGroup,
+    n: int,
+    region: str,
+    config: PretrainConfig = PretrainConfig(),
+    salt: int = 0,
+    geo: GeometricMuscleModel | None = None,
+) -> GroupSamples:
+    """(l_geo(θ), t, θ) samples of one group; deterministic in (config.seed, group kind, salt).
+
+    ``salt`` 0 is the training set; use other salts for held-out sets.
+    """
+    rng = _group_seed(config.seed, group, region, salt)
+    q = sample_group_postures(robot, group, n, region, config, rng)
+    geo = geo or GeometricMuscleModel(robot)
+    lengths = geo.lengths(q, group.muscles)
+    tensions = rng.uniform(*config.tension_range, lengths.shape)
+    return GroupSamples(lengths, tensions, q[:, robot.qpos_index(group.joints)])
+
+
+def training_samples(
+    robot: RobotModel, config: PretrainConfig = PretrainConfig(), salt: int = 0
+) -> dict[str, GroupSamples]:
+    """Range and task samples of every group (the pretraining set for ``salt`` 0)."""
+    geo = GeometricMuscleModel(robot)
+    out = {}
+    for name, g in robot.groups.items():
+        parts = [
+            geometric_samples(robot, g, config.range_samples, "range", config, salt, geo),
+            geometric_samples(robot, g, config.task_samples, "task", config, salt, geo),
+        ]
+        out[name] = GroupSamples.concatenate(parts)
+    return out
+
+
+# ---------------------------------------------------------------------------------- fitting
+def fit_network(
+    net: GroupNetwork, samples: GroupSamples, config: PretrainConfig = PretrainConfig()
+) -> float:
+    """Fit ``net`` to ``samples`` (Adam, then L-BFGS); returns the training RMS error in degrees."""
+    torch.manual_seed(config.seed)
+    z = net.normalise(
+        torch.as_tensor(samples.lengths, dtype=DTYPE),
+        torch.as_tensor(samples.tensions, dtype=DTYPE),
+    ).detach()
+    scale = net.output_scale.detach()
+    y = (torch.as_tensor(samples.angles, dtype=DTYPE) - net.output_centre.detach()) / scale
+
+    def loss_on(zb: torch.Tensor, yb: torch.Tensor) -> torch.Tensor:
+        return (((net.forward_normalised(zb) - yb) * scale) ** 2).mean()  # rad²
+
+    n, bs = len(z), config.batch_size
+    steps = config.adam_epochs * ((n + bs - 1) // bs)
+    if steps:
+        opt = torch.optim.Adam(net.parameters(), lr=config.adam_lr)
+        sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=config.adam_lr, total_steps=steps)
+        gen = torch.Generator().manual_seed(config.seed)
+        for _ in range(config.adam_epochs):
+            perm = torch.randperm(n, generator=gen)
+            for b in range(0, n, bs):
+                idx = perm[b : b + bs]
+                loss = loss_on(z[idx], y[idx])
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                sched.step()
+    target = np.radians(config.target_rms_deg) ** 2
+    if config.lbfgs_iterations:
+        chunk = min(50, config.lbfgs_iterations)
+        opt = torch.optim.LBFGS(
+            net.parameters(),
+            lr=1.0,
+            max_iter=chunk,
+            history_size=100,
+            line_search_fn="strong_wolfe",
+            tolerance_grad=1e-14,
+            tolerance_change=1e-16,
+        )
+
+        def closure() -> torch.Tensor:
+            opt.zero_grad()
+            loss = loss_on(z, y)
+            loss.backward()
+            return loss
+
+        for _ in range(0, config.lbfgs_iterations, chunk):
+            opt.step(closure)
+            with torch.no_grad():
+                if loss_on(z, y).item() <= target:
+                    break
+    with torch.no_grad():
+        return float(np.degrees(np.sqrt(loss_on(z, y).item())))
+
+
+def _data_key(samples: GroupSamples, norm: Normalisation, config: PretrainConfig) -> str:
+    h = hashlib.sha256()
+    for a in (samples.lengths, samples.tensions, samples.angles, norm.output_centre):
+        h.update(np.ascontiguousarray(a).tobytes())
+    h.update(json.dumps(config.as_dict(), sort_keys=True).encode())
+    return h.hexdigest()
+
+
+def cache_key(robot: RobotModel, config: PretrainConfig) -> str:
+    """Key of a cached pretraining: robot fingerprint, config and library versions."""
+    image = BodyImage.untrained(robot, hidden=2)
+    content = {
+        "robot": image.fingerprint()["hash"],
+        "config": config.as_dict(),
+        "torch": torch.__version__.split("+")[0],
+        "numpy": np.__version__,
+    }
+    return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def pretrain(
+    robot: RobotModel,
+    config: PretrainConfig = PretrainConfig(),
+    cache_dir: str | Path | None = None,
+) -> tuple[BodyImage, PretrainReport]:
+    """Pretrain every group network on the geometric model.
+
+    Args:
+        robot: the nominal robot.
+        config: settings (deterministic in ``config.seed``).
+        cache_dir: if given, a finished pretraining is stored in ``cache_dir/pretrain-<key>``
+            and reused when robot and config match.
+
+    Returns:
+        (body image, report).
+    """
+    cache = Path(cache_dir) / f"pretrain-{cache_key(robot, config)}" if cache_dir else None
+    if cache is not None and (cache / "body_image.json").is_file():
+        image = BodyImage.load(cache, robot)
+        report = PretrainReport(**image.info.get("pretrain_report", {}))
+        report.cached = True
+        return image, report
+    samples = training_samples(robot, config)
+    domain = pretraining_domain(robot, config)
+    norms = {
+        name: Normalisation.fit(samples[name], domain[robot.qpos_index(g.joints)])
+        for name, g in robot.groups.items()
+    }
+    image = BodyImage.untrained(robot, config.hidden, norms, seed=config.seed)
+    report = PretrainReport()
+    done: dict[str, str] = {}
+    for name in robot.groups:
+        start = time.perf_counter()
+        key = _data_key(samples[name], norms[name], config)
+        net = image.networks[name]
+        if key in done:
+            net.load_state_dict(image.networks[done[key]].state_dict())
+            report.copied_from[name] = done[key]
+            report.train_rms_deg[name] = report.train_rms_deg[done[key]]
+        else:
+            report.train_rms_deg[name] = fit_network(net, samples[name], config)
+            done[key] = name
+        report.seconds[name] = time.perf_counter() - start
+    image.mark_changed()
+    image.info = {"pretrain_config": config.as_dict(), "pretrain_report": report.as_dict()}
+    if cache is not None:
+        image.save(cache)
+    return image, report
+
+
+# ---------------------------------------------------------------------------------- evaluation
+def rms_error_deg(image: BodyImage, group: str, samples: GroupSamples) -> float:
+    """RMS joint-angle error (degrees) of one group network on ``samples``."""
+    pred = image.group_angles(group, samples.lengths, samples.tensions)
+    return float(np.degrees(np.sqrt(np.mean((pred - samples.angles) ** 2))))
+
+
+def evaluate_geometric(
+    image: BodyImage,
+    config: PretrainConfig = PretrainConfig(),
+    n: int = 2000,
+    salt: int = 1,
+) -> dict[str, dict[str, float]]:
+    """Held-out RMS error (degrees) on the geometric model, per region and group.
+
+    Held-out postures and tensions are drawn with ``salt`` ≠ 0 (not the training set).
+
+    Returns:
+        ``{"task": {group: rms, ..., "all": rms}, "range": {...}}``.
+    """
+    robot = image.robot
+    geo = GeometricMuscleModel(robot)
+    out: dict[str, dict[str, float]] = {}
+    for region in REGIONS:
+        per, sq, count = {}, 0.0, 0
+        for name, g in robot.groups.items():
+            s = geometric_samples(robot, g, n, region, config, salt, geo)
+            err = image.group_angles(name, s.lengths, s.tensions) - s.angles
+            per[name] = float(np.degrees(np.sqrt(np.mean(err**2))))
+            sq, count = sq + float(np.sum(err**2)), count + err.size
+        per["all"] = float(np.degrees(np.sqrt(sq / count)))
+        out[region] = per
+    return out
