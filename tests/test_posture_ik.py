@@ -145,10 +145,19 @@ def test_deterministic(robot, pose_targets, pose_results):
 
 def test_batch_matches_single(robot, ik, pose_targets):
     targets, _ = pose_targets
-    starts = np.tile(robot.keyframe("home"), (10, 1))
-    batch = ik.solve_many(targets[:10], starts)
-    for t, b in zip(targets[:10], batch, strict=True):
-        np.testing.assert_array_equal(ik.solve(t, "home").qpos, b.qpos)
+    starts = np.tile(robot.keyframe("home"), (40, 1))
+    batch = ik.solve_many(targets[:40], starts)
+    looped = ik.solve_many(targets[:40], starts, vectorized=False)
+    for t, b, s in zip(targets[:40], batch, looped, strict=True):
+        single = ik.solve(t, "home")
+        np.testing.assert_array_equal(single.qpos, s.qpos)  # the loop is the one-target solver
+        assert b.converged == single.converged
+        if b.converged and b.restarts == 0 == single.restarts:
+            # Same iteration in NumPy across the batch: rounding can move the stop on the
+            # posture tolerance (1e-3 rad a step) by one iteration.
+            np.testing.assert_allclose(b.qpos, single.qpos, atol=2e-3)
+        if b.converged:
+            assert hand_errors(robot, b.qpos, t)[0] <= 1e-6
 
 
 def test_target_in_body_frame(robot, ik):

@@ -136,7 +136,9 @@ def test_no_scapula_stops_after_step_two(robot, rhythm, solved):
     targets, _, results = solved
     res = rhythm.solve(targets[0], scapula=False)
     assert res.final is res.fixed_scapula and not res.scapula
-    np.testing.assert_array_equal(res.final.qpos, results[0].fixed_scapula.qpos)
+    np.testing.assert_allclose(res.final.qpos, results[0].fixed_scapula.qpos, atol=1e-7)
+    batch = rhythm.solve_many(targets[:10], scapula=False)
+    assert all(r.final is r.fixed_scapula for r in batch)
 
 
 def test_custom_pairs_and_clipping_reported(robot, solved):
@@ -159,9 +161,16 @@ def test_custom_pairs_and_clipping_reported(robot, solved):
 
 def test_deterministic(robot, solved):
     targets, _, results = solved
-    again = RhythmIK(HandIK(robot)).solve_many(targets[:30])
-    for a, b in zip(again, results[:30], strict=True):
+    first = RhythmIK(HandIK(robot)).solve_many(targets[:40])
+    again = RhythmIK(HandIK(robot)).solve_many(targets[:40])
+    single = RhythmIK(HandIK(robot))
+    for t, a, b, r in zip(targets[:40], first, again, results[:40], strict=True):
         np.testing.assert_array_equal(a.final.qpos, b.final.qpos)
+        s = single.solve(t)
+        np.testing.assert_array_equal(s.final.qpos, single.solve(t).final.qpos)
+        assert a.converged == r.converged == s.converged
+        if a.converged:
+            np.testing.assert_allclose(a.final.qpos, s.final.qpos, atol=2e-3)
 
 
 def test_bad_configuration(robot):

@@ -26,6 +26,7 @@ import numpy as np
 from numpy._core.umath import clip as _clip
 
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
+from bodyimage.posture.batch import batch_attempt
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import BODY_FRAME, SIDES, RobotModel
 
@@ -206,19 +207,144 @@ class HandIK:
         *,
         frozen: Iterable[str] = (),
         reference: np.ndarray | str | None = None,
+        vectorized: bool = True,
     ) -> list[IKResult]:
-        """Solve a batch of targets; ``q0`` is one start for all or an (N, nq) array of starts."""
+        """Solve a batch of targets (body frame), in order.
+
+        Args:
+            targets: hand targets, either arm.
+            q0: one start for all (full qpos or keyframe name) or an (N, nq) array of starts.
+            frozen: joints that must not move; each target uses the names of its own arm.
+            reference: posture the redundancy is pulled toward (default: the solver's).
+            vectorized: iterate all targets together (NumPy across the batch); targets that do
+                not converge so are solved again one by one with the fallback starts. False
+                solves every target with :meth:`solve`.
+        """
         frozen = tuple(frozen)
-        starts = self._starts(q0, len(targets))
-        ref = self.reference if reference is None else self._full_qpos(reference, "reference")
-        masks = {side: self.free_mask(side, ()) for side in SIDES}
-        out = []
         for i, target in enumerate(targets):
             if not isinstance(target, HandTarget):
                 raise InvalidInputError(f"target {i} is not a HandTarget.")
-            mask = self.free_mask(target.side, frozen) if frozen else masks[target.side]
-            out.append(self._solve(target, starts[i], ref, mask))
-        return out
+        starts = self._starts(q0, len(targets))
+        ref = self.reference if reference is None else self._full_qpos(reference, "reference")
+        masks = {}
+        for side in SIDES:
+            own = set(self._arms[side].names)
+            mine = tuple(j for j in frozen if j in own)
+            unknown = [j for j in frozen if j not in self.robot.joint_names]
+            if unknown:
+                raise UnknownNameError("joint", unknown[0], self.robot.joint_names)
+            masks[side] = self.free_mask(side, mine)
+        if not vectorized:
+            return [self._solve(t, starts[i], ref, masks[t.side]) for i, t in enumerate(targets)]
+        out: list[IKResult | None] = [None] * len(targets)
+        for side in SIDES:
+            idx = [i for i, t in enumerate(targets) if t.side == side]
+            for has_ori in (True, False):
+                group = [i for i in idx if (targets[i].quaternion is not None) == has_ori]
+                if group:
+                    self._solve_group(targets, group, starts, ref, masks[side], out)
+        return out  # type: ignore[return-value]
+
+    def _solve_group(
+        self,
+        targets: Sequence[HandTarget],
+        group: list[int],
+        starts: np.ndarray,
+        ref: np.ndarray,
+        mask: np.ndarray,
+        out: list,
+    ) -> None:
+        """Vectorised first attempt for targets of one arm and one kind; fallbacks one by one."""
+        arm = self._arms[targets[group[0]].side]
+        data = self.data
+        pos_w = np.zeros((len(group), 3))
+        has_ori = targets[group[0]].quaternion is not None
+        quat_w = np.zeros((len(group), 4)) if has_ori else None
+        for k, i in enumerate(group):
+            data.qpos[:] = starts[i]
+            if not self._torso_fixed:
+                mujoco.mj_kinematics(self.model, data)
+            self._target_in_world(targets[i], arm)
+            pos_w[k] = arm.pos_t
+            if quat_w is not None:
+                quat_w[k] = arm.quat_t
+        q_start = starts[group][:, arm.qslice]
+        free = mask > 0
+        ref_arm = np.broadcast_to(ref[arm.qslice], q_start.shape)
+        gain = self.posture_gain
+        n = len(group)
+        best_q = q_start.copy()
+        best_score = np.full(n, np.inf)
+        best_ep = np.full(n, np.inf)
+        best_er = np.full(n, np.inf) if has_ori else None
+        done = np.zeros(n, dtype=bool)
+        iterations = np.zeros(n, dtype=int)
+        restarts = np.zeros(n, dtype=int)
+        # The same sequence of attempts as the one-target solver, each vectorised over the
+        # targets still open: start with the posture term, then the task alone followed by a
+        # posture polish, then the fallback starts.
+        for attempt in range(len(arm.fallbacks) + 1):
+            todo = np.flatnonzero(~done)
+            if todo.size == 0:
+                break
+            if (attempt > 0 or iterations.any()) and todo.size < 16:
+                # Few left: NumPy's per-call cost outweighs the batch; solve them one by one.
+                for k in todo:
+                    res = self._solve(targets[group[k]], starts[group[k]], ref, mask)
+                    best_q[k] = res.qpos[arm.qslice]
+                    best_ep[k] = res.position_error
+                    if best_er is not None:
+                        best_er[k] = res.orientation_error
+                    done[k] = res.converged
+                    iterations[k] += res.iterations
+                    restarts[k] = attempt + res.restarts
+                break
+            base = np.clip(q_start, arm.lo, arm.hi) if attempt == 0 else arm.fallbacks[attempt - 1]
+            seeds_all = np.where(free, base, q_start)
+            restarts[todo] = attempt
+            for g in (gain, 0.0) if gain > 0.0 else (0.0,):
+                todo = np.flatnonzero(~done)
+                if todo.size == 0 or (g != gain and todo.size < 16):
+                    break
+                args = (pos_w[todo], None if quat_w is None else quat_w[todo])
+                ok, q, ep, er, its = batch_attempt(
+                    self, arm, *args, seeds_all[todo], ref_arm[todo], mask, g
+                )
+                iterations[todo] += its
+                if g == 0.0 and gain > 0.0 and ok.any():
+                    sel = np.flatnonzero(ok)
+                    for g2 in (gain, 0.25 * gain):
+                        sub = todo[sel]
+                        args2 = (pos_w[sub], None if quat_w is None else quat_w[sub])
+                        ok2, q2, ep2, er2, its2 = batch_attempt(
+                            self, arm, *args2, q[sel], ref_arm[sub], mask, g2
+                        )
+                        iterations[sub] += its2
+                        q[sel[ok2]], ep[sel[ok2]] = q2[ok2], ep2[ok2]
+                        if er is not None:
+                            er[sel[ok2]] = er2[ok2]
+                        if ok2.all():
+                            break
+                        sel = sel[~ok2]  # retry gently; failures keep the converged posture
+                score = ep**2 + (0.0 if er is None else (self.orientation_weight * er) ** 2)
+                better = ok | (score < best_score[todo])
+                upd = todo[better]
+                best_q[upd], best_ep[upd], best_score[upd] = q[better], ep[better], score[better]
+                if best_er is not None:
+                    best_er[upd] = er[better]
+                done[todo[ok]] = True
+        for k, i in enumerate(group):
+            qpos = starts[i].copy()
+            qpos[arm.qslice] = best_q[k]
+            out[i] = IKResult(
+                side=arm.side,
+                qpos=qpos,
+                converged=bool(done[k]),
+                position_error=float(best_ep[k]),
+                orientation_error=None if best_er is None else float(best_er[k]),
+                iterations=int(iterations[k]),
+                restarts=int(restarts[k]),
+            )
 
     def _starts(self, q0: np.ndarray | str | None, n: int) -> np.ndarray:
         if q0 is None or isinstance(q0, str):
@@ -472,6 +598,7 @@ class _ArmBuffers:
 
     def __init__(self, robot: RobotModel, side: str, data: mujoco.MjData):
         model = robot.model
+        self.side = side
         self.names = list(robot.arm_joints(side))
         self.qadr = robot.qpos_index(tuple(self.names))
         n = len(self.qadr)

@@ -152,7 +152,48 @@ class RhythmIK:
         )
 
     def solve_many(
-        self, targets: Sequence[HandTarget], *, scapula: bool = True
+        self, targets: Sequence[HandTarget], *, scapula: bool = True, vectorized: bool = True
     ) -> list[RhythmResult]:
-        """Run the procedure for each target, in order."""
-        return [self.solve(t, scapula=scapula) for t in targets]
+        """Run the procedure for each target, in order.
+
+        With ``vectorized``, steps 2 and 4 are each solved for all targets together
+        (:meth:`HandIK.solve_many`); otherwise target by target with :meth:`solve`.
+        """
+        if not vectorized:
+            return [self.solve(t, scapula=scapula) for t in targets]
+        for i, t in enumerate(targets):
+            if not isinstance(t, HandTarget):
+                raise InvalidInputError(f"target {i} is not a HandTarget.")
+        frozen = tuple(j for side in SIDES for j in self._side[side][0])
+        first = self.ik.solve_many(targets, self.initial, frozen=frozen)
+        if not scapula:
+            return [
+                RhythmResult(t.side, self.ratio, r, r, {}, (), False)
+                for t, r in zip(targets, first, strict=True)
+            ]
+        starts = np.array([r.qpos for r in first]).reshape(len(targets), -1)
+        commands = []
+        for k, (t, r) in enumerate(zip(targets, first, strict=True)):
+            _, scap_idx, shoulder_idx, lim = self._side[t.side]
+            commanded = self.ratio * r.qpos[shoulder_idx]
+            starts[k, scap_idx] = np.minimum(np.maximum(commanded, lim[:, 0]), lim[:, 1])
+            commands.append((scap_idx, commanded, starts[k, scap_idx].copy()))
+        final = self.ik.solve_many(targets, starts, frozen=frozen)
+        out = []
+        for t, r1, r2, (scap_idx, commanded, moved) in zip(
+            targets, first, final, commands, strict=True
+        ):
+            names = [self.robot.joint_names[i] for i in scap_idx]
+            clipped = tuple(n for n, c, m in zip(names, commanded, moved, strict=True) if c != m)
+            out.append(
+                RhythmResult(
+                    side=t.side,
+                    ratio=self.ratio,
+                    fixed_scapula=r1,
+                    final=r2,
+                    scapula_commanded=dict(zip(names, commanded.tolist(), strict=True)),
+                    clipped=clipped,
+                    scapula=True,
+                )
+            )
+        return out

@@ -1,0 +1,238 @@
+"""Speed and solve rate of posture generation, against mink on the same targets.
+
+Targets: forward kinematics of random configurations of each arm (scapula at keyframe
+``initial``, the other joints uniform in the middle 80% of their ranges), position and
+orientation, body frame. Every solve starts from keyframe ``initial``.
+
+Measured, one target at a time (median of per-target wall times):
+- ``four_step``: the full scapulohumeral-rhythm procedure (RhythmIK.solve);
+- ``plain``: one HandIK solve with the scapula fixed (step 2 alone);
+- ``batch``: the same solves through the vectorised ``solve_many`` (total time / targets);
+- ``mink``: mink (FrameTask + PostureTask toward ``initial``, ConfigurationLimit, scapula and the
+  other arm frozen) iterated until the hand is within the acceptance tolerance, the same
+  tolerance that ``plain_same_tolerance`` uses with HandIK.
+
+Run: ``python benchmarks/bench_posture.py [--targets N]``; writes benchmarks/results/posture.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from importlib import metadata
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from bodyimage.io import atomic_write_json
+from bodyimage.posture import HandIK, HandTarget, RhythmIK
+from bodyimage.robot.model import RobotModel
+
+POS_TOL = 1e-4  # m: the acceptance tolerance of the issue (0.1 mm)
+ORI_TOL = float(np.radians(0.1))  # rad (0.1°)
+OUT = Path(__file__).parent / "results" / "posture.json"
+
+
+def make_targets(robot: RobotModel, n: int, seed: int) -> list[HandTarget]:
+    rng = np.random.default_rng(seed)
+    base = robot.keyframe("initial")
+    out = []
+    for i in range(n):
+        side = ("left", "right")[i % 2]
+        names = robot.arm_joints(side)[3:]
+        lim = robot.joint_limits(names)
+        w = lim[:, 1] - lim[:, 0]
+        q = base.copy()
+        q[robot.qpos_index(names)] = rng.uniform(lim[:, 0] + 0.1 * w, lim[:, 1] - 0.1 * w)
+        out.append(HandTarget.from_pose(side, *robot.site_pose(q, f"{side}_hand_grip")))
+    return out
+
+
+def scapula(side: str) -> tuple[str, ...]:
+    return tuple(f"{side}_scapula_{a}" for a in ("roll", "pitch", "yaw"))
+
+
+def hand_ok(robot: RobotModel, qpos: np.ndarray, t: HandTarget) -> bool:
+    pos, rot = robot.site_pose(qpos, f"{t.side}_hand_grip")
+    rel = t.rotation.T @ rot
+    angle = np.arccos(np.clip((np.trace(rel) - 1.0) / 2.0, -1.0, 1.0))
+    return bool(np.linalg.norm(pos - t.position) <= POS_TOL and angle <= ORI_TOL)
+
+
+def timed(fn, targets):
+    times, results = [], []
+    for t in targets:
+        t0 = time.perf_counter()
+        results.append(fn(t))
+        times.append(time.perf_counter() - t0)
+    return np.array(times), results
+
+
+def summary(times: np.ndarray, ok: list[bool]) -> dict[str, float]:
+    return {
+        "solve_rate": float(np.mean(ok)),
+        "median_ms": float(np.median(times) * 1e3),
+        "mean_ms": float(np.mean(times) * 1e3),
+        "p90_ms": float(np.percentile(times, 90) * 1e3),
+    }
+
+
+def mink_solver(robot: RobotModel, orientation_cost: float, max_iterations: int):
+    import mink
+
+    ref = robot.keyframe("initial")
+    limits = [mink.ConfigurationLimit(robot.model)]
+    posture = mink.PostureTask(robot.model, cost=1e-3)
+    posture.set_target(ref)
+    tasks = {
+        side: mink.FrameTask(f"{side}_hand_grip", "site", 1.0, orientation_cost)
+        for side in ("left", "right")
+    }
+    frozen = {}
+    for side in ("left", "right"):
+        moving = set(robot.qpos_index(robot.arm_joints(side)[3:]).tolist())
+        fixed = [i for i in range(robot.model.nv) if i not in moving]
+        frozen[side] = [mink.DofFreezingTask(robot.model, dof_indices=fixed)]
+    torso = robot.body_id("torso")
+
+    def solve(t: HandTarget):
+        cfg = mink.Configuration(robot.model, ref.copy())
+        r_wb = cfg.data.xmat[torso].reshape(3, 3)
+        task = tasks[t.side]
+        task.set_target(
+            mink.SE3.from_rotation_and_translation(
+                mink.SO3.from_matrix(r_wb @ t.rotation), cfg.data.xpos[torso] + r_wb @ t.position
+            )
+        )
+        for it in range(1, max_iterations + 1):  # noqa: B007 - returned below
+            v = mink.solve_ik(
+                cfg, [task, posture], 1.0, "daqp", limits=limits, constraints=frozen[t.side]
+            )
+            cfg.integrate_inplace(v, 1.0)
+            err = task.compute_error(cfg)
+            if np.linalg.norm(err[:3]) <= POS_TOL and np.linalg.norm(err[3:]) <= ORI_TOL:
+                break
+        return cfg.q.copy(), it
+
+    return solve
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--targets", type=int, default=400, help="number of targets")
+    parser.add_argument("--mink-targets", type=int, default=100, help="targets solved by mink")
+    parser.add_argument("--seed", type=int, default=7)
+    args = parser.parse_args()
+
+    robot = RobotModel()
+    targets = make_targets(robot, args.targets, args.seed)
+    ik = HandIK(robot)
+    rhythm = RhythmIK(ik)
+    ik_loose = HandIK(robot, position_tolerance=POS_TOL, orientation_tolerance=ORI_TOL)
+
+    # Warm up (imports, caches), then measure.
+    for t in targets[:10]:
+        rhythm.solve(t)
+    four_t, four_r = timed(rhythm.solve, targets)
+    plain_t, plain_r = timed(lambda t: ik.solve(t, frozen=scapula(t.side)), targets)
+    loose_t, loose_r = timed(lambda t: ik_loose.solve(t, frozen=scapula(t.side)), targets)
+
+    frozen_all = scapula("left") + scapula("right")
+    t0 = time.perf_counter()
+    batch_plain = ik.solve_many(targets, frozen=frozen_all)
+    batch_plain_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    batch_four = rhythm.solve_many(targets)
+    batch_four_s = time.perf_counter() - t0
+
+    sub = targets[: args.mink_targets]
+    mink_solve = mink_solver(robot, ik.orientation_weight, max_iterations=500)
+    mink_solve(sub[0])
+    mink_t, mink_r = timed(mink_solve, sub)
+    n = len(sub)
+
+    results = {
+        "targets": len(targets),
+        "mink_targets": n,
+        "acceptance_tolerance": {"position_m": POS_TOL, "orientation_rad": ORI_TOL},
+        "hand_ik_tolerance": {
+            "position_m": ik.position_tolerance,
+            "orientation_rad": ik.orientation_tolerance,
+        },
+        "four_step": {
+            **summary(
+                four_t,
+                [hand_ok(robot, r.final.qpos, t) for r, t in zip(four_r, targets, strict=True)],
+            ),
+            "first_stage_solve_rate": float(
+                np.mean(
+                    [
+                        hand_ok(robot, r.fixed_scapula.qpos, t)
+                        for r, t in zip(four_r, targets, strict=True)
+                    ]
+                )
+            ),
+            "clipped_rate": float(np.mean([bool(r.clipped) for r in four_r])),
+        },
+        "plain": summary(
+            plain_t, [hand_ok(robot, r.qpos, t) for r, t in zip(plain_r, targets, strict=True)]
+        ),
+        "plain_same_tolerance": summary(
+            loose_t, [hand_ok(robot, r.qpos, t) for r, t in zip(loose_r, targets, strict=True)]
+        ),
+        "mink": {
+            **summary(
+                mink_t, [hand_ok(robot, q, t) for (q, _), t in zip(mink_r, sub, strict=True)]
+            ),
+            "median_iterations": float(np.median([it for _, it in mink_r])),
+            "solver": "daqp",
+        },
+        "batch": {
+            "plain_ms_per_target": batch_plain_s / len(targets) * 1e3,
+            "plain_solve_rate": float(
+                np.mean(
+                    [hand_ok(robot, r.qpos, t) for r, t in zip(batch_plain, targets, strict=True)]
+                )
+            ),
+            "four_step_ms_per_target": batch_four_s / len(targets) * 1e3,
+            "four_step_solve_rate": float(
+                np.mean(
+                    [
+                        hand_ok(robot, r.final.qpos, t)
+                        for r, t in zip(batch_four, targets, strict=True)
+                    ]
+                )
+            ),
+        },
+        "plain_on_mink_targets_median_ms": float(np.median(plain_t[:n]) * 1e3),
+        "plain_same_tolerance_on_mink_targets_median_ms": float(np.median(loose_t[:n]) * 1e3),
+        "four_step_on_mink_targets_median_ms": float(np.median(four_t[:n]) * 1e3),
+    }
+    mink_ms = results["mink"]["median_ms"]
+    results["speedup_vs_mink"] = {
+        "plain_same_tolerance": mink_ms / results["plain_same_tolerance_on_mink_targets_median_ms"],
+        "plain": mink_ms / results["plain_on_mink_targets_median_ms"],
+        "four_step": mink_ms / results["four_step_on_mink_targets_median_ms"],
+        "plain_batch_amortised": mink_ms / results["batch"]["plain_ms_per_target"],
+    }
+    results["environment"] = {
+        "python": platform.python_version(),
+        "mujoco": mujoco.__version__,
+        "mink": metadata.version("mink"),
+        "numpy": np.__version__,
+        "cpus": __import__("os").cpu_count(),
+    }
+    atomic_write_json(OUT, results)
+    print(f"four-step: {results['four_step']}")
+    print(f"plain: {results['plain']}")
+    print(f"plain (same tolerance as mink): {results['plain_same_tolerance']}")
+    print(f"mink: {results['mink']}")
+    print(f"batch (amortised per target): {results['batch']}")
+    print(f"speed-up vs mink: {results['speedup_vs_mink']}")
+    print(f"wrote {OUT.name}")
+
+
+if __name__ == "__main__":
+    main()
