@@ -87,6 +87,8 @@ class TeacherData:
             valid: per group acceptance: a ``{group: bool}`` dict (missing groups rejected),
                 an (N, n_groups) / (n_groups,) bool array, or one bool for all groups.
             round_: learning round the samples belong to.
+
+        A sample with any non-finite value is rejected for every group.
         """
         lengths = np.atleast_2d(np.asarray(lengths, dtype=float))
         tensions = np.atleast_2d(np.asarray(tensions, dtype=float))

@@ -33,6 +33,7 @@ import torch
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.model import MuscleGroup, RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.selfimage import network as network_module
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.network import DTYPE, GroupNetwork, Normalisation
 from bodyimage.selfimage.samples import GroupSamples
@@ -248,10 +249,14 @@ def _data_key(samples: GroupSamples, norm: Normalisation, config: PretrainConfig
 
 
 def cache_key(robot: RobotModel, config: PretrainConfig) -> str:
-    """Key of a cached pretraining: robot fingerprint, config and library versions."""
+    """Key of a cached pretraining: robot fingerprint, config, this code and library versions."""
     image = BodyImage.untrained(robot, hidden=2)
+    code = hashlib.sha256()
+    for module in (__file__, network_module.__file__):
+        code.update(Path(module).read_bytes())
     content = {
         "robot": image.fingerprint()["hash"],
+        "code": code.hexdigest(),
         "config": config.as_dict(),
         "torch": torch.__version__.split("+")[0],
         "numpy": np.__version__,

@@ -1,0 +1,98 @@
+"""Body-image inverse and the controller: (l*, t*) maps back to θ*; commands are complete."""
+
+import numpy as np
+import pytest
+
+from bodyimage.control import BodyImageController, inverse_lengths
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.selfimage import pretraining_domain
+from selfimage_helpers import pretrained, task_postures
+
+
+@pytest.fixture(scope="module")
+def image(robot, request):
+    return pretrained(robot, request.config.cache.mkdir("bodyimage_pretrain"))
+
+
+@pytest.fixture(scope="module")
+def controller(image):
+    return BodyImageController(image)
+
+
+def test_inverse_then_forward_reproduces_target(controller, image, robot):
+    lim = pretraining_domain(robot)
+    rng = np.random.default_rng(11)
+    postures = list(task_postures(robot, 40, 0.15, seed=5))
+    postures += list(rng.uniform(lim[:, 0], lim[:, 1], (20, robot.model.nq)))
+    worst = 0.0
+    for q in postures:
+        cmd = controller.command(q)
+        angles = image.joint_angles(cmd.lengths, cmd.tensions)
+        for name, a in angles.items():
+            worst = max(worst, np.degrees(np.abs(a - q[image.qpos_index(name)])).max())
+    assert worst <= 0.05, worst
+
+
+def test_inverse_stays_near_geometric_prior(controller, image, robot, muscles):
+    q = robot.keyframe("initial")
+    cmd = controller.command(q)
+    l_geo = muscles.lengths(q)
+    # The pretrained net is within ~0.1 degree here: millimetre-scale corrections at most.
+    assert np.abs(cmd.lengths - l_geo).max() < 2e-3
+    # Minimum change: a bigger correction than needed would not be chosen.
+    net = image.numpy_networks()["left_arm"]
+    g = robot.groups["left_arm"]
+    mi, ji = robot.muscle_index(g.muscles), robot.qpos_index(g.joints)
+    res = inverse_lengths(net, q[ji], cmd.tensions[mi], l_geo[mi])
+    shifted = inverse_lengths(net, q[ji], cmd.tensions[mi], l_geo[mi] + 0.003)
+    assert np.linalg.norm(res.lengths - l_geo[mi]) < np.linalg.norm(shifted.lengths - l_geo[mi])
+
+
+def test_inverse_moves_lengths_to_fix_a_biased_network(image, robot, muscles):
+    q = robot.keyframe("initial")
+    g = robot.groups["right_arm"]
+    mi, ji = robot.muscle_index(g.muscles), robot.qpos_index(g.joints)
+    net = image.numpy_networks()["right_arm"]
+    biased = type(net)(net.w1, net.b1, net.w2, net.b2 + np.radians(2.0), net.n_muscles)
+    t = np.full(len(mi), 40.0)
+    res = inverse_lengths(biased, q[ji], t, muscles.lengths(q)[mi], iterations=10)
+    assert np.degrees(np.abs(res.error)).max() < 1e-4
+    assert np.degrees(np.abs(biased.angles(res.lengths, t) - q[ji])).max() < 1e-4
+    assert np.abs(res.lengths - muscles.lengths(q)[mi]).max() > 1e-4
+
+
+def test_command_contents(controller, robot):
+    q = robot.keyframe("initial").copy()
+    q[robot.qpos_index("left_wrist_pitch")] = 0.3
+    cmd = controller.command(q, load={"right": [0.0, 0.0, -20.0]})
+    assert cmd.lengths.shape == (robot.model.ntendon,) and cmd.tensions.shape == cmd.lengths.shape
+    assert cmd.feasible
+    assert np.all(cmd.tensions >= 20.0 - 1e-9) and np.all(cmd.tensions <= 250.0 + 1e-9)
+    assert cmd.servo_angles.shape == (6,)
+    np.testing.assert_allclose(cmd.servo_angles, q[robot.qpos_index(cmd.servo_joints)])
+    assert cmd.servo_joints[2] == "left_wrist_pitch" and cmd.servo_angles[2] == 0.3
+    unloaded = controller.command(q)
+    right = robot.muscle_index(robot.groups["right_arm"].muscles)
+    assert unloaded.tensions[right].sum() < cmd.tensions[right].sum()
+    as_dict = controller.command({"left_elbow_pitch": -1.5})
+    q2 = robot.keyframe("initial")
+    q2[robot.qpos_index("left_elbow_pitch")] = -1.5
+    np.testing.assert_allclose(as_dict.lengths, controller.command(q2).lengths)
+
+
+def test_measured_tensions_are_used(controller, robot, image):
+    q = robot.keyframe("initial")
+    measured = np.full(robot.model.ntendon, 60.0)
+    cmd = controller.command(q, measured_tensions=measured)
+    angles = image.joint_angles(cmd.lengths, measured)
+    for name, a in angles.items():
+        assert np.degrees(np.abs(a - q[image.qpos_index(name)])).max() <= 0.05
+    with pytest.raises(InvalidInputError, match="shape"):
+        controller.command(q, measured_tensions=np.ones(3))
+
+
+def test_out_of_range_target_is_rejected(controller, robot):
+    q = robot.keyframe("initial").copy()
+    q[robot.qpos_index("right_elbow_pitch")] = 0.5
+    with pytest.raises(InvalidInputError, match="right_elbow_pitch"):
+        controller.command(q)

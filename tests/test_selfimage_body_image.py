@@ -1,0 +1,109 @@
+"""BodyImage files: round trip, mismatch detection that names the difference, atomic saves."""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from bodyimage.exceptions import BodyImageMismatchError, InvalidInputError
+from bodyimage.robot.model import RobotModel
+from bodyimage.selfimage import BodyImage
+
+
+@pytest.fixture()
+def image(robot):
+    return BodyImage.untrained(robot, hidden=12, seed=7)
+
+
+def _inputs(robot, n=4, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.normal(0.25, 0.03, (n, robot.model.ntendon)), rng.uniform(
+        10, 300, (n, robot.model.ntendon)
+    )
+
+
+def test_round_trip(image, robot, tmp_path):
+    pt, js = image.save(tmp_path)
+    assert pt.name == "body_image.pt" and js.name == "body_image.json"
+    meta = json.loads(js.read_text())
+    assert set(meta["groups"]) == set(robot.groups)
+    assert meta["groups"]["left_arm"]["muscles"] == list(robot.groups["left_arm"].muscles)
+    assert meta["groups"]["left_arm"]["hidden"] == 12
+    assert len(meta["groups"]["left_arm"]["normalisation"]["input_mean"]) == 22
+    assert isinstance(meta["robot_hash"], str) and meta["version"] == 1
+    state = torch.load(pt, weights_only=True)
+    assert "left_arm.hidden.weight" in state and "left_arm.input_transform" in state
+    loaded = BodyImage.load(tmp_path, robot)
+    lengths, tensions = _inputs(robot)
+    a, b = image.joint_angles(lengths, tensions), loaded.joint_angles(lengths, tensions)
+    for g in robot.groups:
+        np.testing.assert_array_equal(a[g], b[g])
+    q = loaded.joint_angles_qpos(lengths[0], tensions[0])
+    assert q.shape == (robot.model.nq,)
+    np.testing.assert_allclose(q[loaded.qpos_index("right_arm")], a["right_arm"][0], atol=1e-14)
+
+
+def test_wrong_input_shape_is_rejected(image):
+    with pytest.raises(InvalidInputError, match="tendon order"):
+        image.joint_angles(np.zeros(33), np.zeros(33))
+
+
+def test_metadata_name_difference_is_reported(image, robot, tmp_path):
+    image.save(tmp_path)
+    js = tmp_path / "body_image.json"
+    meta = json.loads(js.read_text())
+    meta["groups"]["left_arm"]["muscles"][0] = "left_deltoid_front"
+    js.write_text(json.dumps(meta))
+    with pytest.raises(BodyImageMismatchError, match="left_deltoid_front") as err:
+        BodyImage.load(tmp_path, robot)
+    assert "group 'left_arm' muscles differ" in str(err.value)
+
+
+def test_changed_robot_geometry_is_reported(image, tmp_path):
+    image.save(tmp_path)
+    model = image.robot.model
+    changed = mujoco.MjModel.from_xml_path(str(image.robot.path))
+    # Move the first via point of the left deltoid_middle by 5 mm.
+    t = image.robot.muscle_index("left_deltoid_middle")[0]
+    site = model.wrap_objid[model.tendon_adr[t]]
+    changed.site_pos[site] += [0.005, 0.0, 0.0]
+    with pytest.raises(BodyImageMismatchError, match="left_deltoid_middle") as err:
+        BodyImage.load(tmp_path, RobotModel(model=changed))
+    assert "keyframe 'initial'" in str(err.value)
+    assert "left_rhomboid" not in str(err.value)
+
+
+def test_changed_joint_range_is_reported(image, tmp_path):
+    image.save(tmp_path)
+    changed = mujoco.MjModel.from_xml_path(str(image.robot.path))
+    j = image.robot.joint_id("right_elbow_pitch")
+    changed.jnt_range[j, 0] = np.radians(-150.0)
+    with pytest.raises(BodyImageMismatchError, match="right_elbow_pitch.*-150.00"):
+        BodyImage.load(tmp_path, RobotModel(model=changed))
+
+
+def test_weights_from_another_save_are_detected(image, robot, tmp_path):
+    image.save(tmp_path / "a")
+    BodyImage.untrained(robot, hidden=12, seed=8).save(tmp_path / "b")
+    (tmp_path / "a" / "body_image.pt").write_bytes((tmp_path / "b" / "body_image.pt").read_bytes())
+    with pytest.raises(BodyImageMismatchError, match="not saved together"):
+        BodyImage.load(tmp_path / "a", robot)
+
+
+def test_failed_save_leaves_old_files_intact(image, robot, tmp_path):
+    image.save(tmp_path)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    other = BodyImage.untrained(robot, hidden=12, seed=9)
+    other.info = {"bad": float("nan")}  # not JSON: the save must fail before writing anything
+    with pytest.raises(ValueError):
+        other.save(tmp_path)
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert after == before
+    BodyImage.load(tmp_path, robot)  # still loads
+
+
+def test_missing_files_are_reported(robot, tmp_path):
+    with pytest.raises(InvalidInputError, match="not found"):
+        BodyImage.load(tmp_path, robot)

@@ -1,0 +1,138 @@
+"""Online learning: teacher data save/resume, and the update step on a deformed mapping."""
+
+import numpy as np
+import pytest
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.selfimage import GroupSamples, Replay, TeacherData, UpdateConfig, update
+from bodyimage.selfimage.pretrain import geometric_samples
+from selfimage_helpers import pretrained, task_postures
+
+
+@pytest.fixture(scope="module")
+def image(robot, request):
+    return pretrained(robot, request.config.cache.mkdir("bodyimage_pretrain"))
+
+
+def test_teacher_data_save_and_resume(robot, tmp_path):
+    rng = np.random.default_rng(0)
+    data = TeacherData.for_robot(robot)
+    n_m, n_q = robot.model.ntendon, robot.model.nq
+    data.append(rng.random((3, n_m)), rng.random((3, n_m)), rng.random((3, n_q)), round_=0)
+    data.append(rng.random(n_m), rng.random(n_m), rng.random(n_q), valid={"left_arm": True})
+    path = data.save(tmp_path / "teacher.npz")
+    resumed = TeacherData.load(path, robot)
+    assert len(resumed) == 4
+    np.testing.assert_array_equal(resumed.lengths, data.lengths)
+    np.testing.assert_array_equal(resumed.valid, data.valid)
+    resumed.append(rng.random(n_m), rng.random(n_m), rng.random(n_q), round_=1)
+    resumed.save(path)
+    again = TeacherData.load(path, robot)
+    assert len(again) == 5 and again.rounds.tolist() == [0, 0, 0, 0, 1]
+    # The fourth sample was accepted for left_arm only.
+    assert len(again.group_samples(robot, "left_arm")[0]) == 5
+    assert len(again.group_samples(robot, "right_arm")[0]) == 4
+
+
+def test_teacher_data_rejects_nonfinite_and_mismatched(robot, tmp_path):
+    data = TeacherData.for_robot(robot)
+    q = robot.keyframe("initial")
+    lengths = np.full(robot.model.ntendon, 0.2)
+    lengths[0] = np.nan  # left_rhomboid: the left scapula sample cannot be used
+    data.append(lengths, np.full(robot.model.ntendon, 40.0), q)
+    assert not data.valid[0].any()  # one bad value: the whole sample is unusable
+    with pytest.raises(InvalidInputError, match="shape"):
+        data.append(np.zeros(3), np.zeros(3), q)
+    other = TeacherData(("a",), robot.joint_names, tuple(robot.groups))
+    other.append([0.1], [1.0], q)
+    other.save(tmp_path / "other.npz")
+    with pytest.raises(InvalidInputError, match="other muscles"):
+        TeacherData.load(tmp_path / "other.npz", robot)
+
+
+class _Deformed:
+    """A synthetic 'actual robot': each wire stretches by up to 2–6 mm with tension."""
+
+    def __init__(self, robot, seed=5):
+        self.robot = robot
+        self.geo = GeometricMuscleModel(robot)
+        self.k = np.random.default_rng(seed).uniform(0.5, 1.5, robot.model.ntendon) * 0.004
+
+    def stretch(self, tensions):
+        return self.k * np.sqrt((tensions - 10.0) / 290.0)
+
+    def task(self, n, seed):
+        q = task_postures(self.robot, n, 0.15, seed)
+        t = np.random.default_rng(seed + 1000).uniform(20.0, 250.0, (n, self.robot.model.ntendon))
+        return self.geo.lengths(q) + self.stretch(t), t, q
+
+    def far(self, n, seed):
+        """Range samples of every group: (deformed, geometric) per group."""
+        out = {}
+        for name, g in self.robot.groups.items():
+            s = geometric_samples(self.robot, g, n, "range", salt=seed)
+            mi = self.robot.muscle_index(g.muscles)
+            stretch = self.k[mi] * np.sqrt((s.tensions - 10.0) / 290.0)
+            out[name] = (GroupSamples(s.lengths + stretch, s.tensions, s.angles), s)
+        return out
+
+
+def _task_rms(image, lengths, tensions, q):
+    pred = image.joint_angles_qpos(lengths, tensions)
+    idx = np.concatenate([image.qpos_index(g) for g in image.groups])
+    return float(np.degrees(np.sqrt(np.mean((pred[:, idx] - q[:, idx]) ** 2))))
+
+
+def _far_rms(image, far, which):
+    errs = []
+    for name, pair in far.items():
+        s = pair[which]
+        errs.append(np.mean((image.group_angles(name, s.lengths, s.tensions) - s.angles) ** 2))
+    return float(np.degrees(np.sqrt(np.mean(errs))))
+
+
+def _learn(image, robot, plant, replay, rounds=8):
+    teacher = TeacherData.for_robot(robot)
+    for r in range(rounds):
+        lengths, tensions, q = plant.task(50, seed=r)
+        teacher.append(lengths, tensions, q, round_=r)
+        report = update(image, teacher, replay, UpdateConfig())
+        assert set(report.new_samples) == set(robot.groups)
+    return teacher
+
+
+def test_update_learns_deformation_without_forgetting(image, robot):
+    plant = _Deformed(robot)
+    test = plant.task(600, seed=99)
+    far = plant.far(1000, seed=7)
+    before = _task_rms(image, *test)
+    far_deformed_before = _far_rms(image, far, 0)
+    assert before > 3.0  # the geometric body image is wrong on the deformed robot
+
+    with_replay = image.copy()
+    _learn(with_replay, robot, plant, Replay.from_pretraining(robot))
+    without = image.copy()
+    _learn(without, robot, plant, None)
+
+    after = _task_rms(with_replay, *test)
+    assert after < 0.5 * before, (before, after)
+    # Far from the teacher data: the deformed robot is not predicted worse than before ...
+    assert _far_rms(with_replay, far, 0) < far_deformed_before
+    # ... and the geometric model there is kept better with replay than without it.
+    assert _far_rms(with_replay, far, 1) < 0.8 * _far_rms(without, far, 1)
+
+
+def test_update_uses_only_accepted_samples(image, robot):
+    plant = _Deformed(robot)
+    teacher = TeacherData.for_robot(robot)
+    lengths, tensions, q = plant.task(20, seed=1)
+    teacher.append(lengths, tensions, q, valid={"left_arm": True})
+    learned = image.copy()
+    report = update(learned, teacher, None)
+    assert set(report.new_samples) == {"left_arm"}
+    for name in ("left_scapula", "right_scapula", "right_arm"):
+        for a, b in zip(
+            learned.networks[name].parameters(), image.networks[name].parameters(), strict=True
+        ):
+            assert np.array_equal(a.detach().numpy(), b.detach().numpy())
