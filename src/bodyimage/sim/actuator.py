@@ -1,0 +1,295 @@
+"""Muscle units of the actual robot: motor, nonlinear elastic wire, length and tension control.
+
+One muscle unit per muscle (spatial tendon). A motor winds a wire onto its drum; the wire runs
+along the muscle's path to the insertion. Let ``L`` be the MuJoCo path length of the tendon (m)
+and ``p`` the rest length of the wire that is not wound (m, the motor's state). The wire
+stretches by ``e = L − p`` and pulls with the tension of its nonlinear elastic law; a slack wire
+(``e ≤ 0``) pulls nothing and never pushes. The encoder reports the wound length, i.e. ``p`` up to
+a constant: the measured muscle length is ``p + offset``, with ``offset`` set by the calibration of
+the initial-posture procedure. The wire's stretch is therefore invisible to the encoder: that is
+the first thing a geometric model gets wrong.
+
+Length control: the motor's position loop drives ``p`` toward the commanded length (minus the
+offset) with a first-order lag and a speed limit. Tension control: the driver's tension loop
+drives the *sensed* tension toward the target with the same lag; the sensor's bias therefore
+shows up in the true tension. Tension limit: the motor's torque limit caps the wire tension at
+``tension_max``; above it the drum is back-driven (``p`` grows), the muscle is reported as
+saturated, and the position loop resumes once the load drops.
+
+All arrays are per muscle, in tendon order; the update runs at the physics rate on preallocated
+arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from bodyimage.exceptions import InvalidInputError
+
+#: Tension-control target of the initial-posture procedure: 4 kgf (paper §IV-A), N.
+INITIAL_TENSION = 4.0 * 9.80665
+
+LENGTH_MODE = 0
+TENSION_MODE = 1
+
+
+@dataclass(frozen=True)
+class WireLaw:
+    """Stiffening elastic law of a muscle's wire: ``T(e) = a e + b e²`` for ``e > 0``, else 0.
+
+    Attributes:
+        a: linear stiffness at zero stretch, N/m, shape (n,).
+        b: quadratic stiffening coefficient, N/m², shape (n,).
+        damping: wire and drive damping on the stretch rate, N s/m, shape (n,).
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    damping: np.ndarray
+
+    @classmethod
+    def from_elongations(
+        cls,
+        e_low: np.ndarray,
+        e_high: np.ndarray,
+        t_low: float,
+        t_high: float,
+        damping: np.ndarray,
+    ) -> WireLaw:
+        """The law through (e_low, t_low) and (e_high, t_high).
+
+        Args:
+            e_low: stretch at ``t_low``, m.
+            e_high: stretch at ``t_high``, m.
+            t_low: low tension, N.
+            t_high: high tension, N.
+            damping: N s/m.
+
+        Raises:
+            InvalidInputError: if the two points do not give a stiffening law with a, b ≥ 0
+                (that needs t_low/t_high ≤ e_low/e_high ≤ sqrt(t_low/t_high)).
+        """
+        e1, e2 = np.asarray(e_low, float), np.asarray(e_high, float)
+        den = e1 * e2 * (e2 - e1)
+        a = (t_low * e2**2 - t_high * e1**2) / den
+        b = (t_high * e1 - t_low * e2) / den
+        if np.any(e2 <= e1) or np.any(a < 0) or np.any(b < 0):
+            raise InvalidInputError(
+                "Wire elongations do not give a stiffening law: need "
+                f"{t_low / t_high:.3f} <= e_low/e_high <= {np.sqrt(t_low / t_high):.3f}; got "
+                f"ratios in [{np.min(e1 / e2):.3f}, {np.max(e1 / e2):.3f}]."
+            )
+        return cls(a=a, b=b, damping=np.broadcast_to(np.asarray(damping, float), a.shape).copy())
+
+    def tension(self, stretch: np.ndarray) -> np.ndarray:
+        """Static tension (N) at ``stretch`` (m); zero when slack."""
+        e = np.maximum(np.asarray(stretch, float), 0.0)
+        return self.a * e + self.b * e * e
+
+    def stretch(self, tension: np.ndarray) -> np.ndarray:
+        """Stretch (m) at static ``tension`` (N ≥ 0): the inverse of :meth:`tension`."""
+        t = np.maximum(np.asarray(tension, float), 0.0)
+        return 2.0 * t / (self.a + np.sqrt(self.a * self.a + 4.0 * self.b * t))
+
+    def stiffness(self, stretch: np.ndarray) -> np.ndarray:
+        """Tangent stiffness dT/de (N/m) at ``stretch``."""
+        e = np.maximum(np.asarray(stretch, float), 0.0)
+        return self.a + 2.0 * self.b * e
+
+
+@dataclass(frozen=True)
+class MuscleUnitParams:
+    """Properties of the muscle units of one robot.
+
+    Attributes:
+        wire: elastic law of each wire.
+        lag: time constant of the motor's position loop and of the tension loop, s, (n,).
+        max_speed: wire speed limit of the motor, m/s.
+        tension_max: tension limit (motor torque limit), N.
+        tension_bias: constant error of each tension sensor, N, (n,).
+        tension_noise: standard deviation of the tension sensor's noise, N.
+        encoder_resolution: quantum of the measured length, m.
+    """
+
+    wire: WireLaw
+    lag: np.ndarray
+    max_speed: float
+    tension_max: float
+    tension_bias: np.ndarray
+    tension_noise: float
+    encoder_resolution: float
+
+
+class MuscleUnits:
+    """State and update of all muscle units, as MuJoCo actuators of a compiled plant.
+
+    Each unit is a MuJoCo ``general`` actuator on its tendon (see ``deform.py``): its activation
+    is the motor's rest length ``p`` (``filterexact`` dynamics with the motor lag: the position
+    loop), its control the motor target, and its force the wire's pull, affine in the tendon's
+    length and velocity about the current stretch ``e0``:
+    ``T = k(e0)·(L − p) − b·e0² + c·(dL/dt − dp/dt)``, i.e. the stiffening law linearised at ``e0``
+    plus damping on the stretch rate, clamped to 0..``tension_max`` by the actuator's force range
+    (pull only, and the motor's torque limit). MuJoCo applies it at every physics step with the
+    positions of that step (and the damping implicitly); :meth:`update` refreshes the
+    linearisation, the motor targets, the speed limit and the back-driving every few steps.
+
+    Args:
+        params: the units' properties.
+        model: the compiled plant; the muscle actuators are its first ``n`` actuators.
+        data: its data.
+        refresh_steps: physics steps between refreshes.
+    """
+
+    def __init__(
+        self,
+        params: MuscleUnitParams,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        refresh_steps: int,
+    ):
+        self.params = params
+        n = len(params.lag)
+        self.n = n
+        dt = model.opt.timestep * refresh_steps
+        w = params.wire
+        self._a, self._b, self._c = w.a, w.b, w.damping
+        self._c_over_tau = w.damping / params.lag
+        self._reach = params.max_speed * params.lag  # |target − p| that gives the speed limit
+        self._e_max = w.stretch(np.full(n, params.tension_max))
+        self._t_max = params.tension_max
+        # Views into the model and data (the muscle actuators are 0..n-1, tendons 0..n-1).
+        self._gain = model.actuator_gainprm[:n, 0]
+        self._bias0 = model.actuator_biasprm[:n, 0]
+        self._bias1 = model.actuator_biasprm[:n, 1]
+        self._bias2 = model.actuator_biasprm[:n, 2]
+        adr = model.actuator_actadr[:n]
+        if not np.array_equal(adr, np.arange(n)):
+            raise InvalidInputError("Muscle-unit activations must be the first, in order.")
+        self.rest = data.act[:n]  # p: unwound rest length, m (the motor's state)
+        self._ctrl = data.ctrl[:n]
+        self._force = data.actuator_force[:n]
+        self._length = data.ten_length[:n]
+        self.offset = np.zeros(n)  # measured length = rest + offset, m
+        self.mode = np.full(n, LENGTH_MODE)
+        self.length_target = np.zeros(n)  # motor-coordinate target (rest length), m
+        self.tension_target = np.zeros(n)  # true-tension target of the tension loop, N
+        self.saturated_latch = np.zeros(n, dtype=bool)
+        self._is_tension = np.zeros(n, dtype=bool)
+        self._any_tension = False
+        self._e = np.zeros(n)
+        self._k = np.zeros(n)
+        self._tmp = np.zeros(n)
+        self._target = np.zeros(n)
+        self._taut = np.zeros(n)
+        self._sat = np.zeros(n, dtype=bool)
+        self._zeros = np.zeros(n)
+        del dt
+
+    @property
+    def tension(self) -> np.ndarray:
+        """Wire tensions now (N): the muscle actuators' pull."""
+        return -self._force
+
+    # ------------------------------------------------------------------ commands
+    def reset(self) -> None:
+        """Put every wire just taut (zero stretch) at the current path lengths, length mode."""
+        self.rest[:] = self._length
+        self.length_target[:] = self._length
+        self._ctrl[:] = self._length
+        self.set_modes(np.full(self.n, LENGTH_MODE))
+        self.update()
+
+    def set_modes(self, modes: np.ndarray) -> None:
+        self.mode[:] = modes
+        self._is_tension[:] = self.mode == TENSION_MODE
+        self._any_tension = bool(self._is_tension.any())
+
+    def command_lengths(self, measured_lengths: np.ndarray) -> None:
+        """Length control of every unit toward ``measured_lengths`` (m, encoder coordinates)."""
+        self.length_target[:] = measured_lengths - self.offset
+        self.set_modes(np.full(self.n, LENGTH_MODE))
+
+    def command_tensions(self, tensions: np.ndarray) -> None:
+        """Tension control of every unit toward sensed ``tensions`` (N)."""
+        t = np.clip(tensions, 0.0, self._t_max)
+        # The loop regulates the sensed tension; the true tension is the target minus the bias.
+        self.tension_target[:] = np.maximum(t - self.params.tension_bias, 0.0)
+        self.set_modes(np.full(self.n, TENSION_MODE))
+
+    def calibrate(self, measured_lengths: np.ndarray) -> None:
+        """Set the encoder offsets so that the current motor state reads ``measured_lengths``."""
+        self.offset[:] = measured_lengths - self.rest
+
+    # ------------------------------------------------------------------ refresh
+    def update(self) -> None:
+        """Refresh targets, back-driving and the wire law's linearisation (in-place NumPy)."""
+        e, k, tmp, rest, length = self._e, self._k, self._tmp, self.rest, self._length
+        a, b = self._a, self._b
+        np.subtract(length, rest, out=e)
+        # Torque limit: beyond the maximum stretch the drum is back-driven.
+        np.greater(e, self._e_max, out=self._sat)
+        if np.count_nonzero(self._sat):
+            np.minimum(e, self._e_max, out=e)
+            np.subtract(length, e, out=rest)
+            self.saturated_latch |= self._sat
+        if self._any_tension:
+            target = self._tension_mode_target()
+        else:
+            target = self.length_target
+        # Motor target, limited so that the lagged motor never exceeds its speed limit.
+        ctrl = self._ctrl
+        np.subtract(rest, self._reach, out=tmp)
+        np.maximum(target, tmp, out=ctrl)
+        np.add(rest, self._reach, out=tmp)
+        np.minimum(ctrl, tmp, out=ctrl)
+        # Linearised law about e0 = max(e, 0); damping only while taut.
+        np.greater(e, self._zeros, out=self._taut)
+        np.maximum(e, self._zeros, out=e)
+        np.multiply(b, e, out=k)
+        np.multiply(k, e, out=tmp)  # b e0²
+        k *= 2.0
+        k += a
+        np.negative(k, out=self._bias1)
+        cdt = self._c_over_tau * self._taut
+        np.subtract(k, cdt, out=self._gain)
+        np.multiply(cdt, ctrl, out=self._bias0)
+        self._bias0 += tmp
+        np.multiply(self._c, self._taut, out=self._bias2)
+        np.negative(self._bias2, out=self._bias2)
+        # A saturated unit keeps reporting saturation while it pulls at the limit.
+        np.greater_equal(self._force, -self._t_max + 1e-9, out=self._sat)
+        np.logical_not(self._sat, out=self._sat)
+        self.saturated_latch |= self._sat
+
+    def _tension_mode_target(self) -> np.ndarray:
+        """Rest lengths that give each tension-mode unit its target tension at the current path."""
+        tmp, target = self._tmp, self._target
+        a, b, tt = self._a, self._b, self.tension_target
+        np.multiply(b, tt, out=tmp)
+        tmp *= 4.0
+        tmp += a * a
+        np.sqrt(tmp, out=tmp)
+        tmp += a
+        np.divide(2.0 * tt, tmp, out=tmp)
+        np.subtract(self._length, tmp, out=tmp)
+        np.copyto(target, self.length_target)
+        np.copyto(target, tmp, where=self._is_tension)
+        return target
+
+    # ------------------------------------------------------------------ sensing
+    def measured_lengths(self) -> np.ndarray:
+        """Encoder lengths (m): rest length plus offset, quantised to the encoder resolution."""
+        q = self.params.encoder_resolution
+        raw = self.rest + self.offset
+        return np.round(raw / q) * q if q > 0 else raw.copy()
+
+    def sensed_tensions(self, rng: np.random.Generator) -> np.ndarray:
+        """Tension-sensor readings (N): true tension plus bias plus noise."""
+        noise = self.params.tension_noise
+        t = self.tension + self.params.tension_bias
+        if noise > 0:
+            t = t + rng.normal(0.0, noise, self.n)
+        return t

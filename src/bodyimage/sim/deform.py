@@ -1,0 +1,566 @@
+"""The actual robot: the nominal model plus seeded deformations a geometric model does not know.
+
+:func:`build_plant_spec` starts from the packaged scene (``robot/scene.xml``) and edits it with
+``mujoco.MjSpec``. Every magnitude below is a physical estimate for a Kengoro-class robot, with
+its reasoning beside it; none was chosen to make a result look better or worse. The seed selects
+one robot: the same seed gives the same robot bit for bit. ``ideal=True`` switches every
+deformation off and makes the wires nearly inextensible, to check control chains end to end.
+
+Deformations (all on top of the nominal kinematics, which stay exact: bones are rigid and their
+lengths are known from CAD):
+1. Via-point errors: every muscle site moves by N(0, 2 mm) per axis, clipped at 5 mm.
+2. Wrapping: the deltoids slide over the humeral head instead of passing a fixed via point, the
+   supraspinatus wraps over the top of the head, the triceps over the distal humerus at the
+   elbow; the geometric model draws straight lines through via points.
+3. Elastic wires: a stiffening law with a few mm of stretch between 40 N and 300 N and a
+   per-muscle spread (``actuator.WireLaw``); the encoder sees the wound length, not the path.
+4. Spine and neck compliance: three compliant hinges in the lumbar spine (the chest moves on the
+   pelvis) and three at the neck base (the head, with the camera, moves; the upper trapezius
+   pulls on the neck).
+5. Joint friction (``frictionloss``) on every joint.
+6. Segment masses off by a few percent (cables, screws, electronics not in CAD).
+7. Camera mounting error in the head.
+8. Sensors: tension-sensor bias and noise, encoder resolution; motor lag (``actuator``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.model import (
+    ARM_MUSCLES,
+    BODY_FRAME,
+    HEAD_CAMERA,
+    SCAPULA_MUSCLES,
+    SIDES,
+    RobotModel,
+    default_scene_path,
+)
+from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
+from bodyimage.sim.wheel import WHEEL_MODES, add_wheel
+from bodyimage.vision.markers import add_marker, hand_marker
+
+# ------------------------------------------------------------------------------------------
+# Magnitudes. Each is a one-sigma (or nominal) value with its reasoning.
+# ------------------------------------------------------------------------------------------
+
+# 1. Via points. Bone parts are machined/printed to ~0.5 mm, pulley and wire-guide mounts add
+# ~1 mm, and a wire leaves a 5 mm pulley at a posture-dependent tangent point rather than at its
+# centre (up to ~3 mm): a few mm per axis in all.
+VIA_POINT_STD = 0.002  # m per axis
+VIA_POINT_CLIP = 0.005  # m per axis
+
+# 2. Wrapping surfaces. Humeral head 25 mm radius (the nominal geom) plus ~3 mm of rotator-cuff
+# modules and wire guides under the deltoid wires; elbow: the trochlea / olecranon region of the
+# distal humerus, ~20 mm radius. A 1 mm spread stands for the printed part and the wire's own
+# position on it.
+HEAD_WRAP_RADIUS = 0.028  # m
+ELBOW_WRAP_RADIUS = 0.020  # m
+WRAP_RADIUS_STD = 0.001  # m
+DELTOIDS = ("deltoid_anterior", "deltoid_middle", "deltoid_posterior")
+TRICEPS = ("triceps_long", "triceps_lateral")
+
+# 3. Wires. Kengoro's muscles are Dyneema (UHMWPE) wires of ~1.5–2 mm through pulleys, wound on
+# a drum. The bare fibre stretches <1 mm at 300 N over a 0.5 m run (E ~ 100 GPa), but the braid
+# bedding in, the wire's layers on the drum and the terminal knots make the whole unit soft at low
+# tension and stiffen as it loads: ~1.2 mm at 40 N, ~4 mm at 300 N. Per-muscle spread: lengths of
+# run and windings differ, ±25 % on the total, ±10 % on the shape.
+WIRE_T_LOW, WIRE_T_HIGH = 40.0, 300.0  # N
+WIRE_E_HIGH = 0.004  # m of stretch at WIRE_T_HIGH
+WIRE_E_HIGH_LOGSTD = 0.25
+WIRE_RATIO = 0.29  # e(40 N) / e(300 N); a stiffening law needs 0.133 < ratio < 0.365
+WIRE_RATIO_LOGSTD = 0.10
+WIRE_DAMPING = 150.0  # N s/m: braid hysteresis and the motor driver's velocity loop
+# Ideal robot: 40x stiffer (0.1 mm at 300 N): stretch changes of < 0.05 mm, negligible against
+# moment arms of 10–100 mm, while a 2 ms explicit step stays stable.
+IDEAL_WIRE_E_HIGH = 0.0001
+
+# Motor: Kengoro-class muscle module (BLDC motor, ~50:1 gear, 6 mm drum): position-loop time
+# constant of ~30 ms, wire speed limit ~0.1 m/s. Tension limit 300 N (the module's rating).
+MOTOR_LAG = 0.03  # s
+MOTOR_LAG_STD = 0.1  # relative
+MOTOR_MAX_SPEED = 0.1  # m/s
+TENSION_MAX = 300.0  # N
+# Tension sensor: a load cell under the wire's pulley with a 12-bit ADC: noise ~0.7 N, zero offset
+# after calibration ~1.5 N. Encoder: 1 µm of wire per count (well below any effect here).
+TENSION_NOISE = 0.7  # N
+TENSION_BIAS_STD = 1.5  # N
+ENCODER_RESOLUTION = 1e-6  # m
+
+# 4. Spine and neck. Lumbar pivot mid-lumbar, 0.34 m below and 0.15 m behind the jugular notch.
+# A seated robot's lumbar spine held by its own muscles: ~1–2 kN m/rad (a 10 N m change of load
+# tilts the chest by ~0.4°); the neck, a light structure with small muscles: 40–60 N m/rad (the
+# head nods ~2° under its own weight and the trapezius). ±20 % per robot. Damping gives a damping
+# ratio of ~0.3. The chest is set up upright on the seat in the initial posture (the spring
+# reference cancels the gravity load there), so the wheel's pose in the body frame is what the
+# robot's software assumes; the neck is not set up: the head hangs where its springs put it.
+SPINE_PIVOT = np.array([-0.15, 0.0, -0.34])  # m, torso frame
+SPINE_STIFFNESS = {"spine_pitch": 1500.0, "spine_roll": 2000.0, "spine_yaw": 1000.0}  # N m/rad
+SPINE_DAMPING = 40.0  # N m s/rad
+NECK_STIFFNESS = {"neck_pitch": 60.0, "neck_roll": 60.0, "neck_yaw": 40.0}  # N m/rad
+NECK_DAMPING = 1.5  # N m s/rad
+COMPLIANCE_STD = 0.2  # relative
+COMPLIANT_AXES = {"pitch": [0.0, 1.0, 0.0], "roll": [1.0, 0.0, 0.0], "yaw": [0.0, 0.0, 1.0]}
+
+# 5. Joint friction. Ball bearings with seals and the servo gears: 0.02–0.05 N m, ×U(0.5, 1.5).
+FRICTION = {
+    "scapula": 0.05,  # spherical plain bearing of the clavicle module
+    "shoulder": 0.03,
+    "elbow": 0.02,
+    "servo": 0.02,
+}
+
+# 6. Masses: arm segments and head ±3 % (cables, screws, electronics).
+MASS_STD = 0.03
+MASS_BODIES = ("scapula", "upper_arm", "forearm", "radius", "hand")
+
+# 7. Camera mount: the head camera is screwed to a printed bracket: ±2 mm per axis, ±1° per axis.
+CAMERA_POS_STD = 0.002  # m
+CAMERA_ROT_STD = np.radians(1.0)  # rad
+
+_STREAMS = {
+    "via": 1,
+    "wrap": 2,
+    "wire": 3,
+    "compliance": 4,
+    "friction": 5,
+    "mass": 6,
+    "camera": 7,
+    "sensor": 8,
+    "motor": 9,
+}
+
+
+@dataclass
+class DeformationReport:
+    """What was done to the nominal model, for one seed (every value in SI units).
+
+    Attributes:
+        seed: the robot's seed.
+        ideal: whether every deformation is off.
+        wheel: wheel mode.
+        via_point_offsets: {site: offset (3,)} in the site's body frame, m.
+        wraps: {muscle: {"geom", "type", "radius"}}.
+        muscle_units: wire laws, motor and sensor properties, per muscle in tendon order.
+        compliance: {joint: {"stiffness", "damping", "springref"}} for spine and neck joints.
+        frictionloss: {joint: N m}.
+        mass_scale: {body: factor}.
+        camera_pos_error: offset of the head camera in the head frame, m.
+        camera_rot_error: rotation vector of the camera's mounting error (camera frame), rad.
+    """
+
+    seed: int
+    ideal: bool
+    wheel: str
+    via_point_offsets: dict[str, np.ndarray] = field(default_factory=dict)
+    wraps: dict[str, dict[str, Any]] = field(default_factory=dict)
+    muscle_units: MuscleUnitParams | None = None
+    compliance: dict[str, dict[str, float]] = field(default_factory=dict)
+    frictionloss: dict[str, float] = field(default_factory=dict)
+    mass_scale: dict[str, float] = field(default_factory=dict)
+    camera_pos_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    camera_rot_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-friendly magnitudes: per kind, the largest and typical values."""
+        via = np.array(list(self.via_point_offsets.values())) if self.via_point_offsets else None
+        mu = self.muscle_units
+        out: dict[str, Any] = {"seed": self.seed, "ideal": self.ideal, "wheel": self.wheel}
+        if via is not None:
+            norms = np.linalg.norm(via, axis=1)
+            out["via_point_error_mm"] = {
+                "rms": float(np.sqrt(np.mean(norms**2)) * 1e3),
+                "max": float(norms.max() * 1e3),
+            }
+        out["wraps"] = {k: dict(v) for k, v in self.wraps.items()}
+        if mu is not None:
+            w = mu.wire
+            e40 = w.stretch(np.full(len(w.a), 40.0))
+            e300 = w.stretch(np.full(len(w.a), 300.0))
+            out["wire_stretch_mm"] = {
+                "at_40N": [float(e40.min() * 1e3), float(e40.max() * 1e3)],
+                "at_300N": [float(e300.min() * 1e3), float(e300.max() * 1e3)],
+            }
+            out["tension_bias_N"] = [float(mu.tension_bias.min()), float(mu.tension_bias.max())]
+        out["compliance"] = self.compliance
+        out["frictionloss_Nm"] = self.frictionloss
+        out["mass_scale"] = self.mass_scale
+        out["camera_pos_error_mm"] = (np.asarray(self.camera_pos_error) * 1e3).tolist()
+        out["camera_rot_error_deg"] = np.degrees(self.camera_rot_error).tolist()
+        return out
+
+
+def _rng(seed: int, stream: str) -> np.random.Generator:
+    return np.random.default_rng([int(seed), _STREAMS[stream]])
+
+
+def _quat(rot: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot, dtype=float).ravel())
+    return q
+
+
+def _rotvec_matrix(v: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    angle = float(np.linalg.norm(v))
+    if angle < 1e-15:
+        return np.eye(3)
+    mujoco.mju_axisAngle2Quat(q, v / angle, angle)
+    r = np.zeros(9)
+    mujoco.mju_quat2Mat(r, q)
+    return r.reshape(3, 3)
+
+
+def _muscle_paths(spec: mujoco.MjSpec) -> list[tuple[str, list[str], dict[str, Any]]]:
+    out = []
+    for t in spec.tendons:
+        sites = []
+        for w in t.path:
+            if w.type != mujoco.mjtWrap.mjWRAP_SITE:
+                raise InvalidInputError(f"Nominal muscle {t.name!r} is not a straight site path.")
+            sites.append(w.target.name)
+        out.append((t.name, sites, {"width": t.width, "rgba": np.array(t.rgba)}))
+    return out
+
+
+def _via_point_errors(spec: mujoco.MjSpec, paths, rng, report: DeformationReport) -> None:
+    sites = sorted({s for _, p, _ in paths for s in p})
+    for name in sites:  # sorted: the draw order does not depend on the file's order
+        off = np.clip(rng.normal(0.0, VIA_POINT_STD, 3), -VIA_POINT_CLIP, VIA_POINT_CLIP)
+        site = spec.site(name)
+        site.pos = np.array(site.pos) + off
+        report.via_point_offsets[name] = off
+
+
+def _add_wraps(spec: mujoco.MjSpec, rng, report: DeformationReport) -> dict[str, list]:
+    """Add wrapping geoms and side sites; return {muscle: new path} for the wrapped muscles."""
+    new_paths: dict[str, list] = {}
+    for side in SIDES:
+        s = 1.0 if side == "left" else -1.0
+        arm = spec.body(f"{side}_upper_arm")
+        r_head = HEAD_WRAP_RADIUS + rng.normal(0.0, WRAP_RADIUS_STD)
+        r_elbow = ELBOW_WRAP_RADIUS + rng.normal(0.0, WRAP_RADIUS_STD)
+        arm.add_geom(
+            name=f"{side}_head_wrap",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[r_head, 0.0, 0.0],
+            contype=0,
+            conaffinity=0,
+            group=3,
+            mass=0.0,
+            rgba=[0.5, 0.5, 0.9, 0.3],
+        )
+        # Cylinder axis along the elbow's hinge axis (y): rotate the geom's z onto y.
+        arm.add_geom(
+            name=f"{side}_elbow_wrap",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[r_elbow, 0.03, 0.0],
+            pos=[0.0, 0.0, -0.28],
+            quat=[np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0],
+            contype=0,
+            conaffinity=0,
+            group=3,
+            mass=0.0,
+            rgba=[0.5, 0.5, 0.9, 0.3],
+        )
+        for muscle in DELTOIDS:
+            # The wire slides over the head on the side where the nominal via point is.
+            via = np.array(spec.site(f"{side}_{muscle}_via").pos)
+            side_site = f"{side}_{muscle}_wrap_side"
+            arm.add_site(name=side_site, pos=via / np.linalg.norm(via) * 2.0 * r_head)
+            new_paths[f"{side}_{muscle}"] = [
+                ("site", f"{side}_{muscle}_origin"),
+                ("geom", f"{side}_head_wrap", side_site),
+                ("site", f"{side}_deltoid_insertion"),
+            ]
+            report.wraps[f"{side}_{muscle}"] = {
+                "geom": f"{side}_head_wrap",
+                "type": "sphere",
+                "radius": float(r_head),
+            }
+        arm.add_site(name=f"{side}_supraspinatus_wrap_side", pos=[0.0, 0.0, 2.0 * r_head])
+        new_paths[f"{side}_supraspinatus"] = [
+            ("site", f"{side}_supraspinatus_origin"),
+            ("geom", f"{side}_head_wrap", f"{side}_supraspinatus_wrap_side"),
+            ("site", f"{side}_supraspinatus_insertion"),
+        ]
+        report.wraps[f"{side}_supraspinatus"] = {
+            "geom": f"{side}_head_wrap",
+            "type": "sphere",
+            "radius": float(r_head),
+        }
+        arm.add_site(name=f"{side}_triceps_wrap_side", pos=[-2.5 * r_elbow, 0.0 * s, -0.28])
+        for muscle in TRICEPS:
+            first = "triceps_long_origin" if muscle == "triceps_long" else "triceps_lateral_origin"
+            path = [("site", f"{side}_{first}")]
+            if muscle == "triceps_long":
+                path.append(("site", f"{side}_triceps_long_via"))
+            path += [
+                ("site", f"{side}_triceps_via_distal"),
+                ("geom", f"{side}_elbow_wrap", f"{side}_triceps_wrap_side"),
+                ("site", f"{side}_triceps_insertion"),
+            ]
+            new_paths[f"{side}_{muscle}"] = path
+            report.wraps[f"{side}_{muscle}"] = {
+                "geom": f"{side}_elbow_wrap",
+                "type": "cylinder",
+                "radius": float(r_elbow),
+            }
+    return new_paths
+
+
+def _rebuild_tendons(spec: mujoco.MjSpec, paths, new_paths: dict[str, list]) -> None:
+    """Replace the tendons, in their original order, wrapping where ``new_paths`` says."""
+    for t in list(spec.tendons):
+        spec.delete(t)
+    for name, sites, attrs in paths:
+        t = spec.add_tendon(name=name)
+        t.width = attrs["width"]
+        t.rgba = attrs["rgba"]
+        for item in new_paths.get(name, [("site", s) for s in sites]):
+            if item[0] == "site":
+                t.wrap_site(item[1])
+            else:
+                t.wrap_geom(item[1], item[2])
+
+
+def _add_compliance(spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport) -> None:
+    if ideal:
+        return
+    torso, neck = spec.body(BODY_FRAME), spec.body("neck")
+    for body, table, damping, pos in (
+        (torso, SPINE_STIFFNESS, SPINE_DAMPING, SPINE_PIVOT),
+        (neck, NECK_STIFFNESS, NECK_DAMPING, np.zeros(3)),
+    ):
+        for name, k0 in table.items():
+            k = float(k0 * np.exp(rng.normal(0.0, COMPLIANCE_STD)))
+            body.add_joint(
+                name=name,
+                type=mujoco.mjtJoint.mjJNT_HINGE,
+                axis=COMPLIANT_AXES[name.split("_")[1]],
+                pos=pos,
+                stiffness=[k, 0.0, 0.0],
+                damping=[damping, 0.0, 0.0],
+                armature=0.0,
+                range=[-15.0, 15.0],  # the scene compiles angles in degrees
+                limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+            )
+            report.compliance[name] = {"stiffness": k, "damping": damping, "springref": 0.0}
+
+
+def _joint_kind(name: str) -> str:
+    for kind in ("scapula", "shoulder", "elbow"):
+        if f"_{kind}_" in name:
+            return kind
+    return "servo"
+
+
+def _add_friction(spec: mujoco.MjSpec, robot: RobotModel, rng, ideal, report) -> None:
+    for name in robot.joint_names:
+        value = 0.0 if ideal else FRICTION[_joint_kind(name)] * rng.uniform(0.5, 1.5)
+        spec.joint(name).frictionloss = value
+        report.frictionloss[name] = float(value)
+
+
+def _scale_masses(spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport) -> None:
+    if ideal:
+        return
+    names = [f"{side}_{b}" for side in SIDES for b in MASS_BODIES] + ["head"]
+    for name in names:
+        factor = float(np.exp(rng.normal(0.0, MASS_STD)))
+        for g in spec.body(name).geoms:
+            if not np.isnan(g.mass):
+                g.mass = g.mass * factor
+        report.mass_scale[name] = factor
+
+
+def _camera_error(spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport) -> None:
+    cam = spec.camera(HEAD_CAMERA)  # orientation already resolved to a quaternion
+    if ideal:
+        return
+    dpos = rng.normal(0.0, CAMERA_POS_STD, 3)
+    drot = rng.normal(0.0, CAMERA_ROT_STD, 3)
+    cam.pos = np.array(cam.pos) + dpos
+    q = np.array(cam.quat, dtype=float)
+    r = np.zeros(9)
+    mujoco.mju_quat2Mat(r, q)
+    cam.quat = _quat(r.reshape(3, 3) @ _rotvec_matrix(drot))
+    report.camera_pos_error = dpos
+    report.camera_rot_error = drot
+
+
+def _muscle_units(seed: int, ideal: bool, n: int) -> MuscleUnitParams:
+    rng_w, rng_s, rng_m = _rng(seed, "wire"), _rng(seed, "sensor"), _rng(seed, "motor")
+    e_high_draw = np.exp(rng_w.normal(0.0, WIRE_E_HIGH_LOGSTD, n))
+    ratio_draw = np.exp(rng_w.normal(0.0, WIRE_RATIO_LOGSTD, n))
+    bias_draw = rng_s.normal(0.0, TENSION_BIAS_STD, n)
+    lag_draw = np.exp(rng_m.normal(0.0, MOTOR_LAG_STD, n))
+    if ideal:
+        e_high = np.full(n, IDEAL_WIRE_E_HIGH)
+        ratio = np.full(n, WIRE_RATIO)
+        bias, noise, lag = np.zeros(n), 0.0, np.full(n, MOTOR_LAG)
+    else:
+        e_high = WIRE_E_HIGH * e_high_draw
+        ratio = np.clip(WIRE_RATIO * ratio_draw, 0.2, 0.35)
+        bias, noise, lag = bias_draw, TENSION_NOISE, MOTOR_LAG * lag_draw
+    wire = WireLaw.from_elongations(
+        ratio * e_high, e_high, WIRE_T_LOW, WIRE_T_HIGH, np.full(n, WIRE_DAMPING)
+    )
+    return MuscleUnitParams(
+        wire=wire,
+        lag=lag,
+        max_speed=MOTOR_MAX_SPEED,
+        tension_max=TENSION_MAX,
+        tension_bias=bias,
+        tension_noise=noise,
+        encoder_resolution=ENCODER_RESOLUTION,
+    )
+
+
+def _muscle_actuators(spec: mujoco.MjSpec, names: list[str], units: MuscleUnitParams) -> None:
+    """Turn the nominal tension motors into muscle units (see ``actuator.MuscleUnits``).
+
+    Activation = the motor's rest length (first-order position loop with the motor lag),
+    control = its target (m), force = the wire's pull, affine in tendon length and velocity (the
+    parameters are refreshed at run time), clamped to −tension_max..0 (pull only, torque limit).
+    """
+    w = units.wire
+    for i, name in enumerate(names):
+        act = spec.actuator(name)
+        act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
+        act.dynprm[0] = float(units.lag[i])
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.gainprm[0] = float(w.a[i])
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        act.biasprm[0] = 0.0
+        act.biasprm[1] = -float(w.a[i])
+        act.biasprm[2] = -float(w.damping[i])
+        act.gear[0] = 1.0
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-units.tension_max, 0.0]
+
+
+def _add_hand_markers(spec: mujoco.MjSpec) -> None:
+    for side in SIDES:
+        marker = hand_marker(side)
+        body = spec.body(marker.body)
+        # Bracket from the back of the fist (thumb side) to the plate.
+        base = np.array([0.04, 0.0, -0.03])
+        tip = marker.pos - marker.rotation[:, 2] * 0.004
+        body.add_geom(
+            name=f"{side}_marker_bracket",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            size=[0.005, 0.0, 0.0],
+            fromto=[*base, *tip],
+            rgba=[0.3, 0.3, 0.32, 1.0],
+            contype=0,
+            conaffinity=0,
+            group=1,
+            mass=0.01,
+        )
+        add_marker(spec, marker, body)
+
+
+def _nominal_torso_pose(spec: mujoco.MjSpec) -> tuple[np.ndarray, np.ndarray]:
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, BODY_FRAME)
+    return d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()
+
+
+def _set_spine_reference(spec: mujoco.MjSpec, robot: RobotModel, report: DeformationReport) -> None:
+    """Spring references of the lumbar joints that put the chest upright at keyframe ``initial``."""
+    spine = [j for j in report.compliance if j.startswith("spine_")]
+    if not spine:
+        return
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    q0 = robot.keyframe("initial")
+    for name, value in zip(robot.joint_names, q0, strict=True):
+        d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = value
+    mujoco.mj_forward(m, d)
+    for name in spine:
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        dof = m.jnt_dofadr[jid]
+        k = report.compliance[name]["stiffness"]
+        ref = float(d.qfrc_bias[dof] / k)  # −k (0 − ref) = gravity load at q = 0
+        spec.joint(name).springref = float(np.degrees(ref))  # degrees in the spec
+        report.compliance[name]["springref"] = ref
+
+
+def build_plant_spec(
+    seed: int = 0, ideal: bool = False, wheel: str = "mounted"
+) -> tuple[mujoco.MjSpec, DeformationReport]:
+    """The actual robot's model for ``seed``, as an editable spec, with what was deformed.
+
+    Args:
+        seed: which robot; every deformation is drawn from it.
+        ideal: every deformation off and nearly inextensible wires.
+        wheel: ``mounted`` (steering wheel with hub marker), ``removed`` (marker on a stand at
+            the wheel's centre of rotation) or ``none``.
+
+    Returns:
+        (spec, report). Compile with ``spec.compile()``.
+    """
+    if wheel not in WHEEL_MODES:
+        from bodyimage.exceptions import UnknownNameError
+
+        raise UnknownNameError("wheel mode", wheel, WHEEL_MODES)
+    robot = RobotModel()
+    spec = mujoco.MjSpec.from_file(str(default_scene_path()))
+    report = DeformationReport(seed=int(seed), ideal=bool(ideal), wheel=wheel)
+    # Keyframes are in the nominal qpos layout, which the added joints change: the plant maps
+    # nominal postures by joint name instead.
+    for key in list(spec.keys):
+        spec.delete(key)
+    # Resolve the camera's orientation to a quaternion before perturbing it.
+    head_cam = spec.camera(HEAD_CAMERA)
+    head_cam.quat = _camera_quat(spec)
+    head_cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
+    torso_pos, torso_rot = _nominal_torso_pose(spec)
+    paths = _muscle_paths(spec)
+    expected = [f"{s}_{m}" for s in SIDES for m in SCAPULA_MUSCLES + ARM_MUSCLES]
+    if [p[0] for p in paths] != expected:
+        raise InvalidInputError("The nominal model's muscles are not in the expected order.")
+    if not ideal:
+        _via_point_errors(spec, paths, _rng(seed, "via"), report)
+        new_paths = _add_wraps(spec, _rng(seed, "wrap"), report)
+        _rebuild_tendons(spec, paths, new_paths)
+    _add_compliance(spec, _rng(seed, "compliance"), ideal, report)
+    _add_friction(spec, robot, _rng(seed, "friction"), ideal, report)
+    _scale_masses(spec, _rng(seed, "mass"), ideal, report)
+    _camera_error(spec, _rng(seed, "camera"), ideal, report)
+    report.muscle_units = _muscle_units(seed, ideal, len(paths))
+    _muscle_actuators(spec, [p[0] for p in paths], report.muscle_units)
+    _add_hand_markers(spec)
+    _set_spine_reference(spec, robot, report)
+    add_wheel(spec, wheel, torso_pos, torso_rot)
+    # Integrator: semi-implicit Euler, which still treats joint damping implicitly. The nominal
+    # model's implicitfast would also linearise the 34 muscle units' velocity terms at every step
+    # (a 3x costlier advance) for damping that is explicit-stable here by two orders of
+    # magnitude (c R^2 dt / I <= 0.03 for every joint).
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    # Rendering: the head camera's images come from the offscreen buffer.
+    spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, 1280)
+    spec.visual.global_.offheight = max(spec.visual.global_.offheight, 960)
+    return spec, report
+
+
+def _camera_quat(spec: mujoco.MjSpec) -> np.ndarray:
+    """The head camera's orientation in the head frame as a quaternion, from the compiled model."""
+    m = spec.compile()
+    cid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+    return m.cam_quat[cid].copy()
+
+
+def report_dict(report: DeformationReport) -> dict[str, Any]:
+    """The full report as plain data (arrays as lists)."""
+    d = asdict(report)
+    return d

@@ -1,0 +1,156 @@
+"""Ground truth of a plant, for tests and experiment metrics only.
+
+Nothing in posture, vision, control or learning may import this module (a test reads every
+import in the package to make sure). Poses are in the body frame (the true ``torso``) unless
+said otherwise; rotations are matrices (frame ← object).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.model import BODY_FRAME, HEAD_CAMERA, SIDES, check_side
+from bodyimage.sim.plant import Plant
+from bodyimage.sim.wheel import WHEEL_BODY, WHEEL_JOINT
+from bodyimage.vision.markers import hand_marker, object_marker
+
+
+class Oracle:
+    """Read-only truth of ``plant``'s current state.
+
+    Args:
+        plant: the plant to observe.
+    """
+
+    def __init__(self, plant: Plant):
+        self.plant = plant
+        m = plant._model
+        self._m = m
+        self._torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, BODY_FRAME)
+        self._cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+        self._wheel_jnt = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, WHEEL_JOINT)
+        self._wheel_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, WHEEL_BODY)
+
+    @property
+    def _d(self) -> mujoco.MjData:
+        return self.plant._data
+
+    # ------------------------------------------------------------------ joints
+    def joint_angles(self) -> dict[str, float]:
+        """Every joint of the plant (nominal joints, spine, neck, steering), rad."""
+        m, d = self._m, self._d
+        return {
+            mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j): float(d.qpos[m.jnt_qposadr[j]])
+            for j in range(m.njnt)
+        }
+
+    def qpos_nominal_order(self) -> np.ndarray:
+        """The 20 nominal joints' true angles in the nominal model's qpos order, rad."""
+        return self._d.qpos[self.plant._qadr].copy()
+
+    def joint_velocities_nominal_order(self) -> np.ndarray:
+        """The 20 nominal joints' true velocities, rad/s."""
+        return self._d.qvel[self.plant._vadr].copy()
+
+    # ------------------------------------------------------------------ frames
+    def _in_torso(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        d = self._d
+        r_wb = d.xmat[self._torso].reshape(3, 3)
+        return r_wb.T @ (pos - d.xpos[self._torso]), r_wb.T @ rot
+
+    def torso_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """World pose of the body frame: (position m, rotation world ← torso)."""
+        d = self._d
+        return d.xpos[self._torso].copy(), d.xmat[self._torso].reshape(3, 3).copy()
+
+    def hand_pose(self, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of ``{side}_hand_grip`` in the body frame: (position m, rotation torso ← hand)."""
+        check_side(side)
+        d = self._d
+        sid = mujoco.mj_name2id(self._m, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand_grip")
+        return self._in_torso(d.site_xpos[sid].copy(), d.site_xmat[sid].reshape(3, 3).copy())
+
+    def camera_pose(self, frame: str = "torso") -> tuple[np.ndarray, np.ndarray]:
+        """True head-camera pose (MuJoCo camera frame: x right, y up, looking along −z).
+
+        Args:
+            frame: ``torso`` (body frame) or ``world``.
+        """
+        d = self._d
+        pos, rot = d.cam_xpos[self._cam].copy(), d.cam_xmat[self._cam].reshape(3, 3).copy()
+        if frame == "world":
+            return pos, rot
+        if frame != "torso":
+            raise InvalidInputError(f"Camera pose frame must be 'torso' or 'world'; got {frame!r}.")
+        return self._in_torso(pos, rot)
+
+    def marker_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """True marker-frame pose, body frame (``object``, ``left_hand``, ``right_hand``)."""
+        if name == "object":
+            if self.plant.wheel == "none":
+                raise InvalidInputError("This plant has no object marker (wheel='none').")
+            marker = object_marker(self.plant.wheel)
+        elif name in ("left_hand", "right_hand"):
+            marker = hand_marker(name.split("_")[0])
+        else:
+            raise InvalidInputError(
+                f"Unknown marker {name!r}; known: 'object', 'left_hand', 'right_hand'."
+            )
+        d = self._d
+        b = mujoco.mj_name2id(self._m, mujoco.mjtObj.mjOBJ_BODY, marker.body)
+        r = d.xmat[b].reshape(3, 3)
+        return self._in_torso(d.xpos[b] + r @ marker.pos, r @ marker.rotation)
+
+    # ------------------------------------------------------------------ wheel and grip
+    def wheel_angle(self) -> float:
+        """Steering angle, rad (+ = counterclockwise as the driver sees it); 0 without a wheel."""
+        if self._wheel_jnt < 0:
+            return 0.0
+        return float(self._d.qpos[self._m.jnt_qposadr[self._wheel_jnt]])
+
+    def grip_state(self) -> dict[str, dict[str, float | bool | None]]:
+        """{side: {"gripping", "lost_at_s", "force_N", "torque_Nm", "peak_force_N", ...}}."""
+        grips = self.plant._grips
+        out: dict[str, dict[str, float | bool | None]] = {}
+        for side in SIDES:
+            if grips is None:
+                out[side] = {
+                    "gripping": False,
+                    "lost_at_s": None,
+                    "force_N": 0.0,
+                    "torque_Nm": 0.0,
+                    "peak_force_N": 0.0,
+                    "peak_torque_Nm": 0.0,
+                }
+                continue
+            st = grips.state[side]
+            out[side] = {
+                "gripping": st.gripping,
+                "lost_at_s": st.lost_at_s,
+                "force_N": st.force,
+                "torque_Nm": st.torque,
+                "peak_force_N": st.peak_force,
+                "peak_torque_Nm": st.peak_torque,
+            }
+        return out
+
+    def hand_rim_distance(self, side: str) -> float:
+        """Distance (m) from ``{side}_hand_grip`` to the rim point where that hand took hold."""
+        check_side(side)
+        if self._wheel_body < 0:
+            raise InvalidInputError("This plant has no steering wheel mounted.")
+        m, d = self._m, self._d
+        hs = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand_grip")
+        rs = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{side}_rim_grip")
+        return float(np.linalg.norm(d.site_xpos[hs] - d.site_xpos[rs]))
+
+    # ------------------------------------------------------------------ muscles
+    def true_tensions(self) -> np.ndarray:
+        """Wire tensions without sensor bias or noise, N, muscle order."""
+        return self.plant._units.tension.copy()
+
+    def path_lengths(self) -> np.ndarray:
+        """MuJoCo path lengths of the muscles, m."""
+        return self._d.ten_length.copy()

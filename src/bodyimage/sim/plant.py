@@ -1,0 +1,291 @@
+"""Plant: the actual robot as its software sees it — commands in, sensors out.
+
+Commands: muscle lengths (length control) or tensions (tension control) for the 34 muscle
+units, and angles for the 6 forearm and wrist servos. Sensors: measured muscle lengths (encoder),
+tensions (load cells), saturation, and the head-camera image. Nothing else: the truth (joint
+angles, hand poses, wheel angle, grip) is read only through :class:`bodyimage.sim.oracle.Oracle`.
+
+Physics rate: each 2 ms step computes the wire tensions from MuJoCo's tendon path lengths and the
+motors' states (``actuator.MuscleUnits``) between ``mj_step1`` and ``mj_step2``, so the tension
+uses the positions of the same step, and applies them through the tendon motors' controls.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.model import HEAD_CAMERA, SIDES, RobotModel
+from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.sim.actuator import INITIAL_TENSION, MuscleUnits
+from bodyimage.sim.deform import DeformationReport, build_plant_spec
+from bodyimage.sim.placement import placement_posture
+from bodyimage.sim.wheel import Grips
+
+#: Durations of the initial-posture procedure (s): the tension loops reach 39.2 N and the body
+#: settles while the person holds the arms; then the arms, released, settle in length control.
+HOLD_SETTLE = 1.0
+RELEASE_SETTLE = 2.0
+#: Physics steps between refreshes of the muscle units' targets and linearisation and between
+#: grip checks: 8 ms (125 Hz); the motor loops themselves run continuously in MuJoCo.
+REFRESH_STEPS = 4
+
+
+@dataclass(frozen=True)
+class MuscleSensors:
+    """One reading of the muscle units.
+
+    Attributes:
+        time: simulation time, s.
+        lengths: measured muscle lengths (encoders, calibrated), m, (34,), muscle order.
+        tensions: measured tensions (load cells, with bias and noise), N, (34,).
+        saturated: whether each unit hit its tension limit since the previous reading, (34,).
+    """
+
+    time: float
+    lengths: np.ndarray
+    tensions: np.ndarray
+    saturated: np.ndarray
+
+
+class Plant:
+    """The actual robot for one seed.
+
+    Args:
+        seed: which deformed robot (and which person placed it).
+        ideal: every deformation off and nearly inextensible wires (control-chain checks).
+        wheel: ``mounted`` (steering wheel, hands grip after the initial posture), ``removed``
+            (marker on a stand at the wheel's centre of rotation) or ``none``.
+
+    After construction the arms are at keyframe ``initial`` with taut, unloaded wires; call
+    :meth:`initial_posture` to run the paper's procedure before anything else.
+    """
+
+    def __init__(self, seed: int = 0, *, ideal: bool = False, wheel: str = "mounted"):
+        self.seed = int(seed)
+        self.ideal = bool(ideal)
+        self.wheel = wheel
+        self.robot = RobotModel()
+        self.muscle_names: tuple[str, ...] = self.robot.muscle_names
+        spec, report = build_plant_spec(self.seed, self.ideal, wheel)
+        self._report: DeformationReport = report
+        self._model = spec.compile()
+        self._data = mujoco.MjData(self._model)
+        m = self._model
+        if tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, i) for i in range(m.ntendon)) != (
+            self.muscle_names
+        ):
+            raise InvalidInputError("The plant's tendons are not the nominal muscles in order.")
+        self._n = len(self.muscle_names)
+        self._qadr = np.array(
+            [
+                m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
+                for j in self.robot.joint_names
+            ]
+        )
+        self._vadr = np.array(
+            [
+                m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)]
+                for j in self.robot.joint_names
+            ]
+        )
+        servo_names = [j for s in SIDES for j in self.robot.servo_joints(s)]
+        self._servo_act = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j) for j in servo_names]
+        )
+        self._servo_nominal = self.robot.qpos_index(servo_names)
+        self._muscle_act = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in self.muscle_names]
+        )
+        if not np.array_equal(self._muscle_act, np.arange(self._n)):
+            raise InvalidInputError("The muscle actuators must come first, in muscle order.")
+        held = [j for s in SIDES for j in self.robot.arm_joints(s) if j not in servo_names]
+        self._held_q = self._qadr[[self.robot.joint_names.index(j) for j in held]]
+        self._held_v = self._vadr[[self.robot.joint_names.index(j) for j in held]]
+        self._hold_values: np.ndarray | None = None
+        self._units = MuscleUnits(report.muscle_units, m, self._data, REFRESH_STEPS)
+        self._grips = Grips(m, check_steps=REFRESH_STEPS) if wheel == "mounted" else None
+        self._sensor_rng = np.random.default_rng([self.seed, 100])
+        self._geometric = GeometricMuscleModel(self.robot)
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._place(self.robot.keyframe("initial"))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def time(self) -> float:
+        """Simulation time, s."""
+        return float(self._data.time)
+
+    @property
+    def timestep(self) -> float:
+        """Physics step, s."""
+        return float(self._model.opt.timestep)
+
+    @property
+    def deformation(self) -> DeformationReport:
+        """What this robot's deformations are (for reports; not for control or learning)."""
+        return self._report
+
+    # ------------------------------------------------------------------ procedure
+    def _place(self, qpos_nominal: np.ndarray) -> None:
+        m, d = self._model, self._data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self._qadr] = qpos_nominal
+        d.ctrl[self._servo_act] = qpos_nominal[self._servo_nominal]
+        mujoco.mj_forward(m, d)
+        self._units.reset()
+        mujoco.mj_forward(m, d)
+        if self._grips is not None:
+            self._grips.reset(d)
+
+    def initial_posture(self, rng_placement: bool = True) -> None:
+        """The initial-posture procedure of paper §IV-A.
+
+        A person places the arms near keyframe ``initial`` with the hands on the rim (with a
+        person's errors if ``rng_placement``) and holds them; every muscle goes to 39.2 N in
+        tension control and the robot settles; the encoders are calibrated so that the measured
+        lengths equal the geometric lengths at ``initial``; length control starts, holding the
+        settled lengths; with the wheel mounted the hands grip; the person lets go and the robot
+        settles.
+
+        Args:
+            rng_placement: whether the person's placement errors apply (seeded by the plant's seed).
+        """
+        rng = np.random.default_rng([self.seed, 200]) if rng_placement else None
+        q_place = placement_posture(self.robot, rng)
+        self._place(q_place)
+        self._hold_values = q_place[[self.robot.joint_names.index(j) for j in self._held_names()]]
+        self._units.command_tensions(np.full(self._n, INITIAL_TENSION))
+        self.step(HOLD_SETTLE)
+        l_geo = self._geometric.lengths(self.robot.keyframe("initial"))
+        self._units.calibrate(l_geo)
+        self._units.command_lengths(self._units.rest + self._units.offset)
+        if self._grips is not None:
+            for side in SIDES:
+                self._grips.take_hold(self._data, side)
+            mujoco.mj_forward(self._model, self._data)
+        self._hold_values = None
+        self.step(RELEASE_SETTLE)
+        self._units.saturated_latch[:] = False
+
+    def _held_names(self) -> list[str]:
+        servo = {j for s in SIDES for j in self.robot.servo_joints(s)}
+        return [j for s in SIDES for j in self.robot.arm_joints(s) if j not in servo]
+
+    # ------------------------------------------------------------------ commands
+    def command_lengths(self, lengths: np.ndarray) -> None:
+        """Length control of every muscle toward ``lengths`` (m, measured-length coordinates)."""
+        self._units.command_lengths(self._check(lengths, "lengths", (self._n,)))
+
+    def command_tensions(self, tensions: np.ndarray) -> None:
+        """Tension control of every muscle toward sensed ``tensions`` (N, clipped to 0..300)."""
+        self._units.command_tensions(self._check(tensions, "tensions", (self._n,)))
+
+    def command_servos(self, angles: np.ndarray) -> None:
+        """Servo targets (rad): left forearm_yaw, wrist_roll, wrist_pitch, then the right's."""
+        self._data.ctrl[self._servo_act] = self._check(angles, "servo angles", (6,))
+
+    @staticmethod
+    def _check(value: np.ndarray, what: str, shape: tuple[int, ...]) -> np.ndarray:
+        a = np.asarray(value, dtype=float)
+        if a.shape != shape:
+            raise InvalidInputError(f"Muscle {what} must have shape {shape}; got {a.shape}.")
+        if not np.all(np.isfinite(a)):
+            raise InvalidInputError(f"Muscle {what} contain NaN or infinite values.")
+        return a
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, duration: float) -> None:
+        """Advance the simulation by ``duration`` seconds (rounded to whole 2 ms steps)."""
+        if not np.isfinite(duration) or duration < 0:
+            raise InvalidInputError(
+                f"Step duration must be a non-negative time in s; got {duration}."
+            )
+        m, d = self._model, self._data
+        units, grips = self._units, self._grips
+        n = int(round(duration / m.opt.timestep))
+        if self._hold_values is not None:
+            hold, hq, hv = self._hold_values, self._held_q, self._held_v
+            for k in range(n):
+                if k % REFRESH_STEPS == 0:
+                    units.update()
+                d.qpos[hq] = hold
+                d.qvel[hv] = 0.0
+                mujoco.mj_step(m, d)
+        else:
+            full, rest = divmod(n, REFRESH_STEPS)
+            for _ in range(full):
+                units.update()
+                mujoco.mj_step(m, d, REFRESH_STEPS)
+                if grips is not None:
+                    grips.check(d)
+            if rest:
+                units.update()
+                mujoco.mj_step(m, d, rest)
+                if grips is not None:
+                    grips.check(d)
+        if not np.all(np.isfinite(d.qpos)):
+            raise InvalidInputError(
+                "The simulation diverged (NaN joint angles); commands were outside what the "
+                "robot can follow."
+            )
+
+    # ------------------------------------------------------------------ sensors
+    def sensors(self) -> MuscleSensors:
+        """Measured muscle lengths and tensions now; saturation since the previous reading."""
+        u = self._units
+        sat = u.saturated_latch.copy()
+        u.saturated_latch[:] = False
+        return MuscleSensors(
+            time=self.time,
+            lengths=u.measured_lengths(),
+            tensions=u.sensed_tensions(self._sensor_rng),
+            saturated=sat,
+        )
+
+    def camera_image(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """RGB image (height, width, 3), uint8, from the head camera as it really is mounted."""
+        from bodyimage.report.render import ensure_offscreen_gl
+
+        ensure_offscreen_gl()
+        key = (int(width), int(height))
+        r = self._renderers.get(key)
+        if r is None:
+            r = mujoco.Renderer(self._model, height=key[1], width=key[0])
+            self._renderers[key] = r
+        r.update_scene(self._data, camera=HEAD_CAMERA)
+        for flag in (
+            mujoco.mjtRndFlag.mjRND_SHADOW,
+            mujoco.mjtRndFlag.mjRND_REFLECTION,
+            mujoco.mjtRndFlag.mjRND_SKYBOX,
+        ):
+            r.scene.flags[flag] = 0
+        return r.render().copy()
+
+    def camera_intrinsics(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """3×3 pinhole intrinsics (OpenCV convention, px) from the NOMINAL camera's fovy.
+
+        Square pixels; principal point at the image centre in OpenCV's pixel-centre convention,
+        ((width − 1)/2, (height − 1)/2).
+        """
+        m = self.robot.model
+        cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+        f = 0.5 * height / np.tan(0.5 * np.radians(m.cam_fovy[cam]))
+        return np.array(
+            [[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]]
+        )
+
+    def close(self) -> None:
+        """Free the renderers."""
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
