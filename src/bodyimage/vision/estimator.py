@@ -1,0 +1,203 @@
+"""Joint-angle estimation from the head camera (paper §IV-A).
+
+image → marker poses in the camera frame → hand pose *relative to the object*
+(T_obj←hand = T_cam←obj⁻¹ · T_cam←hand) → hand pose in the body frame with the object's known
+pose (T_body←hand = T_body←obj · T_obj←hand) → the same rhythm IK as posture generation →
+estimated joint angles. The camera's own pose never enters, so neck and spine compliance and the
+camera's mounting error do not bias the estimate. The camera-relative estimate
+(T_body←cam,nominal · T_cam←hand) is computed beside it as the ablation the paper argues against.
+
+Every pose here is a 4×4 homogeneous transform; frames: body = ``torso``, camera = OpenCV's
+(x right, y down, z forward), marker frames as in :mod:`bodyimage.vision.detection`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.posture.rhythm import RhythmIK
+from bodyimage.posture.target import HandTarget
+from bodyimage.robot.model import HEAD_CAMERA, SIDES, RobotModel
+from bodyimage.vision.detection import Detections, MarkerDetector
+
+# MuJoCo cameras look along −z with y up; OpenCV's along +z with y down.
+MUJOCO_TO_OPENCV_CAMERA = np.diag([1.0, -1.0, -1.0])
+
+
+def transform(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """4×4 transform from a rotation matrix and a translation (m)."""
+    t = np.eye(4)
+    t[:3, :3] = rotation
+    t[:3, 3] = position
+    return t
+
+
+def invert(t: np.ndarray) -> np.ndarray:
+    """Inverse of a rigid 4×4 transform."""
+    out = np.eye(4)
+    out[:3, :3] = t[:3, :3].T
+    out[:3, 3] = -t[:3, :3].T @ t[:3, 3]
+    return out
+
+
+@dataclass(frozen=True)
+class MarkerLayout:
+    """Where the markers are, as the robot's software knows it (nominal geometry).
+
+    Attributes:
+        hand_marker_id: ArUco id of the marker on the back of each hand.
+        object_marker_id: ArUco id of the object marker (wheel hub or its stand).
+        sizes: printed side length (m) per marker id.
+        grip_from_hand_marker: T_marker←grip per side: the grip site in the hand marker's frame.
+        object_in_body: T_body←obj: the object marker's known pose in the body frame.
+    """
+
+    hand_marker_id: Mapping[str, int]
+    object_marker_id: int
+    sizes: Mapping[int, float]
+    grip_from_hand_marker: Mapping[str, np.ndarray]
+    object_in_body: np.ndarray
+
+    @classmethod
+    def nominal(cls, robot: RobotModel) -> MarkerLayout:
+        """The layout of :mod:`bodyimage.vision.markers` on the nominal robot and wheel.
+
+        The object marker is the hub marker at wheel angle 0, which is also where the stand puts
+        it when the wheel is removed.
+        """
+        from bodyimage.vision import markers
+
+        ids = dict(markers.HAND_MARKER_IDS)
+        sizes = {markers.OBJECT_MARKER_ID: markers.HUB_MARKER_SIZE}
+        sizes.update({i: markers.HAND_MARKER_SIZE for i in ids.values()})
+        return cls(
+            hand_marker_id=ids,
+            object_marker_id=markers.OBJECT_MARKER_ID,
+            sizes=sizes,
+            grip_from_hand_marker={s: markers.grip_in_hand_marker(robot.model, s) for s in SIDES},
+            object_in_body=markers.object_marker_in_body(0.0),
+        )
+
+
+@dataclass(frozen=True)
+class HandEstimate:
+    """Estimate for one arm, or why there is none.
+
+    Attributes:
+        side: the arm.
+        hand_in_body: T_body←grip from the object-relative path (None if markers missing).
+        hand_in_body_camera_relative: T_body←grip from the nominal camera pose (ablation).
+        joints: estimated {joint: rad} of the arm's 10 joints, None without an estimate.
+        reason: why ``joints`` is None (None when there is an estimate).
+        ik_position_error: residual of the rhythm IK (m).
+    """
+
+    side: str
+    hand_in_body: np.ndarray | None
+    hand_in_body_camera_relative: np.ndarray | None
+    joints: dict[str, float] | None
+    reason: str | None
+    ik_position_error: float | None = None
+
+
+@dataclass
+class Estimate:
+    """What one image gave for both arms."""
+
+    hands: dict[str, HandEstimate] = field(default_factory=dict)
+    detections: Detections | None = None
+
+
+class JointAngleEstimator:
+    """Object-relative hand pose and joint-angle estimation from head-camera images.
+
+    Args:
+        robot: the nominal robot model (its ``head_camera`` gives the nominal camera pose and the
+            field of view for the intrinsics).
+        layout: marker ids, sizes and known poses.
+        width, height: image size (px).
+        posture: the rhythm IK shared with posture generation.
+        ik_tolerance: largest IK position residual accepted as an estimate (m).
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        layout: MarkerLayout,
+        width: int,
+        height: int,
+        posture: RhythmIK | None = None,
+        ik_tolerance: float = 1e-4,
+    ):
+        from bodyimage.vision.detection import intrinsics_from_fovy
+
+        self.robot = robot
+        self.layout = layout
+        cam = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+        self.intrinsics = intrinsics_from_fovy(np.radians(robot.model.cam_fovy[cam]), width, height)
+        self.detector = MarkerDetector(self.intrinsics, layout.sizes)
+        self.posture = posture if posture is not None else RhythmIK()
+        self.ik_tolerance = ik_tolerance
+        data = mujoco.MjData(robot.model)
+        data.qpos[:] = robot.keyframe("initial")
+        mujoco.mj_fwdPosition(robot.model, data)  # camera poses come from mj_camlight
+        pos, rot = robot.in_body_frame(
+            data, data.cam_xpos[cam], data.cam_xmat[cam].reshape(3, 3) @ MUJOCO_TO_OPENCV_CAMERA
+        )
+        self.camera_in_body_nominal = transform(rot, pos)
+
+    def estimate(
+        self, image: np.ndarray, sides: tuple[str, ...] = SIDES, relative_to: str = "object"
+    ) -> Estimate:
+        """Estimate the joint angles of ``sides`` from one head-camera image.
+
+        Args:
+            image: RGB head-camera image.
+            sides: arms to estimate.
+            relative_to: ``"object"`` (the method) or ``"camera"`` (the ablation: the hand pose
+                from the nominal camera pose goes to the IK instead).
+        """
+        if relative_to not in ("object", "camera"):
+            raise InvalidInputError(
+                f"relative_to must be 'object' or 'camera'; got {relative_to!r}."
+            )
+        lay = self.layout
+        cam_to_obj_nominal = invert(self.camera_in_body_nominal) @ lay.object_in_body
+        det = self.detector.detect(image, priors={lay.object_marker_id: cam_to_obj_nominal[:3, :3]})
+        out = Estimate(detections=det)
+        obj = det.observations.get(lay.object_marker_id)
+        for side in sides:
+            hand = det.observations.get(lay.hand_marker_id[side])
+            rel = cam = None
+            if hand is not None:
+                marker_to_grip = lay.grip_from_hand_marker[side]
+                cam = self.camera_in_body_nominal @ hand.transform() @ marker_to_grip
+                if obj is not None:
+                    obj_to_hand = invert(obj.transform()) @ hand.transform()
+                    rel = lay.object_in_body @ obj_to_hand @ marker_to_grip
+            pose = rel if relative_to == "object" else cam
+            if pose is None:
+                if hand is None:
+                    reason = det.reason(lay.hand_marker_id[side])
+                else:
+                    reason = det.reason(lay.object_marker_id)
+                out.hands[side] = HandEstimate(side, rel, cam, None, reason)
+                continue
+            target = HandTarget.from_pose(side, pose[:3, 3], pose[:3, :3])
+            result = self.posture.solve(target)
+            err = result.final.position_error
+            if not result.converged or err > self.ik_tolerance:
+                reason = (
+                    f"IK did not reach the {side} hand pose (residual {err * 1000:.2f} mm): "
+                    "outside the arm's reach or an inconsistent marker pose"
+                )
+                out.hands[side] = HandEstimate(side, rel, cam, None, reason, err)
+                continue
+            joints = self.robot.as_dict(result.qpos, self.robot.arm_joints(side))
+            out.hands[side] = HandEstimate(side, rel, cam, joints, None, err)
+        return out
