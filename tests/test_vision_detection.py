@@ -122,7 +122,7 @@ def test_noise_gives_no_wrong_pose(detector):
 def test_frontal_ambiguity_is_resolved_or_reported(detector):
     """Nearly frontal and small: the two planar solutions are close in error."""
     rot = rot_y(np.radians(8)) @ FACING
-    t = np.array([0.0, 0.0, 0.9])
+    t = np.array([0.0, 0.0, 0.6])
     img = cv2.GaussianBlur(draw_marker(rot, t), (3, 3), 0.8)
     det = detector.detect(img)
     if 1 in det.observations:

@@ -35,14 +35,14 @@ class DetectionLimits:
             are the same pose for our purposes.
         max_viewing_angle: largest angle between the marker normal and the line of sight (rad); at
             grazing angles the corners crowd together and the orientation is unreliable.
-        min_side_px: shortest marker side in the image (px).
+        min_side_px: smallest accepted length of the marker's longest side in the image (px).
     """
 
     max_reprojection_px: float = 1.0
     min_ambiguity_ratio: float = 4.0
     ambiguity_tolerance: float = np.radians(0.5)
     max_viewing_angle: float = np.radians(70.0)
-    min_side_px: float = 16.0
+    min_side_px: float = 24.0
 
 
 @dataclass(frozen=True)
@@ -91,9 +91,15 @@ class Detections:
 
 
 def intrinsics_from_fovy(fovy: float, width: int, height: int) -> np.ndarray:
-    """Pinhole camera matrix of a MuJoCo camera with vertical field of view ``fovy`` (rad)."""
+    """Pinhole camera matrix (px) of a MuJoCo camera with vertical field of view ``fovy`` (rad).
+
+    Square pixels; the optical axis meets the image centre, which in OpenCV's convention (pixel
+    centres at integer coordinates) is ((width − 1)/2, (height − 1)/2).
+    """
     f = 0.5 * height / np.tan(0.5 * fovy)
-    return np.array([[f, 0.0, 0.5 * width], [0.0, f, 0.5 * height], [0.0, 0.0, 1.0]])
+    return np.array(
+        [[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]]
+    )
 
 
 class MarkerDetector:
@@ -176,8 +182,8 @@ class MarkerDetector:
     ) -> MarkerObservation | str:
         lim = self.limits
         sides = np.linalg.norm(corners - np.roll(corners, 1, axis=0), axis=1)
-        if sides.min() < lim.min_side_px:
-            return f"marker {mid} too small in the image ({sides.min():.1f} px side)"
+        if sides.max() < lim.min_side_px:  # far away; foreshortening is the grazing test's job
+            return f"marker {mid} too small in the image ({sides.max():.1f} px side)"
         s = 0.5 * self.marker_sizes[mid]
         obj = np.array([[-s, s, 0.0], [s, s, 0.0], [s, -s, 0.0], [-s, -s, 0.0]])
         n, rvecs, tvecs, errors = cv2.solvePnPGeneric(
