@@ -172,6 +172,7 @@ class MuscleUnits:
         self._ctrl = data.ctrl[:n]
         self._force = data.actuator_force[:n]
         self._length = data.ten_length[:n]
+        self._velocity = data.ten_velocity[:n]
         self.offset = np.zeros(n)  # measured length = rest + offset, m
         self.mode = np.full(n, LENGTH_MODE)
         self.length_target = np.zeros(n)  # motor-coordinate target (rest length), m
@@ -186,6 +187,11 @@ class MuscleUnits:
         self._taut = np.zeros(n)
         self._sat = np.zeros(n, dtype=bool)
         self._zeros = np.zeros(n)
+        self._twos = np.full(n, 2.0)
+        self._cdt = np.zeros(n)
+        self._neg_c = -w.damping
+        # Saturated when the stretch is within 1 µm of the stretch at the tension limit.
+        self._e_sat = self._e_max - 1e-6
         del dt
 
     @property
@@ -227,18 +233,15 @@ class MuscleUnits:
     def update(self) -> None:
         """Refresh targets, back-driving and the wire law's linearisation (in-place NumPy)."""
         e, k, tmp, rest, length = self._e, self._k, self._tmp, self.rest, self._length
-        a, b = self._a, self._b
         np.subtract(length, rest, out=e)
-        # Torque limit: beyond the maximum stretch the drum is back-driven.
-        np.greater(e, self._e_max, out=self._sat)
+        # Torque limit: at the maximum stretch the unit saturates; beyond it the drum is
+        # back-driven.
+        np.greater_equal(e, self._e_sat, out=self._sat)
         if np.count_nonzero(self._sat):
             np.minimum(e, self._e_max, out=e)
             np.subtract(length, e, out=rest)
             self.saturated_latch |= self._sat
-        if self._any_tension:
-            target = self._tension_mode_target()
-        else:
-            target = self.length_target
+        target = self._tension_mode_target() if self._any_tension else self.length_target
         # Motor target, limited so that the lagged motor never exceeds its speed limit.
         ctrl = self._ctrl
         np.subtract(rest, self._reach, out=tmp)
@@ -246,23 +249,20 @@ class MuscleUnits:
         np.add(rest, self._reach, out=tmp)
         np.minimum(ctrl, tmp, out=ctrl)
         # Linearised law about e0 = max(e, 0); damping only while taut.
-        np.greater(e, self._zeros, out=self._taut)
+        taut = self._taut
+        np.greater(e, self._zeros, out=taut)
         np.maximum(e, self._zeros, out=e)
-        np.multiply(b, e, out=k)
+        np.multiply(self._b, e, out=k)
         np.multiply(k, e, out=tmp)  # b e0²
-        k *= 2.0
-        k += a
+        np.multiply(k, self._twos, out=k)
+        np.add(k, self._a, out=k)  # tangent stiffness a + 2 b e0
         np.negative(k, out=self._bias1)
-        cdt = self._c_over_tau * self._taut
+        cdt = self._cdt
+        np.multiply(self._c_over_tau, taut, out=cdt)
         np.subtract(k, cdt, out=self._gain)
         np.multiply(cdt, ctrl, out=self._bias0)
-        self._bias0 += tmp
-        np.multiply(self._c, self._taut, out=self._bias2)
-        np.negative(self._bias2, out=self._bias2)
-        # A saturated unit keeps reporting saturation while it pulls at the limit.
-        np.greater_equal(self._force, -self._t_max + 1e-9, out=self._sat)
-        np.logical_not(self._sat, out=self._sat)
-        self.saturated_latch |= self._sat
+        np.add(self._bias0, tmp, out=self._bias0)
+        np.multiply(self._neg_c, taut, out=self._bias2)
 
     def _tension_mode_target(self) -> np.ndarray:
         """Rest lengths that give each tension-mode unit its target tension at the current path."""
@@ -275,6 +275,8 @@ class MuscleUnits:
         tmp += a
         np.divide(2.0 * tt, tmp, out=tmp)
         np.subtract(self._length, tmp, out=tmp)
+        # Velocity feed-forward: the tension loop winds as fast as the path moves.
+        tmp += self._velocity * self.params.lag
         np.copyto(target, self.length_target)
         np.copyto(target, tmp, where=self._is_tension)
         return target

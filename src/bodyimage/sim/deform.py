@@ -9,7 +9,7 @@ deformation off and makes the wires nearly inextensible, to check control chains
 Deformations (all on top of the nominal kinematics, which stay exact: bones are rigid and their
 lengths are known from CAD):
 1. Via-point errors: every muscle site moves by N(0, 2 mm) per axis, clipped at 5 mm.
-2. Wrapping: the deltoids slide over the humeral head instead of passing a fixed via point, the
+2. Wrapping: the deltoids lie on the humeral head on their way to their guides, the
    supraspinatus wraps over the top of the head, the triceps over the distal humerus at the
    elbow; the geometric model draws straight lines through via points.
 3. Elastic wires: a stiffening law with a few mm of stretch between 40 N and 300 N and a
@@ -55,11 +55,12 @@ from bodyimage.vision.markers import add_marker, hand_marker
 VIA_POINT_STD = 0.002  # m per axis
 VIA_POINT_CLIP = 0.005  # m per axis
 
-# 2. Wrapping surfaces. Humeral head 25 mm radius (the nominal geom) plus ~3 mm of rotator-cuff
-# modules and wire guides under the deltoid wires; elbow: the trochlea / olecranon region of the
+# 2. Wrapping surfaces. Humeral head: 25 mm radius (the nominal geom) plus ~1 mm of cartilage-like
+# cover; the deltoid wires keep their guides (the nominal via points) and lie on the head on the
+# way to them, the supraspinatus runs over its top. Elbow: the trochlea / olecranon region of the
 # distal humerus, ~20 mm radius. A 1 mm spread stands for the printed part and the wire's own
 # position on it.
-HEAD_WRAP_RADIUS = 0.028  # m
+HEAD_WRAP_RADIUS = 0.026  # m
 ELBOW_WRAP_RADIUS = 0.020  # m
 WRAP_RADIUS_STD = 0.001  # m
 DELTOIDS = ("deltoid_anterior", "deltoid_middle", "deltoid_posterior")
@@ -77,8 +78,9 @@ WIRE_RATIO = 0.29  # e(40 N) / e(300 N); a stiffening law needs 0.133 < ratio < 
 WIRE_RATIO_LOGSTD = 0.10
 WIRE_DAMPING = 150.0  # N s/m: braid hysteresis and the motor driver's velocity loop
 # Ideal robot: 40x stiffer (0.1 mm at 300 N): stretch changes of < 0.05 mm, negligible against
-# moment arms of 10–100 mm, while a 2 ms explicit step stays stable.
+# moment arms of 10–100 mm.
 IDEAL_WIRE_E_HIGH = 0.0001
+IDEAL_TIMESTEP = 0.001  # s; with 2 ms steps wires this stiff oscillate (explicit stiffness)
 
 # Motor: Kengoro-class muscle module (BLDC motor, ~50:1 gear, 6 mm drum): position-loop time
 # constant of ~30 ms, wire speed limit ~0.1 m/s. Tension limit 300 N (the module's rating).
@@ -114,6 +116,10 @@ FRICTION = {
     "elbow": 0.02,
     "servo": 0.02,
 }
+
+# MuJoCo's friction is a soft constraint: with its default impedance a joint loaded to 80 % of its
+# breakaway torque creeps ~0.7°/s. Impedance 0.99 makes it ~0.07°/s, closer to dry friction.
+DRY_FRICTION_SOLIMP = [0.99, 0.99, 0.001, 0.5, 2.0]
 
 # 6. Masses: arm segments and head ±3 % (cables, screws, electronics).
 MASS_STD = 0.03
@@ -269,13 +275,26 @@ def _add_wraps(spec: mujoco.MjSpec, rng, report: DeformationReport) -> dict[str,
             rgba=[0.5, 0.5, 0.9, 0.3],
         )
         for muscle in DELTOIDS:
-            # The wire slides over the head on the side where the nominal via point is.
-            via = np.array(spec.site(f"{side}_{muscle}_via").pos)
+            # The wire runs through its guide on the head (the nominal via point, with its
+            # error) but on the way from the origin it lies on the humeral head whenever the
+            # straight line would cut into it. A guide cannot sit inside the head: keep it at
+            # least 1 mm proud of the wrapping surface.
+            via_site = spec.site(f"{side}_{muscle}_via")
+            via = np.array(via_site.pos)
+            dist = float(np.linalg.norm(via))
+            if dist < r_head + 0.001:
+                via_site.pos = via * (r_head + 0.001) / dist
+                report.via_point_offsets[via_site.name] = (
+                    report.via_point_offsets.get(via_site.name, np.zeros(3))
+                    + np.array(via_site.pos)
+                    - via
+                )
             side_site = f"{side}_{muscle}_wrap_side"
             arm.add_site(name=side_site, pos=via / np.linalg.norm(via) * 2.0 * r_head)
             new_paths[f"{side}_{muscle}"] = [
                 ("site", f"{side}_{muscle}_origin"),
                 ("geom", f"{side}_head_wrap", side_site),
+                ("site", f"{side}_{muscle}_via"),
                 ("site", f"{side}_deltoid_insertion"),
             ]
             report.wraps[f"{side}_{muscle}"] = {
@@ -363,7 +382,9 @@ def _joint_kind(name: str) -> str:
 def _add_friction(spec: mujoco.MjSpec, robot: RobotModel, rng, ideal, report) -> None:
     for name in robot.joint_names:
         value = 0.0 if ideal else FRICTION[_joint_kind(name)] * rng.uniform(0.5, 1.5)
-        spec.joint(name).frictionloss = value
+        joint = spec.joint(name)
+        joint.frictionloss = value
+        joint.solimp_friction = DRY_FRICTION_SOLIMP
         report.frictionloss[name] = float(value)
 
 
@@ -452,7 +473,7 @@ def _add_hand_markers(spec: mujoco.MjSpec) -> None:
         body = spec.body(marker.body)
         # Bracket from the back of the fist (thumb side) to the plate.
         base = np.array([0.04, 0.0, -0.03])
-        tip = marker.pos - marker.rotation[:, 2] * 0.004
+        tip = marker.pos - marker.rotation[:, 2] * 0.009  # capsule end stays behind the plate
         body.add_geom(
             name=f"{side}_marker_bracket",
             type=mujoco.mjtGeom.mjGEOM_CAPSULE,
@@ -547,6 +568,9 @@ def build_plant_spec(
     # (a 3x costlier advance) for damping that is explicit-stable here by two orders of
     # magnitude (c R^2 dt / I <= 0.03 for every joint).
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    if ideal:
+        # The ideal robot's nearly inextensible wires need a 1 ms step to stay stable.
+        spec.option.timestep = IDEAL_TIMESTEP
     # Rendering: the head camera's images come from the offscreen buffer.
     spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, 1280)
     spec.visual.global_.offheight = max(spec.visual.global_.offheight, 960)

@@ -32,6 +32,11 @@ RELEASE_SETTLE = 2.0
 #: Physics steps between refreshes of the muscle units' targets and linearisation and between
 #: grip checks: 8 ms (125 Hz); the motor loops themselves run continuously in MuJoCo.
 REFRESH_STEPS = 4
+#: Forearm and wrist servos: the nominal position actuators (10 N m/rad) plus the integral action
+#: of a Dynamixel-class servo's PID, which removes the steady sag under the hand's weight.
+SERVO_INTEGRAL_TIME = 0.2  # s
+SERVO_REFRESHES = 4  # the integral updates every 4th refresh (32 ms; it acts over 0.2 s)
+SERVO_INTEGRAL_LIMIT = 0.05  # rad of target offset: at most 0.5 N m more (anti-windup)
 
 
 @dataclass(frozen=True)
@@ -97,6 +102,17 @@ class Plant:
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j) for j in servo_names]
         )
         self._servo_nominal = self.robot.qpos_index(servo_names)
+        self._servo_q = self._qadr[self._servo_nominal]
+        self._servo_target = np.zeros(len(servo_names))
+        self._servo_integral = np.zeros(len(servo_names))
+        self._servo_gain = SERVO_REFRESHES * REFRESH_STEPS * m.opt.timestep / SERVO_INTEGRAL_TIME
+        self._refreshes = 0
+        self._servo_err = np.zeros(len(servo_names))
+        self._servo_limit = np.full(len(servo_names), SERVO_INTEGRAL_LIMIT)
+        first = int(self._servo_act[0])
+        if not np.array_equal(self._servo_act, np.arange(first, first + len(servo_names))):
+            raise InvalidInputError("The servo actuators must be contiguous, in servo order.")
+        self._servo_ctrl = self._data.ctrl[first : first + len(servo_names)]
         self._muscle_act = np.array(
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in self.muscle_names]
         )
@@ -134,7 +150,10 @@ class Plant:
         m, d = self._model, self._data
         mujoco.mj_resetData(m, d)
         d.qpos[self._qadr] = qpos_nominal
-        d.ctrl[self._servo_act] = qpos_nominal[self._servo_nominal]
+        self._servo_target[:] = qpos_nominal[self._servo_nominal]
+        self._servo_integral[:] = 0.0
+        self._refreshes = 0
+        d.ctrl[self._servo_act] = self._servo_target
         mujoco.mj_forward(m, d)
         self._units.reset()
         mujoco.mj_forward(m, d)
@@ -186,7 +205,7 @@ class Plant:
 
     def command_servos(self, angles: np.ndarray) -> None:
         """Servo targets (rad): left forearm_yaw, wrist_roll, wrist_pitch, then the right's."""
-        self._data.ctrl[self._servo_act] = self._check(angles, "servo angles", (6,))
+        self._servo_target[:] = self._check(angles, "servo angles", (6,))
 
     @staticmethod
     def _check(value: np.ndarray, what: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -205,25 +224,25 @@ class Plant:
                 f"Step duration must be a non-negative time in s; got {duration}."
             )
         m, d = self._model, self._data
-        units, grips = self._units, self._grips
+        grips = self._grips
         n = int(round(duration / m.opt.timestep))
         if self._hold_values is not None:
             hold, hq, hv = self._hold_values, self._held_q, self._held_v
             for k in range(n):
                 if k % REFRESH_STEPS == 0:
-                    units.update()
+                    self._refresh()
                 d.qpos[hq] = hold
                 d.qvel[hv] = 0.0
                 mujoco.mj_step(m, d)
         else:
             full, rest = divmod(n, REFRESH_STEPS)
             for _ in range(full):
-                units.update()
+                self._refresh()
                 mujoco.mj_step(m, d, REFRESH_STEPS)
                 if grips is not None:
                     grips.check(d)
             if rest:
-                units.update()
+                self._refresh()
                 mujoco.mj_step(m, d, rest)
                 if grips is not None:
                     grips.check(d)
@@ -232,6 +251,25 @@ class Plant:
                 "The simulation diverged (NaN joint angles); commands were outside what the "
                 "robot can follow."
             )
+
+    def _refresh(self) -> None:
+        """Muscle units every refresh; the servos' integral action every few."""
+        self._units.update()
+        self._refreshes += 1
+        if self._refreshes >= SERVO_REFRESHES:
+            self._refreshes = 0
+            self._servo_update()
+
+    def _servo_update(self) -> None:
+        """Integral action of the servos: shift each position target by the integrated error."""
+        integral, err = self._servo_integral, self._servo_err
+        np.take(self._data.qpos, self._servo_q, out=err)
+        np.subtract(self._servo_target, err, out=err)
+        err *= self._servo_gain
+        integral += err
+        np.minimum(integral, self._servo_limit, out=integral)
+        np.maximum(integral, -self._servo_limit, out=integral)
+        np.add(self._servo_target, integral, out=self._servo_ctrl)
 
     # ------------------------------------------------------------------ sensors
     def sensors(self) -> MuscleSensors:

@@ -128,6 +128,7 @@ def add_wheel(
         type=mujoco.mjtJoint.mjJNT_HINGE,
         axis=[0.0, 0.0, 1.0],
         frictionloss=r.friction,
+        solimp_friction=[0.99, 0.99, 0.001, 0.5, 2.0],  # near-dry friction (see deform.py)
         damping=[r.damping, 0.0, 0.0],
         stiffness=[r.centring, 0.0, 0.0],
         armature=r.armature,
@@ -282,9 +283,9 @@ class Grips:
             st = self.state[side]
             f0, f1, f2, f3, f4, f5 = f[row : row + 6].tolist()
             force = sqrt(f0 * f0 + f1 * f1 + f2 * f2)
-            # Rotational rows carry half the torque (MuJoCo's weld uses the half-angle quaternion
-            # error; torquescale 1): torque = 2 x row force.
-            torque = 2.0 * sqrt(f3 * f3 + f4 * f4 + f5 * f5)
+            # The rotational rows' Jacobian is half the angular one (MuJoCo's weld uses the
+            # half-angle quaternion error; torquescale 1), so their force is twice the torque.
+            torque = 0.5 * sqrt(f3 * f3 + f4 * f4 + f5 * f5)
             st.force += beta * (force - st.force)
             st.torque += beta * (torque - st.torque)
             if st.force > st.peak_force:

@@ -1,0 +1,191 @@
+"""The plant: reproducibility, holding a posture, calibration, the ideal robot, sensors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.model import SIDES
+from bodyimage.sim import Plant
+from bodyimage.sim.oracle import Oracle
+
+
+def _servo_index(robot) -> np.ndarray:
+    return robot.qpos_index([j for s in SIDES for j in robot.servo_joints(s)])
+
+
+def _near_initial(robot) -> np.ndarray:
+    """A posture near ``initial``: a few degrees on several joints of both arms."""
+    return robot.as_qpos(
+        {
+            **{f"{s}_scapula_roll": np.radians(2.0) for s in SIDES},
+            **{
+                f"{s}_shoulder_pitch": robot.keyframe("initial")[
+                    robot.qpos_index(f"{s}_shoulder_pitch")[0]
+                ]
+                + np.radians(4.0)
+                for s in SIDES
+            },
+            **{
+                f"{s}_elbow_pitch": robot.keyframe("initial")[
+                    robot.qpos_index(f"{s}_elbow_pitch")[0]
+                ]
+                - np.radians(5.0)
+                for s in SIDES
+            },
+        }
+    )
+
+
+def _run(seed: int, muscles) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    plant = Plant(seed, wheel="mounted")
+    plant.initial_posture()
+    q = _near_initial(plant.robot)
+    plant.command_lengths(muscles.lengths(q))
+    plant.command_servos(q[_servo_index(plant.robot)])
+    plant.step(0.5)
+    s = plant.sensors()
+    return Oracle(plant).qpos_nominal_order(), s.lengths, s.tensions
+
+
+def test_same_seed_same_robot_and_trajectory(muscles):
+    a, b = _run(3, muscles), _run(3, muscles)
+    for x, y in zip(a, b, strict=True):
+        assert np.array_equal(x, y)
+    ra, rb = Plant(3).deformation, Plant(3).deformation
+    assert ra.via_point_offsets.keys() == rb.via_point_offsets.keys()
+    assert all(
+        np.array_equal(ra.via_point_offsets[k], rb.via_point_offsets[k])
+        for k in ra.via_point_offsets
+    )
+    assert np.array_equal(ra.muscle_units.wire.a, rb.muscle_units.wire.a)
+
+
+def test_different_seeds_differ(muscles):
+    a, b = _run(0, muscles), _run(1, muscles)
+    assert not np.allclose(a[0], b[0], atol=1e-4)
+    ra, rb = Plant(0).deformation, Plant(1).deformation
+    assert not np.allclose(ra.muscle_units.wire.a, rb.muscle_units.wire.a)
+    assert not np.allclose(ra.camera_pos_error, rb.camera_pos_error)
+
+
+@pytest.mark.parametrize("wheel", ["mounted", "removed"])
+def test_constant_commands_hold_the_posture(wheel):
+    plant = Plant(2, wheel=wheel)
+    oracle = Oracle(plant)
+    plant.initial_posture()
+    q0 = oracle.qpos_nominal_order()
+    for _ in range(10):
+        plant.step(1.0)
+        q = oracle.qpos_nominal_order()
+        assert np.all(np.isfinite(q))
+        assert np.all(np.isfinite(plant.sensors().tensions))
+    drift = np.degrees(np.abs(oracle.qpos_nominal_order() - q0)).max()
+    assert drift <= 0.1, f"posture drifted {drift:.3f} deg in 10 s"
+
+
+def test_calibration_makes_measured_equal_geometric_lengths(muscles):
+    plant = Plant(1, wheel="removed")
+    plant.initial_posture()
+    want = muscles.lengths(plant.robot.keyframe("initial"))
+    got = plant.sensors().lengths
+    res = plant.deformation.muscle_units.encoder_resolution
+    assert np.abs(got - want).max() <= res
+    # ... while the true path lengths do not equal the geometric ones (the deformed robot).
+    path = Oracle(plant).path_lengths()
+    assert np.abs(path - want).max() > 1e-3
+
+
+def test_ideal_robot_follows_geometric_lengths(muscles):
+    plant = Plant(0, ideal=True, wheel="removed")
+    oracle = Oracle(plant)
+    plant.initial_posture(rng_placement=False)
+    q = _near_initial(plant.robot)
+    plant.command_lengths(muscles.lengths(q))
+    plant.command_servos(q[_servo_index(plant.robot)])
+    plant.step(2.0)
+    for side in SIDES:
+        want, _ = plant.robot.site_pose(q, f"{side}_hand_grip")
+        got, _ = oracle.hand_pose(side)
+        assert np.linalg.norm(got - want) <= 0.003, side
+
+
+def test_deformed_robot_misses_geometric_lengths(muscles):
+    plant = Plant(0, wheel="removed")
+    oracle = Oracle(plant)
+    plant.initial_posture()
+    q = _near_initial(plant.robot)
+    plant.command_lengths(muscles.lengths(q))
+    plant.command_servos(q[_servo_index(plant.robot)])
+    plant.step(2.0)
+    err = [
+        np.linalg.norm(oracle.hand_pose(s)[0] - plant.robot.site_pose(q, f"{s}_hand_grip")[0])
+        for s in SIDES
+    ]
+    assert max(err) > 0.003
+
+
+def test_tension_control_and_pull_only():
+    plant = Plant(4, wheel="removed")
+    oracle = Oracle(plant)
+    plant.initial_posture()
+    plant.command_tensions(np.full(34, 60.0))
+    plant.step(2.5)  # the arms swing to where 60 N everywhere balances, then rest
+    sensed = np.mean([plant.sensors().tensions for _ in range(20)], axis=0)
+    assert np.abs(sensed - 60.0).max() < 1.0  # the loop regulates the sensed tension
+    true = oracle.true_tensions()
+    assert np.abs(true - 60.0).max() > 0.3  # ... so the sensor bias shows in the true tension
+    plant.command_tensions(np.zeros(34))
+    plant.step(0.3)
+    assert np.all(oracle.true_tensions() >= 0.0)
+
+
+def test_saturation_is_reported_and_capped(muscles):
+    plant = Plant(0, wheel="removed")
+    oracle = Oracle(plant)
+    plant.initial_posture()
+    cmd = plant.sensors().lengths.copy()
+    # Flexors and extensors of the left elbow all 2 cm shorter: they fight far past 300 N.
+    elbow = [
+        plant.muscle_names.index(f"left_{m}")
+        for m in ("biceps", "brachialis", "triceps_long", "triceps_lateral")
+    ]
+    cmd[elbow] -= 0.02
+    plant.command_lengths(cmd)
+    plant.step(1.0)
+    s = plant.sensors()
+    true = oracle.true_tensions()
+    assert s.saturated[elbow].any()
+    assert np.all(true <= 300.0 + 1e-9)
+    assert np.all(true[elbow][s.saturated[elbow]] > 299.0)
+    # Encoders show the back-driven drums: the saturated units did not reach their commands.
+    assert np.all(s.lengths[elbow][s.saturated[elbow]] - cmd[elbow][s.saturated[elbow]] > 1e-3)
+
+
+def test_commands_are_checked():
+    plant = Plant(0, wheel="none")
+    with pytest.raises(InvalidInputError, match="shape"):
+        plant.command_lengths(np.zeros(3))
+    with pytest.raises(InvalidInputError, match="NaN"):
+        plant.command_tensions(np.full(34, np.nan))
+    with pytest.raises(InvalidInputError, match="duration"):
+        plant.step(-1.0)
+
+
+def test_tension_sensor_noise_and_encoder_resolution():
+    plant = Plant(0, wheel="none")
+    plant.initial_posture()
+    readings = np.array([plant.sensors().tensions for _ in range(200)])
+    std = readings.std(axis=0).mean()
+    assert 0.4 < std < 1.2
+    res = plant.deformation.muscle_units.encoder_resolution
+    lengths = plant.sensors().lengths
+    assert np.allclose(np.round(lengths / res) * res, lengths, atol=1e-12)
+
+
+def test_intrinsics_come_from_the_nominal_camera():
+    plant = Plant(0, wheel="none")
+    k = plant.camera_intrinsics(640, 480)
+    assert k[0, 0] == pytest.approx(240.0 / np.tan(np.radians(30.0)))
+    assert k[0, 2] == pytest.approx(319.5) and k[1, 2] == pytest.approx(239.5)
