@@ -11,6 +11,7 @@ from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage import BodyImage, PretrainConfig, pretrain, pretraining_domain
 
 _IMAGES: dict[str, BodyImage] = {}
+_DIRS: dict[str, Path] = {}
 
 
 def pretrained(robot: RobotModel, cache_dir: Path) -> BodyImage:
@@ -20,6 +21,16 @@ def pretrained(robot: RobotModel, cache_dir: Path) -> BodyImage:
         torch.set_num_threads(2)
         _IMAGES[key] = pretrain(robot, PretrainConfig(), cache_dir=cache_dir)[0]
     return _IMAGES[key].copy()
+
+
+def cache_dir(request) -> Path:
+    """pytest's cache folder for the pretraining, or a temporary one without the cache plugin."""
+    cache = getattr(request.config, "cache", None)
+    if cache is not None:
+        return cache.mkdir("bodyimage_pretrain")
+    if "tmp" not in _DIRS:  # one folder for the whole session
+        _DIRS["tmp"] = request.getfixturevalue("tmp_path_factory").mktemp("bodyimage_pretrain")
+    return _DIRS["tmp"]
 
 
 def task_postures(robot: RobotModel, n: int, std: float, seed: int) -> np.ndarray:

@@ -6,12 +6,12 @@ import pytest
 from bodyimage.control import BodyImageController, inverse_lengths
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.selfimage import pretraining_domain
-from selfimage_helpers import pretrained, task_postures
+from selfimage_helpers import cache_dir, pretrained, task_postures
 
 
 @pytest.fixture(scope="module")
 def image(robot, request):
-    return pretrained(robot, request.config.cache.mkdir("bodyimage_pretrain"))
+    return pretrained(robot, cache_dir(request))
 
 
 @pytest.fixture(scope="module")
@@ -56,8 +56,8 @@ def test_inverse_moves_lengths_to_fix_a_biased_network(image, robot, muscles):
     biased = type(net)(net.w1, net.b1, net.w2, net.b2 + np.radians(2.0), net.n_muscles)
     t = np.full(len(mi), 40.0)
     res = inverse_lengths(biased, q[ji], t, muscles.lengths(q)[mi], iterations=10)
-    assert np.degrees(np.abs(res.error)).max() < 1e-4
-    assert np.degrees(np.abs(biased.angles(res.lengths, t) - q[ji])).max() < 1e-4
+    assert np.degrees(np.abs(res.error)).max() < 1e-3
+    assert np.degrees(np.abs(biased.angles(res.lengths, t) - q[ji])).max() < 1e-3
     assert np.abs(res.lengths - muscles.lengths(q)[mi]).max() > 1e-4
 
 

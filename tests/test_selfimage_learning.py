@@ -7,12 +7,12 @@ from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.selfimage import GroupSamples, Replay, TeacherData, UpdateConfig, update
 from bodyimage.selfimage.pretrain import geometric_samples
-from selfimage_helpers import pretrained, task_postures
+from selfimage_helpers import cache_dir, pretrained, task_postures
 
 
 @pytest.fixture(scope="module")
 def image(robot, request):
-    return pretrained(robot, request.config.cache.mkdir("bodyimage_pretrain"))
+    return pretrained(robot, cache_dir(request))
 
 
 def test_teacher_data_save_and_resume(robot, tmp_path):

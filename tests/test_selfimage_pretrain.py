@@ -5,12 +5,12 @@ import pytest
 
 from bodyimage.selfimage import PretrainConfig, evaluate_geometric, geometric_samples
 from bodyimage.selfimage.pretrain import pretraining_domain, sample_group_postures
-from selfimage_helpers import pretrained
+from selfimage_helpers import cache_dir, pretrained
 
 
 @pytest.fixture(scope="module")
 def image(robot, request):
-    return pretrained(robot, request.config.cache.mkdir("bodyimage_pretrain"))
+    return pretrained(robot, cache_dir(request))
 
 
 def test_pretrained_reproduces_geometric_joint_angles(image):

@@ -77,10 +77,10 @@ class BodyImageController:
         self.servo_joints = tuple(j for s in ("left", "right") for j in self.robot.servo_joints(s))
         self._servo_idx = self.robot.qpos_index(self.servo_joints)
         self._limits = self.robot.joint_limits()
-        self._groups = {
-            name: (self.robot.muscle_index(g.muscles), self.robot.qpos_index(g.joints))
-            for name, g in self.robot.groups.items()
-        }
+        self._groups = {}
+        for name, g in self.robot.groups.items():
+            mi, ji = self.robot.muscle_index(g.muscles), self.robot.qpos_index(g.joints)
+            self._groups[name] = (mi, ji, np.ix_(mi, ji))
         # Dense scatter of MuJoCo's sparse tendon Jacobian (as in GeometricMuscleModel).
         rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
         cols = np.concatenate(
@@ -152,8 +152,8 @@ class BodyImageController:
                     f"Measured tensions must have shape ({self.model.ntendon},); got "
                     f"{measured_tensions.shape}."
                 )
-        for name, (mi, ji) in self._groups.items():
-            sol = solve_tensions(arms[np.ix_(mi, ji)], tau[ji], self.limits, self.reference[mi])
+        for name, (mi, ji, mesh) in self._groups.items():
+            sol = solve_tensions(arms[mesh], tau[ji], self.limits, self.reference[mi])
             tensions[mi] = sol.tensions
             residual[name] = sol.residual
             feasible &= sol.feasible

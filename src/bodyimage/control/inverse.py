@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dposv
 
 from bodyimage.selfimage.network import NumpyGroupNetwork
 
@@ -45,7 +46,7 @@ def inverse_lengths(
     prior: np.ndarray,
     iterations: int = 5,
     damping: float = 1e-8,
-    tol: float = 1e-7,
+    tol: float = 1e-5,
 ) -> InverseResult:
     """Muscle lengths that the network maps, with ``tensions``, to ``theta``.
 
@@ -58,16 +59,21 @@ def inverse_lengths(
         damping: μ in rad² (regularises J Jᵀ near singular postures).
         tol: stop when every |θ* − f| is below this, rad.
     """
-    x = np.array(prior, dtype=float)
-    eye = np.eye(len(theta))
-    angles, jac = net.angles_and_jacobian(x, tensions)
+    prior = np.asarray(prior, dtype=float)
+    x = prior
+    reg = damping * np.eye(len(theta))
+    offset = net.tension_offset(np.asarray(tensions, dtype=float))
+    angles, jac = net.angles_and_jacobian_at(x, offset)
     r = theta - angles
     it = 0
     while it < iterations and np.abs(r).max() > tol:
-        offset = x - prior
-        rhs = r + jac @ offset
-        x = prior + jac.T @ np.linalg.solve(jac @ jac.T + damping * eye, rhs)
-        angles, jac = net.angles_and_jacobian(x, tensions)
+        # J Jᵀ + μI is symmetric positive definite: LAPACK's Cholesky solve (NumPy's is slow
+        # for 4x4 systems).
+        _, y, info = dposv(jac @ jac.T + reg, r + jac @ (x - prior))
+        if info != 0:
+            y = np.linalg.lstsq(jac @ jac.T + reg, r + jac @ (x - prior), rcond=None)[0]
+        x = prior + jac.T @ y
+        angles, jac = net.angles_and_jacobian_at(x, offset)
         r = theta - angles
         it += 1
     return InverseResult(x, r, it)

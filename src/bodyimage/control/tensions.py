@@ -15,6 +15,7 @@ the best bounded one is returned (least-squares torque residual, then closest to
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import daqp
 import mujoco
@@ -78,18 +79,16 @@ def solve_tensions(
     m, n = r.shape
     if tau.shape != (n,):
         raise InvalidInputError(f"Torque must have shape ({n},) for {n} joints; got {tau.shape}.")
-    ref = limits.minimum if reference is None else reference
-    t_ref = np.broadcast_to(np.asarray(ref, dtype=float), (m,)).copy()
-    lo, hi = np.full(m, limits.minimum), np.full(m, limits.maximum)
-    a = np.ascontiguousarray(r.T)
-    x, _, flag, _ = daqp.solve(
-        np.eye(m),
-        -t_ref,
-        a,
-        np.concatenate([hi, tau]),
-        np.concatenate([lo, tau]),
-        np.concatenate([np.zeros(m), np.full(n, _EQ)]).astype(np.int32),
-    )
+    if reference is None:
+        t_ref = np.full(m, limits.minimum)
+    else:
+        t_ref = np.broadcast_to(np.asarray(reference, dtype=float), (m,))
+    eye, sense, upper, lower = _static(m, n, limits.minimum, limits.maximum)
+    upper[m:] = tau
+    lower[m:] = tau
+    a = r.T.copy()
+    x, _, flag, _ = daqp.solve(eye, -t_ref, a, upper, lower, sense)
+    lo, hi = lower[:m], upper[:m]
     if flag >= 1:
         t = np.clip(x, lo, hi)
         res = a @ t - tau
@@ -99,7 +98,8 @@ def solve_tensions(
     w = 1e6 / max(float(np.abs(a).max()) ** 2, 1e-12)
     h = w * a.T @ a + np.eye(m)
     f = -(w * a.T @ tau + t_ref)
-    x, _, flag, _ = daqp.solve(h, f, np.zeros((0, m)), hi, lo, np.zeros(m, dtype=np.int32))
+    box = np.zeros(m, dtype=np.int32)
+    x, _, flag, _ = daqp.solve(h, f, np.zeros((0, m)), hi.copy(), lo.copy(), box)
     t = np.clip(x if flag >= 1 else t_ref, lo, hi)
     res = a @ t - tau
     feasible = bool(np.abs(res).max() <= tol)
@@ -110,6 +110,21 @@ def solve_tensions(
             "away from the joint limits, or widen the tension limits."
         )
     return TensionSolution(t, res, feasible)
+
+
+@lru_cache(maxsize=32)
+def _static_cached(
+    m: int, n: int, t_min: float, t_max: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    sense = np.concatenate([np.zeros(m), np.full(n, _EQ)]).astype(np.int32)
+    upper = np.concatenate([np.full(m, t_max), np.zeros(n)])
+    lower = np.concatenate([np.full(m, t_min), np.zeros(n)])
+    return np.eye(m), sense, upper, lower
+
+
+def _static(m: int, n: int, t_min: float, t_max: float) -> tuple[np.ndarray, ...]:
+    """QP arrays that depend only on the sizes and limits (copies: DAQP may write into them)."""
+    return tuple(a.copy() for a in _static_cached(m, n, float(t_min), float(t_max)))
 
 
 class HoldingTorques:

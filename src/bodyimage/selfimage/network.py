@@ -170,6 +170,11 @@ class NumpyGroupNetwork:
     b2: np.ndarray
     n_muscles: int
 
+    def __post_init__(self) -> None:
+        # Contiguous length and tension blocks of W1: small matmuls on views are slower.
+        object.__setattr__(self, "_w1l", np.ascontiguousarray(self.w1[:, : self.n_muscles]))
+        object.__setattr__(self, "_w1t", np.ascontiguousarray(self.w1[:, self.n_muscles :]))
+
     def angles(self, lengths: np.ndarray, tensions: np.ndarray) -> np.ndarray:
         """Joint angles (rad), shape (..., n_joints), from lengths (m) and tensions (N)."""
         x = np.concatenate([lengths, tensions], axis=-1)
@@ -179,7 +184,15 @@ class NumpyGroupNetwork:
         self, lengths: np.ndarray, tensions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles (n_joints,) in rad and ∂θ/∂l (n_joints, n_muscles) in rad/m, one sample."""
-        x = np.concatenate([lengths, tensions])
-        h = np.tanh(self.w1 @ x + self.b1)
-        jac = (self.w2 * (1.0 - h * h)) @ self.w1[:, : self.n_muscles]
-        return self.w2 @ h + self.b2, jac
+        return self.angles_and_jacobian_at(lengths, self.tension_offset(tensions))
+
+    def tension_offset(self, tensions: np.ndarray) -> np.ndarray:
+        """The hidden pre-activation's tension part plus bias, (hidden,): fixed while t is."""
+        return self._w1t @ tensions + self.b1
+
+    def angles_and_jacobian_at(
+        self, lengths: np.ndarray, offset: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`angles_and_jacobian` with the tension part given by :meth:`tension_offset`."""
+        h = np.tanh(self._w1l @ lengths + offset)
+        return self.w2 @ h + self.b2, (self.w2 * (1.0 - h * h)) @ self._w1l

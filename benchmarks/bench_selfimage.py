@@ -1,0 +1,157 @@
+"""Speed of the body-image control step and of one online-learning update; pretraining accuracy.
+
+Measured (torch single-threaded, median of per-call wall times):
+- ``control_step``: one control step for both arms, ``BodyImageController.command`` (holding
+  tensions by QP + body-image inverse for the four groups, servo targets);
+- ``ik_both_arms``: the rhythm IK (``bodyimage.posture.RhythmIK``) for a left and a right hand
+  target around the grip (hand poses of postures about keyframe ``initial``), if available;
+- ``control_step_with_ik``: the two together, the full step of the issue;
+- ``update``: one ``selfimage.learning.update`` with 50 new teacher samples on top of earlier
+  rounds, with geometric replay (warm: the first, cold call is reported apart).
+Also the pretraining held-out RMS error on the geometric model (task region and ranges).
+
+Run: ``python benchmarks/bench_selfimage.py [--targets N] [--cache DIR]``; writes
+benchmarks/results/selfimage.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from bodyimage.control import BodyImageController
+from bodyimage.io import atomic_write_json
+from bodyimage.robot.model import RobotModel
+from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.selfimage import (
+    PretrainConfig,
+    Replay,
+    TeacherData,
+    evaluate_geometric,
+    pretrain,
+    pretraining_domain,
+    update,
+)
+
+OUT = Path(__file__).parent / "results" / "selfimage.json"
+CONTROL_FLOOR_MS = 2.0
+UPDATE_FLOOR_MS = 50.0
+
+
+def task_postures(robot: RobotModel, n: int, seed: int, std: float = 0.15) -> np.ndarray:
+    lim = pretraining_domain(robot)
+    q = robot.keyframe("initial") + np.random.default_rng(seed).normal(0, std, (n, robot.model.nq))
+    return np.clip(q, lim[:, 0], lim[:, 1])
+
+
+def timed(fn, *args, **kwargs) -> float:
+    start = time.perf_counter()
+    fn(*args, **kwargs)
+    return (time.perf_counter() - start) * 1e3
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--targets", type=int, default=200)
+    parser.add_argument("--cache", type=Path, default=Path(".cache") / "bodyimage")
+    parser.add_argument("--output", type=Path, default=OUT)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    robot = RobotModel()
+    start = time.perf_counter()
+    image, report = pretrain(robot, PretrainConfig(), cache_dir=args.cache)
+    pretrain_s = time.perf_counter() - start
+    accuracy = evaluate_geometric(image)
+    controller = BodyImageController(image)
+    postures = task_postures(robot, args.targets, seed=1)
+
+    control = [timed(controller.command, q) for q in postures[:20]]  # warm-up
+    control = [timed(controller.command, q) for q in postures]
+
+    ik_note = "bodyimage.posture.RhythmIK, left then right target, each from keyframe 'initial'"
+    try:
+        from bodyimage.posture import HandTarget, RhythmIK
+    except ImportError:
+        ik_ms, full_ms, ik_note = None, None, "bodyimage.posture not available: IK not included"
+    else:
+        rhythm = RhythmIK()
+        targets = [
+            [
+                HandTarget.from_pose(s, *robot.site_pose(q, f"{s}_hand_grip"))
+                for s in ("left", "right")
+            ]
+            for q in postures
+        ]
+
+        def step(pair):
+            left = rhythm.solve(pair[0])
+            right = rhythm.solve(pair[1], initial=left.qpos)
+            return controller.command(right.qpos)
+
+        def ik(pair):
+            left = rhythm.solve(pair[0])
+            return rhythm.solve(pair[1], initial=left.qpos)
+
+        for pair in targets[:10]:
+            step(pair)
+        ik_ms = [timed(ik, pair) for pair in targets]
+        full_ms = [timed(step, pair) for pair in targets]
+
+    # Online learning: rounds of 50 teacher samples (synthetic: geometric lengths + 3 mm).
+    geo = GeometricMuscleModel(robot)
+    replay = Replay.from_pretraining(robot)
+    teacher = TeacherData.for_robot(robot)
+    rng = np.random.default_rng(2)
+    upd, cold = [], None
+    learned = image.copy()
+    for r in range(12):
+        q = task_postures(robot, 50, seed=100 + r)
+        t = rng.uniform(20.0, 250.0, (50, robot.model.ntendon))
+        teacher.append(geo.lengths(q) + 0.003, t, q, round_=r)
+        ms = timed(update, learned, teacher, replay)
+        if cold is None:
+            cold = ms
+        else:
+            upd.append(ms)
+
+    def stats(values):
+        if values is None:
+            return None
+        return {"median_ms": float(np.median(values)), "p95_ms": float(np.percentile(values, 95))}
+
+    result = {
+        "machine": {"python": platform.python_version(), "torch": torch.__version__,
+                    "cpu_count": __import__("os").cpu_count(), "torch_threads": 1},
+        "control_step": stats(control),
+        "ik_both_arms": stats(ik_ms),
+        "control_step_with_ik": stats(full_ms),
+        "ik_note": ik_note,
+        "update": {**stats(upd), "cold_first_ms": cold, "new_samples": 50,
+                   "teacher_samples_at_end": len(teacher)},
+        "floors": {"control_step_ms": CONTROL_FLOOR_MS, "update_ms": UPDATE_FLOOR_MS},
+        "meets_floors": {
+            "control_step": float(np.median(full_ms if full_ms else control)) <= CONTROL_FLOOR_MS,
+            "update": float(np.median(upd)) <= UPDATE_FLOOR_MS,
+        },
+        "pretraining": {
+            "seconds": pretrain_s,
+            "cached": report.cached,
+            "heldout_rms_deg": accuracy,
+            "train_rms_deg": report.train_rms_deg,
+        },
+    }  # fmt: skip
+    atomic_write_json(args.output, result)
+    print(f"wrote {args.output}")
+    for key in ("control_step", "ik_both_arms", "control_step_with_ik"):
+        print(key, result[key])
+    print("update", result["update"])
+    print("pretraining RMS deg", {k: v["all"] for k, v in accuracy.items()})
+
+
+if __name__ == "__main__":
+    main()
