@@ -58,7 +58,7 @@ def timed(fn, *args, **kwargs) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=200)
-    parser.add_argument("--cache", type=Path, default=Path(".cache") / "bodyimage")
+    parser.add_argument("--cache", type=Path, default=OUT.parent / "cache")
     parser.add_argument("--output", type=Path, default=OUT)
     args = parser.parse_args()
     torch.set_num_threads(1)

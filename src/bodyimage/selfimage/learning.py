@@ -208,7 +208,7 @@ class UpdateConfig:
     batch_geometric: int = 64
     geometric_weight: float = 0.5
     lr: float = 3e-4
-    max_steps: int = 40
+    max_steps: int = 30
 
 
 class Replay:
