@@ -52,7 +52,7 @@ def run(seed: int, ideal: bool, qs: np.ndarray, geo: GeometricMuscleModel) -> di
     arm_idx = robot.qpos_index(
         [j for s in SIDES for j in robot.arm_joints(s) if j not in robot.servo_joints(s)]
     )
-    hand_err, joint_err, t_min, t_max, n_sat = [], [], np.inf, -np.inf, 0
+    hand_err, joint_err, t_min, t_max, n_sat, speed = [], [], np.inf, -np.inf, 0, 0.0
     for q in qs:
         plant.command_lengths(geo.lengths(q))
         plant.command_servos(q[servo_idx])
@@ -65,6 +65,7 @@ def run(seed: int, ideal: bool, qs: np.ndarray, geo: GeometricMuscleModel) -> di
             got, _ = oracle.hand_pose(side)
             hand_err.append(1e3 * float(np.linalg.norm(got - want)))
         joint_err.append(oracle.qpos_nominal_order()[arm_idx] - q[arm_idx])
+        speed = max(speed, float(np.abs(oracle.joint_velocities_nominal_order()).max()))
     hand = np.array(hand_err)
     jerr = np.degrees(np.array(joint_err))
     return {
@@ -80,6 +81,7 @@ def run(seed: int, ideal: bool, qs: np.ndarray, geo: GeometricMuscleModel) -> di
         "tension_min_N": t_min,
         "tension_max_N": t_max,
         "saturated_readings": n_sat,
+        "max_joint_speed_at_hold_end_deg_s": float(np.degrees(speed)),
     }
 
 
@@ -97,7 +99,8 @@ def main() -> None:
             f"seed {r['seed']}{' ideal' if r['ideal'] else ''}: hand error median "
             f"{h['median']:.1f} mm, p90 {h['p90']:.1f}, max {h['max']:.1f}; joints "
             f"{r['joint_error_deg_rms']:.2f} deg RMS; tensions {r['tension_min_N']:.0f}.."
-            f"{r['tension_max_N']:.0f} N"
+            f"{r['tension_max_N']:.0f} N; at rest within "
+            f"{r['max_joint_speed_at_hold_end_deg_s']:.2f} deg/s"
         )
     path = write_result(
         "geometric_error",

@@ -3,21 +3,26 @@
 One muscle unit per muscle (spatial tendon). A motor winds a wire onto its drum; the wire runs
 along the muscle's path to the insertion. Let ``L`` be the MuJoCo path length of the tendon (m)
 and ``p`` the rest length of the wire that is not wound (m, the motor's state). The wire
-stretches by ``e = L − p`` and pulls with the tension of its nonlinear elastic law; a slack wire
-(``e ≤ 0``) pulls nothing and never pushes. The encoder reports the wound length, i.e. ``p`` up to
-a constant: the measured muscle length is ``p + offset``, with ``offset`` set by the calibration of
-the initial-posture procedure. The wire's stretch is therefore invisible to the encoder: that is
-the first thing a geometric model gets wrong.
+stretches by ``e = L − p`` and pulls with the tension of its stiffening elastic law
+(:class:`WireLaw`) plus damping on the stretch rate; a slack wire (``e ≤ 0``) pulls nothing and
+never pushes. The encoder reports the wound length, i.e. ``p`` up to a constant: the measured
+muscle length is ``p + offset``, with ``offset`` set by the calibration of the initial-posture
+procedure. The wire's stretch is invisible to the encoder: the first thing a geometric model
+gets wrong.
 
 Length control: the motor's position loop drives ``p`` toward the commanded length (minus the
 offset) with a first-order lag and a speed limit. Tension control: the driver's tension loop
-drives the *sensed* tension toward the target with the same lag; the sensor's bias therefore
-shows up in the true tension. Tension limit: the motor's torque limit caps the wire tension at
-``tension_max``; above it the drum is back-driven (``p`` grows), the muscle is reported as
-saturated, and the position loop resumes once the load drops.
+drives the *sensed* tension toward the target (with a feed-forward of the path's speed); the
+sensor's bias therefore shows up in the true tension. Tension limit: the motor's torque limit
+caps the wire tension at ``tension_max``; at it the unit is reported saturated and the drum is
+back-driven (``p`` grows) as far as the load pulls; the position loop resumes once the load
+drops.
 
-All arrays are per muscle, in tendon order; the update runs at the physics rate on preallocated
-arrays.
+Implementation: each unit is a MuJoCo ``general`` actuator (built in ``deform.py``) whose
+activation is ``p`` and whose force is the wire law linearised about the current stretch, so
+that MuJoCo applies it at every physics step with that step's positions; :meth:`MuscleUnits.update`
+refreshes the linearisation and the motor targets every few steps. All arrays are per muscle, in
+tendon order.
 """
 
 from __future__ import annotations
@@ -157,7 +162,9 @@ class MuscleUnits:
         w = params.wire
         self._a, self._b, self._c = w.a, w.b, w.damping
         self._c_over_tau = w.damping / params.lag
-        self._reach = params.max_speed * params.lag  # |target − p| that gives the speed limit
+        # Largest |target − p|: over one refresh the lagged motor then moves max_speed × dt on
+        # average (its speed decays over the refresh), the motor's speed limit.
+        self._reach = params.max_speed * dt / (1.0 - np.exp(-dt / params.lag))
         self._e_max = w.stretch(np.full(n, params.tension_max))
         self._t_max = params.tension_max
         # Views into the model and data (the muscle actuators are 0..n-1, tendons 0..n-1).
@@ -192,7 +199,6 @@ class MuscleUnits:
         self._neg_c = -w.damping
         # Saturated when the stretch is within 1 µm of the stretch at the tension limit.
         self._e_sat = self._e_max - 1e-6
-        del dt
 
     @property
     def tension(self) -> np.ndarray:

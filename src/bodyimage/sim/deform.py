@@ -17,7 +17,7 @@ lengths are known from CAD):
 4. Spine and neck compliance: three compliant hinges in the lumbar spine (the chest moves on the
    pelvis) and three at the neck base (the head, with the camera, moves; the upper trapezius
    pulls on the neck).
-5. Joint friction (``frictionloss``) on every joint.
+5. Friction: ``frictionloss`` on every joint and on every wire (pulleys and guides).
 6. Segment masses off by a few percent (cables, screws, electronics not in CAD).
 7. Camera mounting error in the head.
 8. Sensors: tension-sensor bias and noise, encoder resolution; motor lag (``actuator``).
@@ -76,10 +76,17 @@ WIRE_E_HIGH = 0.004  # m of stretch at WIRE_T_HIGH
 WIRE_E_HIGH_LOGSTD = 0.25
 WIRE_RATIO = 0.29  # e(40 N) / e(300 N); a stiffening law needs 0.133 < ratio < 0.365
 WIRE_RATIO_LOGSTD = 0.10
-WIRE_DAMPING = 150.0  # N s/m: braid hysteresis and the motor driver's velocity loop
-# Ideal robot: 40x stiffer (0.1 mm at 300 N): stretch changes of < 0.05 mm, negligible against
-# moment arms of 10–100 mm.
-IDEAL_WIRE_E_HIGH = 0.0001
+# Damping on the stretch rate: the braid's hysteresis (loss factor ~0.1 at these strains) and the
+# pulleys' rolling resistance; it gives the arm's slowest mode (shoulder rotation, ~3 Hz, weak
+# moment arms) a damping ratio near 0.2. (Integrated explicitly: stable below ~1000 N s/m.)
+WIRE_DAMPING = 400.0  # N s/m
+# Coulomb friction of each wire in its pulleys and guides, ×U(0.5, 1.5): a few bearings' worth.
+WIRE_FRICTION = 1.0  # N
+# Ideal robot: a linear wire of 1.5 MN/m (0.2 mm at 300 N, 40x stiffer than the real one at low
+# tension): stretch changes of < 0.05 mm over the working tensions, negligible against moment
+# arms of 10–100 mm. Linear, because a stiffening law this stiff chatters between slack and taut.
+IDEAL_WIRE_STIFFNESS = 1.5e6  # N/m
+IDEAL_WIRE_DAMPING = 300.0  # N s/m
 IDEAL_TIMESTEP = 0.001  # s; with 2 ms steps wires this stiff oscillate (explicit stiffness)
 
 # Motor: Kengoro-class muscle module (BLDC motor, ~50:1 gear, 6 mm drum): position-loop time
@@ -139,6 +146,7 @@ _STREAMS = {
     "camera": 7,
     "sensor": 8,
     "motor": 9,
+    "wire_friction": 10,
 }
 
 
@@ -155,6 +163,7 @@ class DeformationReport:
         muscle_units: wire laws, motor and sensor properties, per muscle in tendon order.
         compliance: {joint: {"stiffness", "damping", "springref"}} for spine and neck joints.
         frictionloss: {joint: N m}.
+        wire_friction: {muscle: N}, the wire's friction in its pulleys.
         mass_scale: {body: factor}.
         camera_pos_error: offset of the head camera in the head frame, m.
         camera_rot_error: rotation vector of the camera's mounting error (camera frame), rad.
@@ -168,6 +177,7 @@ class DeformationReport:
     muscle_units: MuscleUnitParams | None = None
     compliance: dict[str, dict[str, float]] = field(default_factory=dict)
     frictionloss: dict[str, float] = field(default_factory=dict)
+    wire_friction: dict[str, float] = field(default_factory=dict)
     mass_scale: dict[str, float] = field(default_factory=dict)
     camera_pos_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
     camera_rot_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -195,6 +205,7 @@ class DeformationReport:
             out["tension_bias_N"] = [float(mu.tension_bias.min()), float(mu.tension_bias.max())]
         out["compliance"] = self.compliance
         out["frictionloss_Nm"] = self.frictionloss
+        out["wire_friction_N"] = self.wire_friction
         out["mass_scale"] = self.mass_scale
         out["camera_pos_error_mm"] = (np.asarray(self.camera_pos_error) * 1e3).tolist()
         out["camera_rot_error_deg"] = np.degrees(self.camera_rot_error).tolist()
@@ -333,6 +344,15 @@ def _add_wraps(spec: mujoco.MjSpec, rng, report: DeformationReport) -> dict[str,
     return new_paths
 
 
+def _wire_friction(spec: mujoco.MjSpec, rng, report: DeformationReport) -> None:
+    """Coulomb friction of each wire in its pulleys (a tendon friction loss, near-dry)."""
+    for t in spec.tendons:
+        value = float(WIRE_FRICTION * rng.uniform(0.5, 1.5))
+        t.frictionloss = value
+        t.solimp_friction = DRY_FRICTION_SOLIMP
+        report.wire_friction[t.name] = value
+
+
 def _rebuild_tendons(spec: mujoco.MjSpec, paths, new_paths: dict[str, list]) -> None:
     """Replace the tendons, in their original order, wrapping where ``new_paths`` says."""
     for t in list(spec.tendons):
@@ -422,16 +442,19 @@ def _muscle_units(seed: int, ideal: bool, n: int) -> MuscleUnitParams:
     bias_draw = rng_s.normal(0.0, TENSION_BIAS_STD, n)
     lag_draw = np.exp(rng_m.normal(0.0, MOTOR_LAG_STD, n))
     if ideal:
-        e_high = np.full(n, IDEAL_WIRE_E_HIGH)
-        ratio = np.full(n, WIRE_RATIO)
+        wire = WireLaw(
+            a=np.full(n, IDEAL_WIRE_STIFFNESS),
+            b=np.zeros(n),
+            damping=np.full(n, IDEAL_WIRE_DAMPING),
+        )
         bias, noise, lag = np.zeros(n), 0.0, np.full(n, MOTOR_LAG)
     else:
         e_high = WIRE_E_HIGH * e_high_draw
         ratio = np.clip(WIRE_RATIO * ratio_draw, 0.2, 0.35)
         bias, noise, lag = bias_draw, TENSION_NOISE, MOTOR_LAG * lag_draw
-    wire = WireLaw.from_elongations(
-        ratio * e_high, e_high, WIRE_T_LOW, WIRE_T_HIGH, np.full(n, WIRE_DAMPING)
-    )
+        wire = WireLaw.from_elongations(
+            ratio * e_high, e_high, WIRE_T_LOW, WIRE_T_HIGH, np.full(n, WIRE_DAMPING)
+        )
     return MuscleUnitParams(
         wire=wire,
         lag=lag,
@@ -554,6 +577,7 @@ def build_plant_spec(
         _via_point_errors(spec, paths, _rng(seed, "via"), report)
         new_paths = _add_wraps(spec, _rng(seed, "wrap"), report)
         _rebuild_tendons(spec, paths, new_paths)
+        _wire_friction(spec, _rng(seed, "wire_friction"), report)
     _add_compliance(spec, _rng(seed, "compliance"), ideal, report)
     _add_friction(spec, robot, _rng(seed, "friction"), ideal, report)
     _scale_masses(spec, _rng(seed, "mass"), ideal, report)

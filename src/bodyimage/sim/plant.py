@@ -30,7 +30,8 @@ from bodyimage.sim.wheel import Grips
 HOLD_SETTLE = 1.0
 RELEASE_SETTLE = 2.0
 #: Physics steps between refreshes of the muscle units' targets and linearisation and between
-#: grip checks: 8 ms (125 Hz); the motor loops themselves run continuously in MuJoCo.
+#: grip checks: 8 ms (125 Hz); the motor loops themselves run continuously in MuJoCo. Against a
+#: refresh at every step this moves the hands by <= 2.5 mm during fast moves, <= 0.3 mm at rest.
 REFRESH_STEPS = 4
 #: Forearm and wrist servos: the nominal position actuators (10 N m/rad) plus the integral action
 #: of a Dynamixel-class servo's PID, which removes the steady sag under the hand's weight.
