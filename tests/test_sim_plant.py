@@ -189,3 +189,22 @@ def test_intrinsics_come_from_the_nominal_camera():
     k = plant.camera_intrinsics(640, 480)
     assert k[0, 0] == pytest.approx(240.0 / np.tan(np.radians(30.0)))
     assert k[0, 2] == pytest.approx(319.5) and k[1, 2] == pytest.approx(239.5)
+
+
+def test_head_camera_moves_when_the_neck_is_loaded():
+    plant = Plant(0, wheel="removed")
+    oracle = Oracle(plant)
+    plant.initial_posture()
+    pos0, rot0 = oracle.camera_pose("torso")
+    cmd = plant.sensors().lengths.copy()
+    left = plant.muscle_names.index("left_trapezius_upper")
+    cmd[left] -= 0.003  # the left upper trapezius pulls harder on the neck
+    plant.command_lengths(cmd)
+    plant.step(1.0)
+    pos1, rot1 = oracle.camera_pose("torso")
+    angle = np.degrees(np.arccos(np.clip((np.trace(rot0.T @ rot1) - 1.0) / 2.0, -1.0, 1.0)))
+    assert angle > 0.3
+    assert oracle.joint_angles()["neck_roll"] != 0.0
+    # The ideal robot's head is rigid and its camera where the nominal model puts it.
+    ideal = Plant(0, ideal=True, wheel="removed")
+    assert "neck_roll" not in Oracle(ideal).joint_angles()
