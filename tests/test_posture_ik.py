@@ -224,3 +224,35 @@ def test_input_errors(robot, ik):
         HandTarget("left", np.zeros(3), np.zeros(4))
     with pytest.raises(InvalidInputError):
         HandIK(robot, position_tolerance=0.0)
+
+
+def test_reach_test_is_exact(robot, ik, pose_targets):
+    """The reach test rejects only targets that no posture reaches, and then skips restarts."""
+    targets, _ = pose_targets
+    for side in ("left", "right"):
+        bounds = ik._arms[side].reach_bounds(ik.free_mask(side, scapula(side)))
+        assert bounds is not None
+        # Glenohumeral centre to wrist centre: upper arm plus forearm, elbow straight.
+        assert bounds[2] == pytest.approx(0.28 + 0.25, abs=1e-12)
+    # Reachable targets (forward kinematics) are never rejected ...
+    for t in targets[:100]:
+        arm = ik._arms[t.side]
+        ik._target_in_world(t, arm)
+        assert not ik._out_of_reach(arm, robot.keyframe("initial"), ik.free_mask(t.side))
+    # ... including one on the boundary: the arm straight (elbow at its limit of 0).
+    q = robot.keyframe("initial")
+    q[robot.qpos_index("left_elbow_pitch")] = 0.0
+    pos, rot = robot.site_pose(q, "left_hand_grip")
+    edge = HandTarget.from_pose("left", pos, rot)
+    res = ik.solve(edge, frozen=scapula("left"))
+    assert res.converged
+    # Moved 1 mm farther from the shoulder: out of reach, reported without fallback restarts.
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = q
+    mujoco.mj_kinematics(robot.model, data)
+    shoulder, _ = robot.in_body_frame(data, data.xpos[robot.body_id("left_upper_arm")], np.eye(3))
+    out = pos + 1e-3 * (pos - shoulder) / np.linalg.norm(pos - shoulder)
+    far = ik.solve(HandTarget.from_pose("left", out, rot), frozen=scapula("left"))
+    assert not far.converged and far.restarts == 0
+    ep, _ = hand_errors(robot, far.qpos, HandTarget("left", out))
+    assert ep == pytest.approx(far.position_error, abs=1e-9) and ep > 0.5e-3

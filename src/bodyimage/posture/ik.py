@@ -11,8 +11,12 @@ Joint limits are enforced inside the step by saturation: a joint whose step woul
 is clamped to the bound and the step is re-solved for the others (the clamp is redone every
 iteration, so a joint leaves its bound as soon as the task pulls it inward). Frozen joints keep
 their starting value. If an attempt does not converge, the solve restarts from fixed fallback
-postures, so the result is deterministic. Targets and results are in the body (``torso``) frame;
-angles in rad, positions in m, quaternions ``[w, x, y, z]``.
+postures, so the result is deterministic; it does not restart when the target is provably out of
+the arm's reach (exact chain geometry, see ``HandIK._out_of_reach``), since no start could
+converge. An attempt ends when the hand is within the position and orientation tolerances and the
+posture term has settled (the Euclidean norm of the last joint step is at most
+``posture_tolerance``). Targets and results are in the body (``torso``) frame; angles in rad,
+positions in m, quaternions ``[w, x, y, z]``.
 """
 
 from __future__ import annotations
@@ -69,9 +73,13 @@ class HandIK:
         position_tolerance: convergence threshold on the position error (m).
         orientation_tolerance: convergence threshold on the orientation error (rad).
         posture_tolerance: after the task has converged, iterate on the posture term until the
-            largest joint step is below this (rad); ``math.inf`` stops as soon as the task is met.
+            joint step (Euclidean norm over the arm's joints, rad) is at most this; the posture
+            returned always meets the task tolerances. ``math.inf`` stops as soon as the task
+            is met.
+        posture_gain: gain of the posture term ``z``.
         max_iterations: iteration budget of one attempt.
-        max_step: largest joint change in one iteration (rad).
+        max_step: largest Euclidean norm of the joint step in one iteration (rad); longer steps
+            are scaled down to it.
         damping: λ_e, the error-proportional damping (1/m²).
         min_damping: λ_min, the constant damping floor (m²).
     """
@@ -87,7 +95,7 @@ class HandIK:
         posture_tolerance: float = 1e-3,
         posture_gain: float = 1.0,
         max_iterations: int = 60,
-        max_step: float = 0.5,
+        max_step: float = 1.0,
         damping: float = 0.1,
         min_damping: float = 1e-10,
     ):
@@ -123,6 +131,10 @@ class HandIK:
         self._torso_fixed = arm_joints == set(self.robot.joint_names)
         self.data.qpos[:] = self.reference
         mujoco.mj_kinematics(self.model, self.data)
+        torso = self._torso
+        self._torso_pose = tuple(
+            a[torso].copy() for a in (self.data.xpos, self.data.xmat, self.data.xquat)
+        )
         self._arms = {side: _ArmBuffers(self.robot, side, self.data) for side in SIDES}
 
     # ----------------------------------------------------------------------------- helpers
@@ -165,12 +177,18 @@ class HandIK:
 
     def _target_in_world(self, target: HandTarget, arm: _ArmBuffers) -> None:
         """Write the target pose in MuJoCo's world frame into ``arm`` (body pose from ``data``)."""
-        torso = self._torso
-        mujoco.mju_mulMatVec3(arm.pos_t, self.data.xmat[torso], target.position)
-        mujoco.mju_addTo3(arm.pos_t, self.data.xpos[torso])
-        arm.has_ori = target.quaternion is not None
-        if arm.has_ori:
-            mujoco.mju_mulQuat(arm.quat_t, self.data.xquat[torso], target.quaternion)
+        if self._torso_fixed:
+            xpos, xmat, xquat = self._torso_pose
+        else:
+            torso = self._torso
+            xpos, xmat, xquat = self.data.xpos[torso], self.data.xmat[torso], self.data.xquat[torso]
+        quat = target.quaternion
+        arm.has_ori = quat is not None
+        if quat is not None:
+            mujoco.mju_mulPose(arm.pos_t, arm.quat_t, xpos, xquat, target.position, quat)
+        else:
+            mujoco.mju_mulMatVec3(arm.pos_t, xmat, target.position)
+            mujoco.mju_addTo3(arm.pos_t, xpos)
 
     # ----------------------------------------------------------------------------- solving
     def solve(
@@ -283,8 +301,13 @@ class HandIK:
         # The same sequence of attempts as the one-target solver, each vectorised over the
         # targets still open: start with the posture term, then the task alone followed by a
         # posture polish, then the fallback starts.
+        closed = np.zeros(n, dtype=bool)  # out of reach: no fallback start can converge
         for attempt in range(len(arm.fallbacks) + 1):
-            todo = np.flatnonzero(~done)
+            if attempt == 1:
+                for k in np.flatnonzero(~done):
+                    self._target_in_world(targets[group[k]], arm)
+                    closed[k] = self._out_of_reach(arm, starts[group[k]], mask)
+            todo = np.flatnonzero(~(done | closed))
             if todo.size == 0:
                 break
             if (attempt > 0 or iterations.any()) and todo.size < 16:
@@ -303,7 +326,7 @@ class HandIK:
             seeds_all = np.where(free, base, q_start)
             restarts[todo] = attempt
             for g in (gain, 0.0) if gain > 0.0 else (0.0,):
-                todo = np.flatnonzero(~done)
+                todo = np.flatnonzero(~(done | closed))
                 if todo.size == 0 or (g != gain and todo.size < 16):
                     break
                 args = (pos_w[todo], None if quat_w is None else quat_w[todo])
@@ -368,29 +391,35 @@ class HandIK:
             mujoco.mj_kinematics(self.model, data)
         self._target_in_world(target, arm)
         arm.set_rows(self.orientation_weight)
-        ref_arm = ref[arm.qslice]
-        q_start = start[arm.qslice]
-        seed = np.minimum(np.maximum(q_start, arm.lo), arm.hi)
-        if not mask.all():
-            seed = np.where(mask > 0, seed, q_start)
+        sl = arm.qslice
+        ref_arm = ref[sl]
+        q_start = start[sl]
+        plan = arm.mask_arrays(mask)
+        seed = _clip(q_start, arm.lo, arm.hi)
+        if not plan.all_free:
+            np.copyto(seed, q_start, where=plan.frozen)
 
         # Attempts: the seed with the posture term; if that fails, the task alone from the same
-        # seed and a posture polish from where it converged; then the same from fixed fallbacks.
+        # seed and a posture polish from where it converged; then the same from fixed fallbacks,
+        # unless the target is out of the arm's reach (then no start can converge).
         gain = self.posture_gain
+        gains = (gain, 0.0) if gain > 0.0 else (0.0,)
         best: tuple[float, np.ndarray, float, float | None] | None = None
         iterations = restarts = 0
         converged = False
         for attempt in range(len(arm.fallbacks) + 1):
             if attempt > 0:
+                if attempt == 1 and self._out_of_reach(arm, start, mask):
+                    break
                 seed = np.where(mask > 0, arm.fallbacks[attempt - 1], q_start)
             restarts = attempt
-            for g in (gain, 0.0) if gain > 0.0 else (0.0,):
-                ok, q, it, ep, er = self._attempt(arm, seed, ref_arm, mask, g)
+            for g in gains:
+                ok, q, it, ep, er = self._attempt(arm, seed, ref_arm, plan, g)
                 iterations += it
                 if ok and g == 0.0 and gain > 0.0:
                     # Polish toward the reference posture; gentler if the full step fails.
                     for g2 in (gain, 0.25 * gain):
-                        ok2, q2, it2, ep2, er2 = self._attempt(arm, q, ref_arm, mask, g2)
+                        ok2, q2, it2, ep2, er2 = self._attempt(arm, q, ref_arm, plan, g2)
                         iterations += it2
                         if ok2:
                             q, ep, er = q2, ep2, er2
@@ -405,7 +434,7 @@ class HandIK:
                 break
         assert best is not None
         qpos = start.copy()
-        qpos[arm.qslice] = best[1]
+        qpos[sl] = best[1]
         return IKResult(
             side=target.side,
             qpos=qpos,
@@ -416,77 +445,105 @@ class HandIK:
             restarts=restarts,
         )
 
+    def _out_of_reach(self, arm: _ArmBuffers, start: np.ndarray, mask: np.ndarray) -> bool:
+        """Whether no posture that moves only ``mask``'s free joints reaches the target.
+
+        Exact geometry of the arm's serial chain of hinges (checked when the arm is set up):
+        the anchor ``A`` of the first free joint stays where the start puts it, the distance
+        between consecutive joint anchors never changes, and the anchor ``H`` of the last joint
+        (the wrist centre) is rigid in the grip-site frame, at ``h`` there. By the triangle
+        inequality ``|H − A|`` lies in ``[reach_min, reach_max]`` for every posture. A result
+        within the tolerances has ``H`` within ``tol_p + tol_o·|h|`` of the ``H`` the target
+        pose implies (``|h| + tol_p`` of the target position for a position-only target), so
+        a target farther than that (plus 1 nm for rounding) from the reachable shell cannot
+        converge from any start. Uses the world-frame target stored in ``arm``.
+        """
+        bounds = arm.reach_bounds(mask)
+        if bounds is None:
+            return False
+        joint, reach_min, reach_max = bounds
+        data = self.data
+        data.qpos[:] = start
+        mujoco.mj_kinematics(self.model, data)
+        anchor = data.xanchor[joint]
+        if arm.has_ori:
+            wrist = np.zeros(3)
+            mujoco.mju_rotVecQuat(wrist, arm.h_site, arm.quat_t)
+            wrist += arm.pos_t
+            slack = self.position_tolerance + self.orientation_tolerance * arm.h_norm
+        else:
+            wrist = arm.pos_t
+            slack = self.position_tolerance + arm.h_norm
+        dist = float(np.linalg.norm(wrist - anchor))
+        slack += 1e-9
+        return dist > reach_max + slack or dist < reach_min - slack
+
     def _attempt(
-        self, arm: _ArmBuffers, seed: np.ndarray, ref: np.ndarray, mask: np.ndarray, gain: float
+        self, arm: _ArmBuffers, seed: np.ndarray, ref: np.ndarray, plan: _MaskPlan, gain: float
     ) -> tuple[bool, np.ndarray, int, float, float | None]:
-        """One damped-least-squares run from ``seed``; returns (ok, q, iterations, ep, er)."""
+        """One damped-least-squares run from ``seed``; returns (ok, q, iterations, ep, er).
+
+        The iteration works on the full joint vector (``data.qpos``, one dof per joint) so that
+        every array MuJoCo and NumPy touch is contiguous; joints that are not free have a zero
+        Jacobian column and a zero posture term, so they keep their value exactly. The step is
+        computed on the unweighted task rows: weighting the orientation rows by ``w`` with
+        damping ``λ I`` gives the same step as no row weights with damping
+        ``λ diag(1, 1, 1, 1/w², 1/w², 1/w²)`` (the weights cancel in ``Jᵀ (J Jᵀ + Λ)⁻¹``).
+        """
         model, data = self.model, self.data
+        kinematics, com_pos, jac_site = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite
+        # NumPy ufuncs and dot with a positional output: the cheapest calls for small arrays.
+        sub, add, dot, norm = np.subtract, np.add, np.dot, mujoco.mju_norm
         sid = arm.site
         has_ori = arm.has_ori
-        w = self.orientation_weight
-        w2 = w * w
+        w2 = self.orientation_weight**2
         tp2 = self.position_tolerance**2
         to2 = self.orientation_tolerance**2
         post_tol = self.posture_tolerance
         lam_e, lam_min, max_step = self.damping, self.min_damping, self.max_step
         max_it = self.max_iterations
-        sub, dot, norm, clip = mujoco.mju_sub, mujoco.mju_dot, mujoco.mju_norm, _clip
-        e, e_p, e_r, jac_arm, jw, z, dq, qn = (
-            arm.e,
-            arm.e_p,
-            arm.e_r,
-            arm.jac_arm,
-            arm.jw,
-            arm.z,
-            arm.dq,
-            arm.qn,
-        )
-        mm, mm_flat, eye_flat, y, tmp = arm.mm, arm.mm_flat, arm.eye_flat, arm.y, arm.tmp
-        t1, t2, lo, hi = arm.t1, arm.t2, arm.lo, arm.hi
-        xpos, xmat, pos_t, quat, quat_t, rvec, rvec_w = (
-            arm.xpos,
-            arm.xmat,
-            arm.pos_t,
-            arm.quat,
-            arm.quat_t,
-            arm.rvec,
-            arm.rvec_w,
-        )
-        scale, gmask, frozen, lo_free, hi_free = arm.mask_arrays(mask, gain)
+        e, e_p, e_r, jm, z, dq, qn, clipped = (
+            arm.e, arm.e_p, arm.e_r, arm.jac_rows, arm.z, arm.dq, arm.qn, arm.clipped
+        )  # fmt: skip
+        mm, mm_flat, damp_flat, y, tmp = arm.mm, arm.mm_flat, arm.damp_flat, arm.y, arm.tmp
+        xpos, xmat, quat, quat_t, rvec = arm.xpos, arm.xmat, arm.quat, arm.quat_t, arm.rvec
+        rot = arm.xmat33
+        pos_t = arm.pos_t
+        frozen_runs, lo_free, hi_free = plan.frozen_runs, plan.lo_free, plan.hi_free
         use_z = gain > 0.0
-        # Frozen joints get their own value as reference, so that z = gain (ref - q) is zero there.
-        ref_eff = arm.ref
-        np.copyto(ref_eff, ref)
-        np.copyto(ref_eff, seed, where=frozen)
-        ref = ref_eff
         body_quat = arm.body_quat
+        cur_quat = quat if body_quat is None else body_quat
 
-        q = arm.q  # a view of data.qpos: writing q moves the model
-        q[:] = seed
-        best_q = seed.copy()
+        q = data.qpos  # writing q moves the model; only the free joints ever change
+        q_arm = arm.q
+        q_arm[:] = seed
+        # Reference: the arm's free joints are pulled toward ``ref``; every other joint has its
+        # own value as reference, so that its posture term z = gain (ref - q) is exactly zero.
+        ref_full = arm.ref_full
+        np.copyto(ref_full, q)
+        np.copyto(ref_full[arm.qslice], ref, where=plan.free)
+        best_q = q.copy()
         best_score = math.inf
         best_ep2 = best_er2 = math.inf
         ep2 = er2 = 0.0
-        margin = -1.0  # lower bound on the free joints' distance to their limits (rad)
         last_peak = math.inf  # size of the previous step (rad)
         stall = 0
         it = 0
         ok = False
         while it < max_it:
             it += 1
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_comPos(model, data)
-            sub(e_p, pos_t, xpos)
-            ep2 = dot(e_p, e_p)
+            kinematics(model, data)
+            sub(pos_t, xpos, e_p)
             if has_ori:
                 if body_quat is None:
                     mujoco.mju_mat2Quat(quat, xmat)
-                    mujoco.mju_subQuat(rvec, quat_t, quat)
-                else:
-                    mujoco.mju_subQuat(rvec, quat_t, body_quat)
-                mujoco.mju_mulMatVec3(rvec_w, xmat, rvec)
-                er2 = dot(rvec_w, rvec_w)
-                mujoco.mju_scl(e_r, rvec_w, w)
+                mujoco.mju_subQuat(rvec, quat_t, cur_quat)
+                dot(rot, rvec, e_r)
+                ex, ey, ez, rx, ry, rz = e.tolist()
+                er2 = rx * rx + ry * ry + rz * rz
+            else:
+                ex, ey, ez = e.tolist()
+            ep2 = ex * ex + ey * ey + ez * ez
             score = ep2 + w2 * er2
             task_ok = ep2 <= tp2 and er2 <= to2
             if score < best_score:
@@ -500,33 +557,32 @@ class HandIK:
                 break
             if stall > 12 and not task_ok:
                 break
-            mujoco.mj_jacSite(model, data, arm.jacp, arm.jacr, sid)
-            np.multiply(jac_arm, scale, out=jw)
-            mujoco.mju_mulMatMatT(mm, jw, jw)
+            com_pos(model, data)  # mj_jacSite needs the dof axes and subtree centres
+            jac_site(model, data, arm.jacp, arm.jacr, sid)
+            for a, b in frozen_runs:  # frozen joints: no Jacobian column
+                jm[:, a:b] = 0.0
+            mujoco.mju_mulMatMatT(mm, jm, jm)
             lam = lam_e * score + lam_min
-            mujoco.mju_addToScl(mm_flat, eye_flat, lam)
+            mujoco.mju_addToScl(mm_flat, damp_flat, lam)
             mujoco.mju_cholFactor(mm, 0.0)
             if use_z:
-                sub(z, ref, q)
+                sub(ref_full, q, z)
                 if gain != 1.0:
                     mujoco.mju_scl(z, z, gain)
-                mujoco.mju_mulMatVec(tmp, jw, z)
-                sub(tmp, e, tmp)
+                dot(jm, z, tmp)
+                sub(e, tmp, tmp)
                 mujoco.mju_cholSolve(y, mm, tmp)
-                mujoco.mju_mulMatTVec(dq, jw, y)
-                mujoco.mju_addTo(dq, z)
+                dot(y, jm, dq)
+                add(dq, z, dq)
             else:
                 mujoco.mju_cholSolve(y, mm, e)
-                mujoco.mju_mulMatTVec(dq, jw, y)
+                dot(y, jm, dq)
+            # Joint limits: q + dq equals its clip to the ranges exactly when it stays inside.
+            add(q, dq, qn)
+            _clip(qn, lo_free, hi_free, out=clipped)
+            if qn.tobytes() != clipped.tobytes():
+                self._saturate(arm, q, ref_full, plan, gain, lam)
             peak = norm(dq)
-            near = peak >= margin
-            if near:
-                mujoco.mju_add(qn, q, dq)
-                clip(qn, lo, hi, out=t2)
-                sub(t1, qn, t2)
-                if dot(t1, t1) > 0.0:
-                    self._saturate(arm, q, ref, scale, gmask, lam)
-                    peak = norm(dq)
             if task_ok and peak <= post_tol:
                 ok = True
                 break
@@ -534,63 +590,86 @@ class HandIK:
                 mujoco.mju_addToScl(q, dq, max_step / peak)
                 peak = max_step
             else:
-                mujoco.mju_addTo(q, dq)
-            if near:
-                np.subtract(q, lo_free, out=t1)
-                np.subtract(hi_free, q, out=t2)
-                margin = min(t1.min(), t2.min())
-            else:
-                margin -= peak
+                add(q, dq, q)
             last_peak = peak
+        sl = arm.qslice
         if ok:
-            return True, q.copy(), it, math.sqrt(ep2), (math.sqrt(er2) if has_ori else None)
+            return True, q[sl].copy(), it, math.sqrt(ep2), (math.sqrt(er2) if has_ori else None)
         er = math.sqrt(best_er2) if has_ori else None
-        return False, best_q, it, math.sqrt(best_ep2), er
+        return False, best_q[sl], it, math.sqrt(best_ep2), er
 
     @staticmethod
     def _saturate(
-        arm: _ArmBuffers,
-        q: np.ndarray,
-        ref: np.ndarray,
-        scale: np.ndarray,
-        gmask: np.ndarray,
-        lam: float,
+        arm: _ArmBuffers, q: np.ndarray, ref: np.ndarray, plan: _MaskPlan, gain: float, lam: float
     ) -> None:
         """Re-solve the step ``arm.dq`` with the joints that would leave their range clamped.
 
-        On entry ``arm.qn`` holds ``q + dq`` and ``arm.t2`` its clip to the joint ranges.
+        On entry ``arm.jac_rows`` holds the Jacobian of the step (frozen columns zero),
+        ``arm.qn`` holds ``q + dq`` and ``arm.clipped`` its clip to the free joints' ranges. A
+        clamped joint moves exactly to its bound; the others take the damped step with the
+        posture term toward ``ref`` for the task error that remains. Clamping is repeated until
+        no free joint leaves its range. Overwrites ``arm.jac_rows``.
         """
-        dq, qn, clipped = arm.dq, arm.qn, arm.t2
-        jw, z, mm, y, tmp = arm.jw, arm.z, arm.mm, arm.y, arm.tmp
-        scale_w = scale.copy()
-        gmask_w = gmask.copy()
-        e_eff = arm.e.copy()
-        dq_fix = np.zeros_like(dq)
-        jw_full = arm.jac_arm * arm.rowscale
-        for _ in range(len(q)):
-            out = np.flatnonzero(qn != clipped)
-            if out.size == 0:
+        sub, add_to = mujoco.mju_sub, mujoco.mju_addTo
+        dq, qn, clipped = arm.dq, arm.qn, arm.clipped
+        jm, z, mm, y, tmp, e = arm.jac_rows, arm.z, arm.mm, arm.y, arm.tmp, arm.e
+        jfull = jm.copy()
+        ref_w, dq_fix, e_eff = arm.ref_w, arm.dq_fix, arm.e_eff
+        np.copyto(ref_w, ref)
+        dq_fix.fill(0.0)
+        sl = arm.qslice
+        first = sl.start
+        clamped: set[int] = set()
+        for _ in range(len(arm.qadr)):
+            q_l = q[sl].tolist()
+            out = [
+                (i, c)
+                for i, a, c in zip(
+                    range(first, sl.stop), qn[sl].tolist(), clipped[sl].tolist(), strict=True
+                )
+                if a != c and i not in clamped
+            ]
+            if not out:
                 break
-            steps = clipped[out] - q[out]
-            dq_fix[out] = steps
-            scale_w[:, out] = 0.0
-            gmask_w[out] = 0.0
-            e_eff -= jw_full[:, out] @ steps
-            np.multiply(arm.jac_arm, scale_w, out=jw)
-            np.subtract(ref, q, out=z)
-            np.multiply(z, gmask_w, out=z)
-            mujoco.mju_mulMatMatT(mm, jw, jw)
-            mujoco.mju_addToScl(arm.mm_flat, arm.eye_flat, lam)
-            mujoco.mju_mulMatVec(tmp, jw, z)
-            np.subtract(e_eff, tmp, out=tmp)
+            for i, c in out:
+                step = c - q_l[i - first]
+                dq_fix[i] = step
+                clamped.add(i)
+                jm[:, i] = 0.0
+                ref_w[i] = q_l[i - first]  # no posture term on a clamped joint
+            mujoco.mju_mulMatVec(e_eff, jfull, dq_fix)
+            sub(e_eff, e, e_eff)
+            mujoco.mju_mulMatMatT(mm, jm, jm)
+            mujoco.mju_addToScl(arm.mm_flat, arm.damp_flat, lam)
             mujoco.mju_cholFactor(mm, 0.0)
-            mujoco.mju_cholSolve(y, mm, tmp)
-            mujoco.mju_mulMatTVec(dq, jw, y)
-            dq += z
-            dq += dq_fix
-            np.add(q, dq, out=qn)
-            _clip(qn, arm.lo, arm.hi, out=clipped)
-        np.subtract(clipped, q, out=dq)
+            if gain > 0.0:
+                sub(z, ref_w, q)
+                if gain != 1.0:
+                    mujoco.mju_scl(z, z, gain)
+                mujoco.mju_mulMatVec(tmp, jm, z)
+                sub(tmp, e_eff, tmp)
+                mujoco.mju_cholSolve(y, mm, tmp)
+                mujoco.mju_mulMatTVec(dq, jm, y)
+                add_to(dq, z)
+            else:
+                mujoco.mju_cholSolve(y, mm, e_eff)
+                mujoco.mju_mulMatTVec(dq, jm, y)
+            add_to(dq, dq_fix)
+            mujoco.mju_add(qn, q, dq)
+            _clip(qn, plan.lo_free, plan.hi_free, out=clipped)
+        sub(dq, clipped, q)
+
+
+@dataclass(frozen=True)
+class _MaskPlan:
+    """Arrays of one free-joint mask of an arm: arm-length flags, full-length (nv) masks."""
+
+    free: np.ndarray  # arm joints that move (bool)
+    frozen: np.ndarray  # arm joints that do not (bool)
+    all_free: bool
+    frozen_runs: tuple[tuple[int, int], ...]  # dof ranges [a, b) of the arm's frozen joints
+    lo_free: np.ndarray  # lower bounds of the free joints, -inf elsewhere
+    hi_free: np.ndarray  # upper bounds of the free joints, +inf elsewhere
 
 
 class _ArmBuffers:
@@ -598,6 +677,8 @@ class _ArmBuffers:
 
     def __init__(self, robot: RobotModel, side: str, data: mujoco.MjData):
         model = robot.model
+        if model.nq != model.nv:
+            raise InvalidInputError("HandIK needs one dof per joint (hinge or slide joints).")
         self.side = side
         self.names = list(robot.arm_joints(side))
         self.qadr = robot.qpos_index(tuple(self.names))
@@ -605,10 +686,12 @@ class _ArmBuffers:
         if not np.array_equal(self.qadr, np.arange(self.qadr[0], self.qadr[0] + n)):
             raise InvalidInputError(f"The {side} arm's joints must be contiguous in qpos.")
         self.qslice = slice(int(self.qadr[0]), int(self.qadr[0]) + n)
+        self.nv = int(model.nv)
         self.q = data.qpos[self.qslice]
         self.site = robot.site_id(f"{side}_hand_grip")
         self.xpos = data.site_xpos[self.site]
         self.xmat = data.site_xmat[self.site]
+        self.xmat33 = self.xmat.reshape(3, 3)
         # The grip site's orientation is its body's when the site is not rotated on the body.
         body = int(model.site_bodyid[self.site])
         rotated = not np.allclose(model.site_quat[self.site], [1.0, 0.0, 0.0, 0.0], atol=0.0)
@@ -621,61 +704,112 @@ class _ArmBuffers:
         rng = np.random.default_rng(20240605)
         extra = [self.lo + (self.hi - self.lo) * rng.uniform(0.2, 0.8, n) for _ in range(2)]
         self.fallbacks = [np.clip(home, self.lo, self.hi), mid, *extra]
+        self._setup_reach(model, data)
 
-        self.jac = np.zeros((6, model.nv))
+        nv = self.nv
+        self.jac = np.zeros((6, nv))
         self.jacp = self.jac[:3]
         self.jacr = self.jac[3:]
         self.quat = np.zeros(4)
         self.rvec = np.zeros(3)
-        self.rvec_w = np.zeros(3)
-        self.z = np.zeros(n)
-        self.dq = np.zeros(n)
-        self.qn = np.zeros(n)
-        self.t1 = np.zeros(n)
-        self.t2 = np.zeros(n)
+        self.z = np.zeros(nv)
+        self.dq = np.zeros(nv)
+        self.qn = np.zeros(nv)
+        self.clipped = np.zeros(nv)
+        self.ref_full = np.zeros(nv)
+        self.ref_w = np.zeros(nv)
+        self.dq_fix = np.zeros(nv)
         self.pos_t = np.zeros(3)
         self.quat_t = np.array([1.0, 0.0, 0.0, 0.0])
         self.has_ori = False
         self._rows_key: tuple[int, float] | None = None
-        self._mask_cache: dict[tuple, tuple] = {}
-        self.ref = np.zeros(n)
+        self._plans: dict[bytes, _MaskPlan] = {}
+        self._reach_cache: dict[bytes, tuple[int, float, float] | None] = {}
         self.set_rows(1.0)
 
-    def mask_arrays(
-        self, mask: np.ndarray, gain: float
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Column scale, posture gains, frozen flags and the free joints' bounds of a mask."""
-        key = (mask.tobytes(), gain, self._rows_key)
-        arrays = self._mask_cache.get(key)
-        if arrays is None:
+    def _setup_reach(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Joint anchors of the arm's chain for the reach test (see ``HandIK._out_of_reach``).
+
+        The test is used only if the joints on the path from the root to the grip site's body
+        are exactly the arm's joints, in chain order, and all are hinges; otherwise it is off.
+        """
+        adr = model.jnt_qposadr.tolist()
+        self.joint_ids = [adr.index(int(a)) for a in self.qadr]
+        self.segments: np.ndarray | None = None
+        body = int(model.site_bodyid[self.site])
+        path: list[int] = []
+        while body > 0:
+            first, count = int(model.body_jntadr[body]), int(model.body_jntnum[body])
+            path[:0] = list(range(first, first + count))
+            body = int(model.body_parentid[body])
+        hinge = mujoco.mjtJoint.mjJNT_HINGE
+        if path != self.joint_ids or any(model.jnt_type[j] != hinge for j in path):
+            return
+        mujoco.mj_kinematics(model, data)
+        anchors = data.xanchor[self.joint_ids]
+        self.segments = np.linalg.norm(np.diff(anchors, axis=0), axis=1)
+        # The last anchor in the grip-site frame: fixed, since no joint lies between them.
+        rel = anchors[-1] - data.site_xpos[self.site]
+        self.h_site = data.site_xmat[self.site].reshape(3, 3).T @ rel
+        self.h_norm = float(np.linalg.norm(self.h_site))
+
+    def reach_bounds(self, mask: np.ndarray) -> tuple[int, float, float] | None:
+        """(first free joint id, min, max distance of its anchor to the last anchor), or None."""
+        key = mask.tobytes()
+        if key not in self._reach_cache:
+            free = np.flatnonzero(mask > 0)
+            bounds = None
+            if self.segments is not None and free.size:
+                seg = self.segments[free[0] :]
+                total = float(seg.sum())
+                longest = float(seg.max()) if seg.size else 0.0
+                bounds = (self.joint_ids[free[0]], max(0.0, 2.0 * longest - total), total)
+            self._reach_cache[key] = bounds
+        return self._reach_cache[key]
+
+    def mask_arrays(self, mask: np.ndarray) -> _MaskPlan:
+        """The arrays of a free-joint mask of this arm (cached)."""
+        key = mask.tobytes()
+        plan = self._plans.get(key)
+        if plan is None:
             free = mask > 0
-            arrays = (
-                self.rowscale * mask,
-                gain * mask,
-                ~free,
-                np.where(free, self.lo, -np.inf),
-                np.where(free, self.hi, np.inf),
+            runs, first = [], self.qslice.start
+            for k, f in enumerate(free.tolist()):
+                if f:
+                    continue
+                if runs and runs[-1][1] == first + k:
+                    runs[-1][1] += 1
+                else:
+                    runs.append([first + k, first + k + 1])
+            lo_free = np.full(self.nv, -np.inf)
+            hi_free = np.full(self.nv, np.inf)
+            lo_free[self.qslice] = np.where(free, self.lo, -np.inf)
+            hi_free[self.qslice] = np.where(free, self.hi, np.inf)
+            plan = self._plans[key] = _MaskPlan(
+                free=free,
+                frozen=~free,
+                all_free=bool(free.all()),
+                frozen_runs=tuple((a, b) for a, b in runs),
+                lo_free=lo_free,
+                hi_free=hi_free,
             )
-            self._mask_cache[key] = arrays
-        return arrays
+        return plan
 
     def set_rows(self, weight: float) -> None:
-        """Use the buffers of 3 (position) or 6 (pose) task rows."""
+        """Use the buffers of 3 (position) or 6 (pose) task rows; ``weight`` as in HandIK."""
         m = 6 if self.has_ori else 3
         if (m, weight) == self._rows_key:
             return
         self._rows_key = (m, weight)
-        n = len(self.qadr)
         self.rows = m
         self.e = np.zeros(m)
         self.e_p = self.e[:3]
         self.e_r = self.e[3:]
         self.tmp = np.zeros(m)
+        self.e_eff = np.zeros(m)
         self.y = np.zeros(m)
         self.mm = np.zeros((m, m))
         self.mm_flat = self.mm.reshape(-1)
-        self.eye_flat = np.eye(m).reshape(-1)
-        self.jw = np.zeros((m, n))
-        self.jac_arm = self.jac[:m, self.qslice]
-        self.rowscale = np.ones((m, 1))
-        self.rowscale[3:] = weight
+        # Damping of the unweighted rows: 1 for position, 1/w² for orientation (see _attempt).
+        self.damp_flat = np.diag([1.0] * 3 + [1.0 / weight**2] * (m - 3)).reshape(-1)
+        self.jac_rows = self.jac[:m]  # contiguous: the first m rows
