@@ -103,18 +103,6 @@ def model_render(
         fail(str(exc))
 
 
-@app.command("demo")
-def demo(
-    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
-    output: Path = typer.Option(Path("out/demo"), "--output", "-o", help="Output folder."),
-) -> None:
-    """The main job, end to end: for now the model summary and its rendered views."""
-    console.rule(f"bodyimage demo (seed {seed})")
-    model_info(None)
-    for key in ("home", "initial"):
-        model_render(output, key, 640, 480)
-
-
 def _read_ik_targets(path: Path) -> list:
     """Parse a TARGETS.json file; errors name the target index and field."""
     import json
@@ -212,6 +200,152 @@ def table1_command(
     if output is not None:
         atomic_write_json(output, result)
         console.print(f"wrote {output}")
+
+
+def default_cache_dir() -> Path:
+    """Where pretrained body images are cached (``$BODYIMAGE_CACHE`` or ~/.cache/bodyimage)."""
+    import os
+
+    return Path(os.environ.get("BODYIMAGE_CACHE", Path.home() / ".cache" / "bodyimage"))
+
+
+def progress_bar(description: str):
+    """A rich progress bar and a ``(done, total, message)`` callback that advances it."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    bar = Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[note]}"),
+        TimeElapsedColumn(),
+        console=console,
+    )
+    task = bar.add_task(description, total=None, note="")
+
+    def update(done: int, total: int, message: str) -> None:
+        bar.update(task, completed=done, total=total, note=message)
+
+    return bar, update
+
+
+@app.command("learn")
+def learn_command(
+    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    postures: int = typer.Option(300, min=1, help="Postures to collect."),
+    output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
+    resume: bool = typer.Option(False, help="Continue the run saved in the output folder."),
+    per_round: int = typer.Option(50, min=1, help="Postures between network updates."),
+    relative_to: str = typer.Option(
+        "object", help="Hand pose estimate: object (the method) or camera (ablation)."
+    ),
+    cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
+) -> None:
+    """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
+    from bodyimage.experiments.learning import LearningConfig, LearningRun
+
+    try:
+        config = LearningConfig(
+            postures=postures, postures_per_round=per_round, relative_to=relative_to
+        )
+        bar, update = progress_bar(f"learning, seed {seed}")
+        with bar:
+            run = LearningRun(
+                seed, output, config, cache_dir=cache or default_cache_dir(), progress=update
+            )
+            metrics = run.run(resume=resume)
+    except BodyImageError as exc:
+        fail(str(exc))
+    geo, fin = metrics["geometric"], metrics["final"]
+    console.print(
+        f"hand error (median): geometric {geo['hand_error_mm_median']:.1f} mm -> learned "
+        f"{fin['hand_error_mm_median']:.1f} mm; joint error (RMS): "
+        f"{geo['joint_error_deg_rms']:.2f} -> {fin['joint_error_deg_rms']:.2f} deg"
+    )
+    console.print(
+        f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, learning_curve.png"
+    )
+
+
+@app.command("steer")
+def steer_command(
+    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    body_image: str = typer.Option(
+        "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
+    ),
+    amplitude_deg: float = typer.Option(10.0, help="Wheel-angle amplitude A (deg)."),
+    cycles: int = typer.Option(1, min=1, help="Cycles of 0 -> +A -> 0 -> -A -> 0."),
+    output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
+    cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
+) -> None:
+    """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
+    from bodyimage.experiments.demo import steer_and_record
+    from bodyimage.experiments.steering import SteeringConfig
+    from bodyimage.robot.model import RobotModel
+    from bodyimage.selfimage.body_image import BodyImage
+    from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+
+    try:
+        config = SteeringConfig(amplitude_deg=amplitude_deg, cycles=cycles)
+        robot = RobotModel()
+        if body_image == "geometric":
+            image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
+        else:
+            image = BodyImage.load(Path(body_image), robot)
+        bar, update = progress_bar(f"steering, seed {seed}")
+        with bar:
+            metrics, _ = steer_and_record(seed, image, body_image, config, output, None, update)
+    except (BodyImageError, FileNotFoundError) as exc:
+        fail(str(exc))
+    lost = (
+        f"{metrics['grip_lost_side']} hand came off at {metrics['grip_lost_at_s']:.2f} s"
+        if metrics["grip_lost"]
+        else "no hand came off"
+    )
+    console.print(
+        f"{lost}; wheel {metrics['wheel_angle_min_deg']:+.1f} .. "
+        f"{metrics['wheel_angle_max_deg']:+.1f} deg; tracking RMS {metrics['tracking_rms_deg']}"
+    )
+    console.print(f"wrote {output}/metrics.json, wheel_angle.png")
+
+
+@app.command("demo")
+def demo_command(
+    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    output: Path = typer.Option(Path("out/demo"), "--output", "-o", help="Output folder."),
+    quick: bool = typer.Option(False, help="A short version (fewer postures, shorter runs)."),
+    cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
+) -> None:
+    """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from bodyimage.experiments.demo import run_demo
+
+    columns = (
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[note]}"),
+        TimeElapsedColumn(),
+    )
+    tasks: dict[str, int] = {}
+    try:
+        with Progress(*columns, console=console) as bar:
+
+            def progress(stage: str, done: int, total: int, note: str) -> None:
+                if stage not in tasks:
+                    tasks[stage] = bar.add_task(stage, total=total, note="")
+                bar.update(tasks[stage], completed=done, total=total, note=note)
+
+            metrics = run_demo(seed, output, quick, cache or default_cache_dir(), progress)
+    except BodyImageError as exc:
+        fail(str(exc))
+    b, a = metrics["before"], metrics["after"]
+    console.print(
+        f"geometric: grip lost {b['grip_lost']}; learned: grip lost {a['grip_lost']}, "
+        f"wheel {a['wheel_angle_min_deg']:+.1f} .. {a['wheel_angle_max_deg']:+.1f} deg"
+    )
+    console.print(f"report: {output / 'report.html'}")
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -287,6 +287,14 @@ class Plant:
 
     def camera_image(self, width: int = 640, height: int = 480) -> np.ndarray:
         """RGB image (height, width, 3), uint8, from the head camera as it really is mounted."""
+        return self._render(HEAD_CAMERA, width, height)
+
+    def observer_image(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """RGB image from the scene's ``outside`` camera: an observer's view for videos and
+        reports, not a sensor of the robot."""
+        return self._render("outside", width, height)
+
+    def _render(self, camera: str, width: int, height: int) -> np.ndarray:
         from bodyimage.report.render import ensure_offscreen_gl
 
         ensure_offscreen_gl()
@@ -295,7 +303,7 @@ class Plant:
         if r is None:
             r = mujoco.Renderer(self._model, height=key[1], width=key[0])
             self._renderers[key] = r
-        r.update_scene(self._data, camera=HEAD_CAMERA)
+        r.update_scene(self._data, camera=camera)
         for flag in (
             mujoco.mjtRndFlag.mjRND_SHADOW,
             mujoco.mjtRndFlag.mjRND_REFLECTION,

@@ -45,6 +45,18 @@ def invert(t: np.ndarray) -> np.ndarray:
     return out
 
 
+def nominal_camera_in_body(robot: RobotModel) -> np.ndarray:
+    """T_body←camera (OpenCV camera frame) of the nominal model's ``head_camera``."""
+    cam = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = robot.keyframe("initial")
+    mujoco.mj_fwdPosition(robot.model, data)  # camera poses come from mj_camlight
+    pos, rot = robot.in_body_frame(
+        data, data.cam_xpos[cam], data.cam_xmat[cam].reshape(3, 3) @ MUJOCO_TO_OPENCV_CAMERA
+    )
+    return transform(rot, pos)
+
+
 @dataclass(frozen=True)
 class MarkerLayout:
     """Where the markers are, as the robot's software knows it (nominal geometry).
@@ -143,13 +155,7 @@ class JointAngleEstimator:
         self.detector = MarkerDetector(self.intrinsics, layout.sizes)
         self.posture = posture if posture is not None else RhythmIK()
         self.ik_tolerance = ik_tolerance
-        data = mujoco.MjData(robot.model)
-        data.qpos[:] = robot.keyframe("initial")
-        mujoco.mj_fwdPosition(robot.model, data)  # camera poses come from mj_camlight
-        pos, rot = robot.in_body_frame(
-            data, data.cam_xpos[cam], data.cam_xmat[cam].reshape(3, 3) @ MUJOCO_TO_OPENCV_CAMERA
-        )
-        self.camera_in_body_nominal = transform(rot, pos)
+        self.camera_in_body_nominal = nominal_camera_in_body(robot)
 
     def estimate(
         self, image: np.ndarray, sides: tuple[str, ...] = SIDES, relative_to: str = "object"

@@ -1,0 +1,169 @@
+"""The project's main job, end to end: the paper's experiment on one simulated robot.
+
+Pretrain the body image on the geometric model; steer with it (the paper: the hands come off);
+learn the self-body image online from vision with the wheel removed; steer again with the learned
+image; write ``report.html`` with the metrics side by side, the wheel-angle plots, the learning
+curve and Table I, and a video of both runs from an outside camera.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+from bodyimage.experiments.learning import LearningConfig, LearningRun
+from bodyimage.experiments.steering import SteeringConfig, SteeringTrace, run_steering
+from bodyimage.io import atomic_write_json
+from bodyimage.posture.table1 import table1
+from bodyimage.report.html import write_report
+from bodyimage.report.plots import plot_wheel_angle
+from bodyimage.report.video import VideoRecorder
+from bodyimage.robot.model import RobotModel
+from bodyimage.selfimage.body_image import BodyImage
+from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+
+VIDEO_SIZE = (640, 480)
+
+Progress = Callable[[str, int, int, str], None]
+
+
+def demo_configs(quick: bool) -> tuple[LearningConfig, SteeringConfig]:
+    """Learning and steering settings of the full demo, or of its quick form (for tests)."""
+    learning = LearningConfig()
+    steering = SteeringConfig()
+    if quick:
+        learning = replace(
+            learning, postures=24, postures_per_round=12, eval_postures=6, width=640, height=480
+        )
+        steering = replace(steering, ramp_s=0.6, hold_s=0.3, width=640, height=480)
+    return learning, steering
+
+
+def steer_and_record(
+    seed: int,
+    image: BodyImage,
+    name: str,
+    config: SteeringConfig,
+    folder: Path,
+    video: VideoRecorder | None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> tuple[dict, SteeringTrace]:
+    """One steering run: metrics.json and wheel_angle.png in ``folder``, frames into ``video``."""
+    callback = None
+    if video is not None:
+
+        def callback(plant) -> None:
+            video.add(plant.observer_image(*VIDEO_SIZE))
+
+    metrics, trace = run_steering(seed, image, config, name, callback, progress)
+    folder.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(folder / "metrics.json", metrics)
+    atomic_write_json(folder / "trace.json", trace.__dict__)
+    lost = [(metrics["grip_lost_side"], metrics["grip_lost_at_s"])] if metrics["grip_lost"] else []
+    plot_wheel_angle(
+        trace.camera_time_s,
+        _at(trace, trace.target_deg),
+        _at(trace, trace.true_deg),
+        trace.measured_deg,
+        folder / "wheel_angle.png",
+        title=f"Steering, seed {seed}, {name} body image",
+        grip_lost=lost,
+    )
+    return metrics, trace
+
+
+def _at(trace: SteeringTrace, series: list[float]) -> list[float]:
+    """``series`` (sampled at every control tick) at the camera ticks."""
+    import numpy as np
+
+    return list(np.interp(trace.camera_time_s, trace.time_s, series))
+
+
+def run_demo(
+    seed: int,
+    output: str | Path,
+    quick: bool = False,
+    cache_dir: str | Path | None = None,
+    progress: Progress | None = None,
+) -> dict:
+    """Run the whole demo; returns ``{"before", "learning", "after"}`` (also metrics.json)."""
+    out = Path(output)
+    out.mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda stage, done, total, msg: None)
+    robot = RobotModel()
+    learning_cfg, steering_cfg = demo_configs(quick)
+
+    say("pretraining on the geometric model", 0, 1, "")
+    geometric, _ = pretrain(robot, PretrainConfig(), cache_dir)
+    say("pretraining on the geometric model", 1, 1, "done")
+    t1 = table1()
+    atomic_write_json(out / "table1.json", t1)
+
+    video = VideoRecorder(out / "steering.mp4", fps=1.0 / steering_cfg.camera_dt, size=VIDEO_SIZE)
+    with video:
+        before, _ = steer_and_record(
+            seed,
+            geometric,
+            "geometric",
+            steering_cfg,
+            out / "before",
+            video,
+            lambda d, n, m: say("steering, geometric body image", d, n, m),
+        )
+        learning = LearningRun(
+            seed,
+            out / "learning",
+            learning_cfg,
+            cache_dir=cache_dir,
+            progress=lambda d, n, m: say("learning from vision", d, n, m),
+        ).run()
+        learned = BodyImage.load(out / "learning", robot)
+        after, _ = steer_and_record(
+            seed,
+            learned,
+            str(out / "learning"),
+            steering_cfg,
+            out / "after",
+            video,
+            lambda d, n, m: say("steering, learned body image", d, n, m),
+        )
+    metrics = {"before": before, "learning": learning, "after": after}
+    atomic_write_json(out / "metrics.json", metrics)
+    summary = (
+        f"Seed {seed}. Geometric body image: "
+        + (
+            f"the {before['grip_lost_side']} hand came off at {before['grip_lost_at_s']:.2f} s"
+            if before["grip_lost"]
+            else "no hand came off"
+        )
+        + f", wheel {before['wheel_angle_min_deg']:+.1f} to {before['wheel_angle_max_deg']:+.1f}"
+        f" deg. Learned body image ({learning_cfg.postures} postures, hand error "
+        f"{learning['geometric']['hand_error_mm_median']:.1f} -> "
+        f"{learning['final']['hand_error_mm_median']:.1f} mm): "
+        + (
+            f"the {after['grip_lost_side']} hand came off at {after['grip_lost_at_s']:.2f} s"
+            if after["grip_lost"]
+            else "no hand came off"
+        )
+        + f", wheel {after['wheel_angle_min_deg']:+.1f} to {after['wheel_angle_max_deg']:+.1f} deg,"
+        f" target ±{steering_cfg.amplitude_deg:g} deg."
+    )
+    write_report(
+        out / "report.html",
+        f"bodyimage demo, seed {seed}" + (" (quick)" if quick else ""),
+        summary,
+        {
+            "before (geometric)": before,
+            "after (learned)": after,
+            "learning": {"geometric": learning["geometric"], "final": learning["final"]},
+        },
+        {
+            "Wheel angle with the geometric body image": "before/wheel_angle.png",
+            "Wheel angle with the learned body image": "after/wheel_angle.png",
+            "Learning curve": "learning/learning_curve.png",
+        },
+        table1=t1,
+        videos={"Both runs from an outside camera (geometric, then learned)": "steering.mp4"},
+    )
+    return metrics

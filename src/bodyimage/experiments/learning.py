@@ -1,0 +1,285 @@
+"""Online self-body-image learning on the simulated robot (paper §IV-B), measured.
+
+Wheel removed, marker on its stand at the wheel's centre of rotation. Each round: hand targets
+around the task (the grip points of the wheel turned to random angles, with offsets) → rhythm IK
+→ θ* → commands through the current body image → the robot moves → measured muscle lengths and
+tensions plus joint angles estimated from the head camera (object-relative) are teacher data →
+the networks are updated with replay. Samples the estimator rejected are not used.
+
+Metrics use the simulator's truth (this module is an experiment): on a fixed evaluation set of
+hand targets, not used for training, the distance between target and reached ``hand_grip``
+(median, mm) and the RMS error of the learned joints against θ* (deg).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bodyimage.control.controller import BodyImageController
+from bodyimage.exceptions import BodyImageError, InvalidInputError
+from bodyimage.io import atomic_write_json
+from bodyimage.posture.rhythm import RhythmIK
+from bodyimage.posture.target import HandTarget
+from bodyimage.robot.model import SIDES, RobotModel
+from bodyimage.robot.wheel import WheelGeometry
+from bodyimage.selfimage.body_image import BodyImage
+from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, update
+from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+from bodyimage.sim.oracle import Oracle
+from bodyimage.sim.plant import Plant
+from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
+
+STATE_FILE = "learning_state.json"
+
+
+@dataclass(frozen=True)
+class LearningConfig:
+    """Settings of a learning run.
+
+    Attributes:
+        postures: postures to collect in all.
+        postures_per_round: postures between two network updates.
+        eval_postures: evaluation postures (two hand targets each), fixed per seed.
+        settle_s: time the robot gets to reach each commanded posture, s.
+        wheel_range_deg: training and evaluation targets lie on the rim turned within ±this.
+        offset_m: largest position offset of a target from the rim, m (a box, per axis).
+        tilt_deg: largest extra rotation of a target's orientation, deg.
+        relative_to: ``object`` (the paper's estimate) or ``camera`` (the ablation).
+        width, height: head-camera image size, px.
+    """
+
+    postures: int = 300
+    postures_per_round: int = 50
+    eval_postures: int = 30
+    settle_s: float = 0.8
+    wheel_range_deg: float = 30.0
+    offset_m: float = 0.025
+    tilt_deg: float = 8.0
+    relative_to: str = "object"
+    width: int = 960
+    height: int = 720
+
+    def __post_init__(self) -> None:
+        if self.postures < 1 or self.postures_per_round < 1 or self.eval_postures < 1:
+            raise InvalidInputError("postures, postures_per_round and eval_postures must be ≥ 1.")
+        if self.relative_to not in ("object", "camera"):
+            raise InvalidInputError(
+                f"relative_to must be 'object' or 'camera'; got {self.relative_to!r}."
+            )
+
+
+def _small_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    angle = rng.uniform(-max_angle, max_angle)
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k)
+
+
+def task_targets(
+    rng: np.random.Generator, n: int, config: LearningConfig, wheel: WheelGeometry | None = None
+) -> list[dict[str, HandTarget]]:
+    """``n`` pairs of hand targets around the grip points of the wheel turned to random angles."""
+    wheel = wheel or WheelGeometry()
+    out = []
+    for _ in range(n):
+        angle = np.radians(rng.uniform(-config.wheel_range_deg, config.wheel_range_deg))
+        pair = {}
+        for side in SIDES:
+            pos = wheel.grip_point(side, angle) + rng.uniform(-config.offset_m, config.offset_m, 3)
+            rot = _small_rotation(rng, np.radians(config.tilt_deg)) @ wheel.grip_rotation(
+                side, angle
+            )
+            pair[side] = HandTarget.from_pose(side, pos, rot)
+        out.append(pair)
+    return out
+
+
+class PostureSolver:
+    """Both arms' θ* for a pair of hand targets by the rhythm IK (None if unreachable)."""
+
+    def __init__(self, robot: RobotModel, rhythm: RhythmIK | None = None):
+        self.robot = robot
+        self.rhythm = rhythm or RhythmIK()
+        self._arm = {s: robot.qpos_index(robot.arm_joints(s)) for s in SIDES}
+
+    def solve(self, targets: dict[str, HandTarget]) -> np.ndarray | None:
+        q = self.robot.keyframe("initial")
+        for side, target in targets.items():
+            result = self.rhythm.solve(target)
+            if not result.converged:
+                return None
+            q[self._arm[side]] = result.qpos[self._arm[side]]
+        return q
+
+
+class LearningRun:
+    """One seed's learning run on the simulated robot, resumable from its output folder.
+
+    Args:
+        seed: which simulated robot.
+        output: folder for the body image, teacher data, metrics and plot.
+        config: settings.
+        pretrain_config: geometric pretraining settings.
+        update_config: settings of each network update.
+        cache_dir: pretraining cache (None: pretrain in memory).
+        progress: called with (postures done, postures in all, message).
+    """
+
+    def __init__(
+        self,
+        seed: int,
+        output: str | Path,
+        config: LearningConfig | None = None,
+        pretrain_config: PretrainConfig | None = None,
+        update_config: UpdateConfig | None = None,
+        cache_dir: str | Path | None = None,
+        progress: Callable[[int, int, str], None] | None = None,
+    ):
+        self.seed = int(seed)
+        self.output = Path(output)
+        self.config = config or LearningConfig()
+        self.pretrain_config = pretrain_config or PretrainConfig()
+        self.update_config = update_config or UpdateConfig()
+        self.cache_dir = cache_dir
+        self.progress = progress or (lambda done, total, msg: None)
+        self.robot = RobotModel()
+        self.posture = PostureSolver(self.robot)
+        self._servo = self.robot.qpos_index([j for s in SIDES for j in self.robot.servo_joints(s)])
+        self._learned = self.robot.qpos_index(
+            [j for g in self.robot.groups.values() for j in g.joints]
+        )
+
+    # ------------------------------------------------------------------ robot interaction
+    def _new_plant(self) -> Plant:
+        plant = Plant(self.seed, wheel="removed")
+        plant.initial_posture()
+        return plant
+
+    def _move(self, plant: Plant, controller: BodyImageController, theta: np.ndarray) -> None:
+        cmd = controller.command(theta)
+        plant.command_lengths(cmd.lengths)
+        plant.command_servos(cmd.servo_angles)
+        plant.step(self.config.settle_s)
+
+    def evaluate(self, plant: Plant, image: BodyImage, targets, thetas) -> dict[str, float]:
+        """Hand error (median mm) and learned-joint error (RMS deg) on the evaluation set."""
+        controller = BodyImageController(image, self.robot)
+        oracle = Oracle(plant)
+        hand, joint = [], []
+        for pair, theta in zip(targets, thetas, strict=True):
+            self._move(plant, controller, theta)
+            for side, target in pair.items():
+                pos, _ = oracle.hand_pose(side)
+                hand.append(1000.0 * float(np.linalg.norm(pos - target.position)))
+            err = oracle.qpos_nominal_order()[self._learned] - theta[self._learned]
+            joint.append(err)
+        joint = np.concatenate(joint)
+        return {
+            "hand_error_mm_median": float(np.median(hand)),
+            "joint_error_deg_rms": float(np.degrees(np.sqrt(np.mean(joint**2)))),
+        }
+
+    # ------------------------------------------------------------------ the run
+    def run(self, resume: bool = False) -> dict:
+        """Pretrain, evaluate the geometric body image, learn in rounds; return the metrics."""
+        cfg = self.config
+        self.output.mkdir(parents=True, exist_ok=True)
+        state_path = self.output / STATE_FILE
+        geometric, _ = pretrain(self.robot, self.pretrain_config, self.cache_dir)
+        rng_eval = np.random.default_rng([self.seed, 61])
+        eval_targets, eval_thetas = [], []
+        while len(eval_targets) < cfg.eval_postures:
+            pair = task_targets(rng_eval, 1, cfg)[0]
+            theta = self.posture.solve(pair)
+            if theta is not None:
+                eval_targets.append(pair)
+                eval_thetas.append(theta)
+
+        if resume and state_path.is_file():
+            state = json.loads(state_path.read_text())
+            if state.get("seed") != self.seed or state.get("config") != asdict(cfg):
+                raise BodyImageError(
+                    f"{self.output} holds a run with another seed or settings; use a new "
+                    "--output or drop --resume."
+                )
+            image = BodyImage.load(self.output, self.robot)
+            teacher = TeacherData.load(self.output / "teacher_data.npz", self.robot)
+            metrics = state["metrics"]
+            self.progress(state["postures_seen"], cfg.postures, "resumed")
+        else:
+            image = geometric.copy()
+            teacher = TeacherData.for_robot(self.robot)
+            plant = self._new_plant()
+            self.progress(0, cfg.postures, "evaluating the geometric body image")
+            metrics = {
+                "seed": self.seed,
+                "postures": cfg.postures,
+                "relative_to": cfg.relative_to,
+                "rounds": [],
+                "geometric": self.evaluate(plant, geometric, eval_targets, eval_thetas),
+                "final": None,
+            }
+            plant.close()
+            state = {"seed": self.seed, "config": asdict(cfg), "postures_seen": 0}
+
+        replay = Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed)
+        rng = np.random.default_rng([self.seed, 17, state["postures_seen"]])
+        plant = self._new_plant()
+        estimator = JointAngleEstimator(
+            self.robot,
+            MarkerLayout.nominal(self.robot),
+            cfg.width,
+            cfg.height,
+            posture=self.posture.rhythm,
+        )
+        seen = state["postures_seen"]
+        while seen < cfg.postures:
+            round_index = len(metrics["rounds"])
+            controller = BodyImageController(image, self.robot)
+            n_round = min(cfg.postures_per_round, cfg.postures - seen)
+            done = 0
+            while done < n_round:
+                pair = task_targets(rng, 1, cfg)[0]
+                theta = self.posture.solve(pair)
+                if theta is None:
+                    continue
+                self._move(plant, controller, theta)
+                sensors = plant.sensors()
+                est = estimator.estimate(
+                    plant.camera_image(cfg.width, cfg.height), relative_to=cfg.relative_to
+                )
+                q_est = self.robot.keyframe("initial")
+                valid = {}
+                for side in SIDES:
+                    hand = est.hands[side]
+                    ok = hand.joints is not None
+                    if ok:
+                        q_est = self.robot.as_qpos(hand.joints, q_est)
+                    valid[f"{side}_scapula"] = valid[f"{side}_arm"] = ok
+                teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
+                done += 1
+                self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
+            seen += n_round
+            teacher.save(self.output / "teacher_data.npz")
+            update(image, teacher, replay, self.update_config)
+            row = {"postures_seen": seen, "accepted": int(teacher.valid.all(axis=1).sum())}
+            row.update(self.evaluate(plant, image, eval_targets, eval_thetas))
+            metrics["rounds"].append(row)
+            metrics["final"] = {k: row[k] for k in ("hand_error_mm_median", "joint_error_deg_rms")}
+            # Checkpoint: body image, then the state that points at it.
+            image.save(self.output)
+            state.update(postures_seen=seen, metrics=metrics)
+            atomic_write_json(state_path, state)
+            atomic_write_json(self.output / "metrics.json", metrics)
+        plant.close()
+        from bodyimage.report.plots import plot_learning_curve
+
+        plot_learning_curve(metrics, self.output / "learning_curve.png")
+        atomic_write_json(self.output / "metrics.json", metrics)
+        return metrics

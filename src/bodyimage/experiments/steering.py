@@ -1,0 +1,214 @@
+"""The steering-wheel experiment (paper §V), measured against the simulator's truth.
+
+Initial-posture procedure, hands gripping at 9 and 3 o'clock; per cycle the target wheel angle
+goes 0 → +A → 0 → −A → 0 (ramps and holds). At every control tick the grip points of the wheel
+turned to the target angle are the hand targets, the rhythm IK gives θ*, and the body image turns
+θ* into muscle-length commands. The wheel angle is measured from the hub marker by the head camera
+(as in the paper's figure) and read from the simulator (truth) for the metrics.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bodyimage.control.controller import BodyImageController
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.experiments.learning import PostureSolver
+from bodyimage.posture.target import HandTarget
+from bodyimage.robot.model import SIDES, RobotModel
+from bodyimage.robot.wheel import WheelGeometry
+from bodyimage.selfimage.body_image import BodyImage
+from bodyimage.sim.oracle import Oracle
+from bodyimage.sim.plant import Plant
+from bodyimage.vision.detection import MarkerDetector
+from bodyimage.vision.estimator import MarkerLayout, invert, nominal_camera_in_body
+from bodyimage.vision.wheel_angle import WheelAngleMeter
+
+
+@dataclass(frozen=True)
+class SteeringConfig:
+    """Protocol settings.
+
+    Attributes:
+        amplitude_deg: wheel-angle amplitude A, deg.
+        cycles: number of 0 → +A → 0 → −A → 0 cycles.
+        ramp_s: duration of each ramp, s.
+        hold_s: duration of each hold, s.
+        control_dt: control period (IK, body image, commands), s.
+        camera_dt: head-camera period for the hub-marker angle, s.
+        width, height: head-camera image size, px.
+    """
+
+    amplitude_deg: float = 10.0
+    cycles: int = 1
+    ramp_s: float = 2.0
+    hold_s: float = 1.0
+    control_dt: float = 0.02
+    camera_dt: float = 0.1
+    width: int = 960
+    height: int = 720
+
+    def __post_init__(self) -> None:
+        if self.cycles < 1:
+            raise InvalidInputError(f"cycles must be at least 1; got {self.cycles}.")
+        if not 0 < self.amplitude_deg <= 90:
+            raise InvalidInputError(f"amplitude must be in (0, 90] deg; got {self.amplitude_deg}.")
+        if self.ramp_s <= 0 or self.hold_s < 0 or self.control_dt <= 0 or self.camera_dt <= 0:
+            raise InvalidInputError("ramp_s, control_dt, camera_dt must be > 0 and hold_s ≥ 0.")
+
+    @property
+    def duration(self) -> float:
+        """Total protocol time, s (a hold at 0 first, then the cycles)."""
+        return self.hold_s + self.cycles * 4 * (self.ramp_s + self.hold_s)
+
+
+def target_angle(t: float, config: SteeringConfig) -> float:
+    """Target wheel angle (rad) at protocol time ``t`` (s)."""
+    a = np.radians(config.amplitude_deg)
+    t = t - config.hold_s
+    if t <= 0:
+        return 0.0
+    seg = config.ramp_s + config.hold_s
+    k, tau = divmod(t, seg)
+    k = int(k) % 4
+    levels = [(0.0, a), (a, 0.0), (0.0, -a), (-a, 0.0)]
+    start, end = levels[k]
+    if t >= config.cycles * 4 * seg:
+        return 0.0
+    frac = min(tau / config.ramp_s, 1.0)
+    frac = 0.5 - 0.5 * np.cos(np.pi * frac)  # smooth ramp (zero velocity at both ends)
+    return float(start + (end - start) * frac)
+
+
+@dataclass
+class SteeringTrace:
+    """Time series of one run (deg for angles)."""
+
+    time_s: list[float] = field(default_factory=list)
+    target_deg: list[float] = field(default_factory=list)
+    true_deg: list[float] = field(default_factory=list)
+    camera_time_s: list[float] = field(default_factory=list)
+    measured_deg: list[float | None] = field(default_factory=list)
+    true_at_camera_deg: list[float] = field(default_factory=list)
+
+
+def run_steering(
+    seed: int,
+    body_image: BodyImage,
+    config: SteeringConfig = SteeringConfig(),
+    body_image_name: str = "geometric",
+    frame_callback: Callable[[Plant], None] | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> tuple[dict, SteeringTrace]:
+    """Run the protocol on seed ``seed`` with ``body_image``; return (metrics, trace).
+
+    Args:
+        seed: which simulated robot.
+        body_image: the self-body image that turns θ* into commands.
+        config: protocol.
+        body_image_name: how the metrics name the body image (``geometric`` or a path).
+        frame_callback: called with the plant at every camera tick (for a video).
+        progress: called with (ticks done, ticks in all, message).
+    """
+    robot = RobotModel()
+    wheel = WheelGeometry()
+    posture = PostureSolver(robot)
+    controller = BodyImageController(body_image, robot)
+    plant = Plant(seed, wheel="mounted")
+    plant.initial_posture()
+    oracle = Oracle(plant)
+    layout = MarkerLayout.nominal(robot)
+    detector = MarkerDetector(plant.camera_intrinsics(config.width, config.height), layout.sizes)
+    nominal_cam = nominal_camera_in_body(robot)
+    meter = WheelAngleMeter(
+        layout.object_marker_id, (invert(nominal_cam) @ layout.object_in_body)[:3, :3]
+    )
+    meter.set_zero(detector.detect(plant.camera_image(config.width, config.height)))
+    trace = SteeringTrace()
+    ticks = int(round(config.duration / config.control_dt))
+    cam_every = max(1, int(round(config.camera_dt / config.control_dt)))
+    rim = {s: [] for s in SIDES}
+    tensions_min, tensions_max, saturated = np.inf, -np.inf, False
+    both_gripping: list[bool] = []
+    theta_prev = robot.keyframe("initial")
+    for k in range(ticks):
+        t = k * config.control_dt
+        phi = target_angle(t, config)
+        pair = {
+            s: HandTarget.from_pose(s, wheel.grip_point(s, phi), wheel.grip_rotation(s, phi))
+            for s in SIDES
+        }
+        theta = posture.solve(pair)
+        theta = theta_prev if theta is None else theta
+        theta_prev = theta
+        cmd = controller.command(theta)
+        plant.command_lengths(cmd.lengths)
+        plant.command_servos(cmd.servo_angles)
+        plant.step(config.control_dt)
+        sensors = plant.sensors()
+        tensions_min = min(tensions_min, float(sensors.tensions.min()))
+        tensions_max = max(tensions_max, float(sensors.tensions.max()))
+        saturated |= bool(sensors.saturated.any())
+        grips = oracle.grip_state()
+        gripping = all(grips[s]["gripping"] for s in SIDES)
+        both_gripping.append(gripping)
+        for s in SIDES:
+            if grips[s]["gripping"]:
+                rim[s].append(1000.0 * oracle.hand_rim_distance(s))
+        trace.time_s.append(plant.time)
+        trace.target_deg.append(float(np.degrees(phi)))
+        trace.true_deg.append(float(np.degrees(oracle.wheel_angle())))
+        if k % cam_every == 0:
+            det = detector.detect(plant.camera_image(config.width, config.height))
+            measured = meter.angle(det)
+            trace.camera_time_s.append(plant.time)
+            trace.measured_deg.append(None if measured is None else float(np.degrees(measured)))
+            trace.true_at_camera_deg.append(trace.true_deg[-1])
+            if frame_callback is not None:
+                frame_callback(plant)
+        if progress is not None:
+            progress(k + 1, ticks, f"target {np.degrees(phi):+.1f} deg")
+    grips = oracle.grip_state()
+    plant.close()
+    lost = [(s, grips[s]["lost_at_s"]) for s in SIDES if grips[s]["lost_at_s"] is not None]
+    lost.sort(key=lambda x: x[1])
+    t0 = trace.time_s[0] - config.control_dt
+    grip_mask = np.array(both_gripping)
+    err = np.array(trace.true_deg) - np.array(trace.target_deg)
+    marker_err = [
+        m - tr
+        for m, tr in zip(trace.measured_deg, trace.true_at_camera_deg, strict=True)
+        if m is not None
+    ]
+    metrics = {
+        "seed": seed,
+        "body_image": body_image_name,
+        "amplitude_deg": config.amplitude_deg,
+        "cycles": config.cycles,
+        "grip_lost": bool(lost),
+        "grip_lost_at_s": None if not lost else float(lost[0][1] - t0),
+        "grip_lost_side": None if not lost else lost[0][0],
+        "wheel_angle_max_deg": float(np.max(trace.true_deg)),
+        "wheel_angle_min_deg": float(np.min(trace.true_deg)),
+        "tracking_rms_deg": float(np.sqrt(np.mean(err[grip_mask] ** 2)))
+        if grip_mask.any()
+        else None,
+        "marker_wheel_angle_rms_error_deg": float(np.sqrt(np.mean(np.square(marker_err))))
+        if marker_err
+        else None,
+        "hand_rim_distance_mm": {
+            s: {"mean": float(np.mean(rim[s])), "max": float(np.max(rim[s]))}
+            if rim[s]
+            else {"mean": None, "max": None}
+            for s in SIDES
+        },
+        "tension_min_N": tensions_min,
+        "tension_max_N": tensions_max,
+        "tension_saturated": saturated,
+    }
+    trace.time_s = [t - t0 for t in trace.time_s]
+    trace.camera_time_s = [t - t0 for t in trace.camera_time_s]
+    return metrics, trace
