@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from bodyimage.control.controller import BodyImageController
+from bodyimage.control.slack import SlackGuard
 from bodyimage.exceptions import BodyImageError, InvalidInputError
 from bodyimage.io import atomic_write_json
 from bodyimage.posture.rhythm import RhythmIK
@@ -35,6 +36,24 @@ from bodyimage.sim.plant import Plant
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 
 STATE_FILE = "learning_state.json"
+#: Control period of the muscle commands (s): the slack guard runs at this rate.
+CONTROL_DT = 0.02
+#: Online updates decay their learning rate as lr / (1 + updates / LR_DECAY_UPDATES): early
+#: updates move fast, later ones average out the teacher noise instead of chasing it.
+LR_DECAY_UPDATES = 20.0
+
+#: The loop's network update: small (≤ 50 ms) and frequent. Teacher data weigh 20x the replayed
+#: geometric samples: the geometric model is wrong everywhere on the real robot (wire stretch,
+#: paths), so replay only keeps far regions from drifting, it must not pull the task back.
+ONLINE_UPDATE = UpdateConfig(
+    epochs=30,
+    max_steps=30,
+    batch_new=8,
+    batch_teacher=64,
+    batch_geometric=64,
+    lr=1e-3,
+    geometric_weight=0.05,
+)
 
 
 @dataclass(frozen=True)
@@ -43,7 +62,8 @@ class LearningConfig:
 
     Attributes:
         postures: postures to collect in all.
-        postures_per_round: postures between two network updates.
+        postures_per_round: postures between two evaluations (a row of the learning curve).
+        update_every: postures between two network updates (online learning).
         eval_postures: evaluation postures (two hand targets each), fixed per seed.
         settle_s: time the robot gets to reach each commanded posture, s.
         wheel_range_deg: training and evaluation targets lie on the rim turned within ±this.
@@ -54,9 +74,10 @@ class LearningConfig:
     """
 
     postures: int = 300
-    postures_per_round: int = 50
+    postures_per_round: int = 25
+    update_every: int = 3
     eval_postures: int = 30
-    settle_s: float = 0.8
+    settle_s: float = 1.0
     wheel_range_deg: float = 30.0
     offset_m: float = 0.025
     tilt_deg: float = 8.0
@@ -65,8 +86,10 @@ class LearningConfig:
     height: int = 720
 
     def __post_init__(self) -> None:
-        if self.postures < 1 or self.postures_per_round < 1 or self.eval_postures < 1:
-            raise InvalidInputError("postures, postures_per_round and eval_postures must be ≥ 1.")
+        if min(self.postures, self.postures_per_round, self.update_every, self.eval_postures) < 1:
+            raise InvalidInputError(
+                "postures, postures_per_round, update_every and eval_postures must be ≥ 1."
+            )
         if self.relative_to not in ("object", "camera"):
             raise InvalidInputError(
                 f"relative_to must be 'object' or 'camera'; got {self.relative_to!r}."
@@ -98,6 +121,31 @@ def task_targets(
             pair[side] = HandTarget.from_pose(side, pos, rot)
         out.append(pair)
     return out
+
+
+def move_to(
+    plant: Plant,
+    controller: BodyImageController,
+    guard: SlackGuard | None,
+    theta: np.ndarray,
+    duration: float,
+    dt: float = CONTROL_DT,
+):
+    """Command θ* through the body image and hold it for ``duration`` (s).
+
+    With a slack guard the length commands go through it every control period ``dt``. Returns
+    the muscle command (planned lengths and tensions).
+    """
+    cmd = controller.command(theta)
+    plant.command_servos(cmd.servo_angles)
+    if guard is None:
+        plant.command_lengths(cmd.lengths)
+        plant.step(duration)
+        return cmd
+    for _ in range(max(1, int(round(duration / dt)))):
+        plant.command_lengths(guard.lengths(cmd.lengths, plant.sensors().tensions, dt))
+        plant.step(dt)
+    return cmd
 
 
 class PostureSolver:
@@ -145,11 +193,14 @@ class LearningRun:
         self.output = Path(output)
         self.config = config or LearningConfig()
         self.pretrain_config = pretrain_config or PretrainConfig()
-        self.update_config = update_config or UpdateConfig()
+        self.update_config = update_config or ONLINE_UPDATE
         self.cache_dir = cache_dir
         self.progress = progress or (lambda done, total, msg: None)
         self.robot = RobotModel()
         self.posture = PostureSolver(self.robot)
+        # No slack guard while learning: its corrections move the robot away from the posture
+        # being learned (measured on seed 0: 9.5 mm after 100 postures with it, 4.3 mm without).
+        self.guard: SlackGuard | None = None
         self._servo = self.robot.qpos_index([j for s in SIDES for j in self.robot.servo_joints(s)])
         self._learned = self.robot.qpos_index(
             [j for g in self.robot.groups.values() for j in g.joints]
@@ -162,10 +213,7 @@ class LearningRun:
         return plant
 
     def _move(self, plant: Plant, controller: BodyImageController, theta: np.ndarray) -> None:
-        cmd = controller.command(theta)
-        plant.command_lengths(cmd.lengths)
-        plant.command_servos(cmd.servo_angles)
-        plant.step(self.config.settle_s)
+        move_to(plant, controller, self.guard, theta, self.config.settle_s)
 
     def evaluate(self, plant: Plant, image: BodyImage, targets, thetas) -> dict[str, float]:
         """Hand error (median mm) and learned-joint error (RMS deg) on the evaluation set."""
@@ -226,7 +274,7 @@ class LearningRun:
                 "final": None,
             }
             plant.close()
-            state = {"seed": self.seed, "config": asdict(cfg), "postures_seen": 0}
+            state = {"seed": self.seed, "config": asdict(cfg), "postures_seen": 0, "updates": 0}
 
         replay = Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed)
         rng = np.random.default_rng([self.seed, 17, state["postures_seen"]])
@@ -239,9 +287,10 @@ class LearningRun:
             posture=self.posture.rhythm,
         )
         seen = state["postures_seen"]
+        controller = BodyImageController(image, self.robot)
+        last_update = len(teacher)
         while seen < cfg.postures:
             round_index = len(metrics["rounds"])
-            controller = BodyImageController(image, self.robot)
             n_round = min(cfg.postures_per_round, cfg.postures - seen)
             done = 0
             while done < n_round:
@@ -264,10 +313,15 @@ class LearningRun:
                     valid[f"{side}_scapula"] = valid[f"{side}_arm"] = ok
                 teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
                 done += 1
+                if (seen + done) % cfg.update_every == 0 or done == n_round:
+                    new = np.arange(len(teacher)) >= last_update
+                    lr = self.update_config.lr / (1.0 + state["updates"] / LR_DECAY_UPDATES)
+                    update(image, teacher, replay, replace(self.update_config, lr=lr), new=new)
+                    state["updates"] += 1
+                    last_update = len(teacher)
                 self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
             seen += n_round
             teacher.save(self.output / "teacher_data.npz")
-            update(image, teacher, replay, self.update_config)
             row = {"postures_seen": seen, "accepted": int(teacher.valid.all(axis=1).sum())}
             row.update(self.evaluate(plant, image, eval_targets, eval_thetas))
             metrics["rounds"].append(row)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bodyimage.control.controller import BodyImageController
+from bodyimage.control.slack import SlackGuard
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.experiments.learning import PostureSolver
 from bodyimage.posture.target import HandTarget
@@ -23,8 +24,7 @@ from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
-from bodyimage.vision.detection import MarkerDetector
-from bodyimage.vision.estimator import MarkerLayout, invert, nominal_camera_in_body
+from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout, invert, transform
 from bodyimage.vision.wheel_angle import WheelAngleMeter
 
 
@@ -40,6 +40,10 @@ class SteeringConfig:
         control_dt: control period (IK, body image, commands), s.
         camera_dt: head-camera period for the hub-marker angle, s.
         width, height: head-camera image size, px.
+        angle_gain: integral gain of the outer loop on the marker-measured wheel angle, 1/s
+            (0 turns it off). The arms are compliant (end-point stiffness ~1 N/mm through the
+            wires) and the wheel resists, so without it the wheel lags the target.
+        max_correction_deg: anti-windup limit of that loop's correction, deg.
     """
 
     amplitude_deg: float = 10.0
@@ -50,6 +54,8 @@ class SteeringConfig:
     camera_dt: float = 0.1
     width: int = 960
     height: int = 720
+    angle_gain: float = 2.0
+    max_correction_deg: float = 6.0
 
     def __post_init__(self) -> None:
         if self.cycles < 1:
@@ -95,6 +101,40 @@ class SteeringTrace:
     true_at_camera_deg: list[float] = field(default_factory=list)
 
 
+def grip_poses(estimate, wheel: WheelGeometry) -> dict[str, np.ndarray | None]:
+    """Where each hand grips, as T_wheel←grip at wheel angle 0, from the object-relative estimate.
+
+    The person placed the hands near, not exactly on, the nominal grip points; targets that keep
+    each hand where it holds the rim avoid pulling it along the rim at the start. None where the
+    hand was not seen (the nominal grip point is used then).
+    """
+    centre, rot = wheel.pose(0.0)
+    body_to_wheel = invert(transform(rot, centre))
+    out: dict[str, np.ndarray | None] = {}
+    for side in SIDES:
+        hand = estimate.hands[side].hand_in_body
+        out[side] = None if hand is None else body_to_wheel @ hand
+    return out
+
+
+def hand_targets(
+    wheel: WheelGeometry, grips: dict[str, np.ndarray | None], angle: float
+) -> dict[str, HandTarget]:
+    """Hand targets (body frame) with the wheel turned to ``angle`` (rad)."""
+    centre, rot = wheel.pose(angle)
+    wheel_pose = transform(rot, centre)
+    out = {}
+    for side in SIDES:
+        grip = grips.get(side)
+        if grip is None:
+            pos, r = wheel.grip_point(side, angle), wheel.grip_rotation(side, angle)
+        else:
+            pose = wheel_pose @ grip
+            pos, r = pose[:3, 3], pose[:3, :3]
+        out[side] = HandTarget.from_pose(side, pos, r)
+    return out
+
+
 def run_steering(
     seed: int,
     body_image: BodyImage,
@@ -121,12 +161,14 @@ def run_steering(
     plant.initial_posture()
     oracle = Oracle(plant)
     layout = MarkerLayout.nominal(robot)
-    detector = MarkerDetector(plant.camera_intrinsics(config.width, config.height), layout.sizes)
-    nominal_cam = nominal_camera_in_body(robot)
+    estimator = JointAngleEstimator(robot, layout, config.width, config.height, posture.rhythm)
     meter = WheelAngleMeter(
-        layout.object_marker_id, (invert(nominal_cam) @ layout.object_in_body)[:3, :3]
+        layout.object_marker_id,
+        (invert(estimator.camera_in_body_nominal) @ layout.object_in_body)[:3, :3],
     )
-    meter.set_zero(detector.detect(plant.camera_image(config.width, config.height)))
+    first = estimator.estimate(plant.camera_image(config.width, config.height))
+    meter.set_zero(first.detections)
+    grips_at_zero = grip_poses(first, wheel)
     trace = SteeringTrace()
     ticks = int(round(config.duration / config.control_dt))
     cam_every = max(1, int(round(config.camera_dt / config.control_dt)))
@@ -134,22 +176,23 @@ def run_steering(
     tensions_min, tensions_max, saturated = np.inf, -np.inf, False
     both_gripping: list[bool] = []
     theta_prev = robot.keyframe("initial")
+    correction, limit = 0.0, np.radians(config.max_correction_deg)
+    guard = SlackGuard(len(robot.muscle_names))
+    sensors = plant.sensors()
     for k in range(ticks):
         t = k * config.control_dt
         phi = target_angle(t, config)
-        pair = {
-            s: HandTarget.from_pose(s, wheel.grip_point(s, phi), wheel.grip_rotation(s, phi))
-            for s in SIDES
-        }
+        pair = hand_targets(wheel, grips_at_zero, phi + correction)
         theta = posture.solve(pair)
         theta = theta_prev if theta is None else theta
         theta_prev = theta
         cmd = controller.command(theta)
-        plant.command_lengths(cmd.lengths)
+        plant.command_lengths(guard.lengths(cmd.lengths, sensors.tensions, config.control_dt))
         plant.command_servos(cmd.servo_angles)
         plant.step(config.control_dt)
         sensors = plant.sensors()
-        tensions_min = min(tensions_min, float(sensors.tensions.min()))
+        if k * config.control_dt > 1.0:
+            tensions_min = min(tensions_min, float(sensors.tensions.min()))
         tensions_max = max(tensions_max, float(sensors.tensions.max()))
         saturated |= bool(sensors.saturated.any())
         grips = oracle.grip_state()
@@ -162,8 +205,12 @@ def run_steering(
         trace.target_deg.append(float(np.degrees(phi)))
         trace.true_deg.append(float(np.degrees(oracle.wheel_angle())))
         if k % cam_every == 0:
-            det = detector.detect(plant.camera_image(config.width, config.height))
+            det = estimator.detector.detect(plant.camera_image(config.width, config.height))
             measured = meter.angle(det)
+            if measured is not None and config.angle_gain > 0:
+                dt = cam_every * config.control_dt
+                correction += config.angle_gain * (phi - measured) * dt
+                correction = float(np.clip(correction, -limit, limit))
             trace.camera_time_s.append(plant.time)
             trace.measured_deg.append(None if measured is None else float(np.degrees(measured)))
             trace.true_at_camera_deg.append(trace.true_deg[-1])
@@ -208,6 +255,8 @@ def run_steering(
         "tension_min_N": tensions_min,
         "tension_max_N": tensions_max,
         "tension_saturated": saturated,
+        "grip_peak_force_N": {s: float(grips[s]["peak_force_N"]) for s in SIDES},
+        "grip_from_vision": {s: grips_at_zero[s] is not None for s in SIDES},
     }
     trace.time_s = [t - t0 for t in trace.time_s]
     trace.camera_time_s = [t - t0 for t in trace.camera_time_s]

@@ -1,0 +1,63 @@
+"""End to end: `bodyimage demo --quick` writes the report, plots, video and metrics."""
+
+import json
+
+import cv2
+from typer.testing import CliRunner
+
+from bodyimage.cli import app
+from selfimage_helpers import cache_dir
+
+STEER_KEYS = {
+    "seed",
+    "body_image",
+    "amplitude_deg",
+    "cycles",
+    "grip_lost",
+    "grip_lost_at_s",
+    "grip_lost_side",
+    "wheel_angle_max_deg",
+    "wheel_angle_min_deg",
+    "tracking_rms_deg",
+    "marker_wheel_angle_rms_error_deg",
+    "hand_rim_distance_mm",
+    "tension_min_N",
+    "tension_max_N",
+}
+
+
+def test_quick_demo_end_to_end(tmp_path, request):
+    out = tmp_path / "demo"
+    result = CliRunner().invoke(
+        app, ["demo", "--quick", "--seed", "0", "-o", str(out), "--cache", str(cache_dir(request))]
+    )
+    assert result.exit_code == 0, result.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert set(metrics) == {"before", "learning", "after"}
+    for run in ("before", "after"):
+        m = metrics[run]
+        assert STEER_KEYS <= set(m), STEER_KEYS - set(m)
+        assert m["amplitude_deg"] == 10.0 and m["cycles"] == 1
+        assert set(m["hand_rim_distance_mm"]) == {"left", "right"}
+        # The wheel was turned both ways in either run (the hands hold in this quick form).
+        assert m["wheel_angle_max_deg"] > 3 and m["wheel_angle_min_deg"] < -3
+        assert m["marker_wheel_angle_rms_error_deg"] < 1.0
+    assert metrics["before"]["body_image"] == "geometric"
+    assert metrics["learning"]["rounds"]
+    for png in ("before/wheel_angle.png", "after/wheel_angle.png", "learning/learning_curve.png"):
+        img = cv2.imread(str(out / png))
+        assert img is not None and img.std() > 5, png
+    video = cv2.VideoCapture(str(out / "steering.mp4"))
+    assert int(video.get(cv2.CAP_PROP_FRAME_COUNT)) > 20
+    page = (out / "report.html").read_text()
+    for text in (
+        "before/wheel_angle.png",
+        "after/wheel_angle.png",
+        "learning/learning_curve.png",
+        "steering.mp4",
+        "Table I",
+        "grip_lost",
+    ):
+        assert text in page, text
+    table1 = json.loads((out / "table1.json").read_text())
+    assert table1["rows"]

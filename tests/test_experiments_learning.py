@@ -1,0 +1,80 @@
+"""The online-learning loop: files, metrics, resume after a stop, and its targets."""
+
+import json
+
+import numpy as np
+import pytest
+
+from bodyimage.exceptions import BodyImageError, InvalidInputError
+from bodyimage.experiments.learning import LearningConfig, LearningRun, task_targets
+from bodyimage.robot.wheel import WheelGeometry
+from selfimage_helpers import cache_dir
+
+TINY = LearningConfig(
+    postures=4,
+    postures_per_round=2,
+    update_every=2,
+    eval_postures=2,
+    settle_s=0.5,
+    width=640,
+    height=480,
+)
+
+
+class Stop(Exception):
+    pass
+
+
+def test_targets_lie_around_the_rim():
+    wheel = WheelGeometry()
+    cfg = LearningConfig()
+    centre, rot = wheel.pose()
+    for pair in task_targets(np.random.default_rng(0), 20, cfg):
+        for side, target in pair.items():
+            local = rot.T @ (target.position - centre)
+            assert abs(np.hypot(local[0], local[1]) - wheel.radius) < 0.05
+            assert (local[1] > 0) == (side == "left")
+
+
+def test_bad_config():
+    with pytest.raises(InvalidInputError, match="relative_to"):
+        LearningConfig(relative_to="world")
+    with pytest.raises(InvalidInputError, match="≥ 1"):
+        LearningConfig(postures=0)
+
+
+def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, request):
+    cache = cache_dir(request)
+    out = tmp_path / "learn"
+    seen = []
+
+    def stop_after_three(done, total, message):
+        seen.append(done)
+        if done == 3:
+            raise Stop
+
+    with pytest.raises(Stop):
+        LearningRun(0, out, TINY, cache_dir=cache, progress=stop_after_three).run()
+    state = json.loads((out / "learning_state.json").read_text())
+    assert state["postures_seen"] == 2  # the first round was checkpointed
+    metrics = LearningRun(0, out, TINY, cache_dir=cache).run(resume=True)
+    assert [r["postures_seen"] for r in metrics["rounds"]] == [2, 4]
+    for name in (
+        "body_image.pt",
+        "body_image.json",
+        "teacher_data.npz",
+        "metrics.json",
+        "learning_curve.png",
+    ):
+        assert (out / name).is_file(), name
+    saved = json.loads((out / "metrics.json").read_text())
+    assert saved == json.loads(json.dumps(metrics))
+    assert set(saved) >= {"seed", "postures", "rounds", "geometric", "final"}
+    for key in ("hand_error_mm_median", "joint_error_deg_rms"):
+        assert np.isfinite(saved["geometric"][key]) and np.isfinite(saved["final"][key])
+    from bodyimage.robot.model import RobotModel
+    from bodyimage.selfimage.learning import TeacherData
+
+    assert len(TeacherData.load(out / "teacher_data.npz", RobotModel())) == 4
+    with pytest.raises(BodyImageError, match="another seed or settings"):
+        LearningRun(1, out, TINY, cache_dir=cache).run(resume=True)
