@@ -209,11 +209,11 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("BODYIMAGE_CACHE", Path.home() / ".cache" / "bodyimage"))
 
 
-def progress_bar(description: str):
-    """A rich progress bar and a ``(done, total, message)`` callback that advances it."""
+def progress_bars():
+    """A rich progress display and a ``(stage, done, total, note)`` callback: one bar a stage."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    bar = Progress(
+    bars = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
@@ -221,12 +221,14 @@ def progress_bar(description: str):
         TimeElapsedColumn(),
         console=console,
     )
-    task = bar.add_task(description, total=None, note="")
+    tasks: dict[str, int] = {}
 
-    def update(done: int, total: int, message: str) -> None:
-        bar.update(task, completed=done, total=total, note=message)
+    def update(stage: str, done: int, total: int, note: str) -> None:
+        if stage not in tasks:
+            tasks[stage] = bars.add_task(stage, total=total, note="")
+        bars.update(tasks[stage], completed=done, total=total, note=note)
 
-    return bar, update
+    return bars, update
 
 
 @app.command("learn")
@@ -248,10 +250,16 @@ def learn_command(
         config = LearningConfig(
             postures=postures, postures_per_round=per_round, relative_to=relative_to
         )
-        bar, update = progress_bar(f"learning, seed {seed}")
-        with bar:
+        bars, update = progress_bars()
+        with bars:
             run = LearningRun(
-                seed, output, config, cache_dir=cache or default_cache_dir(), progress=update
+                seed,
+                output,
+                config,
+                cache_dir=cache or default_cache_dir(),
+                progress=lambda done, total, note: update(
+                    f"learning, seed {seed}", done, total, note
+                ),
             )
             metrics = run.run(resume=resume)
     except BodyImageError as exc:
@@ -292,9 +300,17 @@ def steer_command(
             image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
         else:
             image = BodyImage.load(Path(body_image), robot)
-        bar, update = progress_bar(f"steering, seed {seed}")
-        with bar:
-            metrics, _ = steer_and_record(seed, image, body_image, config, output, None, update)
+        bars, update = progress_bars()
+        with bars:
+            metrics, _ = steer_and_record(
+                seed,
+                image,
+                body_image,
+                config,
+                output,
+                None,
+                lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
+            )
     except (BodyImageError, FileNotFoundError) as exc:
         fail(str(exc))
     lost = (
@@ -317,27 +333,12 @@ def demo_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
 ) -> None:
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
     from bodyimage.experiments.demo import run_demo
 
-    columns = (
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[note]}"),
-        TimeElapsedColumn(),
-    )
-    tasks: dict[str, int] = {}
     try:
-        with Progress(*columns, console=console) as bar:
-
-            def progress(stage: str, done: int, total: int, note: str) -> None:
-                if stage not in tasks:
-                    tasks[stage] = bar.add_task(stage, total=total, note="")
-                bar.update(tasks[stage], completed=done, total=total, note=note)
-
-            metrics = run_demo(seed, output, quick, cache or default_cache_dir(), progress)
+        bars, update = progress_bars()
+        with bars:
+            metrics = run_demo(seed, output, quick, cache or default_cache_dir(), update)
     except BodyImageError as exc:
         fail(str(exc))
     b, a = metrics["before"], metrics["after"]

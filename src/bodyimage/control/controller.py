@@ -18,6 +18,7 @@ from bodyimage.control.inverse import inverse_lengths
 from bodyimage.control.tensions import HoldingTorques, TensionLimits, solve_tensions
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.model import RobotModel
+from bodyimage.robot.muscles import tendon_jacobian_scatter
 from bodyimage.selfimage.body_image import BodyImage
 
 
@@ -81,15 +82,7 @@ class BodyImageController:
         for name, g in self.robot.groups.items():
             mi, ji = self.robot.muscle_index(g.muscles), self.robot.qpos_index(g.joints)
             self._groups[name] = (mi, ji, np.ix_(mi, ji))
-        # Dense scatter of MuJoCo's sparse tendon Jacobian (as in GeometricMuscleModel).
-        rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
-        cols = np.concatenate(
-            [m.ten_J_colind[a : a + n] for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
-        )
-        self._jac_flat = rows * m.nv + cols
-        self._jac_src = np.concatenate(
-            [np.arange(a, a + n) for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
-        )
+        self._jac_flat, self._jac_src = tendon_jacobian_scatter(m)
 
     def _qpos(self, theta_star: np.ndarray | dict[str, float]) -> np.ndarray:
         if isinstance(theta_star, dict):

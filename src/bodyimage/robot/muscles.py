@@ -15,6 +15,22 @@ from scipy.optimize import linprog
 from bodyimage.robot.model import MuscleGroup, RobotModel
 
 
+def tendon_jacobian_scatter(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """Index arrays that scatter MuJoCo's sparse tendon Jacobian into a dense one.
+
+    ``dense.ravel()[flat] = data.ten_J[src]`` fills a (ntendon, nv) matrix of ∂l/∂q.
+    """
+    m = model
+    rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
+    cols = np.concatenate(
+        [m.ten_J_colind[a : a + n] for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
+    )
+    src = np.concatenate(
+        [np.arange(a, a + n) for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
+    )
+    return rows * m.nv + cols, src
+
+
 class GeometricMuscleModel:
     """Muscle lengths and moment arms of the nominal robot at any batch of postures.
 
@@ -49,15 +65,7 @@ class GeometricMuscleModel:
         self._seg_b = np.array(seg_b)
         self._seg_to_tendon = np.zeros((len(seg_t), m.ntendon))
         self._seg_to_tendon[np.arange(len(seg_t)), seg_t] = 1.0
-        # Dense scatter of MuJoCo's sparse tendon Jacobian.
-        rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
-        cols = np.concatenate(
-            [m.ten_J_colind[a : a + n] for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
-        )
-        self._jac_flat = rows * m.nv + cols
-        self._jac_src = np.concatenate(
-            [np.arange(a, a + n) for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
-        )
+        self._jac_flat, self._jac_src = tendon_jacobian_scatter(m)
 
     # ------------------------------------------------------------------------------ lengths
     def lengths(self, qpos: np.ndarray, muscles: tuple[str, ...] | None = None) -> np.ndarray:
