@@ -12,6 +12,8 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from bodyimage.experiments.learning import LearningConfig, LearningRun
 from bodyimage.experiments.steering import SteeringConfig, SteeringTrace, run_steering
 from bodyimage.io import atomic_write_json
@@ -67,7 +69,8 @@ def steer_and_record(
         _at(trace, trace.true_deg),
         trace.measured_deg,
         folder / "wheel_angle.png",
-        title=f"Steering, seed {seed}, {name} body image",
+        title=f"Steering, seed {seed}, {'geometric' if name == 'geometric' else 'learned'} "
+        "body image",
         grip_lost=lost,
     )
     return metrics, trace
@@ -75,8 +78,6 @@ def steer_and_record(
 
 def _at(trace: SteeringTrace, series: list[float]) -> list[float]:
     """``series`` (sampled at every control tick) at the camera ticks."""
-    import numpy as np
-
     return list(np.interp(trace.camera_time_s, trace.time_s, series))
 
 

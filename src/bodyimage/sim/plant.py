@@ -313,17 +313,12 @@ class Plant:
         return r.render().copy()
 
     def camera_intrinsics(self, width: int = 640, height: int = 480) -> np.ndarray:
-        """3×3 pinhole intrinsics (OpenCV convention, px) from the NOMINAL camera's fovy.
+        """3×3 pinhole intrinsics (OpenCV convention, px) from the NOMINAL camera's fovy."""
+        from bodyimage.vision.detection import intrinsics_from_fovy
 
-        Square pixels; principal point at the image centre in OpenCV's pixel-centre convention,
-        ((width − 1)/2, (height − 1)/2).
-        """
         m = self.robot.model
         cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
-        f = 0.5 * height / np.tan(0.5 * np.radians(m.cam_fovy[cam]))
-        return np.array(
-            [[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]]
-        )
+        return intrinsics_from_fovy(np.radians(m.cam_fovy[cam]), width, height)
 
     def close(self) -> None:
         """Free the renderers."""
