@@ -101,7 +101,9 @@ def test_grazing_angle_is_rejected(detector):
     rot = rot_y(np.radians(78)) @ FACING
     det = detector.detect(draw_marker(rot, np.array([0, 0, 0.35]), size=0.07, marker_id=0))
     assert 0 not in det.observations
-    assert "grazing" in det.reason(0) or "not seen" in det.reason(0)
+    # Foreshortened to a sliver: refused at the angle check, or before it when its thin border
+    # leaves no edge to fit, or not found at all.
+    assert any(w in det.reason(0) for w in ("grazing", "edges could not be located", "not seen"))
 
 
 def test_noise_gives_no_wrong_pose(detector):

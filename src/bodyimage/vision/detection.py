@@ -127,13 +127,17 @@ class MarkerDetector:
         self.marker_sizes = dict(marker_sizes)
         self.limits = limits or DetectionLimits()
         params = cv2.aruco.DetectorParameters()
-        # Corners are refined below by fitting lines to the four outer edges, which is several
+        # Corners are refined below by fitting lines to the four outer edges (~0.1 px), several
         # times more accurate than OpenCV's corner refiners on small markers.
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
-        # One adaptive-threshold pass (window 15 px) instead of three, and no candidate shorter
-        # than a marker we would accept anyway: 2-3x faster, same markers found.
+        # Speed: one adaptive-threshold pass (window 15 px) instead of three; a threshold 15 grey
+        # levels below the local mean (default 7), which printed black-on-white markers pass
+        # easily but weak texture edges do not; and no candidate shorter than a marker we would
+        # accept anyway: ~0.9 ms instead of ~6 ms at 640x480, the same markers found. (ArUco 3's
+        # downscaled search is fast too, but lost markers in our tests.)
         params.adaptiveThreshWinSizeMin = 15
         params.adaptiveThreshWinSizeMax = 15
+        params.adaptiveThreshConstant = 15
         params.minMarkerPerimeterRate = 0.8 * 4 * self.limits.min_side_px / 1280.0
         self._detector = cv2.aruco.ArucoDetector(
             cv2.aruco.getPredefinedDictionary(dictionary), params
@@ -163,17 +167,29 @@ class MarkerDetector:
         seen: dict[int, list[np.ndarray]] = {}
         for c, i in zip(corners, ids.ravel(), strict=True):
             seen.setdefault(int(i), []).append(c.reshape(4, 2).astype(float))
+        wanted = []
         for mid, found in seen.items():
             if mid not in self.marker_sizes:
                 continue
             if len(found) > 1:
                 out.rejected[mid] = f"marker {mid} seen {len(found)} times (a false detection)"
                 continue
-            refined = refine_corners(grey, found[0])
-            if refined is None:
+            wanted.append(mid)
+        grey32 = grey.astype(np.float32)
+        # Two passes: the detector's corners can be a pixel or two off; the first pass with long
+        # profiles finds the edges, the second with short ones fits them precisely.
+        coarse = refine_corners_many(
+            grey32, [seen[mid][0] for mid in wanted], max_reach=8.0, max_shift=8.0
+        )
+        refined = [None] * len(wanted)
+        ok = [k for k, cc in enumerate(coarse) if cc is not None]
+        for k, fine in zip(ok, refine_corners_many(grey32, [coarse[k] for k in ok]), strict=True):
+            refined[k] = fine
+        for mid, corners_px in zip(wanted, refined, strict=True):
+            if corners_px is None:
                 out.rejected[mid] = f"marker {mid}: its edges could not be located (blur, noise)"
                 continue
-            result = self._pose(mid, refined, (priors or {}).get(mid))
+            result = self._pose(mid, corners_px, (priors or {}).get(mid))
             if isinstance(result, str):
                 out.rejected[mid] = result
             else:
@@ -184,7 +200,7 @@ class MarkerDetector:
         self, mid: int, corners: np.ndarray, prior: np.ndarray | None
     ) -> MarkerObservation | str:
         lim = self.limits
-        sides = np.linalg.norm(corners - np.roll(corners, 1, axis=0), axis=1)
+        sides = np.linalg.norm(corners - corners[[3, 0, 1, 2]], axis=1)
         if sides.max() < lim.min_side_px:  # far away; foreshortening is the grazing test's job
             return f"marker {mid} too small in the image ({sides.max():.1f} px side)"
         s = 0.5 * self.marker_sizes[mid]
@@ -221,55 +237,87 @@ class MarkerDetector:
 
 
 def refine_corners(grey: np.ndarray, corners: np.ndarray) -> np.ndarray | None:
-    """Sub-pixel corners from lines fitted to the marker's four outer edges.
+    """Sub-pixel corners of one marker; see :func:`refine_corners_many`."""
+    return refine_corners_many(grey, [corners])[0]
+
+
+def refine_corners_many(
+    grey: np.ndarray,
+    corners: list[np.ndarray],
+    samples: int = 24,
+    max_reach: float = 4.0,
+    max_shift: float = 3.0,
+) -> list[np.ndarray | None]:
+    """Sub-pixel corners from lines fitted to each marker's four outer edges.
 
     Along each edge, the dark-to-bright step (black border to white quiet zone) is located at
     its half-intensity crossing on short profiles normal to the edge; a line is fitted through
-    those points and adjacent lines are intersected. Returns None if an edge has no clear step.
+    those points (total least squares) and adjacent lines are intersected. Every edge of every
+    marker is sampled in one ``cv2.remap`` call. A marker whose edges show no clear step, or
+    whose refined corners leave the given ones by more than ``max_shift`` px, gives None.
+
+    Args:
+        grey: the image (uint8 or float32).
+        corners: per marker, (4, 2) image corners in ArUco's order.
+        samples: profiles per edge.
+        max_reach: half-length of each profile, px (also capped at 0.7 of a marker cell, so a
+            profile stays inside the black border).
+        max_shift: largest accepted corner change, px.
     """
-    c = np.asarray(corners, dtype=float)
-    side = np.linalg.norm(c - np.roll(c, -1, axis=0), axis=1).mean()
-    reach = float(np.clip(side / 6.0 * 0.7, 1.0, 4.0))  # stay inside the one-cell black border
-    offsets = np.linspace(-reach, reach, int(8 * reach) + 1)
-    centre = c.mean(axis=0)
-    g = grey.astype(np.float32)
-    ts = np.linspace(0.12, 0.88, 24)
-    lines = []
-    for i in range(4):
-        a, b = c[i], c[(i + 1) % 4]
-        d = (b - a) / np.linalg.norm(b - a)
-        n = np.array([-d[1], d[0]])
-        if n @ (a - centre) < 0:
-            n = -n  # outward normal: dark inside, bright outside
-        base = a[None, :] + ts[:, None] * (b - a)[None, :]
-        pts = (base[:, None, :] + offsets[None, :, None] * n[None, None, :]).astype(np.float32)
-        prof = cv2.remap(g, pts[..., 0], pts[..., 1], cv2.INTER_LINEAR).astype(float)
-        lo, hi = prof.min(axis=1), prof.max(axis=1)
-        half = 0.5 * (lo + hi)
-        j = np.argmax(prof >= half[:, None], axis=1)  # first sample at or above half
-        good = ((hi - lo) > 30.0) & (j > 0)
-        if good.sum() < 6:
-            return None
-        rows = np.flatnonzero(good)
-        jj = j[rows]
-        f0, f1 = prof[rows, jj - 1], prof[rows, jj]
-        frac = (half[rows] - f0) / np.maximum(f1 - f0, 1e-9)
-        u = offsets[jj - 1] + frac * (offsets[jj] - offsets[jj - 1])
-        e = base[rows] + u[:, None] * n[None, :]
-        mean = e.mean(axis=0)
-        direction = np.linalg.svd(e - mean)[2][0]
-        lines.append((mean, direction))
-    out = np.empty((4, 2))
-    for i in range(4):
-        (p1, d1), (p2, d2) = lines[i - 1], lines[i]
-        mat = np.column_stack([d1, -d2])
-        if abs(np.linalg.det(mat)) < 1e-6:
-            return None
-        s1, _ = np.linalg.solve(mat, p2 - p1)
-        out[i] = p1 + s1 * d1
-    if np.abs(out - c).max() > 3.0:  # refinement must stay near the detector's corners
-        return None
-    return out
+    if not corners:
+        return []
+    c = np.asarray(corners, dtype=float).reshape(-1, 4, 2)  # (M, 4, 2)
+    m = len(c)
+    nxt, prv = [1, 2, 3, 0], [3, 0, 1, 2]
+    a, b = c, c[:, nxt]  # edge i runs from corner i to corner i+1
+    side = np.linalg.norm(b - a, axis=2).mean(axis=1)  # (M,)
+    reach = np.clip(side / 6.0 * 0.7, 1.0, max_reach)  # stay inside the one-cell black border
+    steps = np.linspace(-1.0, 1.0, 21)
+    d = (b - a) / np.linalg.norm(b - a, axis=2, keepdims=True)
+    n = np.stack([-d[..., 1], d[..., 0]], axis=2)
+    outward = np.sign(np.einsum("mij,mij->mi", n, a - c.mean(axis=1, keepdims=True)))
+    n = n * outward[..., None]  # outward normal: dark inside, bright outside
+    ts = np.linspace(0.12, 0.88, samples)
+    base = a[:, :, None, :] + ts[None, None, :, None] * (b - a)[:, :, None, :]  # (M,4,S,2)
+    off = steps[None, :] * reach[:, None]  # (M, K) offsets in px
+    pts = base[..., None, :] + off[:, None, None, :, None] * n[:, :, None, None, :]
+    flat = pts.reshape(-1, len(steps), 2).astype(np.float32)
+    g = grey if grey.dtype == np.float32 else grey.astype(np.float32)
+    prof = cv2.remap(g, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR).astype(float)
+    lo, hi = prof.min(axis=1), prof.max(axis=1)
+    half = 0.5 * (lo + hi)
+    j = np.argmax(prof >= half[:, None], axis=1)  # first sample at or above half
+    good = ((hi - lo) > 30.0) & (j > 0)
+    jj = np.maximum(j, 1)
+    rows = np.arange(len(prof))
+    f0, f1 = prof[rows, jj - 1], prof[rows, jj]
+    frac = (half - f0) / np.maximum(f1 - f0, 1e-9)
+    u_unit = steps[jj - 1] + frac * (steps[jj] - steps[jj - 1])
+    u = u_unit.reshape(m, 4, samples) * reach[:, None, None]
+    edge = base + u[..., None] * n[:, :, None, :]  # (M, 4, S, 2)
+    w = good.reshape(m, 4, samples).astype(float)
+    count = w.sum(axis=2)  # (M, 4)
+    mean = (edge * w[..., None]).sum(axis=2) / np.maximum(count, 1)[..., None]
+    dev = (edge - mean[:, :, None, :]) * w[..., None]
+    sxx = (dev[..., 0] ** 2).sum(axis=2)
+    syy = (dev[..., 1] ** 2).sum(axis=2)
+    sxy = (dev[..., 0] * dev[..., 1]).sum(axis=2)
+    angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # principal direction of each edge's points
+    direction = np.stack([np.cos(angle), np.sin(angle)], axis=2)  # (M, 4, 2)
+    # Corner i is where edge i-1 meets edge i.
+    p1, d1 = mean[:, prv], direction[:, prv]
+    p2, d2 = mean, direction
+    det = d1[..., 0] * (-d2[..., 1]) - d1[..., 1] * (-d2[..., 0])
+    r = p2 - p1
+    s1 = (r[..., 0] * (-d2[..., 1]) - r[..., 1] * (-d2[..., 0])) / np.where(
+        np.abs(det) < 1e-6, np.nan, det
+    )
+    out = p1 + s1[..., None] * d1
+    result: list[np.ndarray | None] = []
+    for k in range(m):
+        bad = (count[k] < 6).any() or not np.all(np.isfinite(out[k]))
+        result.append(None if bad or np.abs(out[k] - c[k]).max() > max_shift else out[k])
+    return result
 
 
 def _angle_between(a: np.ndarray, b: np.ndarray) -> float:
