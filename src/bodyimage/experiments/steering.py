@@ -173,6 +173,7 @@ def run_steering(
     ticks = int(round(config.duration / config.control_dt))
     cam_every = max(1, int(round(config.camera_dt / config.control_dt)))
     rim = {s: [] for s in SIDES}
+    peak_force = dict.fromkeys(SIDES, 0.0)  # grip force during the protocol (N)
     tensions_min, tensions_max, saturated = np.inf, -np.inf, False
     both_gripping: list[bool] = []
     theta_prev = robot.keyframe("initial")
@@ -201,6 +202,7 @@ def run_steering(
         for s in SIDES:
             if grips[s]["gripping"]:
                 rim[s].append(1000.0 * oracle.hand_rim_distance(s))
+                peak_force[s] = max(peak_force[s], float(grips[s]["force_N"]))
         trace.time_s.append(plant.time)
         trace.target_deg.append(float(np.degrees(phi)))
         trace.true_deg.append(float(np.degrees(oracle.wheel_angle())))
@@ -255,7 +257,7 @@ def run_steering(
         "tension_min_N": tensions_min,
         "tension_max_N": tensions_max,
         "tension_saturated": saturated,
-        "grip_peak_force_N": {s: float(grips[s]["peak_force_N"]) for s in SIDES},
+        "grip_peak_force_N": peak_force,
         "grip_from_vision": {s: grips_at_zero[s] is not None for s in SIDES},
     }
     trace.time_s = [t - t0 for t in trace.time_s]
