@@ -70,7 +70,7 @@ def main() -> dict:
     if "--accuracy" in sys.argv:
         from bodyimage.experiments.vision_accuracy import run
 
-        acc = run(postures_per_seed=20)
+        acc = run(postures_per_seed=40)
         print(write_result("vision_accuracy", acc))
         print(acc)
     return result

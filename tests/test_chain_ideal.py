@@ -29,7 +29,7 @@ def test_ideal_robot_reaches_hand_targets_within_3mm(geometric):
     for pair in task_targets(rng, 6, LearningConfig(offset_m=0.015, wheel_range_deg=15)):
         theta = posture.solve(pair)
         assert theta is not None
-        cmd = move_to(plant, controller, None, theta, 1.2)
+        cmd = move_to(plant, controller, theta, 1.2)
         assert cmd.feasible  # planned tensions within [t_min, t_max]
         lo, hi = controller.limits.minimum, controller.limits.maximum
         assert cmd.tensions.min() >= lo - 1e-6 and cmd.tensions.max() <= hi + 1e-6

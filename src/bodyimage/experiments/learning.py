@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 
 from bodyimage.control.controller import BodyImageController
-from bodyimage.control.slack import SlackGuard
 from bodyimage.exceptions import BodyImageError, InvalidInputError
 from bodyimage.io import atomic_write_json
 from bodyimage.posture.rhythm import RhythmIK
@@ -36,8 +35,6 @@ from bodyimage.sim.plant import Plant
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 
 STATE_FILE = "learning_state.json"
-#: Control period of the muscle commands (s): the slack guard runs at this rate.
-CONTROL_DT = 0.02
 #: Online updates decay their learning rate as lr / (1 + updates / LR_DECAY_UPDATES): early
 #: updates move fast, later ones average out the teacher noise instead of chasing it.
 LR_DECAY_UPDATES = 20.0
@@ -123,28 +120,17 @@ def task_targets(
     return out
 
 
-def move_to(
-    plant: Plant,
-    controller: BodyImageController,
-    guard: SlackGuard | None,
-    theta: np.ndarray,
-    duration: float,
-    dt: float = CONTROL_DT,
-):
+def move_to(plant: Plant, controller: BodyImageController, theta: np.ndarray, duration: float):
     """Command θ* through the body image and hold it for ``duration`` (s).
 
-    With a slack guard the length commands go through it every control period ``dt``. Returns
-    the muscle command (planned lengths and tensions).
+    No slack guard while learning: its corrections move the robot away from the posture being
+    learned (measured on seed 0: 9.5 mm hand error after 100 postures with it, 4.3 mm without).
+    Returns the muscle command (planned lengths and tensions).
     """
     cmd = controller.command(theta)
     plant.command_servos(cmd.servo_angles)
-    if guard is None:
-        plant.command_lengths(cmd.lengths)
-        plant.step(duration)
-        return cmd
-    for _ in range(max(1, int(round(duration / dt)))):
-        plant.command_lengths(guard.lengths(cmd.lengths, plant.sensors().tensions, dt))
-        plant.step(dt)
+    plant.command_lengths(cmd.lengths)
+    plant.step(duration)
     return cmd
 
 
@@ -198,9 +184,6 @@ class LearningRun:
         self.progress = progress or (lambda done, total, msg: None)
         self.robot = RobotModel()
         self.posture = PostureSolver(self.robot)
-        # No slack guard while learning: its corrections move the robot away from the posture
-        # being learned (measured on seed 0: 9.5 mm after 100 postures with it, 4.3 mm without).
-        self.guard: SlackGuard | None = None
         self._servo = self.robot.qpos_index([j for s in SIDES for j in self.robot.servo_joints(s)])
         self._learned = self.robot.qpos_index(
             [j for g in self.robot.groups.values() for j in g.joints]
@@ -213,7 +196,7 @@ class LearningRun:
         return plant
 
     def _move(self, plant: Plant, controller: BodyImageController, theta: np.ndarray) -> None:
-        move_to(plant, controller, self.guard, theta, self.config.settle_s)
+        move_to(plant, controller, theta, self.config.settle_s)
 
     def evaluate(self, plant: Plant, image: BodyImage, targets, thetas) -> dict[str, float]:
         """Hand error (median mm) and learned-joint error (RMS deg) on the evaluation set."""
