@@ -1,10 +1,12 @@
 """The steering-wheel experiment (paper §V), measured against the simulator's truth.
 
 Initial-posture procedure, hands gripping at 9 and 3 o'clock; per cycle the target wheel angle
-goes 0 → +A → 0 → −A → 0 (ramps and holds). At every control tick the grip points of the wheel
-turned to the target angle are the hand targets, the rhythm IK gives θ*, and the body image turns
-θ* into muscle-length commands. The wheel angle is measured from the hub marker by the head camera
-(as in the paper's figure) and read from the simulator (truth) for the metrics.
+goes 0 → +A → 0 → −A → 0 (ramps and holds). At every control tick (50 Hz) the hand targets are
+where each hand grips the rim — seen once by the head camera relative to the hub marker — turned
+with the wheel to the target angle; the rhythm IK gives θ*, the body image turns θ* into muscle
+lengths, and the slack guard keeps every wire taut. The wheel angle is measured from the hub
+marker (10 Hz, as in the paper's figure), which also closes a slow integral loop on the target
+angle against the wheel's resistance; the simulator's angle (truth) is used for the metrics only.
 """
 
 from __future__ import annotations
@@ -192,7 +194,7 @@ def run_steering(
         plant.command_servos(cmd.servo_angles)
         plant.step(config.control_dt)
         sensors = plant.sensors()
-        if k * config.control_dt > 1.0:
+        if t > 1.0:  # the first second: the slack guard takes up what the start left slack
             tensions_min = min(tensions_min, float(sensors.tensions.min()))
         tensions_max = max(tensions_max, float(sensors.tensions.max()))
         saturated |= bool(sensors.saturated.any())
