@@ -39,9 +39,11 @@ STATE_FILE = "learning_state.json"
 #: updates move fast, later ones average out the teacher noise instead of chasing it.
 LR_DECAY_UPDATES = 20.0
 
-#: The loop's network update: small (≤ 50 ms) and frequent. Teacher data weigh 20x the replayed
-#: geometric samples: the geometric model is wrong everywhere on the real robot (wire stretch,
-#: paths), so replay only keeps far regions from drifting, it must not pull the task back.
+#: The loop's network update, every ``update_every`` postures: 30 Adam steps per group (about
+#: 170 ms for the four groups here; 8-step updates after every posture were noisier, since each
+#: update starts a fresh Adam). Teacher data weigh 20x the replayed geometric samples: the
+#: geometric model is wrong everywhere on the real robot (wire stretch, paths), so replay only
+#: keeps far regions from drifting; it must not pull the task region back.
 ONLINE_UPDATE = UpdateConfig(
     epochs=30,
     max_steps=30,
