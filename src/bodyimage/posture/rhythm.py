@@ -120,34 +120,42 @@ class RhythmIK:
         if not isinstance(target, HandTarget):
             raise InvalidInputError(f"target must be a HandTarget; got {type(target).__name__}.")
         q_init = self.initial if initial is None else self.ik._full_qpos(initial, "initial")
-        scap_names, scap_idx, shoulder_idx, lim = self._side[target.side]
+        scap_names, scap_idx, _, _ = self._side[target.side]
         ik = self.ik
         # Steps 1-2: from the initial posture, scapula fixed.
         first = ik.solve(target, q_init, frozen=scap_names)
         if not scapula:
             return RhythmResult(target.side, self.ratio, first, first, {}, (), False)
         # Step 3: the rhythm, clipped to the scapula range.
-        commanded = self.ratio * first.qpos[shoulder_idx]
-        moved = np.minimum(np.maximum(commanded, lim[:, 0]), lim[:, 1])
-        clipped = tuple(
-            name
-            for name, c, m in zip(
-                (self.robot.joint_names[i] for i in scap_idx), commanded, moved, strict=True
-            )
-            if c != m
-        )
+        commanded, moved = self._rhythm(target.side, first.qpos)
         q_mid = first.qpos.copy()
         q_mid[scap_idx] = moved
         # Step 4: fix the moved scapula and solve again, starting from step 2's solution.
         final = ik.solve(target, q_mid, frozen=scap_names)
-        names = [self.robot.joint_names[i] for i in scap_idx]
+        return self._result(target.side, first, final, commanded, moved)
+
+    def _rhythm(self, side: str, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Step 3 for ``side``: (A × shoulder angles, the same clipped to the scapula ranges)."""
+        _, _, shoulder_idx, lim = self._side[side]
+        commanded = self.ratio * qpos[shoulder_idx]
+        return commanded, np.minimum(np.maximum(commanded, lim[:, 0]), lim[:, 1])
+
+    def _result(
+        self,
+        side: str,
+        first: IKResult,
+        final: IKResult,
+        commanded: np.ndarray,
+        moved: np.ndarray,
+    ) -> RhythmResult:
+        names = [self.robot.joint_names[i] for i in self._side[side][1]]
         return RhythmResult(
-            side=target.side,
+            side=side,
             ratio=self.ratio,
             fixed_scapula=first,
             final=final,
             scapula_commanded=dict(zip(names, commanded.tolist(), strict=True)),
-            clipped=clipped,
+            clipped=tuple(n for n, c, m in zip(names, commanded, moved, strict=True) if c != m),
             scapula=True,
         )
 
@@ -174,26 +182,11 @@ class RhythmIK:
         starts = np.array([r.qpos for r in first]).reshape(len(targets), -1)
         commands = []
         for k, (t, r) in enumerate(zip(targets, first, strict=True)):
-            _, scap_idx, shoulder_idx, lim = self._side[t.side]
-            commanded = self.ratio * r.qpos[shoulder_idx]
-            starts[k, scap_idx] = np.minimum(np.maximum(commanded, lim[:, 0]), lim[:, 1])
-            commands.append((scap_idx, commanded, starts[k, scap_idx].copy()))
+            commanded, moved = self._rhythm(t.side, r.qpos)
+            starts[k, self._side[t.side][1]] = moved
+            commands.append((commanded, moved))
         final = self.ik.solve_many(targets, starts, frozen=frozen)
-        out = []
-        for t, r1, r2, (scap_idx, commanded, moved) in zip(
-            targets, first, final, commands, strict=True
-        ):
-            names = [self.robot.joint_names[i] for i in scap_idx]
-            clipped = tuple(n for n, c, m in zip(names, commanded, moved, strict=True) if c != m)
-            out.append(
-                RhythmResult(
-                    side=t.side,
-                    ratio=self.ratio,
-                    fixed_scapula=r1,
-                    final=r2,
-                    scapula_commanded=dict(zip(names, commanded.tolist(), strict=True)),
-                    clipped=clipped,
-                    scapula=True,
-                )
-            )
-        return out
+        return [
+            self._result(t.side, r1, r2, commanded, moved)
+            for t, r1, r2, (commanded, moved) in zip(targets, first, final, commands, strict=True)
+        ]
