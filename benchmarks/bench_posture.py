@@ -28,26 +28,12 @@ import numpy as np
 
 from bodyimage.io import atomic_write_json
 from bodyimage.posture import HandIK, HandTarget, RhythmIK
+from bodyimage.posture.target import fk_targets
 from bodyimage.robot.model import RobotModel
 
 POS_TOL = 1e-4  # m: the acceptance tolerance of the issue (0.1 mm)
 ORI_TOL = float(np.radians(0.1))  # rad (0.1°)
 OUT = Path(__file__).parent / "results" / "posture.json"
-
-
-def make_targets(robot: RobotModel, n: int, seed: int) -> list[HandTarget]:
-    rng = np.random.default_rng(seed)
-    base = robot.keyframe("initial")
-    out = []
-    for i in range(n):
-        side = ("left", "right")[i % 2]
-        names = robot.arm_joints(side)[3:]
-        lim = robot.joint_limits(names)
-        w = lim[:, 1] - lim[:, 0]
-        q = base.copy()
-        q[robot.qpos_index(names)] = rng.uniform(lim[:, 0] + 0.1 * w, lim[:, 1] - 0.1 * w)
-        out.append(HandTarget.from_pose(side, *robot.site_pose(q, f"{side}_hand_grip")))
-    return out
 
 
 def scapula(side: str) -> tuple[str, ...]:
@@ -127,7 +113,7 @@ def main() -> None:
     args = parser.parse_args()
 
     robot = RobotModel()
-    targets = make_targets(robot, args.targets, args.seed)
+    targets, _ = fk_targets(robot, args.targets, args.seed)
     ik = HandIK(robot)
     rhythm = RhythmIK(ik)
     ik_loose = HandIK(robot, position_tolerance=POS_TOL, orientation_tolerance=ORI_TOL)

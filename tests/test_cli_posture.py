@@ -9,8 +9,8 @@ import pytest
 from typer.testing import CliRunner
 
 from bodyimage.cli import app
+from bodyimage.posture.target import fk_targets
 from bodyimage.robot.model import RobotModel
-from posture_helpers import fk_targets
 
 runner = CliRunner()
 

@@ -8,8 +8,9 @@ import pytest
 
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.posture import HandIK, HandTarget
+from bodyimage.posture.target import fk_targets
 from bodyimage.robot.model import RobotModel
-from posture_helpers import fk_targets, hand_errors
+from posture_helpers import hand_errors
 
 POS_TOL = 1e-4  # m
 ORI_TOL = np.radians(0.1)  # rad

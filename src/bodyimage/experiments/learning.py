@@ -32,6 +32,7 @@ from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, upda
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
+from bodyimage.transforms import rotation_about
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 
 STATE_FILE = "learning_state.json"
@@ -97,10 +98,7 @@ class LearningConfig:
 
 def _small_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
     axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
-    angle = rng.uniform(-max_angle, max_angle)
-    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k)
+    return rotation_about(axis / np.linalg.norm(axis), rng.uniform(-max_angle, max_angle))
 
 
 def task_targets(

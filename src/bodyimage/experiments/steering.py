@@ -26,7 +26,8 @@ from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
-from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout, invert, transform
+from bodyimage.transforms import invert, transform
+from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 from bodyimage.vision.wheel_angle import WheelAngleMeter
 
 

@@ -16,7 +16,8 @@ from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.rig import turn_wheel_by_hand
-from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout, invert
+from bodyimage.transforms import invert, rotation_angle
+from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 from bodyimage.vision.wheel_angle import WheelAngleMeter
 
 # Spread of the postures around the grip (rad): what the learning experiment explores.
@@ -41,7 +42,7 @@ def posture_near_initial(robot: RobotModel, rng: np.random.Generator) -> np.ndar
 
 
 def _rot_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.degrees(np.arccos(np.clip((np.trace(a.T @ b) - 1) / 2, -1, 1))))
+    return float(np.degrees(rotation_angle(a, b)))
 
 
 def hand_pose_errors(

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.model import SIDES
+from bodyimage.robot.model import SIDES, RobotModel
 
 
 def _vector(value: Any, length: int, what: str) -> np.ndarray:
@@ -115,3 +115,30 @@ def _plain(value: Any) -> Any:
             if isinstance(v, float) and not math.isfinite(v):
                 raise InvalidInputError(f"entries must be finite; got {v!r}.")
     return value
+
+
+def fk_targets(
+    robot: RobotModel, n: int, seed: int, orientation: bool = True
+) -> tuple[list[HandTarget], np.ndarray]:
+    """Reachable targets by FK of random configurations, alternating arms (issue 3's test set).
+
+    The scapula stays at keyframe ``initial``; every other arm joint is uniform in the middle 80%
+    of its range.
+
+    Returns:
+        (targets, the full qpos (n, nq) each was made from).
+    """
+    rng = np.random.default_rng(seed)
+    base = robot.keyframe("initial")
+    targets, qs = [], []
+    for i in range(n):
+        side = ("left", "right")[i % 2]
+        names = robot.arm_joints(side)[3:]
+        lim = robot.joint_limits(names)
+        width = lim[:, 1] - lim[:, 0]
+        q = base.copy()
+        q[robot.qpos_index(names)] = rng.uniform(lim[:, 0] + 0.1 * width, lim[:, 1] - 0.1 * width)
+        pos, rot = robot.site_pose(q, f"{side}_hand_grip")
+        targets.append(HandTarget.from_pose(side, pos, rot if orientation else None))
+        qs.append(q)
+    return targets, np.array(qs)

@@ -18,15 +18,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bodyimage.robot.model import check_side
+from bodyimage.transforms import rotation_about
 
 # Glenohumeral centres of the nominal model at scapula neutral, torso frame (see kengoro.xml).
 SHOULDER_CENTRE = np.array([-0.02, 0.0, -0.02])
-
-
-def _rot_axis(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation matrix of ``angle`` (rad) about the unit vector ``axis`` (Rodrigues)."""
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
 
 
 def _rot_y(angle: float) -> np.ndarray:
@@ -102,4 +97,4 @@ class WheelGeometry:
         tangent = np.cross(z_axis, radial) * (-1.0 if side == "left" else 1.0)
         y_axis = np.cross(z_axis, tangent)
         rim_aligned = np.column_stack([tangent, y_axis, z_axis])
-        return _rot_axis(y_axis, self.grip_obliquity) @ rim_aligned
+        return rotation_about(y_axis, self.grip_obliquity) @ rim_aligned

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
+from bodyimage.transforms import rotation_angle
 
 
 @dataclass(frozen=True)
@@ -217,10 +218,10 @@ class MarkerDetector:
         ratio = float(errors[order[1]] / max(errors[best], 1e-9)) if n > 1 else np.inf
         if ratio < lim.min_ambiguity_ratio:
             other = int(order[1])
-            if _angle_between(rots[best], rots[other]) > lim.ambiguity_tolerance:
+            if rotation_angle(rots[best], rots[other]) > lim.ambiguity_tolerance:
                 if prior is None:
                     return f"marker {mid} pose ambiguous (two solutions {ratio:.1f}x apart)"
-                d_best, d_other = (_angle_between(prior, rots[k]) for k in (best, other))
+                d_best, d_other = (rotation_angle(prior, rots[k]) for k in (best, other))
                 if d_other < d_best:
                     best, other, d_best, d_other = other, best, d_other, d_best
                 if d_best > np.radians(45.0) or d_other < 2.0 * d_best:
@@ -318,8 +319,3 @@ def refine_corners_many(
         bad = (count[k] < 6).any() or not np.all(np.isfinite(out[k]))
         result.append(None if bad or np.abs(out[k] - c[k]).max() > max_shift else out[k])
     return result
-
-
-def _angle_between(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle (rad) of the rotation taking ``a`` to ``b``."""
-    return float(np.arccos(np.clip((np.trace(a.T @ b) - 1.0) / 2.0, -1.0, 1.0)))

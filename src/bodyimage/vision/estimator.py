@@ -23,26 +23,11 @@ from bodyimage.exceptions import InvalidInputError
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import HEAD_CAMERA, SIDES, RobotModel
+from bodyimage.transforms import invert, transform
 from bodyimage.vision.detection import Detections, MarkerDetector
 
 # MuJoCo cameras look along −z with y up; OpenCV's along +z with y down.
 MUJOCO_TO_OPENCV_CAMERA = np.diag([1.0, -1.0, -1.0])
-
-
-def transform(rotation: np.ndarray, position: np.ndarray) -> np.ndarray:
-    """4×4 transform from a rotation matrix and a translation (m)."""
-    t = np.eye(4)
-    t[:3, :3] = rotation
-    t[:3, 3] = position
-    return t
-
-
-def invert(t: np.ndarray) -> np.ndarray:
-    """Inverse of a rigid 4×4 transform."""
-    out = np.eye(4)
-    out[:3, :3] = t[:3, :3].T
-    out[:3, 3] = -t[:3, :3].T @ t[:3, 3]
-    return out
 
 
 def nominal_camera_in_body(robot: RobotModel) -> np.ndarray:

@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import UnknownNameError
+from bodyimage.transforms import invert, transform
 
 DICTIONARY_ID: int = cv2.aruco.DICT_4X4_50
 MARKER_CELLS = 6  # 4x4 data cells plus the black border, per side
@@ -193,13 +194,6 @@ def add_marker(spec: mujoco.MjSpec, marker: MarkerSpec, body: mujoco.MjsBody | N
     )
 
 
-def _transform(rot: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    t = np.eye(4)
-    t[:3, :3] = rot
-    t[:3, 3] = pos
-    return t
-
-
 def grip_in_hand_marker(model: mujoco.MjModel, side: str) -> np.ndarray:
     """T_marker←grip: the ``{side}_hand_grip`` site's pose in the hand marker's frame (4×4).
 
@@ -214,12 +208,8 @@ def grip_in_hand_marker(model: mujoco.MjModel, side: str) -> np.ndarray:
         raise UnknownNameError("site", f"{side}_hand_grip", [])
     r = np.zeros(9)
     mujoco.mju_quat2Mat(r, model.site_quat[sid])
-    hand_grip = _transform(r.reshape(3, 3), model.site_pos[sid])
-    hand_marker_t = _transform(marker.rotation, marker.pos)
-    inv = np.eye(4)
-    inv[:3, :3] = hand_marker_t[:3, :3].T
-    inv[:3, 3] = -hand_marker_t[:3, :3].T @ hand_marker_t[:3, 3]
-    return inv @ hand_grip
+    hand_grip = transform(r.reshape(3, 3), model.site_pos[sid])
+    return invert(transform(marker.rotation, marker.pos)) @ hand_grip
 
 
 def object_marker_in_body(angle: float = 0.0, geometry=None) -> np.ndarray:
@@ -232,4 +222,4 @@ def object_marker_in_body(angle: float = 0.0, geometry=None) -> np.ndarray:
     g = geometry or WheelGeometry()
     centre, rot = g.pose(angle)
     marker = object_marker("mounted")
-    return _transform(rot, centre) @ _transform(marker.rotation, marker.pos)
+    return transform(rot, centre) @ transform(marker.rotation, marker.pos)
