@@ -5,8 +5,13 @@ Targets: forward kinematics of random configurations of each arm (scapula at key
 orientation, body frame. Every solve starts from keyframe ``initial``.
 
 Measured, one target at a time (median of per-target wall times):
-- ``four_step``: the full scapulohumeral-rhythm procedure (RhythmIK.solve);
-- ``plain``: one HandIK solve with the scapula fixed (step 2 alone);
+- ``four_step``: the full scapulohumeral-rhythm procedure (RhythmIK.solve, limited to reach
+  where the full rhythm leaves the target out of reach); ``four_step_strict`` the same without
+  the reach limit (the procedure exactly as stated);
+- ``plain``: one HandIK solve with the scapula fixed (step 2 alone), default settings (1 µm,
+  and the posture term settled);
+- ``plain_same_tolerance``: the same solve with mink's stopping rule: done as soon as the hand
+  is within the acceptance tolerance;
 - ``batch``: the same solves through the vectorised ``solve_many`` (total time / targets);
 - ``mink``: mink (FrameTask + PostureTask toward ``initial``, ConfigurationLimit, scapula and the
   other arm frozen) iterated until the hand is within the acceptance tolerance, the same
@@ -116,12 +121,16 @@ def main() -> None:
     targets, _ = fk_targets(robot, args.targets, args.seed)
     ik = HandIK(robot)
     rhythm = RhythmIK(ik)
-    ik_loose = HandIK(robot, position_tolerance=POS_TOL, orientation_tolerance=ORI_TOL)
+    strict = RhythmIK(ik, reach_limited=False)
+    ik_loose = HandIK(
+        robot, position_tolerance=POS_TOL, orientation_tolerance=ORI_TOL, posture_tolerance=np.inf
+    )
 
     # Warm up (imports, caches), then measure.
     for t in targets[:10]:
         rhythm.solve(t)
     four_t, four_r = timed(rhythm.solve, targets)
+    strict_t, strict_r = timed(strict.solve, targets)
     plain_t, plain_r = timed(lambda t: ik.solve(t, frozen=scapula(t.side)), targets)
     loose_t, loose_r = timed(lambda t: ik_loose.solve(t, frozen=scapula(t.side)), targets)
 
@@ -161,7 +170,12 @@ def main() -> None:
                 )
             ),
             "clipped_rate": float(np.mean([bool(r.clipped) for r in four_r])),
+            "reach_limited_rate": float(np.mean([r.reach_limited for r in four_r])),
         },
+        "four_step_strict": summary(
+            strict_t,
+            [hand_ok(robot, r.final.qpos, t) for r, t in zip(strict_r, targets, strict=True)],
+        ),
         "plain": summary(
             plain_t, [hand_ok(robot, r.qpos, t) for r, t in zip(plain_r, targets, strict=True)]
         ),
@@ -203,6 +217,13 @@ def main() -> None:
         "four_step": mink_ms / results["four_step_on_mink_targets_median_ms"],
         "plain_batch_amortised": mink_ms / results["batch"]["plain_ms_per_target"],
     }
+    results["floors"] = {"four_step_median_ms": 1.0, "speedup_vs_mink": 10.0, "solve_rate": 0.995}
+    results["meets_floors"] = {
+        "four_step_median_ms": results["four_step"]["median_ms"] <= 1.0,
+        "four_step_solve_rate": results["four_step"]["solve_rate"] >= 0.995,
+        "speedup_plain": results["speedup_vs_mink"]["plain"] >= 10.0,
+        "speedup_plain_same_tolerance": results["speedup_vs_mink"]["plain_same_tolerance"] >= 10.0,
+    }
     results["environment"] = {
         "python": platform.python_version(),
         "mujoco": mujoco.__version__,
@@ -212,11 +233,13 @@ def main() -> None:
     }
     atomic_write_json(OUT, results)
     print(f"four-step: {results['four_step']}")
+    print(f"four-step, strict rhythm: {results['four_step_strict']}")
     print(f"plain: {results['plain']}")
     print(f"plain (same tolerance as mink): {results['plain_same_tolerance']}")
     print(f"mink: {results['mink']}")
     print(f"batch (amortised per target): {results['batch']}")
     print(f"speed-up vs mink: {results['speedup_vs_mink']}")
+    print(f"meets floors: {results['meets_floors']}")
     print(f"wrote {OUT.name}")
 
 

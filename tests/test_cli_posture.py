@@ -58,7 +58,31 @@ def test_ik_output_format(tmp_path, targets_file):
             assert r["orientation_error_rad"] is None
         side = entry["arm"]
         shoulder = r["stages"]["fixed_scapula"][f"{side}_shoulder_roll"]
-        assert r["joints"][f"{side}_scapula_roll"] == pytest.approx(shoulder / 2.7, abs=1e-9)
+        assert 0.0 <= r["rhythm_scale"] <= 1.0
+        assert r["joints"][f"{side}_scapula_roll"] == pytest.approx(
+            r["rhythm_scale"] * shoulder / 2.7, abs=1e-9
+        )
+
+
+def test_ik_strict_rhythm(tmp_path):
+    """A target the full rhythm puts out of reach: limited by default, unreached with --strict."""
+    from bodyimage.posture import RhythmIK
+
+    robot = RobotModel()
+    rhythm = RhythmIK()
+    targets, _ = fk_targets(robot, 60, seed=11)
+    target = next(t for t in targets if rhythm.solve(t).reach_limited)
+    path = tmp_path / "one.json"
+    entry = {"arm": target.side, "position": target.position.tolist()}
+    path.write_text(json.dumps({"targets": [{**entry, "quaternion": target.quaternion.tolist()}]}))
+    res, out = run_ik(tmp_path, path)
+    assert res.exit_code == 0 and "limited to reach" in res.output
+    limited = json.loads(out.read_text())["results"][0]
+    assert limited["converged"] and 0.0 <= limited["rhythm_scale"] < 1.0
+    res, out = run_ik(tmp_path, path, "--strict-rhythm")
+    assert res.exit_code == 0, res.output
+    strict = json.loads(out.read_text())["results"][0]
+    assert not strict["converged"] and strict["rhythm_scale"] == 1.0
 
 
 def test_ik_no_scapula_and_ratio(tmp_path, targets_file):
@@ -79,7 +103,8 @@ def test_ik_no_scapula_and_ratio(tmp_path, targets_file):
     side = r["arm"]
     want = 0.5 * r["stages"]["fixed_scapula"][f"{side}_shoulder_yaw"]
     lo, hi = RobotModel().joint_limits([f"{side}_scapula_yaw"])[0]
-    assert r["joints"][f"{side}_scapula_yaw"] == pytest.approx(np.clip(want, lo, hi), abs=1e-9)
+    got = r["joints"][f"{side}_scapula_yaw"]
+    assert got == pytest.approx(r["rhythm_scale"] * np.clip(want, lo, hi), abs=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -15,7 +14,6 @@ from posture_helpers import hand_errors
 POS_TOL = 1e-4  # m
 ORI_TOL = np.radians(0.1)  # rad
 A = 1.0 / 2.7
-REACH = 0.28 + 0.25  # glenohumeral centre to wrist centre, elbow straight (m)
 
 
 @pytest.fixture(scope="module")
@@ -34,19 +32,6 @@ def solved(robot, rhythm):
     return targets, qs, rhythm.solve_many(targets)
 
 
-def _reachable_after_rhythm(robot: RobotModel, result, q_gen: np.ndarray) -> bool:
-    """Necessary condition for step 4: the wrist centre the target implies is within the arm's
-    reach of the glenohumeral centre the moved scapula puts in place."""
-    data = mujoco.MjData(robot.model)
-    data.qpos[:] = result.final.qpos  # the scapula of step 3
-    mujoco.mj_kinematics(robot.model, data)
-    shoulder = data.xpos[robot.body_id(f"{result.side}_upper_arm")].copy()
-    data.qpos[:] = q_gen  # any posture reaching the target has this wrist centre
-    mujoco.mj_kinematics(robot.model, data)
-    wrist = data.xpos[robot.body_id(f"{result.side}_hand")]
-    return bool(np.linalg.norm(wrist - shoulder) <= REACH)
-
-
 def test_first_stage_converges(robot, solved):
     targets, _, results = solved
     ok = [
@@ -61,16 +46,9 @@ def test_first_stage_converges(robot, solved):
     assert np.mean(ok) >= 0.995
 
 
-def test_final_stage_converges_where_reachable(robot, solved):
-    """Step 4 reaches ≥ 99.5% of the targets the moved scapula leaves within the arm's reach.
-
-    The remaining targets are out of reach after step 3 on this model (a straight-ish arm whose
-    shoulder the scapula lifts away from the hand); the procedure cannot reach them, by geometry.
-    """
-    targets, qs, results = solved
-    reachable = np.array(
-        [_reachable_after_rhythm(robot, r, q) for r, q in zip(results, qs, strict=True)]
-    )
+def test_final_stage_converges(robot, solved):
+    """Step 4 reaches ≥ 99.5% of the targets to 0.1 mm and 0.1°, within the joint limits."""
+    targets, _, results = solved
     ok = np.array(
         [
             r.final.converged
@@ -79,11 +57,37 @@ def test_final_stage_converges_where_reachable(robot, solved):
             for t, r in zip(targets, results, strict=True)
         ]
     )
-    assert reachable.sum() >= 0.8 * len(targets)
-    assert ok[reachable].mean() >= 0.995
-    assert not ok[~reachable].any()  # out of reach is really out of reach
+    assert ok.mean() >= 0.995
     for r in results:
         assert robot.within_limits(r.final.qpos)
+
+
+def test_reach_limit_only_where_the_full_rhythm_cannot_reach(robot, solved):
+    """Where the full rhythm converges the result is the strict procedure's; the reach limit
+    acts only on targets the strict procedure cannot reach, with the largest share it finds."""
+    targets, _, results = solved
+    strict = RhythmIK(HandIK(robot), reach_limited=False)
+    limited = [k for k, r in enumerate(results) if r.reach_limited]
+    assert 0 < len(limited) < 0.2 * len(results)  # about one target in eight on this model
+    for k in limited:
+        assert not strict.solve(targets[k]).converged
+        assert 0.0 <= results[k].rhythm_scale < 1.0
+    for k in [k for k, r in enumerate(results) if not r.reach_limited][:50]:
+        s = strict.solve(targets[k])
+        assert s.converged and s.rhythm_scale == 1.0
+        np.testing.assert_allclose(s.final.qpos, results[k].final.qpos, atol=2e-3)
+    # A larger share than the one found fails (bisection: the next step up).
+    for k in limited[:10]:
+        r = results[k]
+        more = r.rhythm_scale + 2.0**-strict.limit_steps
+        q = r.fixed_scapula.qpos.copy()
+        names = [f"{r.side}_scapula_{a}" for a in ("roll", "yaw")]
+        idx = robot.qpos_index(names)
+        commanded = np.array([r.scapula_commanded[n] for n in names])
+        lim = robot.joint_limits(names)
+        q[idx] = more * np.clip(commanded, lim[:, 0], lim[:, 1])
+        frozen = tuple(f"{r.side}_scapula_{a}" for a in ("roll", "pitch", "yaw"))
+        assert not strict.ik.solve(targets[k], q, frozen=frozen).converged
 
 
 def test_coupled_scapula_follows_first_stage_shoulder(robot, solved):
@@ -98,12 +102,13 @@ def test_coupled_scapula_follows_first_stage_shoulder(robot, solved):
             lo, hi = robot.joint_limits([f"{side}_scapula_{a}"])[0]
             want = A * q1[sh]
             assert r.scapula_commanded[f"{side}_scapula_{a}"] == pytest.approx(want, abs=1e-12)
+            s = r.rhythm_scale  # 1 unless the full rhythm leaves the target out of reach
             if f"{side}_scapula_{a}" in r.clipped:
                 n_clipped += 1
                 assert not lo <= want <= hi
-                assert q2[scap] == (hi if want > hi else lo)
+                assert q2[scap] == s * (hi if want > hi else lo)
             else:
-                assert abs(q2[scap] - want) <= 1e-9
+                assert abs(q2[scap] - s * want) <= 1e-9
         pitch = robot.qpos_index(f"{side}_scapula_pitch")[0]
         assert q2[pitch] == q1[pitch] == 0.0
         assert np.all(q1[robot.qpos_index(robot.arm_joints(side)[:3])] == 0.0)

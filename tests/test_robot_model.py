@@ -1,5 +1,6 @@
 """RobotModel: the names of DESIGN.md, keyframes, limits, groups and errors."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -156,3 +157,26 @@ def test_bad_inputs_and_models(robot, tmp_path):
     broken.write_text("<mujoco><worldbody><body name='torso'/></worldbody></mujoco>")
     with pytest.raises(ModelError, match="lacks the joint"):
         RobotModel(broken)
+
+
+def test_kinematic_skeleton_has_the_same_kinematics(robot):
+    skeleton = robot.kinematic_skeleton()
+    assert (skeleton.nq, skeleton.nbody, skeleton.ntendon, skeleton.ngeom) == (
+        robot.model.nq,
+        robot.model.nbody,
+        0,
+        0,
+    )
+    np.testing.assert_array_equal(skeleton.jnt_range, robot.model.jnt_range)
+    lim = robot.joint_limits()
+    full, bare = mujoco.MjData(robot.model), mujoco.MjData(skeleton)
+    for q in np.random.default_rng(3).uniform(lim[:, 0], lim[:, 1], (20, robot.model.nq)):
+        full.qpos[:], bare.qpos[:] = q, q
+        mujoco.mj_kinematics(robot.model, full)
+        mujoco.mj_kinematics(skeleton, bare)
+        np.testing.assert_array_equal(bare.xpos, full.xpos)
+        for side in ("left", "right"):
+            a = robot.site_id(f"{side}_hand_grip")
+            b = mujoco.mj_name2id(skeleton, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand_grip")
+            np.testing.assert_array_equal(bare.site_xpos[b], full.site_xpos[a])
+            np.testing.assert_array_equal(bare.site_xmat[b], full.site_xmat[a])

@@ -125,6 +125,12 @@ def ik_command(
     output: Path = typer.Option(..., "--output", help="RESULT.json to write."),
     no_scapula: bool = typer.Option(False, "--no-scapula", help="Stop after the fixed-scapula IK."),
     rhythm_ratio: float = typer.Option(1.0 / 2.7, "--rhythm-ratio", help="Rhythm ratio A."),
+    strict_rhythm: bool = typer.Option(
+        False,
+        "--strict-rhythm",
+        help="Always apply the full rhythm, even where it leaves the target out of reach "
+        "(default: apply the largest share that reaches it, reported as rhythm_scale).",
+    ),
 ) -> None:
     """Hand-pose IK with the scapulohumeral rhythm for each target in a JSON file."""
     import time
@@ -134,7 +140,7 @@ def ik_command(
 
     try:
         targets = _read_ik_targets(input_path)
-        rhythm = RhythmIK(ratio=rhythm_ratio)
+        rhythm = RhythmIK(ratio=rhythm_ratio, reach_limited=not strict_rhythm)
     except BodyImageError as exc:
         fail(str(exc))
     robot = rhythm.robot
@@ -156,6 +162,7 @@ def ik_command(
                     "final": robot.as_dict(res.final.qpos, arm),
                 },
                 "clipped": list(res.clipped),
+                "rhythm_scale": res.rhythm_scale,
                 "time_s": elapsed,
             }
         )
@@ -163,7 +170,9 @@ def ik_command(
         output, {"rhythm_ratio": rhythm.ratio, "scapula": not no_scapula, "results": results}
     )
     n_ok = sum(r["converged"] for r in results)
-    console.print(f"{n_ok}/{len(results)} targets converged; wrote {output}")
+    n_limited = sum(r["rhythm_scale"] < 1.0 for r in results)
+    limited = f" ({n_limited} with the rhythm limited to reach)" if n_limited else ""
+    console.print(f"{n_ok}/{len(results)} targets converged{limited}; wrote {output}")
 
 
 @app.command("table1")

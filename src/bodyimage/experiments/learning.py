@@ -40,11 +40,11 @@ STATE_FILE = "learning_state.json"
 #: updates move fast, later ones average out the teacher noise instead of chasing it.
 LR_DECAY_UPDATES = 20.0
 
-#: The loop's network update, every ``update_every`` postures: 30 Adam steps per group (about
-#: 170 ms for the four groups here; 8-step updates after every posture were noisier, since each
-#: update starts a fresh Adam). Teacher data weigh 20x the replayed geometric samples: the
-#: geometric model is wrong everywhere on the real robot (wire stretch, paths), so replay only
-#: keeps far regions from drifting; it must not pull the task region back.
+#: The loop's network update, every ``update_every`` postures: 30 Adam steps per group, the four
+#: groups stacked into one step (about 40 ms here; 8-step updates after every posture were
+#: noisier, since each update starts a fresh Adam). Teacher data weigh 20x the replayed
+#: geometric samples: the geometric model is wrong everywhere on the real robot (wire stretch,
+#: paths), so replay only keeps far regions from drifting; it must not pull the task region back.
 ONLINE_UPDATE = UpdateConfig(
     epochs=30,
     max_steps=30,
@@ -66,6 +66,8 @@ class LearningConfig:
         update_every: postures between two network updates (online learning).
         eval_postures: evaluation postures (two hand targets each), fixed per seed.
         settle_s: time the robot gets to reach each commanded posture, s.
+        refinements: re-commands at the measured tensions after settling (see :func:`move_to`).
+        refine_s: time each refinement gets, s.
         wheel_range_deg: training and evaluation targets lie on the rim turned within ±this.
         offset_m: largest position offset of a target from the rim, m (a box, per axis).
         tilt_deg: largest extra rotation of a target's orientation, deg.
@@ -78,6 +80,8 @@ class LearningConfig:
     update_every: int = 3
     eval_postures: int = 30
     settle_s: float = 1.0
+    refinements: int = 2
+    refine_s: float = 0.5
     wheel_range_deg: float = 30.0
     offset_m: float = 0.025
     tilt_deg: float = 8.0
@@ -120,17 +124,33 @@ def task_targets(
     return out
 
 
-def move_to(plant: Plant, controller: BodyImageController, theta: np.ndarray, duration: float):
-    """Command θ* through the body image and hold it for ``duration`` (s).
+def move_to(
+    plant: Plant,
+    controller: BodyImageController,
+    theta: np.ndarray,
+    duration: float,
+    refinements: int = 0,
+    refine_s: float = 0.5,
+):
+    """Command θ* through the body image, hold it for ``duration`` (s), then refine.
+
+    Each refinement inverts the body image again at the tensions the muscles now carry
+    (measured), instead of the planned holding tensions, and holds for ``refine_s``: under
+    length control the plant, not the plan, decides the tensions (13 N apart at the median on
+    seed 2), and the network's answer depends on them.
 
     No slack guard while learning: its corrections move the robot away from the posture being
     learned (measured on seed 0: 9.5 mm hand error after 100 postures with it, 4.3 mm without).
-    Returns the muscle command (planned lengths and tensions).
+    Returns the last muscle command (lengths and the planned tensions).
     """
     cmd = controller.command(theta)
     plant.command_servos(cmd.servo_angles)
     plant.command_lengths(cmd.lengths)
     plant.step(duration)
+    for _ in range(refinements):
+        cmd = controller.command(theta, measured_tensions=plant.sensors().tensions)
+        plant.command_lengths(cmd.lengths)
+        plant.step(refine_s)
     return cmd
 
 
@@ -196,7 +216,8 @@ class LearningRun:
         return plant
 
     def _move(self, plant: Plant, controller: BodyImageController, theta: np.ndarray) -> None:
-        move_to(plant, controller, theta, self.config.settle_s)
+        cfg = self.config
+        move_to(plant, controller, theta, cfg.settle_s, cfg.refinements, cfg.refine_s)
 
     def evaluate(self, plant: Plant, image: BodyImage, targets, thetas) -> dict[str, float]:
         """Hand error (median mm) and learned-joint error (RMS deg) on the evaluation set."""

@@ -62,7 +62,9 @@ class IKResult:
 class HandIK:
     """Damped least-squares hand-pose IK with joint limits, frozen joints and a posture term.
 
-    The solver owns one ``MjData`` that it reuses; an instance is not thread-safe.
+    The solver iterates on the robot's kinematic skeleton (:meth:`RobotModel.kinematic_skeleton`,
+    the same kinematics without muscles and geoms) and owns one ``MjData`` of it that it reuses;
+    an instance is not thread-safe.
 
     Args:
         robot: the robot model (default: the packaged nominal model).
@@ -100,7 +102,7 @@ class HandIK:
         min_damping: float = 1e-10,
     ):
         self.robot = robot if robot is not None else RobotModel()
-        self.model = self.robot.model
+        self.model = self.robot.kinematic_skeleton()
         self.data = mujoco.MjData(self.model)
         for name, value in (
             ("orientation_weight", orientation_weight),
@@ -135,7 +137,7 @@ class HandIK:
         self._torso_pose = tuple(
             a[torso].copy() for a in (self.data.xpos, self.data.xmat, self.data.xquat)
         )
-        self._arms = {side: _ArmBuffers(self.robot, side, self.data) for side in SIDES}
+        self._arms = {side: _ArmBuffers(self.robot, self.model, side, self.data) for side in SIDES}
 
     # ----------------------------------------------------------------------------- helpers
     def _full_qpos(self, q: np.ndarray | str | None, what: str) -> np.ndarray:
@@ -675,8 +677,7 @@ class _MaskPlan:
 class _ArmBuffers:
     """Preallocated arrays of one arm's solve (no allocation inside the iteration loop)."""
 
-    def __init__(self, robot: RobotModel, side: str, data: mujoco.MjData):
-        model = robot.model
+    def __init__(self, robot: RobotModel, model: mujoco.MjModel, side: str, data: mujoco.MjData):
         if model.nq != model.nv:
             raise InvalidInputError("HandIK needs one dof per joint (hinge or slide joints).")
         self.side = side
@@ -688,7 +689,7 @@ class _ArmBuffers:
         self.qslice = slice(int(self.qadr[0]), int(self.qadr[0]) + n)
         self.nv = int(model.nv)
         self.q = data.qpos[self.qslice]
-        self.site = robot.site_id(f"{side}_hand_grip")
+        self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand_grip")
         self.xpos = data.site_xpos[self.site]
         self.xmat = data.site_xmat[self.site]
         self.xmat33 = self.xmat.reshape(3, 3)

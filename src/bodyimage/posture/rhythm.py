@@ -9,6 +9,15 @@
 
 ``A`` defaults to 1/2.7 (the paper's human reference value); the coupled pairs default to
 roll↔roll and yaw↔yaw as in the paper's Table I.
+
+Reach limit: the scapula pivots at the sternoclavicular joint, so the rhythm also moves the
+glenohumeral centre (up to ~7 cm at large shoulder roll). For about one target in eight of the
+arm's workspace that an arm with the scapula at rest reaches, the moved shoulder leaves the hand
+target out of reach and step 4 cannot converge. With ``reach_limited`` (the default) the
+procedure then applies the largest share ``s`` of the rhythm's scapula motion (found by
+bisection, ``s`` in [0, 1); ``s = 0`` is step 2's posture) with which step 4 converges, and
+reports ``s`` as ``rhythm_scale``; wherever the full rhythm reaches the target, ``s = 1`` and the
+result is the paper's procedure exactly.
 """
 
 from __future__ import annotations
@@ -39,6 +48,8 @@ class RhythmResult:
         scapula_commanded: ``A × θ_shoulder`` of each coupled scapula joint before clipping (rad).
         clipped: coupled scapula joints whose commanded value lay outside their range.
         scapula: whether steps 3 and 4 were run.
+        rhythm_scale: share of step 3's scapula motion applied: 1 as the paper states it, less
+            when the full motion leaves the target out of reach (see the module docstring).
     """
 
     side: str
@@ -48,6 +59,12 @@ class RhythmResult:
     scapula_commanded: dict[str, float] = field(default_factory=dict)
     clipped: tuple[str, ...] = ()
     scapula: bool = True
+    rhythm_scale: float = 1.0
+
+    @property
+    def reach_limited(self) -> bool:
+        """Whether less than the full rhythm was applied to keep the target within reach."""
+        return self.rhythm_scale < 1.0
 
     @property
     def converged(self) -> bool:
@@ -69,6 +86,10 @@ class RhythmIK:
         pairs: (scapula joint, shoulder joint) base names without side prefix, for example
             ``(("scapula_roll", "shoulder_roll"), ("scapula_yaw", "shoulder_yaw"))``.
         initial: the initial posture of step 1, a full qpos (rad) or keyframe name.
+        reach_limited: when step 4 cannot converge with the full rhythm, apply the largest share
+            of it that converges (reported); False: the procedure exactly as stated, which then
+            fails for those targets.
+        limit_steps: bisection steps of the reach limit (resolution 2^-steps of the motion).
     """
 
     def __init__(
@@ -78,8 +99,14 @@ class RhythmIK:
         ratio: float = DEFAULT_RHYTHM_RATIO,
         pairs: Iterable[tuple[str, str]] = DEFAULT_RHYTHM_PAIRS,
         initial: np.ndarray | str = "initial",
+        reach_limited: bool = True,
+        limit_steps: int = 6,
     ):
         self.ik = ik if ik is not None else HandIK()
+        self.reach_limited = bool(reach_limited)
+        if limit_steps < 1:
+            raise InvalidInputError(f"limit_steps must be at least 1; got {limit_steps}.")
+        self.limit_steps = int(limit_steps)
         self.robot = self.ik.robot
         ratio = float(ratio)
         if not np.isfinite(ratio):
@@ -132,7 +159,28 @@ class RhythmIK:
         q_mid[scap_idx] = moved
         # Step 4: fix the moved scapula and solve again, starting from step 2's solution.
         final = ik.solve(target, q_mid, frozen=scap_names)
-        return self._result(target.side, first, final, commanded, moved)
+        final, scale = self._limit_to_reach(target, first, final, moved)
+        return self._result(target.side, first, final, commanded, moved, scale)
+
+    def _limit_to_reach(
+        self, target: HandTarget, first: IKResult, final: IKResult, moved: np.ndarray
+    ) -> tuple[IKResult, float]:
+        """Step 4 with the largest share of the scapula motion that converges (see module)."""
+        if final.converged or not first.converged or not self.reach_limited:
+            return final, 1.0
+        scap_names, scap_idx, _, _ = self._side[target.side]
+        rest = first.qpos[scap_idx]
+        lo, hi, best = 0.0, 1.0, first  # s = 0: step 2's posture, which converged
+        q = first.qpos.copy()
+        for _ in range(self.limit_steps):
+            s = 0.5 * (lo + hi)
+            q[scap_idx] = rest + s * (moved - rest)
+            trial = self.ik.solve(target, q, frozen=scap_names)
+            if trial.converged:
+                lo, best = s, trial
+            else:
+                hi = s
+        return best, lo
 
     def _rhythm(self, side: str, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Step 3 for ``side``: (A × shoulder angles, the same clipped to the scapula ranges)."""
@@ -147,6 +195,7 @@ class RhythmIK:
         final: IKResult,
         commanded: np.ndarray,
         moved: np.ndarray,
+        scale: float = 1.0,
     ) -> RhythmResult:
         names = [self.robot.joint_names[i] for i in self._side[side][1]]
         return RhythmResult(
@@ -157,6 +206,7 @@ class RhythmIK:
             scapula_commanded=dict(zip(names, commanded.tolist(), strict=True)),
             clipped=tuple(n for n, c, m in zip(names, commanded, moved, strict=True) if c != m),
             scapula=True,
+            rhythm_scale=scale,
         )
 
     def solve_many(
@@ -186,7 +236,8 @@ class RhythmIK:
             starts[k, self._side[t.side][1]] = moved
             commands.append((commanded, moved))
         final = self.ik.solve_many(targets, starts, frozen=frozen)
-        return [
-            self._result(t.side, r1, r2, commanded, moved)
-            for t, r1, r2, (commanded, moved) in zip(targets, first, final, commands, strict=True)
-        ]
+        out = []
+        for t, r1, r2, (commanded, moved) in zip(targets, first, final, commands, strict=True):
+            r2, scale = self._limit_to_reach(t, r1, r2, moved)
+            out.append(self._result(t.side, r1, r2, commanded, moved, scale))
+        return out

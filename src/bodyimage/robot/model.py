@@ -317,6 +317,38 @@ class RobotModel:
         r_wb = data.xmat[b].reshape(3, 3)
         return r_wb.T @ (pos - data.xpos[b]), r_wb.T @ rot
 
+    def kinematic_skeleton(self) -> mujoco.MjModel:
+        """The model's kinematic tree alone: bodies, joints with their ranges, keyframes' qpos
+        and the two ``{side}_hand_grip`` sites; no geoms, other sites, tendons or actuators.
+
+        Same qpos layout and body ids, and the same body and grip-site poses at every qpos
+        (``mj_kinematics`` skips the 80 muscle via-point sites and the geoms: half the cost,
+        for inverse kinematics). Without a model file (a model built in memory) it is the model
+        itself.
+        """
+        if self.path is None:
+            return self.model
+        spec = mujoco.MjSpec.from_file(str(self.path))
+        keep = {f"{side}_hand_grip" for side in SIDES}
+        for element in [*spec.tendons, *spec.actuators, *spec.sensors, *spec.cameras]:
+            spec.delete(element)
+        for site in list(spec.sites):
+            if site.name not in keep:
+                spec.delete(site)
+        for key in spec.keys:
+            key.ctrl = np.zeros(0)
+            key.act = np.zeros(0)
+        for body in spec.bodies:
+            if body.name == "world":
+                continue
+            for geom in list(body.geoms):
+                spec.delete(geom)
+            # Inertia plays no part in kinematics; the compiler needs a positive one.
+            body.explicitinertial = True
+            body.mass = max(float(body.mass), 1.0)
+            body.inertia = [1e-3, 1e-3, 1e-3]
+        return spec.compile()
+
     @cached_property
     def total_mass(self) -> float:
         """Mass of every body (kg)."""

@@ -39,6 +39,11 @@ from bodyimage.selfimage.samples import GroupSamples
 
 TEACHER_FORMAT = "bodyimage.teacher_data.v1"
 
+#: Online updates train in float32 and write the result back to the float64 networks: a fresh
+#: Adam per update, so nothing accumulates in float32 but a rounding of the weights (relative
+#: 6e-8, far below the 1e-3 rad the teacher data resolve); 20 % faster here than float64.
+TRAIN_DTYPE = torch.float32
+
 
 class TeacherData:
     """Teacher samples accumulated over learning rounds; appendable, saved atomically as npz.
@@ -252,13 +257,17 @@ class Replay:
         """Fraction of the group's geometric samples still replayed."""
         return float(self._allowed[group].mean())
 
-    def draw(self, group: str, n: int) -> GroupSamples:
-        """``n`` random allowed geometric samples of ``group`` (fewer if fewer remain)."""
+    def draw(self, group: str, n: int, batches: int | None = None) -> np.ndarray:
+        """Indices of ``n`` random allowed geometric samples of ``group`` (with replacement).
+
+        With ``batches``, an array (batches, n) of indices for that many mini-batches; empty
+        (n = 0) if no sample is allowed any more.
+        """
         pool = np.flatnonzero(self._allowed[group])
+        shape = (n,) if batches is None else (batches, n)
         if len(pool) == 0 or n <= 0:
-            s = self.geometric[group]
-            return s.take(np.zeros(0, dtype=int))
-        return self.geometric[group].take(self.rng.choice(pool, size=min(n, len(pool))))
+            return np.zeros(shape[:-1] + (0,), dtype=np.int64)
+        return pool[self.rng.integers(0, len(pool), shape)]
 
 
 @dataclass
@@ -302,6 +311,7 @@ def update(
     if new.shape != (len(teacher),):
         raise InvalidInputError(f"`new` must be a bool mask of shape ({len(teacher)},).")
     rng = replay.rng if replay is not None else np.random.default_rng(0)
+    plans = []
     for name in robot.groups:
         fresh, fresh_ids = teacher.group_samples(robot, name, new)
         if len(fresh) == 0:
@@ -310,47 +320,129 @@ def update(
         if replay is not None:
             everything, all_ids = teacher.group_samples(robot, name)
             replay.exclude_near(name, everything.angles, all_ids)
-        net = body_image.networks[name]
-        opt = torch.optim.Adam(net.parameters(), lr=config.lr)
-        scale = net.output_scale.detach()
-        centre = net.output_centre.detach()
-        steps_per_epoch = max(1, int(np.ceil(len(fresh) / config.batch_new)))
-        n_steps = min(config.max_steps, config.epochs * steps_per_epoch)
-        order = np.concatenate(
-            [rng.permutation(len(fresh)) for _ in range(int(np.ceil(n_steps / steps_per_epoch)))]
-        )
-        losses = []
-        for step in range(n_steps):
-            parts = [fresh.take(_cyclic(order, step * config.batch_new, config.batch_new))]
-            weights = [np.ones(len(parts[0]))]
-            if len(old) and config.batch_teacher:
-                parts.append(old.take(rng.integers(0, len(old), config.batch_teacher)))
-                weights.append(np.ones(config.batch_teacher))
-            if replay is not None and config.batch_geometric:
-                geo = replay.draw(name, config.batch_geometric)
-                if len(geo):
-                    parts.append(geo)
-                    weights.append(np.full(len(geo), config.geometric_weight))
-            batch = GroupSamples.concatenate(parts)
-            w = torch.as_tensor(np.concatenate(weights), dtype=DTYPE)
-            z = net.normalise(
-                torch.as_tensor(batch.lengths, dtype=DTYPE),
-                torch.as_tensor(batch.tensions, dtype=DTYPE),
-            )
-            y = torch.as_tensor(batch.angles, dtype=DTYPE)
-            err = (net.forward_normalised(z) * scale + centre - y) ** 2
-            loss = (w[:, None] * err).sum() / (w.sum() * err.shape[1])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            losses.append(float(loss.detach()))
-        report.new_samples[name] = len(fresh)
-        report.steps[name] = n_steps
-        report.rms_before_deg[name] = float(np.degrees(np.sqrt(losses[0])))
-        report.rms_after_deg[name] = float(np.degrees(np.sqrt(losses[-1])))
+        plans.append(_draw_batches(name, fresh, old, replay, rng, config))
+    # Groups with the same number of steps train together: one loss (the sum of the groups'
+    # losses), one backward and one Adam step on zero-padded stacked weights. Adam is
+    # element-wise and the padding gets no gradient, so this is the per-group update, exactly,
+    # at a quarter of the framework overhead.
+    for n_steps in sorted({p.n_steps for p in plans}):
+        stack = [p for p in plans if p.n_steps == n_steps]
+        first, last = _train_stacked(body_image, stack, config.lr)
+        for k, plan in enumerate(stack):
+            report.new_samples[plan.group] = plan.n_fresh
+            report.steps[plan.group] = n_steps
+            report.rms_before_deg[plan.group] = float(np.degrees(np.sqrt(first[k])))
+            report.rms_after_deg[plan.group] = float(np.degrees(np.sqrt(last[k])))
     body_image.mark_changed()
     report.seconds = time.perf_counter() - start
     return report
+
+
+@dataclass(frozen=True)
+class _GroupBatches:
+    """One group's mini-batches: (steps, batch, ·) lengths, tensions, angles and weights."""
+
+    group: str
+    n_fresh: int
+    n_steps: int
+    lengths: np.ndarray
+    tensions: np.ndarray
+    angles: np.ndarray
+    weights: np.ndarray
+
+
+def _draw_batches(
+    name: str,
+    fresh: GroupSamples,
+    old: GroupSamples,
+    replay: Replay | None,
+    rng: np.random.Generator,
+    config: UpdateConfig,
+) -> _GroupBatches:
+    """Every mini-batch of one group's update: new samples cycled, replayed teacher and geometry."""
+    steps_per_epoch = max(1, int(np.ceil(len(fresh) / config.batch_new)))
+    n_steps = min(config.max_steps, config.epochs * steps_per_epoch)
+    order = np.concatenate(
+        [rng.permutation(len(fresh)) for _ in range(int(np.ceil(n_steps / steps_per_epoch)))]
+    )
+    sources = [(fresh, _cyclic(order, 0, n_steps * config.batch_new).reshape(n_steps, -1), 1.0)]
+    if len(old) and config.batch_teacher:
+        sources.append((old, rng.integers(0, len(old), (n_steps, config.batch_teacher)), 1.0))
+    if replay is not None and config.batch_geometric:
+        geo_idx = replay.draw(name, config.batch_geometric, batches=n_steps)
+        sources.append((replay.geometric[name], geo_idx, config.geometric_weight))
+    return _GroupBatches(
+        name,
+        len(fresh),
+        n_steps,
+        *(
+            np.concatenate([getattr(src, key)[idx] for src, idx, _ in sources], axis=1)
+            for key in ("lengths", "tensions", "angles")
+        ),
+        np.concatenate([np.full(idx.shape, w) for _, idx, w in sources], axis=1),
+    )
+
+
+def _train_stacked(
+    body_image: BodyImage, plans: list[_GroupBatches], lr: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Adam on the groups of ``plans`` together; returns each group's first and last loss."""
+    nets = [body_image.networks[p.group] for p in plans]
+    n_groups, n_steps = len(plans), plans[0].n_steps
+    n_in = max(2 * n.n_muscles for n in nets)
+    n_hidden = max(n.hidden_size for n in nets)
+    n_out = max(n.n_joints for n in nets)
+    n_batch = max(p.weights.shape[1] for p in plans)
+    z = torch.zeros(n_steps, n_groups, n_batch, n_in, dtype=TRAIN_DTYPE)
+    y = torch.zeros(n_steps, n_groups, n_batch, n_out, dtype=TRAIN_DTYPE)
+    w = torch.zeros(n_steps, n_groups, n_batch, 1, dtype=TRAIN_DTYPE)
+    mask = torch.zeros(n_groups, 1, n_out, dtype=TRAIN_DTYPE)
+    scale = torch.ones(n_groups, 1, n_out, dtype=TRAIN_DTYPE)
+    centre = torch.zeros(n_groups, 1, n_out, dtype=TRAIN_DTYPE)
+    w1 = torch.zeros(n_groups, n_in, n_hidden, dtype=TRAIN_DTYPE)
+    b1 = torch.zeros(n_groups, 1, n_hidden, dtype=TRAIN_DTYPE)
+    w2 = torch.zeros(n_groups, n_hidden, n_out, dtype=TRAIN_DTYPE)
+    b2 = torch.zeros(n_groups, 1, n_out, dtype=TRAIN_DTYPE)
+    shapes = []
+    with torch.no_grad():
+        for k, (plan, net) in enumerate(zip(plans, nets, strict=True)):
+            ni, nh, no, nb = 2 * net.n_muscles, net.hidden_size, net.n_joints, plan.weights.shape[1]
+            shapes.append((ni, nh, no))
+            z[:, k, :nb, :ni] = net.normalise(
+                torch.as_tensor(plan.lengths, dtype=DTYPE),
+                torch.as_tensor(plan.tensions, dtype=DTYPE),
+            )
+            y[:, k, :nb, :no] = torch.as_tensor(plan.angles, dtype=TRAIN_DTYPE)
+            wk = torch.as_tensor(plan.weights, dtype=TRAIN_DTYPE)
+            w[:, k, :nb, 0] = wk / (wk.sum(dim=1, keepdim=True) * no)
+            mask[k, 0, :no] = 1.0
+            scale[k, 0, :no] = net.output_scale
+            centre[k, 0, :no] = net.output_centre
+            w1[k, :ni, :nh] = net.hidden.weight.T
+            b1[k, 0, :nh] = net.hidden.bias
+            w2[k, :nh, :no] = net.output.weight.T
+            b2[k, 0, :no] = net.output.bias
+    params = [w1, b1, w2, b2]
+    for p in params:
+        p.requires_grad_(True)
+    opt = torch.optim.Adam(params, lr=lr, fused=True)
+    losses = []
+    for step in range(n_steps):
+        out = torch.baddbmm(b2, torch.tanh(torch.baddbmm(b1, z[step], w1)), w2)
+        err = ((out * scale + centre - y[step]) * mask) ** 2
+        per_group = (w[step] * err).sum(dim=(1, 2))
+        opt.zero_grad()
+        per_group.sum().backward()
+        opt.step()
+        if step == 0 or step == n_steps - 1:
+            losses.append(per_group.detach().numpy().copy())
+    with torch.no_grad():
+        for k, (net, (ni, nh, no)) in enumerate(zip(nets, shapes, strict=True)):
+            net.hidden.weight.copy_(w1[k, :ni, :nh].T)
+            net.hidden.bias.copy_(b1[k, 0, :nh])
+            net.output.weight.copy_(w2[k, :nh, :no].T)
+            net.output.bias.copy_(b2[k, 0, :no])
+    return losses[0], losses[-1]
 
 
 def _cyclic(order: np.ndarray, start: int, n: int) -> np.ndarray:
