@@ -6,8 +6,10 @@ Measured (torch single-threaded, median of per-call wall times):
 - ``ik_both_arms``: the rhythm IK (``bodyimage.posture.RhythmIK``) for a left and a right hand
   target around the grip (hand poses of postures about keyframe ``initial``), if available;
 - ``control_step_with_ik``: the two together, the full step of the issue;
-- ``update``: one ``selfimage.learning.update`` with 50 new teacher samples on top of earlier
-  rounds, with geometric replay (warm: the first, cold call is reported apart).
+- ``update``: one ``selfimage.learning.update`` exactly as the learning loop runs it
+  (``experiments.learning.ONLINE_UPDATE``: 30 Adam steps per group, every 3 postures, so 3 new
+  teacher samples per group on top of earlier ones, with geometric replay), over the 100
+  updates of a 300-posture run (warm: the first, cold call is reported apart).
 Also the pretraining held-out RMS error on the geometric model (task region and ranges).
 
 Run: ``python benchmarks/bench_selfimage.py [--targets N] [--cache DIR]``; writes
@@ -102,18 +104,21 @@ def main() -> None:
         ik_ms = [timed(ik, pair) for pair in targets]
         full_ms = [timed(step, pair) for pair in targets]
 
-    # Online learning: rounds of 50 teacher samples (synthetic: geometric lengths + 3 mm).
+    # Online learning as the loop runs it (synthetic teacher data: geometric lengths + 3 mm).
+    from bodyimage.experiments.learning import ONLINE_UPDATE, LearningConfig
+
+    per_update = LearningConfig().update_every
     geo = GeometricMuscleModel(robot)
     replay = Replay.from_pretraining(robot)
     teacher = TeacherData.for_robot(robot)
     rng = np.random.default_rng(2)
     upd, cold = [], None
     learned = image.copy()
-    for r in range(12):
-        q = task_postures(robot, 50, seed=100 + r)
-        t = rng.uniform(20.0, 250.0, (50, robot.model.ntendon))
+    for r in range(LearningConfig().postures // per_update):
+        q = task_postures(robot, per_update, seed=100 + r)
+        t = rng.uniform(20.0, 250.0, (per_update, robot.model.ntendon))
         teacher.append(geo.lengths(q) + 0.003, t, q, round_=r)
-        ms = timed(update, learned, teacher, replay)
+        ms = timed(update, learned, teacher, replay, ONLINE_UPDATE)
         if cold is None:
             cold = ms
         else:
@@ -131,7 +136,8 @@ def main() -> None:
         "ik_both_arms": stats(ik_ms),
         "control_step_with_ik": stats(full_ms),
         "ik_note": ik_note,
-        "update": {**stats(upd), "cold_first_ms": cold, "new_samples": 50,
+        "update": {**stats(upd), "cold_first_ms": cold, "new_samples": per_update,
+                   "adam_steps_per_group": ONLINE_UPDATE.max_steps,
                    "teacher_samples_at_end": len(teacher)},
         "floors": {"control_step_ms": CONTROL_FLOOR_MS, "update_ms": UPDATE_FLOOR_MS},
         "meets_floors": {

@@ -80,6 +80,20 @@ def test_command_contents(controller, robot):
     np.testing.assert_allclose(as_dict.lengths, controller.command(q2).lengths)
 
 
+def test_servo_offsets_shift_the_servo_commands_within_range(image, robot):
+    shifted = image.copy()
+    shifted.servo_offsets[:] = np.radians([0.5, -0.3, -0.8, 0.0, 0.2, 10.0])
+    q = robot.keyframe("initial").copy()
+    idx = robot.qpos_index(shifted.servo_joints)
+    q[idx[5]] = robot.joint_limits([shifted.servo_joints[5]])[0, 1]  # at its upper bound
+    plain, moved = BodyImageController(image).command(q), BodyImageController(shifted).command(q)
+    np.testing.assert_allclose(
+        moved.servo_angles[:5] - plain.servo_angles[:5], shifted.servo_offsets[:5]
+    )
+    assert moved.servo_angles[5] == q[idx[5]]  # clipped to the range
+    np.testing.assert_array_equal(moved.lengths, plain.lengths)  # muscles unchanged
+
+
 def test_measured_tensions_are_used(controller, robot, image):
     q = robot.keyframe("initial")
     measured = np.full(robot.model.ntendon, 60.0)

@@ -75,6 +75,13 @@ def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, requ
     from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.learning import TeacherData
 
-    assert len(TeacherData.load(out / "teacher_data.npz", RobotModel())) == 4
+    teacher = TeacherData.load(out / "teacher_data.npz", RobotModel())
+    assert len(teacher) == 4
+    # The servo calibration saw every accepted estimate, and its offsets were saved.
+    state = json.loads((out / "learning_state.json").read_text())
+    accepted = teacher.valid.reshape(4, 2, 2)[:, :, 0].sum(axis=0)  # (left, right) samples
+    assert [state["servo_samples"][s] for s in ("left", "right")] == accepted.tolist()
+    offsets = json.loads((out / "body_image.json").read_text())["servo_offsets"]
+    assert any(v != 0.0 for v in offsets.values()) == bool(accepted.any())
     with pytest.raises(BodyImageError, match="another seed or settings"):
         LearningRun(1, out, TINY, cache_dir=cache).run(resume=True)

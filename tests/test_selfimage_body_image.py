@@ -107,3 +107,19 @@ def test_failed_save_leaves_old_files_intact(image, robot, tmp_path):
 def test_missing_files_are_reported(robot, tmp_path):
     with pytest.raises(InvalidInputError, match="not found"):
         BodyImage.load(tmp_path, robot)
+
+
+def test_servo_offsets_round_trip_and_bad_names(image, robot, tmp_path):
+    assert image.servo_joints == robot.servo_joints("left") + robot.servo_joints("right")
+    np.testing.assert_array_equal(image.servo_offsets, np.zeros(6))
+    image.servo_offsets[2] = -0.012
+    image.save(tmp_path)
+    meta = json.loads((tmp_path / "body_image.json").read_text())
+    assert meta["servo_offsets"]["left_wrist_pitch"] == -0.012
+    loaded = BodyImage.load(tmp_path, robot)
+    np.testing.assert_array_equal(loaded.servo_offsets, image.servo_offsets)
+    np.testing.assert_array_equal(loaded.copy().servo_offsets, image.servo_offsets)
+    with pytest.raises(Exception, match="left_wrist_yaw"):
+        BodyImage(robot, image.networks, servo_offsets={"left_wrist_yaw": 0.1})
+    with pytest.raises(InvalidInputError, match="not finite"):
+        BodyImage(robot, image.networks, servo_offsets={"left_wrist_roll": float("nan")})

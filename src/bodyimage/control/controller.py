@@ -29,7 +29,8 @@ class MuscleCommand:
     Attributes:
         lengths: muscle-length targets l*, (n_muscles,) m, tendon order.
         tensions: holding tensions t*, (n_muscles,) N, tendon order.
-        servo_angles: forearm and wrist targets, (6,) rad, in ``servo_joints`` order.
+        servo_angles: forearm and wrist targets, (6,) rad, in ``servo_joints`` order: θ* plus
+            the body image's servo offsets, within the joint ranges.
         servo_joints: names of the servo joints (left arm then right arm).
         feasible: every group's tensions hold the posture within the limits.
         torque_residual: ``{group: Rᵀ t* − τ}`` in N m (zero when feasible).
@@ -154,10 +155,14 @@ class BodyImageController:
             inv = inverse_lengths(nets[name], q[ji], t_in, l_geo[mi], self.iterations)
             lengths[mi] = inv.lengths
             error[name] = inv.error
+        servo_lim = self._limits[self._servo_idx]
+        servo = np.clip(
+            q[self._servo_idx] + self.body_image.servo_offsets, servo_lim[:, 0], servo_lim[:, 1]
+        )
         return MuscleCommand(
             lengths,
             tensions,
-            q[self._servo_idx].copy(),
+            servo,
             self.servo_joints,
             bool(feasible),
             residual,

@@ -30,6 +30,7 @@ from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, update
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+from bodyimage.selfimage.servo import ServoCalibration
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.transforms import rotation_about
@@ -68,6 +69,8 @@ class LearningConfig:
         settle_s: time the robot gets to reach each commanded posture, s.
         refinements: re-commands at the measured tensions after settling (see :func:`move_to`).
         refine_s: time each refinement gets, s.
+        servo_calibration: also learn the servo joints' offsets from the estimates
+            (:class:`~bodyimage.selfimage.servo.ServoCalibration`).
         wheel_range_deg: training and evaluation targets lie on the rim turned within ±this.
         offset_m: largest position offset of a target from the rim, m (a box, per axis).
         tilt_deg: largest extra rotation of a target's orientation, deg.
@@ -82,6 +85,7 @@ class LearningConfig:
     settle_s: float = 1.0
     refinements: int = 2
     refine_s: float = 0.5
+    servo_calibration: bool = True
     wheel_range_deg: float = 30.0
     offset_m: float = 0.025
     tilt_deg: float = 8.0
@@ -292,6 +296,7 @@ class LearningRun:
         )
         seen = state["postures_seen"]
         controller = BodyImageController(image, self.robot)
+        servo = ServoCalibration(image, counts=state.get("servo_samples"))
         last_update = len(teacher)
         while seen < cfg.postures:
             round_index = len(metrics["rounds"])
@@ -314,6 +319,8 @@ class LearningRun:
                     ok = hand.joints is not None
                     if ok:
                         q_est = self.robot.as_qpos(hand.joints, q_est)
+                        if cfg.servo_calibration:
+                            servo.observe(side, q_est, theta)
                     valid[f"{side}_scapula"] = valid[f"{side}_arm"] = ok
                 teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
                 done += 1
@@ -332,7 +339,7 @@ class LearningRun:
             metrics["final"] = {k: row[k] for k in ("hand_error_mm_median", "joint_error_deg_rms")}
             # Checkpoint: body image, then the state that points at it.
             image.save(self.output)
-            state.update(postures_seen=seen, metrics=metrics)
+            state.update(postures_seen=seen, metrics=metrics, servo_samples=servo.counts)
             atomic_write_json(state_path, state)
             atomic_write_json(self.output / "metrics.json", metrics)
         plant.close()

@@ -447,6 +447,20 @@ class HandIK:
             restarts=restarts,
         )
 
+    def out_of_reach(
+        self, target: HandTarget, q0: np.ndarray | str | None = None, *, frozen: Iterable[str] = ()
+    ) -> bool:
+        """Whether no posture that moves only the non-frozen joints from ``q0`` reaches
+        ``target``, by the exact chain geometry (see :meth:`_out_of_reach`); cheap (one
+        kinematics pass). False means possibly reachable, not certainly."""
+        start = self._full_qpos(q0, "q0")
+        arm = self._arms[target.side]
+        self.data.qpos[:] = start
+        if not self._torso_fixed:
+            mujoco.mj_kinematics(self.model, self.data)
+        self._target_in_world(target, arm)
+        return self._out_of_reach(arm, start, self.free_mask(target.side, frozen))
+
     def _out_of_reach(self, arm: _ArmBuffers, start: np.ndarray, mask: np.ndarray) -> bool:
         """Whether no posture that moves only ``mask``'s free joints reaches the target.
 
@@ -494,8 +508,10 @@ class HandIK:
         """
         model, data = self.model, self.data
         kinematics, com_pos, jac_site = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite
-        # NumPy ufuncs and dot with a positional output: the cheapest calls for small arrays.
-        sub, add, dot, norm = np.subtract, np.add, np.dot, mujoco.mju_norm
+        # NumPy ufuncs with a positional output and MuJoCo's own small-matrix products (np.dot
+        # goes through a Python dispatcher): the cheapest calls for small arrays.
+        sub, add, norm = np.subtract, np.add, mujoco.mju_norm
+        mat_vec, mat_t_vec = mujoco.mju_mulMatVec, mujoco.mju_mulMatTVec
         sid = arm.site
         has_ori = arm.has_ori
         w2 = self.orientation_weight**2
@@ -540,7 +556,7 @@ class HandIK:
                 if body_quat is None:
                     mujoco.mju_mat2Quat(quat, xmat)
                 mujoco.mju_subQuat(rvec, quat_t, cur_quat)
-                dot(rot, rvec, e_r)
+                mat_vec(e_r, rot, rvec)
                 ex, ey, ez, rx, ry, rz = e.tolist()
                 er2 = rx * rx + ry * ry + rz * rz
             else:
@@ -571,14 +587,14 @@ class HandIK:
                 sub(ref_full, q, z)
                 if gain != 1.0:
                     mujoco.mju_scl(z, z, gain)
-                dot(jm, z, tmp)
+                mat_vec(tmp, jm, z)
                 sub(e, tmp, tmp)
                 mujoco.mju_cholSolve(y, mm, tmp)
-                dot(y, jm, dq)
+                mat_t_vec(dq, jm, y)
                 add(dq, z, dq)
             else:
                 mujoco.mju_cholSolve(y, mm, e)
-                dot(y, jm, dq)
+                mat_t_vec(dq, jm, y)
             # Joint limits: q + dq equals its clip to the ranges exactly when it stays inside.
             add(q, dq, qn)
             _clip(qn, lo_free, hi_free, out=clipped)

@@ -175,6 +175,9 @@ class RhythmIK:
         for _ in range(self.limit_steps):
             s = 0.5 * (lo + hi)
             q[scap_idx] = rest + s * (moved - rest)
+            if self.ik.out_of_reach(target, q, frozen=scap_names):
+                hi = s  # provably: no solve needed
+                continue
             trial = self.ik.solve(target, q, frozen=scap_names)
             if trial.converged:
                 lo, best = s, trial

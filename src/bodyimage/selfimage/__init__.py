@@ -12,6 +12,7 @@ from bodyimage.selfimage.pretrain import (
     pretraining_domain,
 )
 from bodyimage.selfimage.samples import GroupSamples
+from bodyimage.selfimage.servo import ServoCalibration
 
 __all__ = [
     "BodyImage",
@@ -22,6 +23,7 @@ __all__ = [
     "PretrainConfig",
     "PretrainReport",
     "Replay",
+    "ServoCalibration",
     "TeacherData",
     "UpdateConfig",
     "UpdateReport",

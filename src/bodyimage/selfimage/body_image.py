@@ -2,7 +2,8 @@
 
 Files: ``body_image.pt`` (a plain state dict: ``{group}.{parameter}``) and ``body_image.json``
 (format version, groups with joint and muscle names, joint limits, normalisation, hidden size, a
-fingerprint of the geometric robot model and the SHA-256 of the ``.pt`` bytes). Each file is
+fingerprint of the geometric robot model, the servo offsets and the SHA-256 of the ``.pt``
+bytes). Each file is
 written atomically; the JSON goes last and names the weights it belongs to, so a save that stops
 between the two is detected on load.
 """
@@ -18,9 +19,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from bodyimage.exceptions import BodyImageMismatchError, InvalidInputError
+from bodyimage.exceptions import BodyImageMismatchError, InvalidInputError, UnknownNameError
 from bodyimage.io import atomic_write_bytes
-from bodyimage.robot.model import MuscleGroup, RobotModel
+from bodyimage.robot.model import SIDES, MuscleGroup, RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.selfimage.network import DTYPE, GroupNetwork, Normalisation, NumpyGroupNetwork
 
@@ -66,6 +67,8 @@ class BodyImage:
         robot: the nominal robot (names, groups, limits).
         networks: ``{group name: network}`` for every group of ``robot.groups``.
         info: free JSON-ready provenance (for example the pretraining report).
+        servo_offsets: ``{servo joint: rad}`` added to the servo commands of the forearm and
+            wrist joints (see :meth:`servo_offset_vector`); missing joints 0.
     """
 
     def __init__(
@@ -73,6 +76,7 @@ class BodyImage:
         robot: RobotModel,
         networks: dict[str, GroupNetwork],
         info: dict[str, Any] | None = None,
+        servo_offsets: dict[str, float] | None = None,
     ):
         missing = sorted(set(robot.groups) - set(networks))
         extra = sorted(set(networks) - set(robot.groups))
@@ -91,6 +95,15 @@ class BodyImage:
         self.robot = robot
         self.networks = {name: networks[name] for name in robot.groups}
         self.info = dict(info or {})
+        self.servo_joints = tuple(j for side in SIDES for j in robot.servo_joints(side))
+        self.servo_offsets = np.zeros(len(self.servo_joints))
+        for name, value in (servo_offsets or {}).items():
+            if name not in self.servo_joints:
+                raise UnknownNameError("servo joint", name, self.servo_joints)
+            value = float(value)
+            if not np.isfinite(value):
+                raise InvalidInputError(f"Servo offset of {name!r} is not finite: {value}.")
+            self.servo_offsets[self.servo_joints.index(name)] = value
         self._muscle_index = {n: robot.muscle_index(g.muscles) for n, g in robot.groups.items()}
         self._qpos_index = {n: robot.qpos_index(g.joints) for n, g in robot.groups.items()}
         self._revision = 0
@@ -244,6 +257,7 @@ class BodyImage:
             "weights_file": WEIGHTS_FILE,
             "weights_sha256": weights_sha256,
             "groups": groups,
+            "servo_offsets": dict(zip(self.servo_joints, self.servo_offsets.tolist(), strict=True)),
             "info": self.info,
         }
 
@@ -305,7 +319,7 @@ class BodyImage:
                     str(directory), [f"weights of group {name!r} do not fit its network: {exc}"]
                 ) from exc
             nets[name] = net
-        return cls(robot, nets, info=meta.get("info"))
+        return cls(robot, nets, info=meta.get("info"), servo_offsets=meta.get("servo_offsets"))
 
     def copy(self) -> BodyImage:
         """An independent deep copy (same robot)."""
@@ -315,6 +329,7 @@ class BodyImage:
             new.load_state_dict(net.state_dict())
             nets[name] = new
         out = BodyImage(self.robot, nets, info=json.loads(json.dumps(self.info)))
+        out.servo_offsets = self.servo_offsets.copy()
         out._fingerprint = self._fingerprint
         return out
 
