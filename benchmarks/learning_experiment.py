@@ -1,6 +1,8 @@
 """Issue-6 experiment: online learning on seeds 0-4, object-relative vs camera-relative.
 
-Run: python benchmarks/learning_experiment.py [--seeds 0 1 2 3 4] [--jobs 2]
+Modes: ``object`` (the method), ``camera`` (camera-relative teacher data) and
+``object-no-servo`` (the method without the servo-offset calibration, an ablation).
+Run: python benchmarks/learning_experiment.py [--seeds 0 1 2 3 4] [--modes ...] [--jobs 2]
 Writes benchmarks/results/learning.json and each run's folder under benchmarks/results/learning/.
 """
 
@@ -13,6 +15,7 @@ from concurrent.futures import ProcessPoolExecutor
 from common import RESULTS, write_result
 
 CACHE = RESULTS / "cache"
+MODES = ("object", "camera", "object-no-servo")
 
 
 def one(args: tuple[int, str]) -> dict:
@@ -23,15 +26,19 @@ def one(args: tuple[int, str]) -> dict:
     from bodyimage.experiments.learning import LearningConfig, LearningRun
 
     out = RESULTS / "learning" / f"seed{seed}_{mode}"
-    return LearningRun(seed, out, LearningConfig(relative_to=mode), cache_dir=CACHE).run(
-        resume=True
+    config = LearningConfig(
+        relative_to="camera" if mode == "camera" else "object",
+        servo_calibration=mode != "object-no-servo",
     )
+    return LearningRun(seed, out, config, cache_dir=CACHE).run(resume=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
-    parser.add_argument("--modes", nargs="+", default=["object", "camera"])
+    parser.add_argument(
+        "--modes", nargs="+", default=["object", "camera"], choices=MODES, metavar="MODE"
+    )
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
     from bodyimage.robot.model import RobotModel
@@ -52,6 +59,10 @@ def main() -> None:
             "final_joint_error_deg": m["final"]["joint_error_deg_rms"],
             "curve_mm": [r["hand_error_mm_median"] for r in m["rounds"]],
         }
+    previous = RESULTS / "learning.json"
+    if previous.is_file():  # keep the modes of earlier invocations
+        old = json.loads(previous.read_text()).get("runs", {})
+        table = {**{k: v for k, v in old.items() if k not in table}, **table}
     print(write_result("learning", {"postures": runs[0]["postures"], "runs": table}))
     print(json.dumps(table, indent=1))
 
