@@ -8,7 +8,8 @@ Measured (torch single-threaded, median of per-call wall times):
 - ``control_step_with_ik``: the two together, the full step of the issue;
 - ``update``: one ``selfimage.learning.update`` exactly as the learning loop runs it
   (``experiments.learning.ONLINE_UPDATE``: 30 Adam steps per group, every 3 postures, so 3 new
-  teacher samples per group on top of earlier ones, with geometric replay), over the 100
+  teacher samples per group on top of earlier ones, with geometric replay, Adam's state
+  carried over), over the 100
   updates of a 300-posture run (warm: the first, cold call is reported apart).
 Also the pretraining held-out RMS error on the geometric model (task region and ranges).
 
@@ -114,11 +115,12 @@ def main() -> None:
     rng = np.random.default_rng(2)
     upd, cold = [], None
     learned = image.copy()
+    adam_state: dict = {}  # carried from update to update, as in the loop
     for r in range(LearningConfig().postures // per_update):
         q = task_postures(robot, per_update, seed=100 + r)
         t = rng.uniform(20.0, 250.0, (per_update, robot.model.ntendon))
         teacher.append(geo.lengths(q) + 0.003, t, q, round_=r)
-        ms = timed(update, learned, teacher, replay, ONLINE_UPDATE)
+        ms = timed(update, learned, teacher, replay, ONLINE_UPDATE, optimizer_state=adam_state)
         if cold is None:
             cold = ms
         else:

@@ -136,3 +136,39 @@ def test_update_uses_only_accepted_samples(image, robot):
             learned.networks[name].parameters(), image.networks[name].parameters(), strict=True
         ):
             assert np.array_equal(a.detach().numpy(), b.detach().numpy())
+
+
+def test_stacked_update_equals_one_group_at_a_time(image, robot):
+    """Training the groups together is the per-group update (Adam is element-wise)."""
+    plant = _Deformed(robot)
+    teacher = TeacherData.for_robot(robot)
+    lengths, tensions, q = plant.task(30, seed=4)
+    teacher.append(lengths, tensions, q)
+    config = UpdateConfig(epochs=10, max_steps=10, batch_new=30)  # every batch: all 30 samples
+    together = image.copy()
+    update(together, teacher, None, config)
+    for name in robot.groups:
+        alone = image.copy()
+        only = {g: g == name for g in robot.groups}
+        one = TeacherData.for_robot(robot)
+        one.append(lengths, tensions, q, valid=only)
+        update(alone, one, None, config)
+        for a, b in zip(
+            alone.networks[name].parameters(), together.networks[name].parameters(), strict=True
+        ):
+            np.testing.assert_allclose(a.detach().numpy(), b.detach().numpy(), atol=1e-6)
+
+
+def test_adam_state_carries_over_between_updates(image, robot):
+    plant = _Deformed(robot)
+    teacher = TeacherData.for_robot(robot)
+    memory: dict = {}
+    learned = image.copy()
+    for r in range(2):
+        lengths, tensions, q = plant.task(20, seed=10 + r)
+        teacher.append(lengths, tensions, q, round_=r)
+        config = UpdateConfig(epochs=7, max_steps=7)
+        update(learned, teacher, None, config, optimizer_state=memory)
+    (state,) = memory.values()
+    steps = {float(s["step"]) for s in state["state"].values()}
+    assert steps == {14.0}  # one Adam over both updates

@@ -13,16 +13,18 @@ hand targets, not used for training, the distance between target and reached ``h
 
 from __future__ import annotations
 
+import io
 import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from bodyimage.control.controller import BodyImageController
 from bodyimage.exceptions import BodyImageError, InvalidInputError
-from bodyimage.io import atomic_write_json
+from bodyimage.io import atomic_write_bytes, atomic_write_json
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import SIDES, RobotModel
@@ -37,15 +39,18 @@ from bodyimage.transforms import rotation_about
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 
 STATE_FILE = "learning_state.json"
+OPTIMIZER_FILE = "optimizer.pt"
 #: Online updates decay their learning rate as lr / (1 + updates / LR_DECAY_UPDATES): early
 #: updates move fast, later ones average out the teacher noise instead of chasing it.
 LR_DECAY_UPDATES = 20.0
 
 #: The loop's network update, every ``update_every`` postures: 30 Adam steps per group, the four
-#: groups stacked into one step (about 40 ms here; 8-step updates after every posture were
-#: noisier, since each update starts a fresh Adam). Teacher data weigh 20x the replayed
-#: geometric samples: the geometric model is wrong everywhere on the real robot (wire stretch,
-#: paths), so replay only keeps far regions from drifting; it must not pull the task region back.
+#: groups stacked into one step (about 40 ms here). Adam's moment estimates carry over from one
+#: update to the next (on seeds 0-4: the same final error on average as a fresh Adam per update,
+#: a smoother curve and a worst seed of 2.5 mm instead of 3.0 mm). Teacher data weigh 20x the
+#: replayed geometric samples: the geometric model is wrong everywhere on the real robot (wire
+#: stretch, paths), so replay only keeps far regions from drifting; it must not pull the task
+#: region back.
 ONLINE_UPDATE = UpdateConfig(
     epochs=30,
     max_steps=30,
@@ -176,6 +181,22 @@ class PostureSolver:
         return q
 
 
+def _save_optimizer(directory: Path, memory: dict) -> None:
+    """Adam's state between updates, saved atomically beside the body image."""
+    buf = io.BytesIO()
+    torch.save({"|".join(key): value for key, value in memory.items()}, buf)
+    atomic_write_bytes(directory / OPTIMIZER_FILE, buf.getvalue())
+
+
+def _load_optimizer(directory: Path) -> dict:
+    """The state saved by :func:`_save_optimizer` ({} if there is none)."""
+    path = directory / OPTIMIZER_FILE
+    if not path.is_file():
+        return {}
+    saved = torch.load(io.BytesIO(path.read_bytes()), weights_only=True)
+    return {tuple(key.split("|")): value for key, value in saved.items()}
+
+
 class LearningRun:
     """One seed's learning run on the simulated robot, resumable from its output folder.
 
@@ -266,11 +287,13 @@ class LearningRun:
                 )
             image = BodyImage.load(self.output, self.robot)
             teacher = TeacherData.load(self.output / "teacher_data.npz", self.robot)
+            adam_state = _load_optimizer(self.output)
             metrics = state["metrics"]
             self.progress(state["postures_seen"], cfg.postures, "resumed")
         else:
             image = geometric.copy()
             teacher = TeacherData.for_robot(self.robot)
+            adam_state = {}
             plant = self._new_plant()
             self.progress(0, cfg.postures, "evaluating the geometric body image")
             metrics = {
@@ -327,7 +350,14 @@ class LearningRun:
                 if (seen + done) % cfg.update_every == 0 or done == n_round:
                     new = np.arange(len(teacher)) >= last_update
                     lr = self.update_config.lr / (1.0 + state["updates"] / LR_DECAY_UPDATES)
-                    update(image, teacher, replay, replace(self.update_config, lr=lr), new=new)
+                    update(
+                        image,
+                        teacher,
+                        replay,
+                        replace(self.update_config, lr=lr),
+                        new=new,
+                        optimizer_state=adam_state,
+                    )
                     state["updates"] += 1
                     last_update = len(teacher)
                 self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
@@ -339,6 +369,7 @@ class LearningRun:
             metrics["final"] = {k: row[k] for k in ("hand_error_mm_median", "joint_error_deg_rms")}
             # Checkpoint: body image, then the state that points at it.
             image.save(self.output)
+            _save_optimizer(self.output, adam_state)
             state.update(postures_seen=seen, metrics=metrics, servo_samples=servo.counts)
             atomic_write_json(state_path, state)
             atomic_write_json(self.output / "metrics.json", metrics)

@@ -21,6 +21,7 @@ The loop that produces teacher data (rhythm IK → command → plant → vision)
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -287,6 +288,7 @@ def update(
     replay: Replay | None,
     config: UpdateConfig = UpdateConfig(),
     new: np.ndarray | None = None,
+    optimizer_state: dict | None = None,
 ) -> UpdateReport:
     """One online-learning update of every group that has new accepted teacher samples.
 
@@ -296,6 +298,8 @@ def update(
         replay: geometric replay (None: teacher data only, which forgets the rest).
         config: update settings.
         new: boolean mask (len(teacher),) of the new samples; default: the latest round.
+        optimizer_state: a dict the caller keeps from one update to the next: Adam's moment
+            estimates carry over (updated in place); None: a fresh Adam for this update.
 
     Returns:
         What was done, per group.
@@ -327,7 +331,7 @@ def update(
     # at a quarter of the framework overhead.
     for n_steps in sorted({p.n_steps for p in plans}):
         stack = [p for p in plans if p.n_steps == n_steps]
-        first, last = _train_stacked(body_image, stack, config.lr)
+        first, last = _train_stacked(body_image, stack, config.lr, optimizer_state)
         for k, plan in enumerate(stack):
             report.new_samples[plan.group] = plan.n_fresh
             report.steps[plan.group] = n_steps
@@ -384,7 +388,7 @@ def _draw_batches(
 
 
 def _train_stacked(
-    body_image: BodyImage, plans: list[_GroupBatches], lr: float
+    body_image: BodyImage, plans: list[_GroupBatches], lr: float, memory: dict | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Adam on the groups of ``plans`` together; returns each group's first and last loss."""
     nets = [body_image.networks[p.group] for p in plans]
@@ -426,6 +430,11 @@ def _train_stacked(
     for p in params:
         p.requires_grad_(True)
     opt = torch.optim.Adam(params, lr=lr, fused=True)
+    key = tuple(p.group for p in plans)
+    if memory is not None and key in memory:
+        opt.load_state_dict(memory[key])
+        for group in opt.param_groups:
+            group["lr"] = lr
     losses = []
     for step in range(n_steps):
         out = torch.baddbmm(b2, torch.tanh(torch.baddbmm(b1, z[step], w1)), w2)
@@ -436,6 +445,8 @@ def _train_stacked(
         opt.step()
         if step == 0 or step == n_steps - 1:
             losses.append(per_group.detach().numpy().copy())
+    if memory is not None:
+        memory[key] = copy.deepcopy(opt.state_dict())
     with torch.no_grad():
         for k, (net, (ni, nh, no)) in enumerate(zip(nets, shapes, strict=True)):
             net.hidden.weight.copy_(w1[k, :ni, :nh].T)
