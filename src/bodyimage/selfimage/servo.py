@@ -2,13 +2,14 @@
 
 The forearm and wrist are servo-driven and not learned by the group networks (paper §IV-B).
 Their encoders track the commands to a few hundredths of a degree, yet the joint angles that
-vision estimates for them differ from the commands systematically, by up to ~1° in wrist pitch:
-the rhythm IK of the estimate (the same IK as posture generation) has no free scapula pitch and
-no other way to explain the hand orientation that the real shoulder complex produces, so it
-explains it at the wrist. That part of the difference between target and reached hand pose
-never reaches the group networks. ``ServoCalibration`` feeds it back as an offset on each servo
-command, ``offset ← offset − g (θ̂ − θ*)`` with θ̂ the estimate and θ* the target posture, a
-running mean (g = 1/n) that keeps adapting with g ≥ 1/window. At the fixed point the estimated
+vision estimates for them differ from the commands systematically, by up to ~1° in wrist pitch
+(measured on seed 2). The likely cause: the rhythm IK of the estimate (the same IK as posture
+generation) has no free scapula pitch, so it explains at the wrist the part of the hand
+orientation that the real shoulder complex gets wrong. That part of the difference between
+target and reached hand pose never reaches the group networks. ``ServoCalibration`` feeds it
+back as an offset on each servo command, ``offset ← offset − g (θ̂ − θ*)`` with θ̂ the
+estimate and θ* the target posture: a running mean (g = 1/n) that keeps adapting with
+g ≥ 1/window. At the fixed point the estimated
 servo angles equal the targets', as the group joints do once learned.
 """
 
