@@ -322,7 +322,7 @@ class RobotModel:
         and the two ``{side}_hand_grip`` sites; no geoms, other sites, tendons or actuators.
 
         Same qpos layout and body ids, and the same body and grip-site poses at every qpos
-        (``mj_kinematics`` skips the 80 muscle via-point sites and the geoms: half the cost,
+        (``mj_kinematics`` then skips the muscles' via-point sites and the geoms: half the cost,
         for inverse kinematics). Without a model file (a model built in memory) it is the model
         itself.
         """

@@ -3,9 +3,8 @@
 Files: ``body_image.pt`` (a plain state dict: ``{group}.{parameter}``) and ``body_image.json``
 (format version, groups with joint and muscle names, joint limits, normalisation, hidden size, a
 fingerprint of the geometric robot model, the servo offsets and the SHA-256 of the ``.pt``
-bytes). Each file is
-written atomically; the JSON goes last and names the weights it belongs to, so a save that stops
-between the two is detected on load.
+bytes). Each file is written atomically; the JSON goes last and names the weights it belongs
+to, so a save that stops between the two is detected on load.
 """
 
 from __future__ import annotations
@@ -68,7 +67,8 @@ class BodyImage:
         networks: ``{group name: network}`` for every group of ``robot.groups``.
         info: free JSON-ready provenance (for example the pretraining report).
         servo_offsets: ``{servo joint: rad}`` added to the servo commands of the forearm and
-            wrist joints (see :meth:`servo_offset_vector`); missing joints 0.
+            wrist joints, held as the array ``servo_offsets`` in ``servo_joints`` order (left arm,
+            then right); missing joints 0.
     """
 
     def __init__(

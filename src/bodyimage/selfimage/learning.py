@@ -40,9 +40,9 @@ from bodyimage.selfimage.samples import GroupSamples
 
 TEACHER_FORMAT = "bodyimage.teacher_data.v1"
 
-#: Online updates train in float32 and write the result back to the float64 networks: a fresh
-#: Adam per update, so nothing accumulates in float32 but a rounding of the weights (relative
-#: 6e-8, far below the 1e-3 rad the teacher data resolve); 20 % faster here than float64.
+#: Online updates train in float32 (weights and Adam's state) and write the result back to the
+#: float64 networks: each update rounds the weights by a relative 6e-8, far below the 1e-3 rad
+#: the teacher data resolve; 20 % faster here than float64.
 TRAIN_DTYPE = torch.float32
 
 
