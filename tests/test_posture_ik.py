@@ -95,6 +95,17 @@ def test_unreachable_target_reports_error_and_respects_limits(robot, ik):
     assert res.orientation_error is None
 
 
+def test_reach_test_is_exact_on_either_side(robot, ik, pose_targets, pose_results):
+    """Never "out of reach" for a target a posture reaches; always for one beyond the chain."""
+    targets, _ = pose_targets
+    for t in targets[:50]:
+        assert not ik.out_of_reach(t, frozen=scapula(t.side))
+    far = HandTarget("left", np.array([1.2, 0.4, 0.0]))
+    assert ik.out_of_reach(far) and ik.out_of_reach(far, "home", frozen=scapula("left"))
+    with pytest.raises(UnknownNameError):
+        ik.out_of_reach(far, frozen=("left_knee",))
+
+
 def test_position_only_targets(robot, ik):
     targets, _ = fk_targets(robot, 60, seed=5, orientation=False)
     results = ik.solve_many(targets)

@@ -453,13 +453,18 @@ class HandIK:
         """Whether no posture that moves only the non-frozen joints from ``q0`` reaches
         ``target``, by the exact chain geometry (see :meth:`_out_of_reach`); cheap (one
         kinematics pass). False means possibly reachable, not certainly."""
-        start = self._full_qpos(q0, "q0")
+        return self._reach_test(
+            target, self._full_qpos(q0, "q0"), self.free_mask(target.side, frozen)
+        )
+
+    def _reach_test(self, target: HandTarget, start: np.ndarray, mask: np.ndarray) -> bool:
+        """:meth:`out_of_reach` without the input checks (a valid qpos and free mask)."""
         arm = self._arms[target.side]
-        self.data.qpos[:] = start
         if not self._torso_fixed:
+            self.data.qpos[:] = start
             mujoco.mj_kinematics(self.model, self.data)
         self._target_in_world(target, arm)
-        return self._out_of_reach(arm, start, self.free_mask(target.side, frozen))
+        return self._out_of_reach(arm, start, mask)
 
     def _out_of_reach(self, arm: _ArmBuffers, start: np.ndarray, mask: np.ndarray) -> bool:
         """Whether no posture that moves only ``mask``'s free joints reaches the target.

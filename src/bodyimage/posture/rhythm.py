@@ -157,25 +157,36 @@ class RhythmIK:
         commanded, moved = self._rhythm(target.side, first.qpos)
         q_mid = first.qpos.copy()
         q_mid[scap_idx] = moved
-        # Step 4: fix the moved scapula and solve again, starting from step 2's solution.
-        final = ik.solve(target, q_mid, frozen=scap_names)
+        # Step 4: fix the moved scapula and solve again, starting from step 2's solution (unless
+        # the reach limit will act anyway: the moved shoulder provably leaves the target out of
+        # reach).
+        hopeless = (
+            self.reach_limited
+            and first.converged
+            and ik._reach_test(target, q_mid, ik.free_mask(target.side, scap_names))
+        )
+        final = None if hopeless else ik.solve(target, q_mid, frozen=scap_names)
         final, scale = self._limit_to_reach(target, first, final, moved)
         return self._result(target.side, first, final, commanded, moved, scale)
 
     def _limit_to_reach(
-        self, target: HandTarget, first: IKResult, final: IKResult, moved: np.ndarray
+        self, target: HandTarget, first: IKResult, final: IKResult | None, moved: np.ndarray
     ) -> tuple[IKResult, float]:
-        """Step 4 with the largest share of the scapula motion that converges (see module)."""
-        if final.converged or not first.converged or not self.reach_limited:
+        """Step 4 with the largest share of the scapula motion that converges (see module).
+
+        ``final`` is step 4 with the full rhythm, None if it was skipped as out of reach.
+        """
+        if final is not None and (final.converged or not first.converged or not self.reach_limited):
             return final, 1.0
         scap_names, scap_idx, _, _ = self._side[target.side]
+        mask = self.ik.free_mask(target.side, scap_names)
         rest = first.qpos[scap_idx]
         lo, hi, best = 0.0, 1.0, first  # s = 0: step 2's posture, which converged
         q = first.qpos.copy()
         for _ in range(self.limit_steps):
             s = 0.5 * (lo + hi)
             q[scap_idx] = rest + s * (moved - rest)
-            if self.ik.out_of_reach(target, q, frozen=scap_names):
+            if self.ik._reach_test(target, q, mask):
                 hi = s  # provably: no solve needed
                 continue
             trial = self.ik.solve(target, q, frozen=scap_names)
