@@ -160,7 +160,7 @@ def test_bad_inputs_and_models(robot, tmp_path):
 
 
 def test_kinematic_skeleton_has_the_same_kinematics(robot):
-    skeleton = robot.kinematic_skeleton()
+    skeleton = robot.kinematic_skeleton
     assert (skeleton.nq, skeleton.nbody, skeleton.ntendon, skeleton.ngeom) == (
         robot.model.nq,
         robot.model.nbody,

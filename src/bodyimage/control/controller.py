@@ -76,7 +76,7 @@ class BodyImageController:
         self.holding = HoldingTorques(self.robot)
         ref = limits.minimum if reference is None else reference
         self.reference = np.broadcast_to(np.asarray(ref, dtype=float), (m.ntendon,)).copy()
-        self.servo_joints = tuple(j for s in ("left", "right") for j in self.robot.servo_joints(s))
+        self.servo_joints = body_image.servo_joints  # the order of its servo offsets
         self._servo_idx = self.robot.qpos_index(self.servo_joints)
         self._limits = self.robot.joint_limits()
         self._groups = {}

@@ -62,7 +62,7 @@ class IKResult:
 class HandIK:
     """Damped least-squares hand-pose IK with joint limits, frozen joints and a posture term.
 
-    The solver iterates on the robot's kinematic skeleton (:meth:`RobotModel.kinematic_skeleton`,
+    The solver iterates on the robot's kinematic skeleton (:attr:`RobotModel.kinematic_skeleton`,
     the same kinematics without muscles and geoms) and owns one ``MjData`` of it that it reuses;
     an instance is not thread-safe.
 
@@ -102,7 +102,7 @@ class HandIK:
         min_damping: float = 1e-10,
     ):
         self.robot = robot if robot is not None else RobotModel()
-        self.model = self.robot.kinematic_skeleton()
+        self.model = self.robot.kinematic_skeleton
         self.data = mujoco.MjData(self.model)
         for name, value in (
             ("orientation_weight", orientation_weight),

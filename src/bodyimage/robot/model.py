@@ -317,14 +317,15 @@ class RobotModel:
         r_wb = data.xmat[b].reshape(3, 3)
         return r_wb.T @ (pos - data.xpos[b]), r_wb.T @ rot
 
+    @cached_property
     def kinematic_skeleton(self) -> mujoco.MjModel:
         """The model's kinematic tree alone: bodies, joints with their ranges, keyframes' qpos
         and the two ``{side}_hand_grip`` sites; no geoms, other sites, tendons or actuators.
 
         Same qpos layout and body ids, and the same body and grip-site poses at every qpos
         (``mj_kinematics`` then skips the muscles' via-point sites and the geoms: half the cost,
-        for inverse kinematics). Without a model file (a model built in memory) it is the model
-        itself.
+        for inverse kinematics). Compiled once per ``RobotModel`` and shared (read-only) by its
+        solvers. Without a model file (a model built in memory) it is the model itself.
         """
         if self.path is None:
             return self.model
