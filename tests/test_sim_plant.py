@@ -87,7 +87,7 @@ def test_constant_commands_hold_the_posture_as_the_wires_creep(wheel, most):
     drift = np.abs(q[-1] - q[0]).max()
     assert drift <= most, f"posture drifted {drift:.3f} deg in 10 s"
     first, last = np.abs(q[3] - q[0]).max(), np.abs(q[10] - q[7]).max()
-    assert last < 0.6 * first, f"drift does not decay: {first:.3f} then {last:.3f} deg in 3 s"
+    assert last < 0.7 * first, f"drift does not decay: {first:.3f} then {last:.3f} deg in 3 s"
 
 
 def test_calibration_makes_measured_equal_geometric_lengths(muscles):

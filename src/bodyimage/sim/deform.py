@@ -26,8 +26,10 @@ lengths are known from CAD), at severity 1:
 7. Camera mounting error in the head.
 8. Hand-marker mounting error on the hands' brackets.
 9. Sensors: tension-sensor bias and noise, encoder resolution; motor lag (``actuator``).
-Not modelled (yet): routes that shift with posture and load, and translation in the
-glenohumeral and scapulothoracic joints.
+10. Translation in the open joints: the humeral head in its glenoid and the scapula at its
+   pivot move a few mm against springs as the muscles' pull changes (``joint_play``).
+11. Routes that shift with posture and load: each wire guide gives under the wire's pull, by up
+   to 3 mm (``routes``).
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ from bodyimage.robot.model import (
     default_scene_path,
 )
 from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
+from bodyimage.sim.joint_play import add_joint_play
+from bodyimage.sim.routes import GuideParams, draw_guides, guide_sites
 from bodyimage.sim.wheel import WHEEL_MODES, add_wheel
 from bodyimage.transforms import quaternion
 from bodyimage.vision.markers import MarkerSpec, add_marker, hand_marker
@@ -220,6 +224,8 @@ _STREAMS = {
     "marker": 11,
     "wire_creep": 12,
     "wire_capstan": 13,
+    "joint_play": 14,
+    "routes": 15,
 }
 
 
@@ -243,6 +249,9 @@ class DeformationReport:
         camera_rot_error: rotation vector of the camera's mounting error (camera frame), rad.
         marker_pos_error: {side: offset of the hand marker in the hand frame}, m.
         marker_rot_error: {side: rotation vector of the hand marker's mounting error}, rad.
+        joint_play: {slide joint: {"stiffness" N/m, "damping" N s/m, "stop" m}}, the
+            translation of the open joints (``joint_play``).
+        guides: the compliant wire guides (``routes``); None on the ideal robot.
         severity: the scale of every spread, offset, friction and compliance (see
             :func:`build_plant_spec`).
     """
@@ -261,6 +270,8 @@ class DeformationReport:
     camera_rot_error: np.ndarray = field(default_factory=lambda: np.zeros(3))
     marker_pos_error: dict[str, np.ndarray] = field(default_factory=dict)
     marker_rot_error: dict[str, np.ndarray] = field(default_factory=dict)
+    joint_play: dict[str, dict[str, float]] = field(default_factory=dict)
+    guides: GuideParams | None = None
     severity: float = 1.0
 
     def summary(self) -> dict[str, Any]:
@@ -297,6 +308,10 @@ class DeformationReport:
             }
             out["wire_capstan_loss"] = [float(loss.min()), float(loss.max())]
         out["compliance"] = self.compliance
+        out["joint_play"] = self.joint_play
+        if self.guides is not None:
+            k = np.asarray(self.guides.stiffness)
+            out["guide_stiffness_N_per_mm"] = [float(k.min() / 1e3), float(k.max() / 1e3)]
         out["frictionloss_Nm"] = self.frictionloss
         out["wire_friction_N"] = self.wire_friction
         out["mass_scale"] = self.mass_scale
@@ -781,6 +796,10 @@ def build_plant_spec(
         _rebuild_tendons(spec, paths, new_paths)
         _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
     _add_compliance(spec, _rng(seed, "compliance"), ideal, report, severity)
+    if not ideal:
+        report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
+        sites = guide_sites([s.name for s in spec.sites])
+        report.guides = draw_guides(sites, _rng(seed, "routes"), severity)
     _add_friction(spec, robot, _rng(seed, "friction"), ideal, report, severity)
     _scale_masses(spec, _rng(seed, "mass"), ideal, report, severity)
     _camera_error(spec, _rng(seed, "camera"), ideal, report, severity)

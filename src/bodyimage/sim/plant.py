@@ -28,6 +28,7 @@ from bodyimage.sim.deform import (
     check_severity,
 )
 from bodyimage.sim.placement import placement_posture
+from bodyimage.sim.routes import CompliantGuides
 from bodyimage.sim.wheel import Grips, remove_wheel
 
 #: Durations of the initial-posture procedure (s): with 39.2 N on every muscle the robot settles
@@ -35,6 +36,10 @@ from bodyimage.sim.wheel import Grips, remove_wheel
 #: the calibration the person lets go and the robot settles freely in length control.
 TENSION_SETTLE = 2.0
 RELEASE_SETTLE = 2.0
+#: The operator's software brings the tensions on in a ramp (1 s, in 25 steps of 40 ms) rather
+#: than at once: a step of 39.2 N on all 34 muscles would jerk the arms in the person's hands.
+TENSION_RAMP = 1.0
+TENSION_RAMP_STEPS = 25
 #: The person's hold while the tensions come on: a person steadying a robot arm with both hands
 #: holds it like a spring, not a vice. Human arm end-point stiffness when holding a posture is
 #: 300-1000 N/m (Mussa-Ivaldi, Hogan & Bizzi 1985, J. Neurosci. 5:2732); applied ~0.25 m from the
@@ -153,6 +158,11 @@ class Plant:
             raise InvalidInputError("The muscle actuators must come first, in muscle order.")
         self._calibration_truth: dict[str, np.ndarray | float] | None = None
         self._units = MuscleUnits(report.muscle_units, m, self._data, REFRESH_STEPS)
+        self._guides = (
+            None
+            if report.guides is None
+            else CompliantGuides(report.guides, m, self._data, self._n)
+        )
         # Every plant takes its initial posture on the wheel (docs/architecture.md, "Initial
         # posture"); ``_grips`` is None once the wheel is removed.
         self._grips: Grips | None = Grips(m, check_steps=REFRESH_STEPS)
@@ -181,6 +191,8 @@ class Plant:
     def _place(self, qpos_nominal: np.ndarray) -> None:
         m, d = self._model, self._data
         mujoco.mj_resetData(m, d)
+        if self._guides is not None:
+            self._guides.reset()
         d.qpos[self._qadr] = qpos_nominal
         self._servo_target[:] = qpos_nominal[self._servo_nominal]
         self._servo_integral[:] = 0.0
@@ -226,7 +238,9 @@ class Plant:
         for side in SIDES:
             self._grips.take_hold(self._data, side)
         self._person_holds(True)
-        self._units.command_tensions(np.full(self._n, INITIAL_TENSION))
+        for k in range(1, TENSION_RAMP_STEPS + 1):  # the operator's software ramps the tensions
+            self._units.command_tensions(np.full(self._n, INITIAL_TENSION * k / TENSION_RAMP_STEPS))
+            self.step(TENSION_RAMP / TENSION_RAMP_STEPS)
         self.step(TENSION_SETTLE)
         self._calibration_truth = {
             "qpos": self._data.qpos[self._qadr].copy(),
@@ -318,6 +332,8 @@ class Plant:
     def _refresh(self) -> None:
         """Muscle units every refresh; the servos' integral action every few."""
         self._units.update()
+        if self._guides is not None:
+            self._guides.update()
         self._refreshes += 1
         if self._refreshes >= SERVO_REFRESHES:
             self._refreshes = 0

@@ -1,0 +1,145 @@
+"""Muscle routes that shift with posture and load: wire guides that give under the wire's pull.
+
+A wire bends at each of its guides (the via points: over the humeral head, in the bicipital
+groove, behind the elbow, around the ribs for the serratus). There it presses on the guide with
+the resultant of the tension on both sides, ``F = T (û_in + û_out)``, which grows with the tension
+and with the bend, i.e. with the load and the posture. Kengoro's guides are grooves in printed
+bone under a soft cover, and a wire on a rounded bone surface slides sideways under that push: the
+guide point moves by ``F / k`` toward the chord, up to the groove's wall. The geometric model
+keeps every via point where the CAD has it.
+
+Magnitudes, at severity 1: ``k`` = 30 N/mm. Reasoning: a 1.5-2 mm wire pressing a ~10 mm long
+groove in a ~3 mm polyurethane or silicone cover (E ~ 5 MPa, contact ~2 × 10 mm²) gives
+E A / t ≈ 33 N/mm; a wire free to slide sideways on a smooth rounded surface is softer still.
+A wire at 100 N over a 60° bend pushes with 100 N: ~3 mm. Stop at 3 mm (the groove's depth
+and width). ×exp(N(0, 0.3)) per guide (cover thickness, print). The compliance (1/k) and its
+spread scale with the severity (docs/architecture.md, "Severity"); the stop does not.
+
+The guides' own dynamics (grams on tens of N/mm: kHz) are far faster than the arm's, so they are
+quasi-static here: at every refresh of the muscle units each guide moves a share ``RELAXATION``
+of the way to its equilibrium under the wires' present pull (the fixed point is stable for any
+wire stiffness: the share keeps the loop gain below 2), and MuJoCo's tendon paths use the moved
+sites from the next step on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from bodyimage.exceptions import InvalidInputError
+
+GUIDE_STIFFNESS = 3.0e4  # N/m
+GUIDE_STIFFNESS_LOGSTD = 0.3
+GUIDE_STOP = 0.003  # m
+#: Share of the way to equilibrium per refresh (8 ms): a time constant of ~30 ms. With the
+#: loop gain 4 sin²(φ/2) k_wire / k_guide of a stiff wire (up to ~4), 0.25 keeps |1 − β(1 + g)|
+#: below 1.
+RELAXATION = 0.25
+
+
+@dataclass(frozen=True)
+class GuideParams:
+    """The compliant guides of one robot.
+
+    Attributes:
+        sites: via-point site names, one guide each.
+        stiffness: N/m per guide (isotropic, in the guide's bone frame).
+        stop: largest shift of a guide from its built position, m.
+    """
+
+    sites: tuple[str, ...]
+    stiffness: np.ndarray
+    stop: float = GUIDE_STOP
+
+
+def guide_sites(model_site_names: list[str]) -> tuple[str, ...]:
+    """The muscles' guides: every via-point site (``*_via*``), sorted."""
+    return tuple(sorted(n for n in model_site_names if "_via" in n and "_wrap" not in n))
+
+
+def draw_guides(sites: tuple[str, ...], rng: np.random.Generator, severity: float) -> GuideParams:
+    """Stiffness of each guide at ``severity`` (> 0): compliance and spread scale with it."""
+    z = rng.standard_normal(len(sites))
+    k = GUIDE_STIFFNESS * np.exp(severity * GUIDE_STIFFNESS_LOGSTD * z) / severity
+    return GuideParams(sites=sites, stiffness=k)
+
+
+class CompliantGuides:
+    """The guides of a compiled plant: moves their sites with the wires' pull at each refresh.
+
+    Args:
+        params: which sites and how stiff.
+        model, data: the compiled plant (its ``site_pos`` is edited in place).
+        n_muscles: the muscles are the model's first tendons and first actuators, in order
+            (their pull is ``−actuator_force``).
+    """
+
+    def __init__(
+        self, params: GuideParams, model: mujoco.MjModel, data: mujoco.MjData, n_muscles: int
+    ):
+        self.model, self.data = model, data
+        self._force = data.actuator_force[:n_muscles]  # view: −tension, N
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) for s in params.sites]
+        if min(ids, default=0) < 0:
+            missing = [s for s, i in zip(params.sites, ids, strict=True) if i < 0]
+            raise InvalidInputError(f"Guide sites not in the model: {missing}.")
+        self._site = np.array(ids, dtype=int)
+        self._body = model.site_bodyid[self._site]
+        self.built = model.site_pos[self._site].copy()  # the guides' positions as built, m
+        self._compliance = 1.0 / np.asarray(params.stiffness, float)
+        self._stop = float(params.stop)
+        # Each (tendon, guide) pair and where the guide sits in the tendon's wrapping path:
+        # counted from the path's start if no wrapping geom comes before it (a wrapping geom
+        # adds 0 or 2 tangent points), else from its end (one geom at most on either side).
+        index = {int(s): g for g, s in enumerate(self._site)}
+        tendons, guides, from_start, offset = [], [], [], []
+        for t in range(n_muscles):
+            adr, num = model.tendon_adr[t], model.tendon_num[t]
+            kinds = model.wrap_type[adr : adr + num]
+            objs = model.wrap_objid[adr : adr + num]
+            for w in range(1, num - 1):  # interior points only
+                if kinds[w] != mujoco.mjtWrap.mjWRAP_SITE or int(objs[w]) not in index:
+                    continue
+                geom = kinds == mujoco.mjtWrap.mjWRAP_SPHERE
+                geom |= kinds == mujoco.mjtWrap.mjWRAP_CYLINDER
+                before, after = bool(geom[:w].any()), bool(geom[w + 1 :].any())
+                if before and after:
+                    raise InvalidInputError("A guide between two wrapping geoms is not supported.")
+                tendons.append(t)
+                guides.append(index[int(objs[w])])
+                from_start.append(not before)
+                offset.append(w if not before else num - 1 - w)
+        self._t = np.array(tendons, dtype=int)
+        self._g = np.array(guides, dtype=int)
+        self._from_start = np.array(from_start, dtype=bool)
+        self._offset = np.array(offset, dtype=int)
+        self.shift = np.zeros((len(ids), 3))  # current shift of each guide, bone frame, m
+
+    def reset(self) -> None:
+        """Guides back where they were built."""
+        self.shift[:] = 0.0
+        self.model.site_pos[self._site] = self.built
+
+    def update(self) -> None:
+        """Move each guide a share of the way to its equilibrium under the present pull."""
+        m, d = self.model, self.data
+        tension = np.maximum(-self._force[self._t], 0.0)
+        adr, num = d.ten_wrapadr[self._t], d.ten_wrapnum[self._t]
+        k = np.where(self._from_start, adr + self._offset, adr + num - 1 - self._offset)
+        points = d.wrap_xpos.reshape(-1, 3)  # the path points, flat (MuJoCo stores 2 a row)
+        p = points[k]
+        u_in, u_out = points[k - 1] - p, points[k + 1] - p
+        u_in /= np.maximum(np.linalg.norm(u_in, axis=1, keepdims=True), 1e-9)
+        u_out /= np.maximum(np.linalg.norm(u_out, axis=1, keepdims=True), 1e-9)
+        force = np.zeros((len(self._site), 3))  # world frame, N
+        np.add.at(force, self._g, tension[:, None] * (u_in + u_out))
+        rot = d.xmat[self._body].reshape(-1, 3, 3)
+        local = np.einsum("gji,gj->gi", rot, force)  # Rᵀ F: the bone frame
+        target = local * self._compliance[:, None]
+        norm = np.linalg.norm(target, axis=1, keepdims=True)
+        target *= np.minimum(1.0, self._stop / np.maximum(norm, 1e-12))
+        self.shift += RELAXATION * (target - self.shift)
+        m.site_pos[self._site] = self.built + self.shift
