@@ -116,6 +116,8 @@ class CompliantGuides:
         self._g = np.array(guides, dtype=int)
         self._from_start = np.array(from_start, dtype=bool)
         self._offset = np.array(offset, dtype=int)
+        self._scatter = np.zeros((len(ids), len(tendons)))  # guide ← (tendon, guide) pairs
+        self._scatter[self._g, np.arange(len(tendons))] = 1.0
         self.shift = np.zeros((len(ids), 3))  # current shift of each guide, bone frame, m
 
     def reset(self) -> None:
@@ -134,10 +136,11 @@ class CompliantGuides:
         u_in, u_out = points[k - 1] - p, points[k + 1] - p
         u_in /= np.maximum(np.linalg.norm(u_in, axis=1, keepdims=True), 1e-9)
         u_out /= np.maximum(np.linalg.norm(u_out, axis=1, keepdims=True), 1e-9)
-        force = np.zeros((len(self._site), 3))  # world frame, N
-        np.add.at(force, self._g, tension[:, None] * (u_in + u_out))
+        u_in += u_out
+        u_in *= tension[:, None]
+        force = self._scatter @ u_in  # world frame, N
         rot = d.xmat[self._body].reshape(-1, 3, 3)
-        local = np.einsum("gji,gj->gi", rot, force)  # Rᵀ F: the bone frame
+        local = np.matmul(force[:, None, :], rot)[:, 0, :]  # Rᵀ F: the bone frame
         target = local * self._compliance[:, None]
         norm = np.linalg.norm(target, axis=1, keepdims=True)
         target *= np.minimum(1.0, self._stop / np.maximum(norm, 1e-12))
