@@ -6,20 +6,20 @@ import cv2
 import numpy as np
 import pytest
 
-from bodyimage.sim import Plant
-from bodyimage.sim.deform import mounted_hand_marker
-from bodyimage.sim.oracle import Oracle
-from bodyimage.transforms import invert, transform
-from bodyimage.vision.markers import (
+from bodyimage.robot.markers import (
     HAND_MARKER_IDS,
     OBJECT_MARKER_ID,
     dictionary,
     grip_in_hand_marker,
     hand_marker,
-    marker_texture,
     object_marker,
     object_marker_in_body,
 )
+from bodyimage.sim import Plant
+from bodyimage.sim.deform import mounted_hand_marker
+from bodyimage.sim.markers import marker_texture
+from bodyimage.sim.oracle import Oracle
+from bodyimage.transforms import invert, transform
 
 MUJOCO_TO_OPENCV = np.diag([1.0, -1.0, -1.0])
 

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.vision.detection import MarkerDetector, intrinsics_from_fovy
+from bodyimage.transforms import intrinsics_from_fovy
+from bodyimage.vision.detection import MarkerDetector
 
 W, H = 640, 480
 K = intrinsics_from_fovy(np.radians(60), W, H)

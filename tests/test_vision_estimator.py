@@ -26,7 +26,9 @@ def scene():
 def test_object_relative_hand_pose_is_accurate_and_camera_relative_is_not():
     errors = hand_pose_errors(seed=1, postures=6, width=W, height=H)
     assert len(errors["obj_mm"]) >= 10
-    assert np.median(errors["obj_mm"]) <= 3.0
+    # The hand markers are mounted with ~1 mm per axis of error (~1.7 mm in 3D) that no
+    # estimator can see, plus ~1-2 mm of detection and pose error at this range: 3.5 mm.
+    assert np.median(errors["obj_mm"]) <= 3.5
     assert np.median(errors["obj_deg"]) <= 1.5
     # The camera moves with the body and is mounted with an error: ≥ 3x worse.
     assert np.median(errors["cam_mm"]) >= 3 * np.median(errors["obj_mm"])

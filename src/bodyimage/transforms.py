@@ -38,3 +38,13 @@ def quaternion(rotation: np.ndarray) -> np.ndarray:
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(rotation, dtype=float).ravel())
     return q
+
+
+def intrinsics_from_fovy(fovy: float, width: int, height: int) -> np.ndarray:
+    """Pinhole camera matrix (px) of a MuJoCo camera with vertical field of view ``fovy`` (rad).
+
+    Square pixels; the optical axis meets the image centre, which in OpenCV's convention (pixel
+    centres at integer coordinates) is ((width − 1)/2, (height − 1)/2).
+    """
+    f = 0.5 * height / np.tan(0.5 * fovy)
+    return np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])

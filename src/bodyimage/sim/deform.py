@@ -41,6 +41,7 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.markers import MarkerSpec, hand_marker
 from bodyimage.robot.model import (
     ARM_MUSCLES,
     BODY_FRAME,
@@ -52,10 +53,10 @@ from bodyimage.robot.model import (
 )
 from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
 from bodyimage.sim.joint_play import add_joint_play
+from bodyimage.sim.markers import add_marker
 from bodyimage.sim.routes import GuideParams, draw_guides, guide_sites
 from bodyimage.sim.wheel import WHEEL_MODES, add_wheel
 from bodyimage.transforms import quaternion
-from bodyimage.vision.markers import MarkerSpec, add_marker, hand_marker
 
 # ------------------------------------------------------------------------------------------
 # Magnitudes. Each is a one-sigma (or nominal) value with its reasoning, at severity 1.

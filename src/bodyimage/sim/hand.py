@@ -245,7 +245,7 @@ def add_hand(spec: mujoco.MjSpec, side: str, geometry: WheelGeometry | None = No
     wheel body (``steering_wheel``) and is added only when the spec has it. The motor is added
     after every existing actuator.
     """
-    from bodyimage.vision.markers import WHEEL_BODY
+    from bodyimage.robot.markers import WHEEL_BODY
 
     names = HandNames(side)
     hand = spec.body(names.body)

@@ -11,11 +11,11 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.markers import object_marker
 from bodyimage.robot.model import BODY_FRAME, HEAD_CAMERA, SIDES, check_side
 from bodyimage.sim.deform import mounted_hand_marker
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.wheel import WHEEL_BODY, WHEEL_JOINT
-from bodyimage.vision.markers import object_marker
 
 
 class Oracle:

@@ -30,6 +30,7 @@ from bodyimage.sim.deform import (
 from bodyimage.sim.placement import placement_posture
 from bodyimage.sim.routes import CompliantGuides
 from bodyimage.sim.wheel import Grips, remove_wheel
+from bodyimage.transforms import intrinsics_from_fovy
 
 #: Durations of the initial-posture procedure (s): with 39.2 N on every muscle the robot settles
 #: against the person's hands (the slowest mode, the arm on its wires, decays within ~1 s); after
@@ -373,9 +374,6 @@ class Plant:
         return self._render("outside", width, height)
 
     def _render(self, camera: str, width: int, height: int) -> np.ndarray:
-        from bodyimage.report.render import ensure_offscreen_gl
-
-        ensure_offscreen_gl()
         key = (int(width), int(height))
         r = self._renderers.get(key)
         if r is None:
@@ -392,7 +390,6 @@ class Plant:
 
     def camera_intrinsics(self, width: int = 640, height: int = 480) -> np.ndarray:
         """3×3 pinhole intrinsics (OpenCV convention, px) from the NOMINAL camera's fovy."""
-        from bodyimage.vision.detection import intrinsics_from_fovy
 
         m = self.robot.model
         cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)

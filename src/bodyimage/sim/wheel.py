@@ -56,11 +56,12 @@ from math import sqrt
 import mujoco
 import numpy as np
 
+from bodyimage.robot.markers import STAND_BODY, WHEEL_BODY, object_marker
 from bodyimage.robot.model import SIDES
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.sim import hand as hand_model
+from bodyimage.sim.markers import add_marker
 from bodyimage.transforms import quaternion
-from bodyimage.vision.markers import STAND_BODY, WHEEL_BODY, add_marker, object_marker
 
 WHEEL_MODES: tuple[str, ...] = ("mounted", "removed", "none")
 WHEEL_JOINT = "steering"

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
+from bodyimage.robot.markers import DICTIONARY_ID
 from bodyimage.transforms import rotation_angle
 
 
@@ -91,16 +92,6 @@ class Detections:
         return self.rejected.get(marker_id, f"marker {marker_id} not seen")
 
 
-def intrinsics_from_fovy(fovy: float, width: int, height: int) -> np.ndarray:
-    """Pinhole camera matrix (px) of a MuJoCo camera with vertical field of view ``fovy`` (rad).
-
-    Square pixels; the optical axis meets the image centre, which in OpenCV's convention (pixel
-    centres at integer coordinates) is ((width − 1)/2, (height − 1)/2).
-    """
-    f = 0.5 * height / np.tan(0.5 * fovy)
-    return np.array([[f, 0.0, (width - 1) / 2.0], [0.0, f, (height - 1) / 2.0], [0.0, 0.0, 1.0]])
-
-
 class MarkerDetector:
     """ArUco detection (OpenCV ``ArucoDetector``) and pose (``solvePnP``, IPPE square).
 
@@ -115,7 +106,7 @@ class MarkerDetector:
         self,
         intrinsics: np.ndarray,
         marker_sizes: Mapping[int, float],
-        dictionary: int = cv2.aruco.DICT_4X4_50,
+        dictionary: int = DICTIONARY_ID,
         limits: DetectionLimits | None = None,
     ):
         k = np.asarray(intrinsics, dtype=float)

@@ -23,7 +23,7 @@ from bodyimage.exceptions import InvalidInputError
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import HEAD_CAMERA, SIDES, RobotModel
-from bodyimage.transforms import invert, transform
+from bodyimage.transforms import intrinsics_from_fovy, invert, transform
 from bodyimage.vision.detection import Detections, MarkerDetector
 
 # MuJoCo cameras look along −z with y up; OpenCV's along +z with y down.
@@ -67,7 +67,7 @@ class MarkerLayout:
         The object marker is the hub marker at wheel angle 0, which is also where the stand puts
         it when the wheel is removed.
         """
-        from bodyimage.vision import markers
+        from bodyimage.robot import markers
 
         ids = dict(markers.HAND_MARKER_IDS)
         sizes = {markers.OBJECT_MARKER_ID: markers.HUB_MARKER_SIZE}
@@ -131,7 +131,6 @@ class JointAngleEstimator:
         posture: RhythmIK | None = None,
         ik_tolerance: float = 1e-4,
     ):
-        from bodyimage.vision.detection import intrinsics_from_fovy
 
         self.robot = robot
         self.layout = layout

@@ -1,0 +1,126 @@
+"""Imports point one way through the layers, and only sim/ and experiments/ read the plant's
+ground truth (the oracle): docs/architecture.md, "The system" and "The truth boundary"."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import bodyimage
+
+PACKAGE = Path(bodyimage.__file__).resolve().parent
+ALLOWED = ("sim", "experiments")
+ORACLE = "bodyimage.sim.oracle"
+
+
+def imported_modules(source: str, package: tuple[str, ...]) -> set[str]:
+    """Modules (and ``module.name``s) that ``source`` imports; ``package`` resolves relatives."""
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            out.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = list(package[: len(package) - node.level + 1]) if node.level else []
+            module = ".".join([*base, node.module] if node.module else base)
+            out.add(module)
+            out.update(f"{module}.{alias.name}" for alias in node.names)
+    return out
+
+
+#: Layers, lowest first: a module may import its own layer and those below. The top-level
+#: modules (exceptions, io, transforms) are below every layer. ``report`` is a presentation
+#: library (plots, HTML, video) that knows no experiment; the experiments and the CLI use it.
+#: ``python -m bodyimage`` (``__main__``) is the top.
+LAYERS = (
+    "robot",
+    "posture",
+    "sim",
+    "vision",
+    "selfimage",
+    "control",
+    "report",
+    "experiments",
+    "cli",
+    "__main__",
+)
+BASE = ("exceptions", "io", "transforms", "__init__")
+
+
+def layer_of(parts: tuple[str, ...]) -> int:
+    """Layer index of a module given as its path parts under the package (``cli.py`` → cli)."""
+    head = parts[0].removesuffix(".py")
+    return -1 if head in BASE else LAYERS.index(head)
+
+
+def imports_against_the_flow(rel: Path) -> list[str]:
+    package = ("bodyimage", *rel.parts[:-1])
+    own = layer_of(rel.parts)
+    bad = []
+    for module in imported_modules((PACKAGE / rel).read_text(), package):
+        parts = module.split(".")
+        if parts[0] != "bodyimage" or len(parts) < 2 or parts[1] not in (*LAYERS, *BASE):
+            continue
+        if layer_of(tuple(parts[1:])) > own:
+            bad.append(module)
+    return sorted(bad)
+
+
+def test_every_module_belongs_to_a_layer():
+    for path in PACKAGE.rglob("*.py"):
+        layer_of(path.relative_to(PACKAGE).parts)  # raises ValueError for an unknown package
+
+
+def test_no_import_points_against_the_layers():
+    bad = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(PACKAGE)
+        if found := imports_against_the_flow(rel):
+            bad[str(rel)] = found
+    assert bad == {}, f"imports against the flow {' → '.join(LAYERS)}: {bad}"
+
+
+def test_a_backward_import_is_caught(tmp_path, monkeypatch):
+    fake = tmp_path / "bodyimage"
+    (fake / "sim").mkdir(parents=True)
+    (fake / "sim" / "x.py").write_text("from bodyimage.vision.detection import MarkerDetector\n")
+    monkeypatch.setattr(__import__(__name__), "PACKAGE", fake)
+    assert imports_against_the_flow(Path("sim/x.py")) == [
+        "bodyimage.vision.detection",
+        "bodyimage.vision.detection.MarkerDetector",
+    ]
+
+
+def reads_oracle(modules: set[str]) -> bool:
+    return any(m == ORACLE or m.startswith(ORACLE + ".") for m in modules)
+
+
+def test_no_module_outside_sim_and_experiments_imports_the_oracle():
+    bad = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(PACKAGE)
+        if rel.parts[0] in ALLOWED:
+            continue
+        package = ("bodyimage", *rel.parts[:-1])
+        if reads_oracle(imported_modules(path.read_text(), package)):
+            bad.append(str(rel))
+    assert bad == [], f"these modules read the plant's ground truth: {bad}"
+
+
+@pytest.mark.parametrize(
+    "source, package",
+    [
+        ("from bodyimage.sim.oracle import Oracle", ("bodyimage", "vision")),
+        ("from bodyimage.sim import oracle", ("bodyimage", "control")),
+        ("import bodyimage.sim.oracle as o", ("bodyimage",)),
+        ("from ..sim.oracle import Oracle", ("bodyimage", "selfimage")),
+        ("from ..sim import oracle", ("bodyimage", "posture")),
+    ],
+)
+def test_every_import_form_is_caught(source, package):
+    assert reads_oracle(imported_modules(source, package))
+
+
+def test_other_imports_pass():
+    assert not reads_oracle(imported_modules("from bodyimage.sim import Plant", ("bodyimage",)))
