@@ -275,7 +275,9 @@ def learn_command(
     postures: int = typer.Option(300, min=1, help="Postures to collect."),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
     resume: bool = typer.Option(False, help="Continue the run saved in the output folder."),
-    per_round: int = typer.Option(50, min=1, help="Postures between network updates."),
+    per_round: int = typer.Option(
+        50, min=1, help="Postures between evaluations (one row of the learning curve)."
+    ),
     relative_to: str = typer.Option(
         "object", help="Hand pose estimate: object (the method) or camera (ablation)."
     ),

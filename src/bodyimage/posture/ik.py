@@ -27,7 +27,11 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from numpy._core.umath import clip as _clip
+
+try:  # the clip ufunc itself, without np.clip's Python wrapper (a hot path)
+    from numpy._core.umath import clip as _clip  # numpy >= 2
+except ImportError:  # numpy 1.26
+    from numpy.core.umath import clip as _clip
 
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.posture.batch import batch_attempt

@@ -127,11 +127,10 @@ def hand_marker(side: str) -> MarkerSpec:
     """The marker on the back of ``side``'s hand (carrier ``{side}_hand``)."""
     if side not in HAND_MARKER_IDS:
         raise UnknownNameError("side", side, HAND_MARKER_IDS)
-    sign = 1.0 if side == "left" else -1.0
     rot = _hand_rotation(side)
     # Plate centre 2 cm above the thumb side of the fist, 3 cm from the wrist; the face is the
     # plate's outer side.
-    pos = np.array([0.06, 0.0 * sign, -0.03]) + rot[:, 2] * PLATE_THICKNESS / 2.0
+    pos = np.array([0.06, 0.0, -0.03]) + rot[:, 2] * PLATE_THICKNESS / 2.0
     return MarkerSpec(
         f"{side}_hand", HAND_MARKER_IDS[side], HAND_MARKER_SIZE, f"{side}_hand", pos, rot
     )

@@ -4,7 +4,8 @@ Paper §IV-B: a network with one hidden layer per group of functionally close mu
 Inputs are the group's muscle lengths (m) and tensions (N), normalised by a stored affine map
 (whitening of the lengths, which are strongly correlated, and standardisation of the tensions);
 outputs are the group's joint angles (rad), de-normalised by the stored joint-range centre and
-half-width. Float64 throughout: the inverse used for control needs sub-0.01° consistency.
+half-width. Stored and evaluated in float64: the inverse used for control needs sub-0.01°
+consistency. Online updates train a float32 copy (``selfimage.learning``) and write it back.
 """
 
 from __future__ import annotations

@@ -376,7 +376,6 @@ def _add_wraps(
     """
     new_paths: dict[str, list] = {}
     for side in SIDES:
-        s = 1.0 if side == "left" else -1.0
         arm = spec.body(f"{side}_upper_arm")
         r_head = HEAD_WRAP_RADIUS + severity * rng.normal(0.0, WRAP_RADIUS_STD)
         r_elbow = ELBOW_WRAP_RADIUS + severity * rng.normal(0.0, WRAP_RADIUS_STD)
@@ -442,7 +441,7 @@ def _add_wraps(
             "type": "sphere",
             "radius": float(r_head),
         }
-        arm.add_site(name=f"{side}_triceps_wrap_side", pos=[-2.5 * r_elbow, 0.0 * s, -0.28])
+        arm.add_site(name=f"{side}_triceps_wrap_side", pos=[-2.5 * r_elbow, 0.0, -0.28])
         for muscle in TRICEPS:
             first = "triceps_long_origin" if muscle == "triceps_long" else "triceps_lateral_origin"
             path = [("site", f"{side}_{first}")]
