@@ -48,6 +48,7 @@ def steer_geometric(args: tuple[float, int]) -> dict:
         "grip_lost_at_s": m["grip_lost_at_s"],
         "grip_lost_side": m["grip_lost_side"],
         "grip_peak_force_N": max(m["grip_peak_force_N"].values()),
+        "grip_peak_opening_pull_N": max(m["grip_peak_opening_pull_N"].values()),
         "wheel_angle_deg": [m["wheel_angle_min_deg"], m["wheel_angle_max_deg"]],
         "calibration_error_deg_rms": calibration_error_rms_deg(m)[0],
     }

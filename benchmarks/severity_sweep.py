@@ -46,6 +46,9 @@ def _steer_summary(m: dict) -> dict:
         "wheel_angle_max_deg": m["wheel_angle_max_deg"],
         "tracking_rms_deg": m["tracking_rms_deg"],
         "grip_peak_force_N": max(m["grip_peak_force_N"].values()),
+        # Against the 25 N squeeze that a larger pull overcomes (absent in cells run before the
+        # grip monitor measured it).
+        "grip_peak_opening_pull_N": max(m.get("grip_peak_opening_pull_N", {"-": None}).values()),
         "tension_min_N": m["tension_min_N"],
         "tension_max_N": m["tension_max_N"],
     }
@@ -124,6 +127,18 @@ def summarise(cells: list[dict], severities: list[float]) -> dict:
             "geometric_hand_error_mm_median": med("geometric_hand_error_mm"),
             "geometric_joint_error_deg_median": med("geometric_joint_error_deg"),
             "learned_hand_error_mm_median": med("learned_hand_error_mm"),
+            "peak_opening_pull_N_median": {
+                key: float(np.median(pulls))
+                if (
+                    pulls := [
+                        c[key]["grip_peak_opening_pull_N"]
+                        for c in ok
+                        if c[key].get("grip_peak_opening_pull_N") is not None
+                    ]
+                )
+                else None
+                for key in ("before", "after")
+            },  # fmt: skip
             "after_wheel_min_deg_max": max(c["after"]["wheel_angle_min_deg"] for c in ok),
             "after_wheel_max_deg_min": min(c["after"]["wheel_angle_max_deg"] for c in ok),
             # None: a robot had no moment with both hands on the wheel.
@@ -149,10 +164,18 @@ def plot(summary: dict, path: Path) -> None:
 
     sev = [float(k) for k in summary]
     fig, ax = plt.subplots(figsize=(6, 3.6), dpi=120)
-    ax.plot(sev, [100 * v["lost_before_share"] for v in summary.values()], "o-",
-            label="geometric body image (before learning)")
-    ax.plot(sev, [100 * v["lost_after_share"] for v in summary.values()], "s-",
-            label="learned body image (after 300 postures)")
+    ax.plot(
+        sev,
+        [100 * v["lost_before_share"] for v in summary.values()],
+        "o-",
+        label="geometric body image (before learning)",
+    )
+    ax.plot(
+        sev,
+        [100 * v["lost_after_share"] for v in summary.values()],
+        "s-",
+        label="learned body image (after 300 postures)",
+    )
     n = max(v["robots"] for v in summary.values())
     ax.set_xlabel("severity (0 = ideal robot, 1 = default: the physical estimates)")
     ax.set_ylabel(f"robots that lose the wheel (%, of {n})")
@@ -189,11 +212,16 @@ def main() -> None:
         for k, f in enumerate(as_completed(futures), 1):
             c = f.result()
             cells.append(c)
-            tag = "FAILED" if c.get("error") else (
-                f"before lost {c['before']['grip_lost']}, after lost {c['after']['grip_lost']}"
+            tag = (
+                "FAILED"
+                if c.get("error")
+                else (
+                    f"before lost {c['before']['grip_lost']}, after lost {c['after']['grip_lost']}"
+                )
             )
-            print(f"[{k}/{len(jobs)}] severity {c['severity']:g} seed {c['seed']}: {tag}",
-                  flush=True)
+            print(
+                f"[{k}/{len(jobs)}] severity {c['severity']:g} seed {c['seed']}: {tag}", flush=True
+            )
     cells.sort(key=lambda c: (c["severity"], c["seed"]))
     summary = summarise(cells, args.severities)
     out = write_result(args.name, {"seeds": args.seeds, "summary": summary, "cells": cells})

@@ -309,11 +309,16 @@ def test_a_plant_hand_pulled_off_the_rim_is_lost_and_stays_lost(factor, comes_of
     oracle = Oracle(plant)
     plant.initial_posture()
     t0 = plant.time
+    pull_before = oracle.grip_state()["left"]["opening_pull_N"]
     _pull_hand(plant, "left", force)
     plant.step(0.5)
     state = oracle.grip_state()
     assert state["right"]["gripping"]
     assert state["left"]["gripping"] is (not comes_off)
+    if not comes_off:  # the monitor sees most of the pull along the opening direction
+        rise = state["left"]["opening_pull_N"] - pull_before
+        assert 0.6 * force < rise < 1.1 * force, (pull_before, rise)
+    assert state["left"]["peak_opening_pull_N"] >= state["left"]["opening_pull_N"]
     if comes_off:
         assert t0 < state["left"]["lost_at_s"] < t0 + 0.3
         _pull_hand(plant, "left", 0.0)

@@ -181,6 +181,7 @@ def run_steering(
     cam_every = max(1, int(round(config.camera_dt / config.control_dt)))
     rim = {s: [] for s in SIDES}
     peak_force = dict.fromkeys(SIDES, 0.0)  # grip force during the protocol (N)
+    peak_pull = dict.fromkeys(SIDES, 0.0)  # pull along the hand's opening direction (N)
     tensions_min, tensions_max, saturated = np.inf, -np.inf, False
     both_gripping: list[bool] = []
     theta_prev = robot.keyframe("initial")
@@ -210,6 +211,7 @@ def run_steering(
             if grips[s]["gripping"]:
                 rim[s].append(1000.0 * oracle.hand_rim_distance(s))
                 peak_force[s] = max(peak_force[s], float(grips[s]["force_N"]))
+                peak_pull[s] = max(peak_pull[s], float(grips[s]["opening_pull_N"]))
         trace.time_s.append(plant.time)
         trace.target_deg.append(float(np.degrees(phi)))
         trace.true_deg.append(float(np.degrees(oracle.wheel_angle())))
@@ -271,6 +273,9 @@ def run_steering(
         "tension_max_N": tensions_max,
         "tension_saturated": saturated,
         "grip_peak_force_N": peak_force,
+        # Against the finger's squeeze (sim.hand.FINGER_SQUEEZE, 25 N), which a larger pull
+        # overcomes: how close each hand came to being pulled open.
+        "grip_peak_opening_pull_N": peak_pull,
         "grip_from_vision": {s: grips_at_zero[s] is not None for s in SIDES},
     }
     trace.time_s = [t - t0 for t in trace.time_s]

@@ -139,6 +139,8 @@ class Oracle:
                     "torque_Nm": 0.0,
                     "peak_force_N": 0.0,
                     "peak_torque_Nm": 0.0,
+                    "opening_pull_N": 0.0,
+                    "peak_opening_pull_N": 0.0,
                 }
                 continue
             st = grips.state[side]
@@ -149,6 +151,8 @@ class Oracle:
                 "torque_Nm": st.torque,
                 "peak_force_N": st.peak_force,
                 "peak_torque_Nm": st.peak_torque,
+                "opening_pull_N": st.opening_pull,
+                "peak_opening_pull_N": st.peak_opening_pull,
             }
         return out
 

@@ -301,6 +301,10 @@ class GripState:
         torque: low-passed magnitude of its torque about the hand's grip site, N m.
         peak_force: largest ``force`` since take-hold, N.
         peak_torque: largest ``torque`` since take-hold, N m.
+        opening_pull: low-passed component of that force along the hand's opening direction
+            (``hand.opening_direction``), N: the pull that opens the finger once it exceeds the
+            squeeze (``hand.FINGER_SQUEEZE``); negative when the arm pushes the rim into the palm.
+        peak_opening_pull: largest ``opening_pull`` since take-hold, N.
         contacts: hand–rim contacts at the last check.
         distance: grip site to the rim's centre circle at the last check, m.
         slip: how far the grip site has moved along the rim from where the hand took hold, m.
@@ -312,6 +316,8 @@ class GripState:
     torque: float = 0.0
     peak_force: float = 0.0
     peak_torque: float = 0.0
+    opening_pull: float = 0.0
+    peak_opening_pull: float = 0.0
     contacts: int = 0
     distance: float = 0.0
     slip: float = 0.0
@@ -353,6 +359,11 @@ class Grips:
         # The rim's tangent in the hand frame at the grip (the rim grip site has the hand's
         # orientation at take-hold).
         self._t_hand = {side: tuple(hand_model.grip_frame(side)[:, 0].tolist()) for side in SIDES}
+        # The opening direction in the hand frame, and the hand bodies.
+        self._o_hand = {side: tuple(hand_model.opening_direction(side).tolist()) for side in SIDES}
+        self._hand_body = {
+            side: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{side}_hand") for side in SIDES
+        }
 
     def reset(self, data: mujoco.MjData) -> None:
         """No history; both hands in pre-grasp, their fingers curled around the rim and clear of
@@ -443,6 +454,17 @@ class Grips:
                 st.peak_force = st.force
             if st.torque > st.peak_torque:
                 st.peak_torque = st.torque
+            # The net force (the hand's on the rim, world frame) along the opening direction.
+            h = data.xmat[self._hand_body[side]].tolist()
+            ox, oy, oz = self._o_hand[side]
+            pull = (
+                fx * (h[0] * ox + h[1] * oy + h[2] * oz)
+                + fy * (h[3] * ox + h[4] * oy + h[5] * oz)
+                + fz * (h[6] * ox + h[7] * oy + h[8] * oz)
+            )
+            st.opening_pull += beta * (pull - st.opening_pull)
+            if st.opening_pull > st.peak_opening_pull:
+                st.peak_opening_pull = st.opening_pull
             st.contacts = int(found)
             if found > 0:
                 self._last_contact[side] = now
