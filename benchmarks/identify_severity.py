@@ -63,7 +63,10 @@ def main() -> None:
     args = parser.parse_args()
     jobs = [(s, seed) for s in args.severities for seed in args.seeds]
     with ProcessPoolExecutor(args.workers) as pool:
-        runs = list(pool.map(steer_geometric, jobs))
+        runs = []
+        for r in pool.map(steer_geometric, jobs):
+            runs.append(r)
+            print(f"severity {r['severity']:g} seed {r['seed']}: lost {r['grip_lost']}", flush=True)
     per = {}
     for sev in args.severities:
         rs = [r for r in runs if r["severity"] == sev]
@@ -73,6 +76,11 @@ def main() -> None:
             "lost_at_s": [r["grip_lost_at_s"] for r in rs],
             "calibration_error_deg_rms_median": float(
                 np.median([r["calibration_error_deg_rms"] for r in rs])
+            ),
+            "grip_peak_force_N_median": float(np.median([r["grip_peak_force_N"] for r in rs])),
+            # Against the 25 N squeeze that a larger pull along the opening direction overcomes.
+            "grip_peak_opening_pull_N_median": float(
+                np.median([r["grip_peak_opening_pull_N"] for r in rs])
             ),
         }
     identified = next(
