@@ -44,13 +44,8 @@ def write_result(name: str, result: dict) -> Path:
 
 
 def calibration_error_rms_deg(steering_metrics: dict) -> tuple[float, float]:
-    """RMS and largest calibration error (deg) over the muscle-driven joints of a steering run's
-    metrics (the servo joints are held by their servos, not calibrated)."""
-    import numpy as np
+    """``experiments.steering.calibration_error_rms_deg``, imported late: the benchmarks pin
+    their threads before torch is first imported."""
+    from bodyimage.experiments.steering import calibration_error_rms_deg as rms
 
-    from bodyimage.robot.model import SIDES, RobotModel
-
-    robot = RobotModel()
-    servo = {j for s in SIDES for j in robot.servo_joints(s)}
-    errors = [v for k, v in steering_metrics["calibration_error_deg"].items() if k not in servo]
-    return float(np.sqrt(np.mean(np.square(errors)))), float(np.max(np.abs(errors)))
+    return rms(steering_metrics)

@@ -46,7 +46,7 @@ def severity_option():
     return typer.Option(
         DEFAULT_SEVERITY,
         help=f"How wrong the simulated robot is against its geometric model: 0 = ideal, "
-        f"{DEFAULT_SEVERITY:g} = the default robot (identified from the paper), at most "
+        f"{DEFAULT_SEVERITY:g} = the default robot (the physical estimates), at most "
         f"{MAX_SEVERITY:g}.",
     )
 
@@ -400,6 +400,96 @@ def demo_command(
         f"wheel {a['wheel_angle_min_deg']:+.1f} .. {a['wheel_angle_max_deg']:+.1f} deg"
     )
     console.print(f"report: {output / 'report.html'}")
+
+
+@app.command("sweep")
+def sweep_command(
+    seeds: str = typer.Option("0-9", help="Robots: e.g. 0-9, or 0,3,5, or 0-4,10."),
+    conditions: list[str] = typer.Option(
+        ["paper"], "--condition", "-c", help="Condition(s) to compare (repeat the option)."
+    ),
+    severities: list[float] = typer.Option([1.0], "--severity", help="Severity (repeatable)."),
+    postures: int = typer.Option(300, min=1, help="Learning postures per robot."),
+    amplitude_deg: float = typer.Option(10.0, help="Steering amplitude, deg."),
+    workers: int = typer.Option(2, min=1, help="Parallel tasks (local backend)."),
+    backend: str = typer.Option("local", help="local (worker processes) or ray."),
+    address: str | None = typer.Option(None, help="Ray cluster address (default: a local Ray)."),
+    quick: bool = typer.Option(False, help="The demo's reduced settings (for trials)."),
+    output: Path = typer.Option(Path("out/sweep"), "--output", "-o", help="Output folder."),
+    cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
+    list_conditions: bool = typer.Option(False, help="List the conditions and exit."),
+) -> None:
+    """The paper's experiment over many robots: learn and steer per seed x condition x severity.
+
+    Resumable: tasks finished in the output folder with the same settings are kept.
+    """
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from bodyimage.experiments.sweep import (
+        CONDITIONS,
+        SweepSettings,
+        parse_seeds,
+        run_sweep,
+        write_outputs,
+    )
+
+    if list_conditions:
+        for c in CONDITIONS.values():
+            console.print(f"{c.name}: {c.description}", markup=False, highlight=False)
+        raise typer.Exit()
+    try:
+        settings = SweepSettings(
+            seeds=parse_seeds(seeds),
+            conditions=tuple(conditions),
+            severities=tuple(severities),
+            postures=postures,
+            amplitude_deg=amplitude_deg,
+            quick=quick,
+        )
+        bars = Progress(
+            TextColumn("[bold]sweep"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[note]}"),
+            console=console,
+        )
+        with bars:
+            bar = bars.add_task("sweep", total=None, note="")
+
+            def show(state) -> None:
+                eta = state.eta_s(workers)
+                note = f"{state.running} running, {state.failed} failed, {state.kept} kept" + (
+                    "" if eta is None else f", ~{eta / 60:.0f} min left"
+                )
+                bars.update(
+                    bar,
+                    total=state.total,
+                    completed=state.kept + state.done + state.failed,
+                    note=note,
+                )
+
+            records = run_sweep(
+                settings, output, workers, backend, address, cache or default_cache_dir(), show
+            )
+        summary = write_outputs(output, settings, records)
+    except BodyImageError as exc:
+        fail(str(exc))
+    failed = [r["task"] for r in records if r["status"] != "ok"]
+    for cond, per_sev in summary["conditions"].items():
+        for sev, v in per_sev.items():
+            if v.get("robots"):
+                b, a = v["lost_before"], v["lost_after"]
+                console.print(
+                    f"{cond}, severity {sev}: {b['lost']}/{b['robots']} robots lose the wheel "
+                    f"with the geometric body image, {a['lost']}/{a['robots']} after learning",
+                    markup=False,
+                    highlight=False,
+                )
+    if failed:
+        console.print(f"{len(failed)} task(s) failed: {', '.join(failed)}", markup=False)
+    console.print(f"report: {output / 'report.html'}", markup=False)
+    if failed:
+        raise typer.Exit(code=1)
 
 
 def main() -> None:  # pragma: no cover - console entry point

@@ -281,3 +281,12 @@ def run_steering(
     trace.time_s = [t - t0 for t in trace.time_s]
     trace.camera_time_s = [t - t0 for t in trace.camera_time_s]
     return metrics, trace
+
+
+def calibration_error_rms_deg(metrics: dict) -> tuple[float, float]:
+    """RMS and largest calibration error (deg) over the muscle-driven joints of a steering run's
+    ``metrics`` (the servo joints are held by their servos, not calibrated)."""
+    robot = RobotModel()
+    servo = {j for s in SIDES for j in robot.servo_joints(s)}
+    errors = [v for k, v in metrics["calibration_error_deg"].items() if k not in servo]
+    return float(np.sqrt(np.mean(np.square(errors)))), float(np.max(np.abs(errors)))

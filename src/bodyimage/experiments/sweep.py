@@ -1,0 +1,555 @@
+"""A sweep: the paper's experiment over robots × conditions × severities, with statistics.
+
+Each robot (seed, severity) is steered once with the geometric body image (a *geometric task*,
+shared by every condition); each (condition, seed, severity) then learns the self-body image
+online from vision and steers with it (a *learned task*). A task writes its own JSON under
+``cells/``; a finished task is kept, so an interrupted sweep continues where it stopped, and a
+task that fails is recorded with its error without stopping the others. The output folder gets
+a tidy table (one row per condition × robot, CSV and Parquet), a summary with statistics
+(``statistics.py``), plots and an offline HTML page (``sweep_report.py``).
+
+Conditions are named switches of the learning run (docs/architecture.md, "Sweeps"):
+:data:`CONDITIONS`. Tasks run on local worker processes or, with ``backend="ray"``, on a Ray
+cluster (``pip install bodyimage[ray]``).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field, replace
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from bodyimage.exceptions import InvalidInputError, UnknownNameError
+from bodyimage.io import atomic_write_json
+from bodyimage.sim.deform import check_severity
+
+SCHEMA = "bodyimage.sweep/1"
+BACKENDS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A named variant of the learning run.
+
+    Attributes:
+        name: what the command line and the table call it.
+        description: what it changes, in words.
+        learning: overrides of :class:`~bodyimage.experiments.learning.LearningConfig` fields.
+    """
+
+    name: str
+    description: str
+    learning: dict[str, Any] = field(default_factory=dict)
+
+
+#: The conditions a sweep can compare. ``paper`` is the paper's method and the reference of the
+#: paired comparisons.
+CONDITIONS: dict[str, Condition] = {
+    c.name: c
+    for c in (
+        Condition(
+            "paper",
+            "the paper's method: teacher data from the hand pose relative to the object, the "
+            "same rhythm IK for estimation, body image (l, t) -> θ, servo offsets learned",
+        ),
+        Condition(
+            "camera-relative",
+            "teacher data from the hand pose relative to the camera (the head's pose assumed)",
+            {"relative_to": "camera"},
+        ),
+        Condition(
+            "no-servo-offsets",
+            "the forearm and wrist servos' offsets are not learned",
+            {"servo_calibration": False},
+        ),
+    )
+}
+REFERENCE = "paper"
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """What a sweep runs (everything that decides a task's result).
+
+    Attributes:
+        seeds: robots.
+        conditions: names from :data:`CONDITIONS`.
+        severities: severities of the simulated robots.
+        postures: learning postures per learned task.
+        amplitude_deg: steering amplitude, deg.
+        quick: the demo's reduced settings (``demo.demo_configs``) for tests and trials; with
+            it ``postures`` is the quick run's.
+    """
+
+    seeds: tuple[int, ...]
+    conditions: tuple[str, ...] = (REFERENCE,)
+    severities: tuple[float, ...] = (1.0,)
+    postures: int = 300
+    amplitude_deg: float = 10.0
+    quick: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.seeds:
+            raise InvalidInputError("A sweep needs at least one seed.")
+        if any(int(s) < 0 for s in self.seeds):
+            raise InvalidInputError(f"Seeds must be >= 0; got {list(self.seeds)}.")
+        if len(set(self.seeds)) != len(self.seeds):
+            raise InvalidInputError(f"Seeds repeat: {list(self.seeds)}.")
+        for name in self.conditions:
+            if name not in CONDITIONS:
+                raise UnknownNameError("condition", name, CONDITIONS)
+        if not self.conditions or len(set(self.conditions)) != len(self.conditions):
+            raise InvalidInputError(
+                f"Conditions must be distinct and not empty: {self.conditions}."
+            )
+        object.__setattr__(self, "severities", tuple(check_severity(s) for s in self.severities))
+        if not self.severities:
+            raise InvalidInputError("A sweep needs at least one severity.")
+        if self.postures < 1:
+            raise InvalidInputError(f"postures must be >= 1; got {self.postures}.")
+        if not 0 < self.amplitude_deg <= 90:
+            raise InvalidInputError(f"amplitude must be in (0, 90] deg; got {self.amplitude_deg}.")
+
+    def key(self) -> dict[str, Any]:
+        """The settings that decide a task's result (a kept task must match them)."""
+        return {"postures": self.postures, "amplitude_deg": self.amplitude_deg, "quick": self.quick}
+
+
+@dataclass(frozen=True)
+class Task:
+    """One unit of work: a robot steered with the geometric body image (``condition`` None) or
+    one condition's learning run on a robot and its steering."""
+
+    seed: int
+    severity: float
+    condition: str | None = None
+
+    @property
+    def name(self) -> str:
+        what = "geometric" if self.condition is None else self.condition
+        return f"{what}_severity{self.severity:g}_seed{self.seed}"
+
+
+def tasks_of(settings: SweepSettings) -> list[Task]:
+    """Every task of a sweep: the geometric ones first (they are shared), then the learned."""
+    robots = [(s, sev) for sev in settings.severities for s in settings.seeds]
+    out = [Task(seed, sev) for seed, sev in robots]
+    out += [Task(seed, sev, c) for c in settings.conditions for seed, sev in robots]
+    return out
+
+
+# ---------------------------------------------------------------------- one task
+
+
+def _steer_row(m: dict) -> dict[str, Any]:
+    """What a sweep keeps of a steering run's metrics."""
+    lost = bool(m["grip_lost"])
+    return {
+        # A hand lost before the protocol's start (during the initial posture, which no body
+        # image takes part in) is counted apart.
+        "lost": lost and m["grip_lost_at_s"] >= 0,
+        "lost_in_setup": lost and m["grip_lost_at_s"] < 0,
+        "lost_at_s": m["grip_lost_at_s"],
+        "lost_side": m["grip_lost_side"],
+        "wheel_min_deg": m["wheel_angle_min_deg"],
+        "wheel_max_deg": m["wheel_angle_max_deg"],
+        "tracking_rms_deg": m["tracking_rms_deg"],
+        "peak_grip_force_N": max(m["grip_peak_force_N"].values()),
+        "peak_opening_pull_N": max(m["grip_peak_opening_pull_N"].values()),
+        "tension_min_N": m["tension_min_N"],
+        "tension_max_N": m["tension_max_N"],
+    }
+
+
+def _configs(settings: SweepSettings, task: Task):
+    from bodyimage.experiments.demo import demo_configs
+
+    learning, steering = demo_configs(settings.quick, task.severity)
+    if not settings.quick:
+        learning = replace(learning, postures=settings.postures)
+    steering = replace(steering, amplitude_deg=settings.amplitude_deg)
+    if task.condition is not None:
+        learning = replace(learning, **CONDITIONS[task.condition].learning)
+    return learning, steering
+
+
+def run_task(task: Task, settings: SweepSettings, folder: Path, cache_dir: Path | None) -> dict:
+    """Run ``task`` and return its record (``status`` ``ok`` or ``failed`` with the error)."""
+    import torch
+
+    torch.set_num_threads(1)
+    from bodyimage.experiments.learning import LearningRun
+    from bodyimage.experiments.steering import calibration_error_rms_deg, run_steering
+    from bodyimage.robot.model import RobotModel
+    from bodyimage.selfimage.body_image import BodyImage
+    from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+
+    record: dict[str, Any] = {**asdict(task), "task": task.name, "settings": settings.key()}
+    start = time.perf_counter()
+    try:
+        learning_cfg, steering_cfg = _configs(settings, task)
+        robot = RobotModel()
+        if task.condition is None:
+            image = pretrain(robot, PretrainConfig(), cache_dir)[0]
+            metrics, _ = run_steering(task.seed, image, steering_cfg)
+            record["calibration_error_deg_rms"] = calibration_error_rms_deg(metrics)[0]
+            record["steering"] = _steer_row(metrics)
+        else:
+            out = folder / "learning" / task.name
+            if out.exists():  # an interrupted task: start it again from nothing
+                shutil.rmtree(out)
+            learned = LearningRun(task.seed, out, learning_cfg, cache_dir=cache_dir).run()
+            image = BodyImage.load(out, robot)
+            metrics, _ = run_steering(task.seed, image, steering_cfg, str(out.relative_to(folder)))
+            record["geometric"] = {
+                "hand_error_mm": learned["geometric"]["hand_error_mm_median"],
+                "joint_error_deg": learned["geometric"]["joint_error_deg_rms"],
+            }
+            record["learned"] = {
+                "hand_error_mm": learned["final"]["hand_error_mm_median"],
+                "joint_error_deg": learned["final"]["joint_error_deg_rms"],
+            }
+            record["steering"] = _steer_row(metrics)
+        record["status"] = "ok"
+        record["error"] = None
+    except Exception as exc:  # noqa: BLE001 - a failed task is recorded; the sweep goes on
+        record["status"] = "failed"
+        record["error"] = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=6)}"
+    record["elapsed_s"] = time.perf_counter() - start
+    atomic_write_json(folder / "cells" / f"{task.name}.json", record)
+    return record
+
+
+# ---------------------------------------------------------------------- running many
+
+
+@dataclass
+class SweepProgress:
+    """What a sweep has done so far (given to the progress callback after every change)."""
+
+    total: int
+    kept: int = 0
+    done: int = 0
+    failed: int = 0
+    running: int = 0
+    elapsed_s: float = 0.0
+    task_seconds: list[float] = field(default_factory=list)
+
+    @property
+    def remaining(self) -> int:
+        return self.total - self.kept - self.done - self.failed
+
+    def eta_s(self, workers: int) -> float | None:
+        """Seconds left at the mean time of the tasks finished in this run (None: none yet)."""
+        if not self.task_seconds:
+            return None
+        mean = sum(self.task_seconds) / len(self.task_seconds)
+        return mean * self.remaining / max(1, workers)
+
+
+def load_kept(folder: Path, settings: SweepSettings, task: Task) -> dict | None:
+    """The record of a finished ``task`` in ``folder`` if it ran with these settings."""
+    path = folder / "cells" / f"{task.name}.json"
+    if not path.is_file():
+        return None
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None  # a damaged record is run again
+    if record.get("status") != "ok" or record.get("settings") != settings.key():
+        return None
+    return record
+
+
+def run_sweep(
+    settings: SweepSettings,
+    folder: str | Path,
+    workers: int = 2,
+    backend: str = "local",
+    address: str | None = None,
+    cache_dir: str | Path | None = None,
+    progress: Callable[[SweepProgress], None] | None = None,
+    task_runner: Callable[[Task, SweepSettings, Path, Path | None], dict] = run_task,
+) -> list[dict]:
+    """Run every task of ``settings`` not already finished in ``folder``; return all records.
+
+    Args:
+        settings: the sweep.
+        folder: output folder (``sweep.json``, ``cells/``, ``learning/``).
+        workers: parallel tasks (local backend; with Ray, the cluster decides).
+        backend: ``local`` (worker processes) or ``ray``.
+        address: a Ray cluster's address (None: start a local Ray).
+        cache_dir: pretraining cache shared by the tasks.
+        progress: called after every change of state.
+        task_runner: runs one task (a picklable function; tests give a fast one).
+    """
+    if backend not in BACKENDS:
+        raise UnknownNameError("backend", backend, BACKENDS)
+    if workers < 1:
+        raise InvalidInputError(f"workers must be >= 1; got {workers}.")
+    folder = Path(folder)
+    (folder / "cells").mkdir(parents=True, exist_ok=True)
+    atomic_write_json(
+        folder / "sweep.json", {"schema": SCHEMA, **asdict(settings), "key": settings.key()}
+    )
+    cache = None if cache_dir is None else Path(cache_dir)
+    tasks = tasks_of(settings)
+    state = SweepProgress(total=len(tasks))
+    records: dict[str, dict] = {}
+    todo = []
+    for task in tasks:
+        kept = load_kept(folder, settings, task)
+        if kept is None:
+            todo.append(task)
+        else:
+            records[task.name] = kept
+            state.kept += 1
+    report = progress or (lambda s: None)
+    report(state)
+    t0 = time.perf_counter()
+
+    def finished(record: dict) -> None:
+        records[record["task"]] = record
+        state.running -= 1
+        if record["status"] == "ok":
+            state.done += 1
+        else:
+            state.failed += 1
+        state.task_seconds.append(float(record.get("elapsed_s", 0.0)))
+        state.elapsed_s = time.perf_counter() - t0
+        report(state)
+
+    if todo:
+        if backend == "local":
+            _run_local(todo, settings, folder, cache, workers, task_runner, state, finished, report)
+        else:
+            _run_ray(todo, settings, folder, cache, address, task_runner, state, finished, report)
+    return [records[t.name] for t in tasks]
+
+
+def _run_local(todo, settings, folder, cache, workers, runner, state, finished, report) -> None:
+    # Spawned workers: no fork of a process that may hold torch or GL state.
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        pending = set()
+        queue = list(todo)
+        while queue or pending:
+            while queue and len(pending) < workers:
+                pending.add(pool.submit(runner, queue.pop(0), settings, folder, cache))
+                state.running += 1
+                report(state)
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                finished(future.result())
+
+
+def _run_ray(todo, settings, folder, cache, address, runner, state, finished, report) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise InvalidInputError(
+            "The Ray backend needs Ray: pip install 'bodyimage[ray]'."
+        ) from None
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=1)(runner)
+        pending = [remote.remote(t, settings, folder, cache) for t in todo]
+        state.running = len(pending)
+        report(state)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                finished(ray.get(ref))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+# ---------------------------------------------------------------------- the table
+
+
+def table_rows(records: Sequence[dict], settings: SweepSettings) -> list[dict[str, Any]]:
+    """One row per condition × robot: the geometric steering beside the learned one (flat)."""
+    by_name = {r["task"]: r for r in records}
+    rows = []
+    for task in tasks_of(settings):
+        if task.condition is None:
+            continue
+        geo = by_name.get(Task(task.seed, task.severity).name, {})
+        rec = by_name.get(task.name, {})
+        row: dict[str, Any] = {
+            "condition": task.condition,
+            "severity": task.severity,
+            "seed": task.seed,
+            "status": rec.get("status", "missing"),
+            "geometric_status": geo.get("status", "missing"),
+            "calibration_error_deg_rms": geo.get("calibration_error_deg_rms"),
+        }
+        for prefix, part in (("geometric", rec.get("geometric")), ("learned", rec.get("learned"))):
+            for key in ("hand_error_mm", "joint_error_deg"):
+                row[f"{prefix}_{key}"] = None if part is None else part[key]
+        for prefix, run in (("before", geo.get("steering")), ("after", rec.get("steering"))):
+            for key in _STEER_KEYS:
+                row[f"{prefix}_{key}"] = None if run is None else run[key]
+        row["error"] = rec.get("error") or geo.get("error")
+        rows.append(row)
+    return rows
+
+
+_STEER_KEYS = (
+    "lost",
+    "lost_in_setup",
+    "lost_at_s",
+    "lost_side",
+    "wheel_min_deg",
+    "wheel_max_deg",
+    "tracking_rms_deg",
+    "peak_grip_force_N",
+    "peak_opening_pull_N",
+    "tension_min_N",
+    "tension_max_N",
+)
+
+
+def write_table(rows: list[dict[str, Any]], folder: Path) -> tuple[Path, Path]:
+    """``table.csv`` and ``table.parquet`` in ``folder`` (atomically), via Arrow."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    from bodyimage.io import atomic_write_bytes
+
+    table = pa.Table.from_pylist(rows)
+    csv_sink, pq_sink = pa.BufferOutputStream(), pa.BufferOutputStream()
+    pacsv.write_csv(table, csv_sink)
+    pq.write_table(table, pq_sink)
+    csv_path = atomic_write_bytes(folder / "table.csv", csv_sink.getvalue().to_pybytes())
+    pq_path = atomic_write_bytes(folder / "table.parquet", pq_sink.getvalue().to_pybytes())
+    return csv_path, pq_path
+
+
+# ---------------------------------------------------------------------- statistics
+
+
+def summarise(rows: list[dict[str, Any]], settings: SweepSettings) -> dict[str, Any]:
+    """Per condition and severity: shares of robots that lose the wheel (Wilson 95 %), medians
+    of hand and joint error (bootstrap 95 %), and paired differences against ``paper``."""
+    from bodyimage.experiments.statistics import (
+        bootstrap_median_interval,
+        paired_difference,
+        wilson_interval,
+    )
+
+    def share(values: list[bool]) -> dict[str, Any]:
+        k, n = sum(values), len(values)
+        low, high = wilson_interval(k, n)
+        return {"robots": n, "lost": k, "share": k / n, "low": low, "high": high}
+
+    def median(values: list[float | None]) -> dict[str, Any] | None:
+        vals = [v for v in values if v is not None]
+        if not vals:
+            return None
+        m, low, high = bootstrap_median_interval(vals)
+        return {"median": m, "low": low, "high": high, "n": len(vals)}
+
+    out: dict[str, Any] = {"schema": SCHEMA, "reference": REFERENCE, "conditions": {}}
+    for cond in settings.conditions:
+        per_sev = {}
+        for sev in settings.severities:
+            ok = [
+                r
+                for r in rows
+                if r["condition"] == cond
+                and r["severity"] == sev
+                and r["status"] == "ok"
+                and r["geometric_status"] == "ok"
+            ]
+            if not ok:
+                per_sev[f"{sev:g}"] = {"robots": 0}
+                continue
+            per_sev[f"{sev:g}"] = {
+                "robots": len(ok),
+                "failed": sum(1 for r in rows if r["condition"] == cond and r["severity"] == sev)
+                - len(ok),
+                "lost_before": share([bool(r["before_lost"]) for r in ok]),
+                "lost_after": share([bool(r["after_lost"]) for r in ok]),
+                "lost_in_setup": sum(bool(r["before_lost_in_setup"]) for r in ok),
+                "geometric_hand_error_mm": median([r["geometric_hand_error_mm"] for r in ok]),
+                "learned_hand_error_mm": median([r["learned_hand_error_mm"] for r in ok]),
+                "geometric_joint_error_deg": median([r["geometric_joint_error_deg"] for r in ok]),
+                "learned_joint_error_deg": median([r["learned_joint_error_deg"] for r in ok]),
+                "after_tracking_rms_deg": median([r["after_tracking_rms_deg"] for r in ok]),
+                "calibration_error_deg_rms": median([r["calibration_error_deg_rms"] for r in ok]),
+            }
+        out["conditions"][cond] = per_sev
+    out["paired"] = _paired(rows, settings, paired_difference)
+    return out
+
+
+def _paired(rows, settings: SweepSettings, paired_difference) -> dict[str, Any]:
+    """Each condition against the reference on the same robots: learned hand and joint error."""
+    if REFERENCE not in settings.conditions:
+        return {}
+    out: dict[str, Any] = {}
+    index = {(r["condition"], r["severity"], r["seed"]): r for r in rows if r["status"] == "ok"}
+    for cond in settings.conditions:
+        if cond == REFERENCE:
+            continue
+        per_sev = {}
+        for sev in settings.severities:
+            seeds = [
+                s
+                for s in settings.seeds
+                if (REFERENCE, sev, s) in index and (cond, sev, s) in index
+            ]
+            per_sev[f"{sev:g}"] = {
+                key: paired_difference(
+                    [index[(REFERENCE, sev, s)][key] for s in seeds],
+                    [index[(cond, sev, s)][key] for s in seeds],
+                )
+                for key in ("learned_hand_error_mm", "learned_joint_error_deg")
+            }
+        out[f"{cond} - {REFERENCE}"] = per_sev
+    return out
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """Seeds from ``"0-9"``, ``"0,3,5"`` or ``"0-4,10"`` (non-negative integers)."""
+    seeds: list[int] = []
+    for part in text.replace(" ", "").split(","):
+        match = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
+        if match is None or (match[2] is not None and int(match[2]) < int(match[1])):
+            raise InvalidInputError(
+                f"Seeds must be non-negative integers or ranges like 0-9, comma-separated; got "
+                f"{text!r}."
+            )
+        lo = int(match[1])
+        seeds += list(range(lo, int(match[2] or lo) + 1))
+    return tuple(seeds)
+
+
+def write_outputs(folder: str | Path, settings: SweepSettings, records: Sequence[dict]) -> dict:
+    """Table (CSV, Parquet), ``summary.json``, figures and ``report.html``; returns the summary."""
+    from bodyimage.report.sweep import plot_hand_errors, plot_lost_shares, write_sweep_page
+
+    folder = Path(folder)
+    rows = table_rows(records, settings)
+    write_table(rows, folder)
+    summary = summarise(rows, settings)
+    atomic_write_json(folder / "summary.json", summary)
+    figures = []
+    if any(r["status"] == "ok" for r in rows):
+        plot_lost_shares(summary, folder / "lost_share.png")
+        plot_hand_errors(rows, folder / "hand_error.png")
+        figures = ["lost_share.png", "hand_error.png"]
+    write_sweep_page(folder, asdict(settings), summary, figures)
+    return summary
