@@ -3,9 +3,12 @@
 import json
 
 import cv2
+import numpy as np
 from typer.testing import CliRunner
 
 from bodyimage.cli import app
+from bodyimage.formats import validate
+from bodyimage.trace import read_trace, vector
 from selfimage_helpers import cache_dir
 
 STEER_KEYS = {
@@ -36,7 +39,26 @@ def test_quick_demo_end_to_end(tmp_path, request):
     )
     assert result.exit_code == 0, result.output
     metrics = json.loads((out / "metrics.json").read_text())
-    assert set(metrics) == {"before", "learning", "after"}
+    validate(metrics, "demo_metrics")
+    assert set(metrics) == {"format_version", "before", "learning", "after"}
+    # No absolute path in any output: the learned body image is named relative to after/.
+    assert metrics["after"]["body_image"] == "../learning"
+    for path in out.rglob("*"):
+        if path.suffix in (".json", ".html", ".csv"):
+            assert str(tmp_path) not in path.read_text(), path
+    for run in ("before", "after"):
+        trace = read_trace(out / run / metrics[run]["trace"])
+        assert np.all(np.diff(trace["time_s"]) > 0)
+        measured = trace["wheel_angle_measured_deg"]
+        seen = np.isfinite(measured)
+        assert 0 < seen.sum() < len(measured)  # the hub marker at the camera ticks only
+        assert np.abs(measured[seen] - trace["wheel_angle_true_deg"][seen]).max() < 2.0
+        assert set(np.unique(trace["grip_true.left"])) <= {0.0, 1.0}
+        _, estimated = vector(trace, "joint_estimated_rad")
+        _, true = vector(trace, "joint_true_rad")
+        learned = np.isfinite(estimated[0])
+        assert learned.sum() == 14  # the muscle-driven joints: the body image's estimate
+        assert np.degrees(np.abs(estimated - true)[:, learned]).max() < 30
     for run in ("before", "after"):
         m = metrics[run]
         assert STEER_KEYS <= set(m), STEER_KEYS - set(m)

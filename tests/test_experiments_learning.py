@@ -7,7 +7,9 @@ import pytest
 
 from bodyimage.exceptions import BodyImageError, InvalidInputError
 from bodyimage.experiments.learning import LearningConfig, LearningRun, task_targets
+from bodyimage.formats import validate
 from bodyimage.robot.wheel import WheelGeometry
+from bodyimage.trace import read_trace, vector
 from selfimage_helpers import cache_dir
 
 TINY = LearningConfig(
@@ -69,6 +71,21 @@ def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, requ
         assert (out / name).is_file(), name
     saved = json.loads((out / "metrics.json").read_text())
     assert saved == json.loads(json.dumps(metrics))
+    validate(saved, "learn_metrics")
+    # The trace survived the stop: one row per posture, in order, with the documented columns.
+    trace = read_trace(out / saved["trace"])
+    assert trace["posture"].tolist() == [0, 1, 2, 3]
+    assert np.all(np.diff(trace["time_s"]) > 0)
+    names, tensions = vector(trace, "tension_N")
+    assert len(names) == 34 and np.all(np.isfinite(tensions))
+    for quantity in ("length_commanded_m", "length_measured_m", "servo_commanded_rad"):
+        assert np.all(np.isfinite(vector(trace, quantity)[1])), quantity
+    _, target = vector(trace, "joint_target_rad")
+    _, true = vector(trace, "joint_true_rad")
+    _, estimated = vector(trace, "joint_estimated_rad")
+    assert np.degrees(np.abs(true - target)).max() < 30
+    seen = np.isfinite(estimated)
+    assert np.degrees(np.abs(estimated - true)[seen]).max() < 30
     assert set(saved) >= {"seed", "postures", "rounds", "geometric", "final"}
     for key in ("hand_error_mm_median", "joint_error_deg_rms"):
         assert np.isfinite(saved["geometric"][key]) and np.isfinite(saved["final"][key])

@@ -137,6 +137,7 @@ def _read_ik_targets(path: Path) -> list:
     import json
 
     from bodyimage.exceptions import InvalidInputError
+    from bodyimage.formats import validate
     from bodyimage.posture.target import HandTarget
 
     try:
@@ -145,13 +146,15 @@ def _read_ik_targets(path: Path) -> list:
         raise InvalidInputError(f"Cannot read targets file {path}: {exc}") from exc
     if not isinstance(payload, dict) or not isinstance(payload.get("targets"), list):
         raise InvalidInputError(f"{path}: expected an object with a 'targets' list.")
-    return [HandTarget.from_dict(t, i) for i, t in enumerate(payload["targets"])]
+    targets = [HandTarget.from_dict(t, i) for i, t in enumerate(payload["targets"])]
+    validate(payload, "ik_targets", str(path))
+    return targets
 
 
 @app.command("ik")
 def ik_command(
     input_path: Path = typer.Option(..., "--input", help="TARGETS.json (body frame, metres)."),
-    output: Path = typer.Option(..., "--output", help="RESULT.json to write."),
+    output: Path = typer.Option(..., "--output", "-o", help="RESULT.json to write."),
     no_scapula: bool = typer.Option(False, "--no-scapula", help="Stop after the fixed-scapula IK."),
     rhythm_ratio: float = typer.Option(1.0 / 2.7, "--rhythm-ratio", help="Rhythm ratio A."),
     strict_rhythm: bool = typer.Option(
@@ -161,10 +164,15 @@ def ik_command(
         "(default: apply the largest share that reaches it, reported as rhythm_scale).",
     ),
 ) -> None:
-    """Hand-pose IK with the scapulohumeral rhythm for each target in a JSON file."""
+    """Hand-pose IK with the scapulohumeral rhythm for each target in a JSON file.
+
+    Input and output formats: docs/formats.md (schemas ik_targets, ik_result).
+    """
     import time
 
+    from bodyimage.formats import FORMAT_VERSION
     from bodyimage.io import atomic_write_json
+    from bodyimage.posture.results import result_record
     from bodyimage.posture.rhythm import RhythmIK
 
     try:
@@ -172,41 +180,38 @@ def ik_command(
         rhythm = RhythmIK(ratio=rhythm_ratio, reach_limited=not strict_rhythm)
     except BodyImageError as exc:
         fail(str(exc))
-    robot = rhythm.robot
     results = []
-    for target in targets:
+    for index, target in enumerate(targets):
         t0 = time.perf_counter()
         res = rhythm.solve(target, scapula=not no_scapula)
-        elapsed = time.perf_counter() - t0
-        arm = robot.arm_joints(target.side)
-        results.append(
-            {
-                "arm": target.side,
-                "converged": res.converged,
-                "position_error_m": res.final.position_error,
-                "orientation_error_rad": res.final.orientation_error,
-                "joints": robot.as_dict(res.final.qpos, arm),
-                "stages": {
-                    "fixed_scapula": robot.as_dict(res.fixed_scapula.qpos, arm),
-                    "final": robot.as_dict(res.final.qpos, arm),
-                },
-                "clipped": list(res.clipped),
-                "rhythm_scale": res.rhythm_scale,
-                "time_s": elapsed,
-            }
-        )
+        results.append(result_record(rhythm, index, target, res, time.perf_counter() - t0))
     atomic_write_json(
-        output, {"rhythm_ratio": rhythm.ratio, "scapula": not no_scapula, "results": results}
+        output,
+        {
+            "format_version": FORMAT_VERSION,
+            "rhythm_ratio": rhythm.ratio,
+            "scapula": not no_scapula,
+            "strict_rhythm": strict_rhythm,
+            "results": results,
+        },
     )
     n_ok = sum(r["converged"] for r in results)
     n_limited = sum(r["rhythm_scale"] < 1.0 for r in results)
     limited = f" ({n_limited} with the rhythm limited to reach)" if n_limited else ""
     console.print(f"{n_ok}/{len(results)} targets converged{limited}; wrote {output}")
+    for r in results:
+        if not r["converged"]:
+            console.print(
+                f"target {r['index']} ({r['arm']} arm): {r['failure'].replace('_', ' ')}, "
+                f"hand {r['position_error_mm']:.1f} mm from the target"
+            )
 
 
 @app.command("table1")
 def table1_command(
-    output: Path | None = typer.Option(None, "--output", help="Also write the JSON (radians)."),
+    output: Path | None = typer.Option(
+        None, "--output", "-o", help="Also write the JSON (radians)."
+    ),
 ) -> None:
     """The paper's Table I: right hand at the wheel's grip point, without and with the scapula."""
     from bodyimage.io import atomic_write_json

@@ -42,3 +42,12 @@ def atomic_write_json(path: Path, obj: Any) -> Path:
     """Write ``obj`` as indented JSON (NumPy values converted), atomically."""
     text = json.dumps(obj, indent=2, default=_json_default, allow_nan=False)
     return atomic_write_bytes(Path(path), (text + "\n").encode())
+
+
+def relative_path(path: Path, start: Path) -> str:
+    """``path`` relative to the folder ``start`` (POSIX separators), for files that must not
+    carry absolute paths; the bare name where no relative path exists (another drive)."""
+    try:
+        return Path(os.path.relpath(Path(path).resolve(), Path(start).resolve())).as_posix()
+    except ValueError:
+        return Path(path).name

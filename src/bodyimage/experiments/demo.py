@@ -16,7 +16,8 @@ import numpy as np
 
 from bodyimage.experiments.learning import LearningConfig, LearningRun
 from bodyimage.experiments.steering import SteeringConfig, SteeringTrace, run_steering
-from bodyimage.io import atomic_write_json
+from bodyimage.formats import FORMAT_VERSION
+from bodyimage.io import atomic_write_json, relative_path
 from bodyimage.posture.table1 import table1
 from bodyimage.report.html import write_report
 from bodyimage.report.plots import plot_wheel_angle
@@ -25,6 +26,7 @@ from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.sim.deform import DEFAULT_SEVERITY
+from bodyimage.trace import TRACE_FILE
 
 VIDEO_SIZE = (640, 480)
 
@@ -48,23 +50,29 @@ def demo_configs(
 def steer_and_record(
     seed: int,
     image: BodyImage,
-    name: str,
+    name: str | Path,
     config: SteeringConfig,
     folder: Path,
     video: VideoRecorder | None,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[dict, SteeringTrace]:
-    """One steering run: metrics.json and wheel_angle.png in ``folder``, frames into ``video``."""
+    """One steering run: metrics.json, trace.csv and wheel_angle.png in ``folder``, frames into
+    ``video``. ``name`` is ``geometric`` or the body image's folder (recorded relative to
+    ``folder``)."""
     callback = None
     if video is not None:
 
         def callback(plant) -> None:
             video.add(plant.observer_image(*VIDEO_SIZE))
 
+    folder = Path(folder)
+    if name != "geometric":
+        name = relative_path(Path(name), folder)
     metrics, trace = run_steering(seed, image, config, name, callback, progress)
+    metrics["trace"] = TRACE_FILE
     folder.mkdir(parents=True, exist_ok=True)
+    trace.table.write(folder / TRACE_FILE)
     atomic_write_json(folder / "metrics.json", metrics)
-    atomic_write_json(folder / "trace.json", trace.__dict__)
     lost = [(metrics["grip_lost_side"], metrics["grip_lost_at_s"])] if metrics["grip_lost"] else []
     plot_wheel_angle(
         trace.camera_time_s,
@@ -142,13 +150,18 @@ def run_demo(
         after, _ = steer_and_record(
             seed,
             learned,
-            str(out / "learning"),
+            out / "learning",
             steering_cfg,
             out / "after",
             video,
             lambda d, n, m: say("steering, learned body image", d, n, m),
         )
-    metrics = {"before": before, "learning": learning, "after": after}
+    metrics = {
+        "format_version": FORMAT_VERSION,
+        "before": before,
+        "learning": learning,
+        "after": after,
+    }
     atomic_write_json(out / "metrics.json", metrics)
     summary = (
         f"Seed {seed}, severity {severity:g}. Geometric body image: {_run_in_words(before)}. "

@@ -24,6 +24,8 @@ import torch
 
 from bodyimage.control.controller import BodyImageController
 from bodyimage.exceptions import BodyImageError, InvalidInputError
+from bodyimage.experiments.recording import TraceRecorder
+from bodyimage.formats import FORMAT_VERSION
 from bodyimage.io import atomic_write_bytes, atomic_write_json
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
@@ -36,6 +38,7 @@ from bodyimage.selfimage.servo import ServoCalibration
 from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
+from bodyimage.trace import TRACE_FILE, Trace
 from bodyimage.transforms import rotation_about
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 
@@ -244,9 +247,10 @@ class LearningRun:
         plant.initial_posture()
         return plant
 
-    def _move(self, plant: Plant, controller: BodyImageController, theta: np.ndarray) -> None:
+    def _move(self, plant: Plant, controller: BodyImageController, theta: np.ndarray):
+        """Move to θ*; returns the last muscle command."""
         cfg = self.config
-        move_to(plant, controller, theta, cfg.settle_s, cfg.refinements, cfg.refine_s)
+        return move_to(plant, controller, theta, cfg.settle_s, cfg.refinements, cfg.refine_s)
 
     def evaluate(self, plant: Plant, image: BodyImage, targets, thetas) -> dict[str, float]:
         """Hand error (median mm) and learned-joint error (RMS deg) on the evaluation set."""
@@ -293,6 +297,8 @@ class LearningRun:
             teacher = TeacherData.load(self.output / "teacher_data.npz", self.robot)
             adam_state = _load_optimizer(self.output)
             metrics = state["metrics"]
+            trace_path = self.output / TRACE_FILE
+            trace = Trace.read(trace_path) if trace_path.is_file() else Trace()
             self.progress(state["postures_seen"], cfg.postures, "resumed")
         else:
             image = geometric.copy()
@@ -302,10 +308,12 @@ class LearningRun:
                 "relative_to": cfg.relative_to,
             }
             teacher = TeacherData.for_robot(self.robot)
+            trace = Trace()
             adam_state = {}
             plant = self._new_plant()
             self.progress(0, cfg.postures, "evaluating the geometric body image")
             metrics = {
+                "format_version": FORMAT_VERSION,
                 "seed": self.seed,
                 "severity": cfg.severity,
                 "postures": cfg.postures,
@@ -335,6 +343,10 @@ class LearningRun:
         seen = state["postures_seen"]
         controller = BodyImageController(image, self.robot)
         servo = ServoCalibration(image, counts=state.get("servo_samples"))
+        record = TraceRecorder(self.robot, None)
+        oracle = Oracle(plant)
+        # Trace time runs on across a resume (the new plant's settling not counted).
+        time_offset = trace.rows[-1]["time_s"] - plant.time if len(trace) else 0.0
         last_update = len(teacher)
         while seen < cfg.postures:
             round_index = len(metrics["rounds"])
@@ -345,7 +357,7 @@ class LearningRun:
                 theta = self.posture.solve(pair)
                 if theta is None:
                     continue
-                self._move(plant, controller, theta)
+                cmd = self._move(plant, controller, theta)
                 sensors = plant.sensors()
                 est = estimator.estimate(
                     plant.camera_image(cfg.width, cfg.height), relative_to=cfg.relative_to
@@ -361,6 +373,14 @@ class LearningRun:
                             servo.observe(side, q_est, theta)
                     valid[f"{side}_scapula"] = valid[f"{side}_arm"] = ok
                 teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
+                estimate = q_est.copy()
+                for side in SIDES:
+                    if not valid[f"{side}_arm"]:
+                        estimate[self.robot.qpos_index(self.robot.arm_joints(side))] = np.nan
+                row = {"time_s": time_offset + plant.time, "posture": seen + done, "round": round_index}
+                trace.append(
+                    record.row(row, cmd.lengths, cmd.servo_angles, sensors, theta, oracle, estimate)
+                )
                 done += 1
                 if (seen + done) % cfg.update_every == 0 or done == n_round:
                     new = np.arange(len(teacher)) >= last_update
@@ -378,6 +398,8 @@ class LearningRun:
                 self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
             seen += n_round
             teacher.save(self.output / "teacher_data.npz")
+            trace.write(self.output / TRACE_FILE)
+            metrics["trace"] = TRACE_FILE
             row = {"postures_seen": seen, "accepted": int(teacher.valid.all(axis=1).sum())}
             row.update(self.evaluate(plant, image, eval_targets, eval_thetas))
             metrics["rounds"].append(row)

@@ -20,6 +20,8 @@ from bodyimage.control.controller import BodyImageController
 from bodyimage.control.slack import SlackGuard
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.experiments.learning import PostureSolver
+from bodyimage.experiments.recording import TraceRecorder
+from bodyimage.formats import FORMAT_VERSION
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import SIDES, RobotModel
 from bodyimage.robot.wheel import WheelGeometry
@@ -27,6 +29,7 @@ from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
+from bodyimage.trace import Trace
 from bodyimage.transforms import invert, transform
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 from bodyimage.vision.wheel_angle import WheelAngleMeter
@@ -98,8 +101,10 @@ def target_angle(t: float, config: SteeringConfig) -> float:
 
 @dataclass
 class SteeringTrace:
-    """Time series of one run (deg for angles)."""
+    """Time series of one run (deg for angles); ``table`` has every quantity at every control
+    tick (docs/formats.md, "Traces"), the lists the wheel angles for the plots."""
 
+    table: Trace = field(default_factory=Trace)
     time_s: list[float] = field(default_factory=list)
     target_deg: list[float] = field(default_factory=list)
     true_deg: list[float] = field(default_factory=list)
@@ -187,6 +192,7 @@ def run_steering(
     correction, limit = 0.0, np.radians(config.max_correction_deg)
     guard = SlackGuard(len(robot.muscle_names))
     sensors = plant.sensors()
+    record = TraceRecorder(robot, body_image)
     for k in range(ticks):
         t = k * config.control_dt
         phi = target_angle(t, config)
@@ -195,7 +201,8 @@ def run_steering(
         theta = theta_prev if theta is None else theta
         theta_prev = theta
         cmd = controller.command(theta)
-        plant.command_lengths(guard.lengths(cmd.lengths, sensors.tensions, config.control_dt))
+        lengths = guard.lengths(cmd.lengths, sensors.tensions, config.control_dt)
+        plant.command_lengths(lengths)
         plant.command_servos(cmd.servo_angles)
         plant.step(config.control_dt)
         sensors = plant.sensors()
@@ -213,6 +220,7 @@ def run_steering(
         trace.time_s.append(plant.time)
         trace.target_deg.append(float(np.degrees(phi)))
         trace.true_deg.append(float(np.degrees(oracle.wheel_angle())))
+        measured = None
         if k % cam_every == 0:
             det = estimator.detector.detect(plant.camera_image(config.width, config.height))
             measured = meter.angle(det)
@@ -225,6 +233,16 @@ def run_steering(
             trace.true_at_camera_deg.append(trace.true_deg[-1])
             if frame_callback is not None:
                 frame_callback(plant)
+        row = {
+            "time_s": plant.time,
+            "wheel_angle_target_deg": trace.target_deg[-1],
+            "wheel_angle_measured_deg": None if measured is None else float(np.degrees(measured)),
+            "wheel_angle_true_deg": trace.true_deg[-1],
+        }
+        for side in SIDES:
+            row[f"grip_true.{side}"] = float(grips[side]["gripping"])
+            row[f"grip_force_true_N.{side}"] = float(grips[side]["force_N"])
+        trace.table.append(record.row(row, lengths, cmd.servo_angles, sensors, theta, oracle))
         if progress is not None:
             progress(k + 1, ticks, f"target {np.degrees(phi):+.1f} deg")
     grips = oracle.grip_state()
@@ -240,6 +258,7 @@ def run_steering(
         if m is not None
     ]
     metrics = {
+        "format_version": FORMAT_VERSION,
         "seed": seed,
         "severity": config.severity,
         "body_image": body_image_name,
@@ -275,4 +294,6 @@ def run_steering(
     }
     trace.time_s = [t - t0 for t in trace.time_s]
     trace.camera_time_s = [t - t0 for t in trace.camera_time_s]
+    for row in trace.table.rows:
+        row["time_s"] -= t0
     return metrics, trace
