@@ -21,7 +21,7 @@ demo: $(STAMP)
 	$(VENV)/bin/bodyimage demo --seed 0 --output out/demo
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff check src tests benchmarks examples
 
 test: lint
 	$(PY) -m pytest

@@ -377,7 +377,11 @@ class LearningRun:
                 for side in SIDES:
                     if not valid[f"{side}_arm"]:
                         estimate[self.robot.qpos_index(self.robot.arm_joints(side))] = np.nan
-                row = {"time_s": time_offset + plant.time, "posture": seen + done, "round": round_index}
+                row = {
+                    "time_s": time_offset + plant.time,
+                    "posture": seen + done,
+                    "round": round_index,
+                }
                 trace.append(
                     record.row(row, cmd.lengths, cmd.servo_angles, sensors, theta, oracle, estimate)
                 )
