@@ -8,8 +8,13 @@ export MUJOCO_GL ?= egl
 
 .PHONY: demo test lint bench clean
 
-# torch is installed first, pinned to its CPU build, so that the project's range (torch>=2.3)
-# is already satisfied and pip does not pull a multi-GB CUDA build.
+# torch is installed first, so that the project's range (torch>=2.3,<3) is already satisfied
+# when the project is installed. The pin alone does not choose the build: which wheel of
+# torch==2.13.0 pip takes is decided by the indexes pip is configured with (pip config list).
+# This machine's pip configuration adds a local wheel folder holding the CPU build
+# (torch-2.13.0+cpu), which pip prefers (a local version label sorts above the bare version);
+# with only PyPI's index, the same pin on Linux installs the CUDA build (several GB). Elsewhere,
+# point this line at PyTorch's own CPU wheel index (--index-url) for the CPU build.
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip

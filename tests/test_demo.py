@@ -4,11 +4,13 @@ import json
 
 import cv2
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from bodyimage.cli import app
 from bodyimage.formats import validate
 from bodyimage.trace import read_trace, vector
+from browser import CHECK_MEDIA, run_in_page
 from selfimage_helpers import cache_dir
 
 STEER_KEYS = {
@@ -32,11 +34,19 @@ STEER_KEYS = {
 }
 
 
-def test_quick_demo_end_to_end(tmp_path, request):
-    out = tmp_path / "demo"
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory, request):
+    """One quick demo for the module's tests: (its output folder, the command's result)."""
+    out = tmp_path_factory.mktemp("demo") / "demo"
     result = CliRunner().invoke(
         app, ["demo", "--quick", "--seed", "0", "-o", str(out), "--cache", str(cache_dir(request))]
     )
+    return out, result
+
+
+def test_quick_demo_end_to_end(demo):
+    out, result = demo
+    tmp_path = out.parent
     assert result.exit_code == 0, result.output
     metrics = json.loads((out / "metrics.json").read_text())
     validate(metrics, "demo_metrics")
@@ -91,8 +101,31 @@ def test_quick_demo_end_to_end(tmp_path, request):
         "learning/learning_curve.png",
         "steering.mp4",
         "Table I",
-        "grip_lost",
+        "a hand came off the wheel",
+        "hand error: target to reached hand, median",
+        "the camera cannot see the scapula",
     ):
         assert text in page, text
+    # Human names only: no raw metric key, no unit pasted onto a key.
+    for raw in (
+        "grip_lost",
+        "hand_rim_distance_mm",
+        "_rad [deg]",
+        "tension_max_N",
+        "format_version",
+    ):
+        assert raw not in page, raw
+
+
+def test_demo_report_plays_in_chromium(demo):
+    out, result = demo
+    assert result.exit_code == 0, result.output
+    seen = run_in_page((out / "report.html").as_uri(), CHECK_MEDIA)
+    assert len(seen["images"]) == 3 and all(i["decoded"] for i in seen["images"]), seen
+    (video,) = seen["videos"]
+    assert video["error"] is None and video["played"] is True, video
+    frames = int(cv2.VideoCapture(str(out / "steering.mp4")).get(cv2.CAP_PROP_FRAME_COUNT))
+    assert video["duration"] == pytest.approx(frames / 10, abs=0.2)  # 10 frames a second
+    assert video["ended"] and video["currentTime"] == pytest.approx(video["duration"], abs=0.05)
     table1 = json.loads((out / "table1.json").read_text())
     assert table1["rows"]

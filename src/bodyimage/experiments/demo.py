@@ -29,6 +29,14 @@ from bodyimage.sim.deform import DEFAULT_SEVERITY
 from bodyimage.trace import TRACE_FILE
 
 VIDEO_SIZE = (640, 480)
+#: What the learning curve's two lines mean (README, "What these numbers say").
+LEARNING_CURVE_NOTE = (
+    "The hand error (distance from each hand target to where the hand got, median over "
+    "evaluation targets) falls as the body image learns. The joint error (the robot's true "
+    "muscle-driven joint angles against the targets θ*, RMS) does not: the teacher, vision, "
+    "sees the hand only, and the scapula angles it reports are the rhythm's, not the robot's "
+    "(the camera cannot see the scapula), so learning corrects the hand through other joints."
+)
 
 Progress = Callable[[str, int, int, str], None]
 
@@ -61,9 +69,16 @@ def steer_and_record(
     ``folder``)."""
     callback = None
     if video is not None:
+        which = "geometric" if name == "geometric" else "learned"
+        start: list[float] = []
 
         def callback(plant) -> None:
-            video.add(plant.observer_image(*VIDEO_SIZE))
+            start.append(start[0] if start else plant.time)
+            caption = (
+                f"seed {seed}, severity {config.severity:g}, {which} body image, "
+                f"t = {plant.time - start[0]:4.1f} s"
+            )
+            video.add(plant.observer_image(*VIDEO_SIZE), caption)
 
     folder = Path(folder)
     if name != "geometric":
@@ -174,17 +189,26 @@ def run_demo(
         out / "report.html",
         f"bodyimage demo, seed {seed}" + (" (quick)" if quick else ""),
         summary,
-        {
-            "before (geometric)": before,
-            "after (learned)": after,
-            "learning": {"geometric": learning["geometric"], "final": learning["final"]},
-        },
+        {"geometric body image": before, "learned body image": after},
         {
             "Wheel angle with the geometric body image": "before/wheel_angle.png",
             "Wheel angle with the learned body image": "after/wheel_angle.png",
-            "Learning curve": "learning/learning_curve.png",
+            "Learning curve": ("learning/learning_curve.png", LEARNING_CURVE_NOTE),
         },
         table1=t1,
-        videos={"Both runs from an outside camera (geometric, then learned)": "steering.mp4"},
+        videos={
+            "Both runs from an outside camera (geometric body image, then learned)": (
+                "steering.mp4"
+            )
+        },
+        tables={
+            "Learning (evaluation targets the learning never sees)": (
+                {
+                    "before learning (geometric)": learning["geometric"],
+                    "after learning": learning["final"],
+                },
+                LEARNING_CURVE_NOTE,
+            )
+        },
     )
     return metrics

@@ -65,7 +65,8 @@ def plot_wheel_angle(
 
 
 def plot_learning_curve(metrics: dict, path: Path) -> Path:
-    """Hand and joint error against postures seen, from a learning ``metrics.json`` dict."""
+    """Hand and joint error against postures seen, from a learning ``metrics.json`` dict, with a
+    legend naming both curves and their axes."""
     rounds = metrics["rounds"]
     seen = [0] + [r["postures_seen"] for r in rounds]
     hand = [metrics["geometric"]["hand_error_mm_median"]] + [
@@ -85,4 +86,14 @@ def plot_learning_curve(metrics: dict, path: Path) -> Path:
     ax2.set_ylim(bottom=0)
     ax1.set_title(f"Self-body image learning (seed {metrics.get('seed', '?')})")
     ax1.grid(alpha=0.3)
+    lines = ax1.get_lines() + ax2.get_lines()
+    ax1.legend(
+        lines,
+        [
+            "hand error: target to reached hand, median [mm] (left axis)",
+            "joint error: true minus target angle, RMS [deg] (right axis)",
+        ],
+        loc="lower left",
+        fontsize=8,
+    )
     return _save(fig, path)
