@@ -9,6 +9,12 @@ from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
+# Benchmarks are programs: offscreen rendering on a machine without a display (before any
+# benchmark imports mujoco; the library itself never sets it).
+from bodyimage.report.render import select_offscreen_gl  # noqa: E402
+
+select_offscreen_gl()
+
 
 def pin_one_core() -> None:
     """Run on one core: single-threaded BLAS/torch and, where possible, CPU affinity."""

@@ -32,6 +32,41 @@ def test_model_info_lists_joints_muscles_groups_and_masses():
         assert text in result.output
 
 
+@pytest.mark.parametrize("columns", ["40", "80"])
+def test_model_info_shows_full_names_at_any_width(columns):
+    from bodyimage.robot.model import RobotModel
+
+    result = runner.invoke(app, ["model", "info"], env={"COLUMNS": columns})
+    assert result.exit_code == 0, result.output
+    assert "…" not in result.output
+    robot = RobotModel()
+    lines = result.output.splitlines()
+    for name in (*robot.joint_names, *robot.muscle_names):
+        assert any(f" {name} " in line for line in lines), name
+    # Each joint's row keeps its numbers: min, max, home, initial and the drive.
+    row = next(line for line in lines if " left_scapula_pitch " in line)
+    assert "-20" in row and "25" in row and "muscles" in row
+
+
+def test_model_info_json():
+    import json
+
+    from bodyimage.formats import validate
+    from bodyimage.robot.model import RobotModel
+
+    result = runner.invoke(app, ["model", "info", "--json"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.output)
+    validate(info, "model_info")
+    robot = RobotModel()
+    assert [j["name"] for j in info["joints"]] == list(robot.joint_names)
+    assert info["total_mass_kg"] == pytest.approx(robot.total_mass)
+    wrist = next(j for j in info["joints"] if j["name"] == "left_wrist_pitch")
+    assert wrist["drive"] == "servo" and wrist["min_deg"] < 0 < wrist["max_deg"]
+    muscles = [m for g in info["groups"] for m in g["muscles"]]
+    assert sorted(muscles) == sorted(robot.muscle_names)
+
+
 def test_model_info_reports_a_missing_model_file(tmp_path):
     result = runner.invoke(app, ["model", "info", "--model", str(tmp_path / "nope.xml")])
     assert result.exit_code == 2

@@ -1,10 +1,7 @@
-"""bodyimage: toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulders)."""
+"""bodyimage: toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulders).
 
-import os
-
-# Offscreen rendering without a screen: MuJoCo reads MUJOCO_GL when it is first imported, so the
-# default is set here, before any bodyimage module imports mujoco. Set MUJOCO_GL yourself (glfw,
-# osmesa) to choose another backend.
-os.environ.setdefault("MUJOCO_GL", "egl")
+Rendering uses MuJoCo's GL backend, chosen by ``MUJOCO_GL`` when mujoco is first imported: on a
+Linux machine without a display set ``MUJOCO_GL=egl`` first (the ``bodyimage`` command does).
+"""
 
 __version__ = "0.1.0"

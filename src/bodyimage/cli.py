@@ -37,6 +37,9 @@ def main_options(
     ),
 ) -> None:
     """Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex)."""
+    from bodyimage.report.render import select_offscreen_gl
+
+    select_offscreen_gl()  # before any command imports mujoco
 
 
 def severity_option():
@@ -60,50 +63,112 @@ def fail(message: str) -> None:
 @model_app.command("info")
 def model_info(
     model_path: Path | None = typer.Option(None, "--model", help="MJCF file (default: packaged)."),
+    as_json: bool = typer.Option(
+        False, "--json", help="Print JSON instead of tables (docs/formats.md, model_info)."
+    ),
 ) -> None:
-    """Joints, muscles, groups and masses of the robot model, as tables."""
+    """Joints, muscles, groups and masses of the robot model, as tables (or JSON)."""
+    import json
+
     from bodyimage.robot.model import RobotModel
 
     try:
         robot = RobotModel(model_path)
     except BodyImageError as exc:
         fail(str(exc))
-    m = robot.model
+    info = model_description(robot)
+    if as_json:
+        typer.echo(json.dumps(info, indent=2))
+        return
+    # Names are never cut, whatever the terminal's width (no_wrap + their full width).
     joints = Table(title="Joints (angles in degrees)")
-    for col in ("joint", "min (deg)", "max (deg)", "home (deg)", "initial (deg)", "drive"):
-        joints.add_column(col)
-    home, init = robot.keyframe("home"), robot.keyframe("initial")
-    servo = {j for s in ("left", "right") for j in robot.servo_joints(s)}
-    for name, (lo, hi), i in zip(
-        robot.joint_names, robot.joint_limits(), robot.qpos_index(robot.joint_names), strict=True
-    ):
+    width = max(len(j["name"]) for j in info["joints"])
+    joints.add_column("joint", no_wrap=True, min_width=width)
+    for col in ("min (deg)", "max (deg)", "home (deg)", "initial (deg)"):
+        joints.add_column(col, justify="right")
+    joints.add_column("drive")
+    for j in info["joints"]:
         joints.add_row(
-            name,
-            f"{np.degrees(lo):.0f}",
-            f"{np.degrees(hi):.0f}",
-            f"{np.degrees(home[i]):.1f}",
-            f"{np.degrees(init[i]):.1f}",
-            "servo" if name in servo else "muscles",
+            j["name"],
+            f"{j['min_deg']:.0f}",
+            f"{j['max_deg']:.0f}",
+            f"{j['home_deg']:.1f}",
+            f"{j['initial_deg']:.1f}",
+            j["drive"],
         )
-    console.print(joints)
+    print_whole(joints)
 
     groups = Table(title="Muscle groups")
-    for col in ("group", "joints", "muscles"):
-        groups.add_column(col)
-    for g in robot.groups.values():
-        groups.add_row(g.name, "\n".join(g.joints), "\n".join(g.muscles))
-    console.print(groups)
+    for col, key in (("group", "name"), ("joints", "joints"), ("muscles", "muscles")):
+        longest = max(len(n) for g in info["groups"] for n in np.atleast_1d(g[key]))
+        groups.add_column(col, no_wrap=True, min_width=longest)
+    for g in info["groups"]:
+        groups.add_row(g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]))
+    print_whole(groups)
 
-    bodies = Table(title=f"Bodies (total {robot.total_mass:.2f} kg)")
-    for col in ("body", "mass (kg)", "inertia diag (kg m²)"):
-        bodies.add_column(col)
-    for b in range(1, m.nbody):
+    bodies = Table(title=f"Bodies (total {info['total_mass_kg']:.2f} kg)")
+    bodies.add_column("body", no_wrap=True, min_width=max(len(b["name"]) for b in info["bodies"]))
+    for col in ("mass (kg)", "inertia diag (kg m²)"):
+        bodies.add_column(col, justify="right")
+    for b in info["bodies"]:
         bodies.add_row(
-            robot.body_names[b],
-            f"{m.body_mass[b]:.2f}",
-            " ".join(f"{x:.2e}" for x in m.body_inertia[b]),
+            b["name"], f"{b['mass_kg']:.2f}", " ".join(f"{x:.2e}" for x in b["inertia_diag_kg_m2"])
         )
-    console.print(bodies)
+    print_whole(bodies)
+
+
+def print_whole(table: Table) -> None:
+    """Print ``table`` at its natural width even where the terminal is narrower (lines then
+    wrap in the terminal instead of cells being cut short)."""
+    natural = console.measure(table, options=console.options.update(width=10_000)).maximum
+    if natural <= console.width:
+        console.print(table)
+        return
+    Console(file=console.file, width=natural, force_terminal=console.is_terminal).print(table)
+
+
+def model_description(robot) -> dict:
+    """The ``model info --json`` document (schema ``model_info``): degrees, kg, kg m²."""
+    from bodyimage.formats import FORMAT_VERSION
+
+    m = robot.model
+    home, init = robot.keyframe("home"), robot.keyframe("initial")
+    servo = {j for s in ("left", "right") for j in robot.servo_joints(s)}
+    joints = [
+        {
+            "name": name,
+            "min_deg": float(np.degrees(lo)),
+            "max_deg": float(np.degrees(hi)),
+            "home_deg": float(np.degrees(home[i])),
+            "initial_deg": float(np.degrees(init[i])),
+            "drive": "servo" if name in servo else "muscles",
+        }
+        for name, (lo, hi), i in zip(
+            robot.joint_names,
+            robot.joint_limits(),
+            robot.qpos_index(robot.joint_names),
+            strict=True,
+        )
+    ]
+    groups = [
+        {"name": g.name, "joints": list(g.joints), "muscles": list(g.muscles)}
+        for g in robot.groups.values()
+    ]
+    bodies = [
+        {
+            "name": robot.body_names[b],
+            "mass_kg": float(m.body_mass[b]),
+            "inertia_diag_kg_m2": [float(x) for x in m.body_inertia[b]],
+        }
+        for b in range(1, m.nbody)
+    ]
+    return {
+        "format_version": FORMAT_VERSION,
+        "joints": joints,
+        "groups": groups,
+        "bodies": bodies,
+        "total_mass_kg": float(robot.total_mass),
+    }
 
 
 @model_app.command("render")
@@ -280,6 +345,9 @@ def learn_command(
     postures: int = typer.Option(300, min=1, help="Postures to collect."),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
     resume: bool = typer.Option(False, help="Continue the run saved in the output folder."),
+    overwrite: bool = typer.Option(
+        False, help="Replace what a non-empty output folder holds (default: refuse)."
+    ),
     per_round: int = typer.Option(50, min=1, help="Postures between network updates."),
     relative_to: str = typer.Option(
         "object", help="Hand pose estimate: object (the method) or camera (ablation)."
@@ -288,8 +356,16 @@ def learn_command(
     severity: float = severity_option(),
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
-    from bodyimage.experiments.learning import LearningConfig, LearningRun
+    from bodyimage.experiments.learning import STATE_FILE, LearningConfig, LearningRun
 
+    if resume and overwrite:
+        fail("--resume and --overwrite contradict each other; choose one.")
+    occupied = not resume and output.is_dir() and any(output.iterdir())
+    if occupied and not overwrite:
+        fail(
+            f"{output} is not empty; --resume continues the run saved there, --overwrite "
+            "replaces it, or choose another --output."
+        )
     try:
         config = LearningConfig(
             postures=postures,
@@ -297,6 +373,8 @@ def learn_command(
             relative_to=relative_to,
             severity=severity,
         )
+        if occupied:
+            (output / STATE_FILE).unlink(missing_ok=True)  # no stale checkpoint to resume from
         bars, update = progress_bars()
         with bars:
             run = LearningRun(

@@ -1,12 +1,16 @@
 """Offscreen rendering of a MuJoCo model from one of its cameras to PNG.
 
-Uses MuJoCo's renderer; on a machine without a screen set ``MUJOCO_GL=egl`` (done by
-:func:`ensure_offscreen_gl` before mujoco is first used for rendering).
+Uses MuJoCo's renderer, whose GL backend MuJoCo picks from ``MUJOCO_GL`` when it is first
+imported. On a Linux machine without a display, set ``MUJOCO_GL=egl`` before that; the
+``bodyimage`` command and the benchmarks do it for you (:func:`select_offscreen_gl`), importing
+the library never does.
 """
 
 from __future__ import annotations
 
 import os
+import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -15,14 +19,29 @@ from bodyimage.exceptions import UnknownNameError
 from bodyimage.io import atomic_write_bytes
 
 
-def ensure_offscreen_gl() -> None:
-    """Select EGL for headless rendering unless the user chose a GL backend already."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
+def offscreen_backend(
+    environ: Mapping[str, str] = os.environ, platform: str = sys.platform
+) -> str | None:
+    """The ``MUJOCO_GL`` a program needs to render: ``egl`` on Linux when ``MUJOCO_GL`` is unset
+    and there is no display (neither ``DISPLAY`` nor ``WAYLAND_DISPLAY``); else None (MuJoCo's
+    own choice, or the user's, stands)."""
+    if "MUJOCO_GL" in environ or not platform.startswith("linux"):
+        return None
+    if environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"):
+        return None
+    return "egl"
+
+
+def select_offscreen_gl() -> None:
+    """Set ``MUJOCO_GL`` to :func:`offscreen_backend`'s answer, if any. For programs (the CLI,
+    benchmarks), before mujoco is imported; never called on import of the library."""
+    backend = offscreen_backend()
+    if backend is not None:
+        os.environ["MUJOCO_GL"] = backend
 
 
 def render_camera(model, data, camera: str, width: int = 640, height: int = 480) -> np.ndarray:
     """Render ``camera`` at ``data``'s state; returns an RGB image (height, width, 3), uint8."""
-    ensure_offscreen_gl()
     import mujoco
 
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:

@@ -357,9 +357,6 @@ class Plant:
         return self._render("outside", width, height)
 
     def _render(self, camera: str, width: int, height: int) -> np.ndarray:
-        from bodyimage.report.render import ensure_offscreen_gl
-
-        ensure_offscreen_gl()
         key = (int(width), int(height))
         r = self._renderers.get(key)
         if r is None:

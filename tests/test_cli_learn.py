@@ -1,0 +1,31 @@
+"""`bodyimage learn` never overwrites a run by accident."""
+
+from __future__ import annotations
+
+from typer.testing import CliRunner
+
+from bodyimage.cli import app
+
+runner = CliRunner()
+
+
+def test_learn_refuses_a_non_empty_folder(tmp_path):
+    (tmp_path / "learning_state.json").write_text("{}")
+    result = runner.invoke(app, ["learn", "-o", str(tmp_path)])
+    assert result.exit_code == 2
+    said = " ".join(result.output.split())  # rich wraps long lines
+    assert "is not empty" in said and "--overwrite" in said
+    assert (tmp_path / "learning_state.json").read_text() == "{}"
+
+
+def test_resume_and_overwrite_exclude_each_other(tmp_path):
+    result = runner.invoke(app, ["learn", "-o", str(tmp_path), "--resume", "--overwrite"])
+    assert result.exit_code == 2 and "contradict" in result.output
+
+
+def test_overwrite_passes_the_check_and_keeps_the_old_run_until_the_settings_are_valid(tmp_path):
+    (tmp_path / "learning_state.json").write_text("{}")
+    # A bad severity stops the run after the folder check: the old checkpoint is still there.
+    result = runner.invoke(app, ["learn", "-o", str(tmp_path), "--overwrite", "--severity", "9"])
+    assert result.exit_code == 2 and "Severity must be between 0" in " ".join(result.output.split())
+    assert (tmp_path / "learning_state.json").exists()
