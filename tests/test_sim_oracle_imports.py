@@ -1,4 +1,4 @@
-"""Only sim/ and experiments/ may read the plant's ground truth (the oracle)."""
+"""Only sim/, experiments/ and envs/ (rewards, terminations) may read the plant's ground truth."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 import bodyimage
 
 PACKAGE = Path(bodyimage.__file__).resolve().parent
-ALLOWED = ("sim", "experiments")
+ALLOWED = ("sim", "experiments", "envs")  # envs: rewards and terminations only
 ORACLE = "bodyimage.sim.oracle"
 
 

@@ -396,7 +396,8 @@ def learn_command(
         f"{geo['joint_error_deg_rms']:.2f} -> {fin['joint_error_deg_rms']:.2f} deg"
     )
     console.print(
-        f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, learning_curve.png"
+        f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, trace.csv, "
+        "learning_curve.png"
     )
 
 
@@ -453,7 +454,7 @@ def steer_command(
             else f"{metrics['tracking_rms_deg']:.2f} deg"
         )
     )
-    console.print(f"wrote {output}/metrics.json, wheel_angle.png")
+    console.print(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
 
 
 @app.command("demo")

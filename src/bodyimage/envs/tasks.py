@@ -1,0 +1,100 @@
+"""The two tasks: steering the wheel along the paper's protocol, and reaching hand targets.
+
+Rewards and terminations (from the simulator's truth, never observed):
+
+- ``SteeringEnv``: each step ``r = -|phi - phi*|``, the true wheel angle's error against the
+  protocol's target, rad. A hand that comes off the rim ends the episode (``terminated``) with
+  ``r = -grip_lost_penalty`` instead. The episode is truncated at the protocol's end (13 s, 650
+  steps at the defaults). Task observation: the target wheel angle (rad) and the protocol time (s).
+- ``ReachEnv``: the wheel removed; each episode draws a pair of hand targets around the rim (as
+  the learning experiment does); each step ``r = -(|p_left - t_left| + |p_right - t_right|)``,
+  the true grip sites' distances from their targets, m. Truncated after ``episode_s`` (2 s); no
+  termination. Task observation: the two target positions (body frame, m, left then right).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bodyimage.envs.robot import RobotEnv
+from bodyimage.experiments.learning import LearningConfig, task_targets
+from bodyimage.experiments.steering import SteeringConfig, target_angle
+from bodyimage.robot.model import SIDES
+
+
+class SteeringEnv(RobotEnv):
+    """``bodyimage/Steering-v0``: turn the wheel 0 -> +A -> 0 -> -A -> 0 with both hands.
+
+    Args:
+        amplitude_deg: protocol amplitude A, deg.
+        cycles: protocol cycles.
+        grip_lost_penalty: reward of the step in which a hand comes off.
+        **kwargs: :class:`~bodyimage.envs.robot.RobotEnv`'s settings.
+    """
+
+    wheel = "mounted"
+
+    def __init__(
+        self,
+        amplitude_deg: float = 10.0,
+        cycles: int = 1,
+        grip_lost_penalty: float = 10.0,
+        **kwargs,
+    ):
+        super().__init__(**kwargs)
+        self.protocol = SteeringConfig(
+            amplitude_deg=amplitude_deg, cycles=cycles, control_dt=self.control_dt
+        )
+        self.grip_lost_penalty = float(grip_lost_penalty)
+        self.max_steps = int(round(self.protocol.duration / self.control_dt))
+
+    def task_observation_names(self) -> tuple[str, ...]:
+        return ("wheel_angle_target_rad", "protocol_time_s")
+
+    def _target(self) -> float:
+        return target_angle(self.steps * self.control_dt, self.protocol)
+
+    def task_observation(self) -> np.ndarray:
+        return np.array([self._target(), self.steps * self.control_dt])
+
+    def task_reward(self) -> tuple[float, bool, dict]:
+        error = abs(self.oracle.wheel_angle() - self._target())
+        grips = self.oracle.grip_state()
+        lost = [s for s in SIDES if not grips[s]["gripping"]]
+        info = {"wheel_angle_error_rad": error, "grip_lost": lost}
+        if lost:
+            return -self.grip_lost_penalty, True, info
+        return -error, False, info
+
+
+class ReachEnv(RobotEnv):
+    """``bodyimage/Reach-v0``: both hands to targets around the rim, the wheel removed.
+
+    Args:
+        episode_s: episode length, s.
+        **kwargs: :class:`~bodyimage.envs.robot.RobotEnv`'s settings.
+    """
+
+    wheel = "removed"
+
+    def __init__(self, episode_s: float = 2.0, **kwargs):
+        super().__init__(**kwargs)
+        self.max_steps = max(1, int(round(episode_s / self.control_dt)))
+        self._targets = np.zeros((2, 3))
+
+    def task_observation_names(self) -> tuple[str, ...]:
+        return tuple(f"hand_target_m.{s}_{axis}" for s in SIDES for axis in "xyz")
+
+    def task_reset(self) -> None:
+        pair = task_targets(self.np_random, 1, LearningConfig())[0]
+        self._targets = np.array([pair[s].position for s in SIDES])
+
+    def task_observation(self) -> np.ndarray:
+        return self._targets.reshape(-1).copy()
+
+    def task_reward(self) -> tuple[float, bool, dict]:
+        dist = [
+            float(np.linalg.norm(self.oracle.hand_pose(s)[0] - t))
+            for s, t in zip(SIDES, self._targets, strict=True)
+        ]
+        return -sum(dist), False, {"hand_distance_m": dict(zip(SIDES, dist, strict=True))}
