@@ -2,7 +2,9 @@
 
 Random actions from a seeded action space, episodes restarted when they end; the factor is
 simulated time over the wall-clock time of the steps (resets, which build a robot and run its
-initial posture, are timed apart). One core. Writes benchmarks/results/bench_envs.json.
+initial posture, are timed apart). For comparison across machine loads, the plant alone holding
+its commands is timed in the same run (``plant_holding_real_time_factor``; README: 39.5x on an
+idle core). One core. Writes benchmarks/results/bench_envs.json.
 """
 
 from __future__ import annotations
@@ -37,8 +39,14 @@ def rollout(env_id: str, steps: int) -> dict:
             env.reset()
             reset_time += time.perf_counter() - t
             resets += 1
+    # The plant alone at the same time, holding its commands (the machine's speed now).
+    env.reset(seed=0)
+    t = time.perf_counter()
+    env.unwrapped.plant.step(2.0)
+    plant_factor = 2.0 / (time.perf_counter() - t)
     env.close()
     return {
+        "plant_holding_real_time_factor": plant_factor,
         "steps": steps,
         "control_dt_s": dt,
         "step_wall_s": step_time,
@@ -59,7 +67,7 @@ def main() -> None:
         print(
             f"{env_id}: {r['real_time_factor']:.1f}x real time ({r['step_ms']:.2f} ms a "
             f"{1000 * r['control_dt_s']:.0f} ms step), {r['resets']} resets of "
-            f"{r['reset_s_mean']:.2f} s"
+            f"{r['reset_s_mean']:.2f} s; the plant alone {r['plant_holding_real_time_factor']:.1f}x"
         )
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     path = write_result("bench_envs", {"load_average_1min": load, "environments": results})
