@@ -457,6 +457,61 @@ def steer_command(
     console.print(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
 
 
+@app.command("view")
+def view_command(
+    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    body_image: str = typer.Option(
+        "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
+    ),
+    amplitude_deg: float = typer.Option(10.0, help="Wheel-angle amplitude A (deg)."),
+    speed: float = typer.Option(1.0, min=0.05, max=10.0, help="Playback speed (1 = real time)."),
+    cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
+    severity: float = severity_option(),
+) -> None:
+    """Watch the steering protocol in MuJoCo's interactive viewer (space pauses)."""
+    from bodyimage.sim.viewer import PlantViewer, ViewerClosed, display_available
+
+    if not display_available():
+        fail(
+            "no display: the viewer needs a screen (DISPLAY or WAYLAND_DISPLAY is not set); "
+            "`bodyimage demo` writes a video of the runs instead."
+        )
+    from bodyimage.experiments.steering import SteeringConfig, run_steering
+    from bodyimage.robot.model import RobotModel
+    from bodyimage.selfimage.body_image import BodyImage
+    from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+
+    viewer: list[PlantViewer] = []
+
+    def show(plant) -> None:
+        if not viewer:
+            viewer.append(PlantViewer(plant, speed))
+        viewer[0].show()
+
+    try:
+        config = SteeringConfig(amplitude_deg=amplitude_deg, severity=severity)
+        robot = RobotModel()
+        if body_image == "geometric":
+            image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
+        else:
+            image = BodyImage.load(Path(body_image), robot)
+        console.print("space: pause / resume; close the window to stop")
+        metrics, _ = run_steering(seed, image, config, body_image, show)
+    except ViewerClosed:
+        console.print("viewer closed")
+        return
+    except (BodyImageError, FileNotFoundError) as exc:
+        fail(str(exc))
+    finally:
+        for v in viewer:
+            v.close()
+    console.print(
+        f"wheel {metrics['wheel_angle_min_deg']:+.1f} .. "
+        f"{metrics['wheel_angle_max_deg']:+.1f} deg; "
+        f"a hand came off: {'yes' if metrics['grip_lost'] else 'no'}"
+    )
+
+
 @app.command("demo")
 def demo_command(
     seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
