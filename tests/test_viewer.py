@@ -37,13 +37,23 @@ def test_display_available(environ, platform, ok):
 
 class FakePlant:
     def __init__(self):
+        from bodyimage.robot.model import RobotModel, default_scene_path
+
         self.time = 0.0
-        self._model = self._data = None
+        self._model, self._data = RobotModel(default_scene_path()).model, None
 
 
 class FakeHandle:
     def __init__(self):
+        import types
+
         self.syncs, self.running = 0, True
+        self.cam = types.SimpleNamespace(type=None, fixedcamid=-1)
+
+    def lock(self):
+        import contextlib
+
+        return contextlib.nullcontext()
 
     def is_running(self):
         return self.running
@@ -74,6 +84,7 @@ def test_viewer_paces_to_real_time_and_stops_when_closed(fake_viewer):
         view.show()
     assert time.monotonic() - start >= 0.24
     assert fake_viewer.syncs == 5
+    assert fake_viewer.cam.fixedcamid >= 0  # starts from the scene's outside camera
     view._key(32)
     assert view.paused
     fake_viewer.running = False

@@ -36,6 +36,7 @@ class PlantViewer:
     """
 
     def __init__(self, plant: Plant, speed: float = 1.0):
+        import mujoco
         import mujoco.viewer
 
         if not display_available():
@@ -44,6 +45,11 @@ class PlantViewer:
         self._handle = mujoco.viewer.launch_passive(
             plant._model, plant._data, key_callback=self._key, show_left_ui=False
         )
+        camera = mujoco.mj_name2id(plant._model, mujoco.mjtObj.mjOBJ_CAMERA, "outside")
+        if camera >= 0:  # start from the scene's observer camera (the video's view)
+            with self._handle.lock():
+                self._handle.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+                self._handle.cam.fixedcamid = camera
         self._wall0, self._sim0 = time.monotonic(), plant.time
 
     def _key(self, keycode: int) -> None:
