@@ -4,7 +4,7 @@
 
 Writes OUTPUT_DIR/body_image.pt (+ .json), metrics.json, trace.csv, learning_curve.png; the
 folder is what `bodyimage steer --body-image` and examples/steer_with_saved_body_image.py load.
-BODYIMAGE_TINY=1 runs a tiny version (4 postures, small images: seconds, for the tests).
+BODYIMAGE_TINY=1 runs a tiny version (2 postures, small images: seconds, for the tests).
 Rendering is offscreen: set MUJOCO_GL=egl on a machine without a display.
 """
 
@@ -25,11 +25,12 @@ config = LearningConfig(postures=args.postures)
 if os.environ.get("BODYIMAGE_TINY") == "1":
     config = replace(
         config,
-        postures=4,
+        postures=2,
         postures_per_round=2,
         update_every=2,
-        eval_postures=2,
-        settle_s=0.5,
+        eval_postures=1,
+        settle_s=0.4,
+        refinements=1,
         width=640,
         height=480,
     )
