@@ -1,5 +1,6 @@
 """Imports point one way through the layers, and only sim/ and experiments/ read the plant's
-ground truth (the oracle): docs/architecture.md, "The system" and "The truth boundary"."""
+ground truth (the oracle; envs/ for rewards and terminations only): docs/architecture.md, "The
+system" and "The truth boundary"."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import pytest
 import bodyimage
 
 PACKAGE = Path(bodyimage.__file__).resolve().parent
-ALLOWED = ("sim", "experiments")
+ALLOWED = ("sim", "experiments", "envs")  # envs: rewards and terminations only
 ORACLE = "bodyimage.sim.oracle"
 
 
@@ -42,10 +43,11 @@ LAYERS = (
     "control",
     "report",
     "experiments",
+    "envs",
     "cli",
     "__main__",
 )
-BASE = ("exceptions", "io", "transforms", "__init__")
+BASE = ("exceptions", "io", "transforms", "formats", "trace", "__init__")
 
 
 def layer_of(parts: tuple[str, ...]) -> int:

@@ -37,6 +37,9 @@ def main_options(
     ),
 ) -> None:
     """Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex)."""
+    from bodyimage.report.render import select_offscreen_gl
+
+    select_offscreen_gl()  # before any command imports mujoco
 
 
 def severity_option():
@@ -60,50 +63,112 @@ def fail(message: str) -> None:
 @model_app.command("info")
 def model_info(
     model_path: Path | None = typer.Option(None, "--model", help="MJCF file (default: packaged)."),
+    as_json: bool = typer.Option(
+        False, "--json", help="Print JSON instead of tables (docs/formats.md, model_info)."
+    ),
 ) -> None:
-    """Joints, muscles, groups and masses of the robot model, as tables."""
+    """Joints, muscles, groups and masses of the robot model, as tables (or JSON)."""
+    import json
+
     from bodyimage.robot.model import RobotModel
 
     try:
         robot = RobotModel(model_path)
     except BodyImageError as exc:
         fail(str(exc))
-    m = robot.model
+    info = model_description(robot)
+    if as_json:
+        typer.echo(json.dumps(info, indent=2))
+        return
+    # Names are never cut, whatever the terminal's width (no_wrap + their full width).
     joints = Table(title="Joints (angles in degrees)")
-    for col in ("joint", "min (deg)", "max (deg)", "home (deg)", "initial (deg)", "drive"):
-        joints.add_column(col)
-    home, init = robot.keyframe("home"), robot.keyframe("initial")
-    servo = {j for s in ("left", "right") for j in robot.servo_joints(s)}
-    for name, (lo, hi), i in zip(
-        robot.joint_names, robot.joint_limits(), robot.qpos_index(robot.joint_names), strict=True
-    ):
+    width = max(len(j["name"]) for j in info["joints"])
+    joints.add_column("joint", no_wrap=True, min_width=width)
+    for col in ("min (deg)", "max (deg)", "home (deg)", "initial (deg)"):
+        joints.add_column(col, justify="right")
+    joints.add_column("drive")
+    for j in info["joints"]:
         joints.add_row(
-            name,
-            f"{np.degrees(lo):.0f}",
-            f"{np.degrees(hi):.0f}",
-            f"{np.degrees(home[i]):.1f}",
-            f"{np.degrees(init[i]):.1f}",
-            "servo" if name in servo else "muscles",
+            j["name"],
+            f"{j['min_deg']:.0f}",
+            f"{j['max_deg']:.0f}",
+            f"{j['home_deg']:.1f}",
+            f"{j['initial_deg']:.1f}",
+            j["drive"],
         )
-    console.print(joints)
+    print_whole(joints)
 
     groups = Table(title="Muscle groups")
-    for col in ("group", "joints", "muscles"):
-        groups.add_column(col)
-    for g in robot.groups.values():
-        groups.add_row(g.name, "\n".join(g.joints), "\n".join(g.muscles))
-    console.print(groups)
+    for col, key in (("group", "name"), ("joints", "joints"), ("muscles", "muscles")):
+        longest = max(len(n) for g in info["groups"] for n in np.atleast_1d(g[key]))
+        groups.add_column(col, no_wrap=True, min_width=longest)
+    for g in info["groups"]:
+        groups.add_row(g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]))
+    print_whole(groups)
 
-    bodies = Table(title=f"Bodies (total {robot.total_mass:.2f} kg)")
-    for col in ("body", "mass (kg)", "inertia diag (kg m²)"):
-        bodies.add_column(col)
-    for b in range(1, m.nbody):
+    bodies = Table(title=f"Bodies (total {info['total_mass_kg']:.2f} kg)")
+    bodies.add_column("body", no_wrap=True, min_width=max(len(b["name"]) for b in info["bodies"]))
+    for col in ("mass (kg)", "inertia diag (kg m²)"):
+        bodies.add_column(col, justify="right")
+    for b in info["bodies"]:
         bodies.add_row(
-            robot.body_names[b],
-            f"{m.body_mass[b]:.2f}",
-            " ".join(f"{x:.2e}" for x in m.body_inertia[b]),
+            b["name"], f"{b['mass_kg']:.2f}", " ".join(f"{x:.2e}" for x in b["inertia_diag_kg_m2"])
         )
-    console.print(bodies)
+    print_whole(bodies)
+
+
+def print_whole(table: Table) -> None:
+    """Print ``table`` at its natural width even where the terminal is narrower (lines then
+    wrap in the terminal instead of cells being cut short)."""
+    natural = console.measure(table, options=console.options.update(width=10_000)).maximum
+    if natural <= console.width:
+        console.print(table)
+        return
+    Console(file=console.file, width=natural, force_terminal=console.is_terminal).print(table)
+
+
+def model_description(robot) -> dict:
+    """The ``model info --json`` document (schema ``model_info``): degrees, kg, kg m²."""
+    from bodyimage.formats import FORMAT_VERSION
+
+    m = robot.model
+    home, init = robot.keyframe("home"), robot.keyframe("initial")
+    servo = {j for s in ("left", "right") for j in robot.servo_joints(s)}
+    joints = [
+        {
+            "name": name,
+            "min_deg": float(np.degrees(lo)),
+            "max_deg": float(np.degrees(hi)),
+            "home_deg": float(np.degrees(home[i])),
+            "initial_deg": float(np.degrees(init[i])),
+            "drive": "servo" if name in servo else "muscles",
+        }
+        for name, (lo, hi), i in zip(
+            robot.joint_names,
+            robot.joint_limits(),
+            robot.qpos_index(robot.joint_names),
+            strict=True,
+        )
+    ]
+    groups = [
+        {"name": g.name, "joints": list(g.joints), "muscles": list(g.muscles)}
+        for g in robot.groups.values()
+    ]
+    bodies = [
+        {
+            "name": robot.body_names[b],
+            "mass_kg": float(m.body_mass[b]),
+            "inertia_diag_kg_m2": [float(x) for x in m.body_inertia[b]],
+        }
+        for b in range(1, m.nbody)
+    ]
+    return {
+        "format_version": FORMAT_VERSION,
+        "joints": joints,
+        "groups": groups,
+        "bodies": bodies,
+        "total_mass_kg": float(robot.total_mass),
+    }
 
 
 @model_app.command("render")
@@ -137,6 +202,7 @@ def _read_ik_targets(path: Path) -> list:
     import json
 
     from bodyimage.exceptions import InvalidInputError
+    from bodyimage.formats import validate
     from bodyimage.posture.target import HandTarget
 
     try:
@@ -145,13 +211,15 @@ def _read_ik_targets(path: Path) -> list:
         raise InvalidInputError(f"Cannot read targets file {path}: {exc}") from exc
     if not isinstance(payload, dict) or not isinstance(payload.get("targets"), list):
         raise InvalidInputError(f"{path}: expected an object with a 'targets' list.")
-    return [HandTarget.from_dict(t, i) for i, t in enumerate(payload["targets"])]
+    targets = [HandTarget.from_dict(t, i) for i, t in enumerate(payload["targets"])]
+    validate(payload, "ik_targets", str(path))
+    return targets
 
 
 @app.command("ik")
 def ik_command(
     input_path: Path = typer.Option(..., "--input", help="TARGETS.json (body frame, metres)."),
-    output: Path = typer.Option(..., "--output", help="RESULT.json to write."),
+    output: Path = typer.Option(..., "--output", "-o", help="RESULT.json to write."),
     no_scapula: bool = typer.Option(False, "--no-scapula", help="Stop after the fixed-scapula IK."),
     rhythm_ratio: float = typer.Option(1.0 / 2.7, "--rhythm-ratio", help="Rhythm ratio A."),
     strict_rhythm: bool = typer.Option(
@@ -161,10 +229,15 @@ def ik_command(
         "(default: apply the largest share that reaches it, reported as rhythm_scale).",
     ),
 ) -> None:
-    """Hand-pose IK with the scapulohumeral rhythm for each target in a JSON file."""
+    """Hand-pose IK with the scapulohumeral rhythm for each target in a JSON file.
+
+    Input and output formats: docs/formats.md (schemas ik_targets, ik_result).
+    """
     import time
 
+    from bodyimage.formats import FORMAT_VERSION
     from bodyimage.io import atomic_write_json
+    from bodyimage.posture.results import result_record
     from bodyimage.posture.rhythm import RhythmIK
 
     try:
@@ -172,41 +245,38 @@ def ik_command(
         rhythm = RhythmIK(ratio=rhythm_ratio, reach_limited=not strict_rhythm)
     except BodyImageError as exc:
         fail(str(exc))
-    robot = rhythm.robot
     results = []
-    for target in targets:
+    for index, target in enumerate(targets):
         t0 = time.perf_counter()
         res = rhythm.solve(target, scapula=not no_scapula)
-        elapsed = time.perf_counter() - t0
-        arm = robot.arm_joints(target.side)
-        results.append(
-            {
-                "arm": target.side,
-                "converged": res.converged,
-                "position_error_m": res.final.position_error,
-                "orientation_error_rad": res.final.orientation_error,
-                "joints": robot.as_dict(res.final.qpos, arm),
-                "stages": {
-                    "fixed_scapula": robot.as_dict(res.fixed_scapula.qpos, arm),
-                    "final": robot.as_dict(res.final.qpos, arm),
-                },
-                "clipped": list(res.clipped),
-                "rhythm_scale": res.rhythm_scale,
-                "time_s": elapsed,
-            }
-        )
+        results.append(result_record(rhythm, index, target, res, time.perf_counter() - t0))
     atomic_write_json(
-        output, {"rhythm_ratio": rhythm.ratio, "scapula": not no_scapula, "results": results}
+        output,
+        {
+            "format_version": FORMAT_VERSION,
+            "rhythm_ratio": rhythm.ratio,
+            "scapula": not no_scapula,
+            "strict_rhythm": strict_rhythm,
+            "results": results,
+        },
     )
     n_ok = sum(r["converged"] for r in results)
     n_limited = sum(r["rhythm_scale"] < 1.0 for r in results)
     limited = f" ({n_limited} with the rhythm limited to reach)" if n_limited else ""
     console.print(f"{n_ok}/{len(results)} targets converged{limited}; wrote {output}")
+    for r in results:
+        if not r["converged"]:
+            console.print(
+                f"target {r['index']} ({r['arm']} arm): {r['failure'].replace('_', ' ')}, "
+                f"hand {r['position_error_mm']:.1f} mm from the target"
+            )
 
 
 @app.command("table1")
 def table1_command(
-    output: Path | None = typer.Option(None, "--output", help="Also write the JSON (radians)."),
+    output: Path | None = typer.Option(
+        None, "--output", "-o", help="Also write the JSON (radians)."
+    ),
 ) -> None:
     """The paper's Table I: right hand at the wheel's grip point, without and with the scapula."""
     from bodyimage.io import atomic_write_json
@@ -275,6 +345,9 @@ def learn_command(
     postures: int = typer.Option(300, min=1, help="Postures to collect."),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
     resume: bool = typer.Option(False, help="Continue the run saved in the output folder."),
+    overwrite: bool = typer.Option(
+        False, help="Replace what a non-empty output folder holds (default: refuse)."
+    ),
     per_round: int = typer.Option(
         50, min=1, help="Postures between evaluations (one row of the learning curve)."
     ),
@@ -285,8 +358,16 @@ def learn_command(
     severity: float = severity_option(),
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
-    from bodyimage.experiments.learning import LearningConfig, LearningRun
+    from bodyimage.experiments.learning import STATE_FILE, LearningConfig, LearningRun
 
+    if resume and overwrite:
+        fail("--resume and --overwrite contradict each other; choose one.")
+    occupied = not resume and output.is_dir() and any(output.iterdir())
+    if occupied and not overwrite:
+        fail(
+            f"{output} is not empty; --resume continues the run saved there, --overwrite "
+            "replaces it, or choose another --output."
+        )
     try:
         config = LearningConfig(
             postures=postures,
@@ -294,6 +375,8 @@ def learn_command(
             relative_to=relative_to,
             severity=severity,
         )
+        if occupied:
+            (output / STATE_FILE).unlink(missing_ok=True)  # no stale checkpoint to resume from
         bars, update = progress_bars()
         with bars:
             run = LearningRun(
@@ -315,7 +398,8 @@ def learn_command(
         f"{geo['joint_error_deg_rms']:.2f} -> {fin['joint_error_deg_rms']:.2f} deg"
     )
     console.print(
-        f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, learning_curve.png"
+        f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, trace.csv, "
+        "learning_curve.png"
     )
 
 
@@ -372,7 +456,62 @@ def steer_command(
             else f"{metrics['tracking_rms_deg']:.2f} deg"
         )
     )
-    console.print(f"wrote {output}/metrics.json, wheel_angle.png")
+    console.print(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
+
+
+@app.command("view")
+def view_command(
+    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    body_image: str = typer.Option(
+        "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
+    ),
+    amplitude_deg: float = typer.Option(10.0, help="Wheel-angle amplitude A (deg)."),
+    speed: float = typer.Option(1.0, min=0.05, max=10.0, help="Playback speed (1 = real time)."),
+    cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
+    severity: float = severity_option(),
+) -> None:
+    """Watch the steering protocol in MuJoCo's interactive viewer (space pauses)."""
+    from bodyimage.sim.viewer import PlantViewer, ViewerClosed, display_available
+
+    if not display_available():
+        fail(
+            "no display: the viewer needs a screen (DISPLAY or WAYLAND_DISPLAY is not set); "
+            "`bodyimage demo` writes a video of the runs instead."
+        )
+    from bodyimage.experiments.steering import SteeringConfig, run_steering
+    from bodyimage.robot.model import RobotModel
+    from bodyimage.selfimage.body_image import BodyImage
+    from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+
+    viewer: list[PlantViewer] = []
+
+    def show(plant) -> None:
+        if not viewer:
+            viewer.append(PlantViewer(plant, speed))
+        viewer[0].show()
+
+    try:
+        config = SteeringConfig(amplitude_deg=amplitude_deg, severity=severity)
+        robot = RobotModel()
+        if body_image == "geometric":
+            image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
+        else:
+            image = BodyImage.load(Path(body_image), robot)
+        console.print("space: pause / resume; close the window to stop")
+        metrics, _ = run_steering(seed, image, config, body_image, show)
+    except ViewerClosed:
+        console.print("viewer closed")
+        return
+    except (BodyImageError, FileNotFoundError) as exc:
+        fail(str(exc))
+    finally:
+        for v in viewer:
+            v.close()
+    console.print(
+        f"wheel {metrics['wheel_angle_min_deg']:+.1f} .. "
+        f"{metrics['wheel_angle_max_deg']:+.1f} deg; "
+        f"a hand came off: {'yes' if metrics['grip_lost'] else 'no'}"
+    )
 
 
 @app.command("demo")

@@ -16,7 +16,8 @@ import numpy as np
 
 from bodyimage.experiments.learning import LearningConfig, LearningRun
 from bodyimage.experiments.steering import SteeringConfig, SteeringTrace, run_steering
-from bodyimage.io import atomic_write_json
+from bodyimage.formats import FORMAT_VERSION
+from bodyimage.io import atomic_write_json, relative_path
 from bodyimage.posture.table1 import table1
 from bodyimage.report.html import write_report
 from bodyimage.report.plots import plot_wheel_angle
@@ -25,8 +26,17 @@ from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.sim.deform import DEFAULT_SEVERITY
+from bodyimage.trace import TRACE_FILE
 
 VIDEO_SIZE = (640, 480)
+#: What the learning curve's two lines mean (README, "What these numbers say").
+LEARNING_CURVE_NOTE = (
+    "The hand error (distance from each hand target to where the hand got, median over "
+    "evaluation targets) falls as the body image learns. The joint error (the robot's true "
+    "muscle-driven joint angles against the targets θ*, RMS) does not: the teacher, vision, "
+    "sees the hand only, and the scapula angles it reports are the rhythm's, not the robot's "
+    "(the camera cannot see the scapula), so learning corrects the hand through other joints."
+)
 
 Progress = Callable[[str, int, int, str], None]
 
@@ -48,23 +58,36 @@ def demo_configs(
 def steer_and_record(
     seed: int,
     image: BodyImage,
-    name: str,
+    name: str | Path,
     config: SteeringConfig,
     folder: Path,
     video: VideoRecorder | None,
     progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[dict, SteeringTrace]:
-    """One steering run: metrics.json and wheel_angle.png in ``folder``, frames into ``video``."""
+    """One steering run: metrics.json, trace.csv and wheel_angle.png in ``folder``, frames into
+    ``video``. ``name`` is ``geometric`` or the body image's folder (recorded relative to
+    ``folder``)."""
     callback = None
     if video is not None:
+        which = "geometric" if name == "geometric" else "learned"
+        start: list[float] = []
 
         def callback(plant) -> None:
-            video.add(plant.observer_image(*VIDEO_SIZE))
+            start.append(start[0] if start else plant.time)
+            caption = (
+                f"seed {seed}, severity {config.severity:g}, {which} body image, "
+                f"t = {plant.time - start[0]:4.1f} s"
+            )
+            video.add(plant.observer_image(*VIDEO_SIZE), caption)
 
+    folder = Path(folder)
+    if name != "geometric":
+        name = relative_path(Path(name), folder)
     metrics, trace = run_steering(seed, image, config, name, callback, progress)
+    metrics["trace"] = TRACE_FILE
     folder.mkdir(parents=True, exist_ok=True)
+    trace.table.write(folder / TRACE_FILE)
     atomic_write_json(folder / "metrics.json", metrics)
-    atomic_write_json(folder / "trace.json", trace.__dict__)
     lost = [(metrics["grip_lost_side"], metrics["grip_lost_at_s"])] if metrics["grip_lost"] else []
     plot_wheel_angle(
         trace.camera_time_s,
@@ -142,13 +165,18 @@ def run_demo(
         after, _ = steer_and_record(
             seed,
             learned,
-            str(out / "learning"),
+            out / "learning",
             steering_cfg,
             out / "after",
             video,
             lambda d, n, m: say("steering, learned body image", d, n, m),
         )
-    metrics = {"before": before, "learning": learning, "after": after}
+    metrics = {
+        "format_version": FORMAT_VERSION,
+        "before": before,
+        "learning": learning,
+        "after": after,
+    }
     atomic_write_json(out / "metrics.json", metrics)
     summary = (
         f"Seed {seed}, severity {severity:g}. Geometric body image: {_run_in_words(before)}. "
@@ -161,17 +189,26 @@ def run_demo(
         out / "report.html",
         f"bodyimage demo, seed {seed}" + (" (quick)" if quick else ""),
         summary,
-        {
-            "before (geometric)": before,
-            "after (learned)": after,
-            "learning": {"geometric": learning["geometric"], "final": learning["final"]},
-        },
+        {"geometric body image": before, "learned body image": after},
         {
             "Wheel angle with the geometric body image": "before/wheel_angle.png",
             "Wheel angle with the learned body image": "after/wheel_angle.png",
-            "Learning curve": "learning/learning_curve.png",
+            "Learning curve": ("learning/learning_curve.png", LEARNING_CURVE_NOTE),
         },
         table1=t1,
-        videos={"Both runs from an outside camera (geometric, then learned)": "steering.mp4"},
+        videos={
+            "Both runs from an outside camera (geometric body image, then learned)": (
+                "steering.mp4"
+            )
+        },
+        tables={
+            "Learning (evaluation targets the learning never sees)": (
+                {
+                    "before learning (geometric)": learning["geometric"],
+                    "after learning": learning["final"],
+                },
+                LEARNING_CURVE_NOTE,
+            )
+        },
     )
     return metrics

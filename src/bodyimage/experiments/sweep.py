@@ -336,8 +336,13 @@ def run_sweep(
 
 
 def _run_local(todo, settings, folder, cache, workers, runner, state, finished, report) -> None:
-    # Spawned workers: no fork of a process that may hold torch or GL state.
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+    from bodyimage.report.render import select_offscreen_gl
+
+    # Spawned workers: no fork of a process that may hold torch or GL state. Each picks its GL
+    # backend before it first imports mujoco (the caller's environment is left alone).
+    with ProcessPoolExecutor(
+        workers, mp_context=get_context("spawn"), initializer=select_offscreen_gl
+    ) as pool:
         pending = set()
         queue = list(todo)
         while queue or pending:
@@ -357,9 +362,15 @@ def _run_ray(todo, settings, folder, cache, address, runner, state, finished, re
         raise InvalidInputError(
             "The Ray backend needs Ray: pip install 'bodyimage[ray]'."
         ) from None
+    from bodyimage.report.render import offscreen_backend
+
     started = not ray.is_initialized()
     if started:
-        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+        backend = offscreen_backend()
+        env = {} if backend is None else {"env_vars": {"MUJOCO_GL": backend}}
+        ray.init(
+            address=address, include_dashboard=False, log_to_driver=False, runtime_env=env or None
+        )
     try:
         remote = ray.remote(num_cpus=1)(runner)
         pending = [remote.remote(t, settings, folder, cache) for t in todo]
