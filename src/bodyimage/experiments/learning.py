@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from bodyimage.control.controller import BodyImageController
-from bodyimage.exceptions import BodyImageError, InvalidInputError
+from bodyimage.exceptions import BodyImageError, InvalidInputError, UnknownNameError
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.formats import FORMAT_VERSION
 from bodyimage.io import atomic_write_bytes, atomic_write_json
@@ -40,7 +40,7 @@ from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.trace import TRACE_FILE, Trace
 from bodyimage.transforms import rotation_about
-from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
+from bodyimage.vision.estimator import ESTIMATION_SOLVERS, JointAngleEstimator, MarkerLayout
 
 STATE_FILE = "learning_state.json"
 OPTIMIZER_FILE = "optimizer.pt"
@@ -84,6 +84,9 @@ class LearningConfig:
         offset_m: largest position offset of a target from the rim, m (a box, per axis).
         tilt_deg: largest extra rotation of a target's orientation, deg.
         relative_to: ``object`` (the paper's estimate) or ``camera`` (the ablation).
+        estimator_ik: the IK that turns a seen hand pose into teacher joint angles: ``rhythm``
+            (the paper: the same IK as posture generation), ``scapula-fixed`` or ``plain``
+            (ablations; ``vision.estimator.ESTIMATION_SOLVERS``).
         width, height: head-camera image size, px.
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
     """
@@ -100,6 +103,7 @@ class LearningConfig:
     offset_m: float = 0.025
     tilt_deg: float = 8.0
     relative_to: str = "object"
+    estimator_ik: str = "rhythm"
     width: int = 960
     height: int = 720
     severity: float = DEFAULT_SEVERITY
@@ -110,6 +114,8 @@ class LearningConfig:
             raise InvalidInputError(
                 "postures, postures_per_round, update_every and eval_postures must be ≥ 1."
             )
+        if self.estimator_ik not in ESTIMATION_SOLVERS:
+            raise UnknownNameError("estimation IK", self.estimator_ik, ESTIMATION_SOLVERS)
         if self.relative_to not in ("object", "camera"):
             raise InvalidInputError(
                 f"relative_to must be 'object' or 'camera'; got {self.relative_to!r}."
@@ -339,6 +345,7 @@ class LearningRun:
             cfg.width,
             cfg.height,
             posture=self.posture.rhythm,
+            solver=cfg.estimator_ik,
         )
         seen = state["postures_seen"]
         controller = BodyImageController(image, self.robot)

@@ -66,6 +66,17 @@ CONDITIONS: dict[str, Condition] = {
             {"relative_to": "camera"},
         ),
         Condition(
+            "plain-ik",
+            "teacher joint angles from one IK solve with the scapula free and no rhythm (not "
+            "the IK that generates the postures)",
+            {"estimator_ik": "plain"},
+        ),
+        Condition(
+            "scapula-fixed",
+            "teacher joint angles from the IK with the scapula fixed at the initial posture",
+            {"estimator_ik": "scapula-fixed"},
+        ),
+        Condition(
             "no-servo-offsets",
             "the forearm and wrist servos' offsets are not learned",
             {"servo_calibration": False},

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from bodyimage.exceptions import InvalidInputError
+from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import HEAD_CAMERA, SIDES, RobotModel
@@ -110,6 +110,10 @@ class Estimate:
     detections: Detections | None = None
 
 
+#: The IKs an estimator can use (see :class:`JointAngleEstimator`).
+ESTIMATION_SOLVERS = ("rhythm", "scapula-fixed", "plain")
+
+
 class JointAngleEstimator:
     """Object-relative hand pose and joint-angle estimation from head-camera images.
 
@@ -120,6 +124,11 @@ class JointAngleEstimator:
         width, height: image size (px).
         posture: the rhythm IK shared with posture generation.
         ik_tolerance: largest IK position residual accepted as an estimate (m).
+        solver: which IK turns the hand pose into joint angles: ``rhythm`` (the paper: the same
+            four-step rhythm IK as posture generation), ``scapula-fixed`` (its steps 1-2 only:
+            the scapula stays at the initial posture) or ``plain`` (one solve with the scapula
+            free and no rhythm: the redundancy goes to the IK's posture term). The last two are
+            ablations (docs/architecture.md, "Sweeps").
     """
 
     def __init__(
@@ -130,7 +139,11 @@ class JointAngleEstimator:
         height: int,
         posture: RhythmIK | None = None,
         ik_tolerance: float = 1e-4,
+        solver: str = "rhythm",
     ):
+        if solver not in ESTIMATION_SOLVERS:
+            raise UnknownNameError("estimation IK", solver, ESTIMATION_SOLVERS)
+        self.solver = solver
 
         self.robot = robot
         self.layout = layout
@@ -179,15 +192,22 @@ class JointAngleEstimator:
                 out.hands[side] = HandEstimate(side, rel, cam, None, reason)
                 continue
             target = HandTarget.from_pose(side, pose[:3, 3], pose[:3, :3])
-            result = self.posture.solve(target)
-            err = result.final.position_error
-            if not result.converged or err > self.ik_tolerance:
+            qpos, converged, err = self._solve(target)
+            if not converged or err > self.ik_tolerance:
                 reason = (
                     f"IK did not reach the {side} hand pose (residual {err * 1000:.2f} mm): "
                     "outside the arm's reach or an inconsistent marker pose"
                 )
                 out.hands[side] = HandEstimate(side, rel, cam, None, reason, err)
                 continue
-            joints = self.robot.as_dict(result.qpos, self.robot.arm_joints(side))
+            joints = self.robot.as_dict(qpos, self.robot.arm_joints(side))
             out.hands[side] = HandEstimate(side, rel, cam, joints, None, err)
         return out
+
+    def _solve(self, target: HandTarget) -> tuple[np.ndarray, bool, float]:
+        """(qpos, converged, position residual m) of the chosen estimation IK."""
+        if self.solver == "plain":
+            result = self.posture.ik.solve(target, self.posture.initial)
+            return result.qpos, result.converged, result.position_error
+        rhythm = self.posture.solve(target, scapula=self.solver == "rhythm")
+        return rhythm.qpos, rhythm.converged, rhythm.final.position_error
