@@ -24,6 +24,7 @@ import torch
 
 from bodyimage.control.controller import BodyImageController
 from bodyimage.exceptions import BodyImageError, InvalidInputError, UnknownNameError
+from bodyimage.experiments.posture_error import JointErrorSplit
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.formats import FORMAT_VERSION
 from bodyimage.io import atomic_write_bytes, atomic_write_json
@@ -210,6 +211,15 @@ def _load_optimizer(directory: Path) -> dict:
     return {tuple(key.split("|")): value for key, value in saved.items()}
 
 
+#: What :meth:`LearningRun.evaluate` measures (the geometric and the final rows carry them all).
+EVALUATION_KEYS = (
+    "hand_error_mm_median",
+    "joint_error_deg_rms",
+    "arm_joint_error_moving_hand_deg_rms",
+    "arm_joint_error_null_space_deg_rms",
+)
+
+
 class LearningRun:
     """One seed's learning run on the simulated robot, resumable from its output folder.
 
@@ -246,6 +256,8 @@ class LearningRun:
         self._learned = self.robot.qpos_index(
             [j for g in self.robot.groups.values() for j in g.joints]
         )
+        self._arm = {s: self.robot.qpos_index(self.robot.arm_joints(s)) for s in SIDES}
+        self._split = JointErrorSplit(self.robot)
 
     # ------------------------------------------------------------------ robot interaction
     def _new_plant(self) -> Plant:
@@ -259,21 +271,34 @@ class LearningRun:
         return move_to(plant, controller, theta, cfg.settle_s, cfg.refinements, cfg.refine_s)
 
     def evaluate(self, plant: Plant, image: BodyImage, targets, thetas) -> dict[str, float]:
-        """Hand error (median mm) and learned-joint error (RMS deg) on the evaluation set."""
+        """Hand error (median mm) and learned-joint error (RMS deg) on the evaluation set; the
+        arms' joint error split into the part that moves the hand and the part in the hand's
+        null space (``posture_error``)."""
         controller = BodyImageController(image, self.robot)
         oracle = Oracle(plant)
-        hand, joint = [], []
+        hand, joint, moving, null = [], [], [], []
         for pair, theta in zip(targets, thetas, strict=True):
             self._move(plant, controller, theta)
             for side, target in pair.items():
                 pos, _ = oracle.hand_pose(side)
                 hand.append(1000.0 * float(np.linalg.norm(pos - target.position)))
-            err = oracle.qpos_nominal_order()[self._learned] - theta[self._learned]
-            joint.append(err)
+            q_true = oracle.qpos_nominal_order()
+            joint.append(q_true[self._learned] - theta[self._learned])
+            for side in SIDES:
+                arm = self._arm[side]
+                a, b = self._split.split(theta, q_true[arm] - theta[arm], side)
+                moving.append(a)
+                null.append(b)
         joint = np.concatenate(joint)
+
+        def rms_deg(x: list[np.ndarray]) -> float:
+            return float(np.degrees(np.sqrt(np.mean(np.concatenate(x) ** 2))))
+
         return {
             "hand_error_mm_median": float(np.median(hand)),
             "joint_error_deg_rms": float(np.degrees(np.sqrt(np.mean(joint**2)))),
+            "arm_joint_error_moving_hand_deg_rms": rms_deg(moving),
+            "arm_joint_error_null_space_deg_rms": rms_deg(null),
         }
 
     # ------------------------------------------------------------------ the run
@@ -414,7 +439,7 @@ class LearningRun:
             row = {"postures_seen": seen, "accepted": int(teacher.valid.all(axis=1).sum())}
             row.update(self.evaluate(plant, image, eval_targets, eval_thetas))
             metrics["rounds"].append(row)
-            metrics["final"] = {k: row[k] for k in ("hand_error_mm_median", "joint_error_deg_rms")}
+            metrics["final"] = {k: row[k] for k in EVALUATION_KEYS}
             # Checkpoint: body image, then the state that points at it.
             image.save(self.output)
             _save_optimizer(self.output, adam_state)
