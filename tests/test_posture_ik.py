@@ -242,15 +242,13 @@ def test_reach_test_is_exact(robot, ik, pose_targets):
     """The reach test rejects only targets that no posture reaches, and then skips restarts."""
     targets, _ = pose_targets
     for side in ("left", "right"):
-        bounds = ik._arms[side].reach_bounds(ik.free_mask(side, scapula(side)))
+        bounds = ik.chain(side).reach_bounds(ik.free_mask(side, scapula(side)))
         assert bounds is not None
         # Glenohumeral centre to wrist centre: upper arm plus forearm, elbow straight.
         assert bounds[2] == pytest.approx(0.28 + 0.25, abs=1e-12)
     # Reachable targets (forward kinematics) are never rejected ...
     for t in targets[:100]:
-        arm = ik._arms[t.side]
-        ik._target_in_world(t, arm)
-        assert not ik._out_of_reach(arm, robot.keyframe("initial"), ik.free_mask(t.side))
+        assert not ik.out_of_reach(t, robot.keyframe("initial"))
     # ... including one on the boundary: the arm straight (elbow at its limit of 0).
     q = robot.keyframe("initial")
     q[robot.qpos_index("left_elbow_pitch")] = 0.0

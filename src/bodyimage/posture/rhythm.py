@@ -122,16 +122,14 @@ class RhythmIK:
             if scap in seen:
                 raise InvalidInputError(f"scapula joint {scap!r} appears in two rhythm pairs.")
             seen.add(scap)
-        self.initial = self.ik._full_qpos(initial, "initial")
+        self.initial = self.ik.as_qpos(initial, "initial")
         self._side = {}
-        self._scapula_frozen = {}  # free-joint masks of the arm with the scapula fixed
         for side in SIDES:
             scap_names = tuple(f"{side}_{j}" for j in SCAPULA_JOINTS)
             scap_idx = self.robot.qpos_index([f"{side}_{a}" for a, _ in self.pairs])
             shoulder_idx = self.robot.qpos_index([f"{side}_{b}" for _, b in self.pairs])
             lim = self.robot.joint_limits([f"{side}_{a}" for a, _ in self.pairs])
             self._side[side] = (scap_names, scap_idx, shoulder_idx, lim)
-            self._scapula_frozen[side] = self.ik.free_mask(side, scap_names)
 
     def solve(
         self, target: HandTarget, *, scapula: bool = True, initial: np.ndarray | None = None
@@ -148,7 +146,7 @@ class RhythmIK:
         """
         if not isinstance(target, HandTarget):
             raise InvalidInputError(f"target must be a HandTarget; got {type(target).__name__}.")
-        q_init = self.initial if initial is None else self.ik._full_qpos(initial, "initial")
+        q_init = self.initial if initial is None else self.ik.as_qpos(initial, "initial")
         scap_names, scap_idx, _, _ = self._side[target.side]
         ik = self.ik
         # Steps 1-2: from the initial posture, scapula fixed.
@@ -165,7 +163,7 @@ class RhythmIK:
         hopeless = (
             self.reach_limited
             and first.converged
-            and ik._reach_test(target, q_mid, self._scapula_frozen[target.side])
+            and ik.out_of_reach(target, q_mid, frozen=scap_names)
         )
         final = None if hopeless else ik.solve(target, q_mid, frozen=scap_names)
         final, scale = self._limit_to_reach(target, first, final, moved)
@@ -181,14 +179,13 @@ class RhythmIK:
         if final is not None and (final.converged or not first.converged or not self.reach_limited):
             return final, 1.0
         scap_names, scap_idx, _, _ = self._side[target.side]
-        mask = self._scapula_frozen[target.side]
         rest = first.qpos[scap_idx]
         lo, hi, best = 0.0, 1.0, first  # s = 0: step 2's posture, which converged
         q = first.qpos.copy()
         for _ in range(self.limit_steps):
             s = 0.5 * (lo + hi)
             q[scap_idx] = rest + s * (moved - rest)
-            if self.ik._reach_test(target, q, mask):
+            if self.ik.out_of_reach(target, q, frozen=scap_names):
                 hi = s  # provably: no solve needed
                 continue
             trial = self.ik.solve(target, q, frozen=scap_names)
