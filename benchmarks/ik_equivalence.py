@@ -61,9 +61,7 @@ def _rhythm_arrays(prefix: str, results, out: dict[str, np.ndarray]) -> None:
     _ik_arrays(f"{prefix}.first", [r.fixed_scapula for r in results], out)
     _ik_arrays(f"{prefix}.final", [r.final for r in results], out)
     out[f"{prefix}.scale"] = np.array([r.rhythm_scale for r in results])
-    out[f"{prefix}.commanded"] = np.array(
-        [list(r.scapula_commanded.values()) for r in results]
-    )
+    out[f"{prefix}.commanded"] = np.array([list(r.scapula_commanded.values()) for r in results])
     out[f"{prefix}.clipped"] = np.array([len(r.clipped) for r in results])
 
 

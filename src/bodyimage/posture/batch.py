@@ -39,7 +39,7 @@ def solve_group(
         mask: the arm's free-joint mask (n,).
     """
     group = _Group(ws, cfg, schedule, targets, starts, ref, mask)
-    for restart in range(len(schedule)):
+    for restart in range(schedule.count):
         if restart == schedule.reach_check:
             group.close_out_of_reach()
         todo = group.open()
@@ -49,7 +49,7 @@ def solve_group(
             group.hand_off(todo, restart)
             break
         group.restarts[todo] = restart
-        seeds = schedule.seed(restart, group.q_start, group.free)
+        seeds = schedule.seed(restart, group.q_start, group.plan)
         for gain in schedule.stages:
             todo = group.open()
             if todo.size == 0 or (gain != cfg.posture_gain and todo.size < cfg.batch_minimum):
@@ -67,7 +67,7 @@ class _Group:
         self.pos_w, self.quat_w = targets
         self.starts, self.ref, self.mask = starts, ref, mask
         self.q_start = starts[:, sl]
-        self.free = mask > 0
+        self.plan = ws.chain.mask_plan(mask)
         self.ref_arm = np.broadcast_to(ref[sl], self.q_start.shape)
         n = len(starts)
         self.best_q = self.q_start.copy()
@@ -126,7 +126,8 @@ class _Group:
         score = self.cfg.score(ep, er)
         better = out.ok | (score < self.best_score[todo])
         upd = todo[better]
-        self.best_q[upd], self.best_ep[upd], self.best_score[upd] = q[better], ep[better], score[better]
+        self.best_q[upd], self.best_ep[upd] = q[better], ep[better]
+        self.best_score[upd] = score[better]
         if self.best_er is not None:
             self.best_er[upd] = er[better]
         self.done[todo[out.ok]] = True

@@ -198,7 +198,8 @@ class ArmChain:
                 seg = self.segments[free[0] :]
                 total = float(seg.sum())
                 longest = float(seg.max()) if seg.size else 0.0
-                bounds = ReachBounds(self.joint_ids[free[0]], max(0.0, 2.0 * longest - total), total)
+                minimum = max(0.0, 2.0 * longest - total)
+                bounds = ReachBounds(self.joint_ids[free[0]], minimum, total)
             self._reach[key] = bounds
         return self._reach[key]
 

@@ -113,5 +113,7 @@ class IKConfig:
 
     def score(self, position_error: float, orientation_error: float | None) -> float:
         """The attempt's merit ``ep² + (w·er)²`` (m²) from its errors (m, rad)."""
-        ori = 0.0 if orientation_error is None else (self.orientation_weight * orientation_error) ** 2
+        if orientation_error is None:
+            return position_error * position_error + 0.0
+        ori = (self.orientation_weight * orientation_error) ** 2
         return position_error * position_error + ori

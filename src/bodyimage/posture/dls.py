@@ -37,9 +37,9 @@ import mujoco
 import numpy as np
 
 try:  # the clip ufunc itself, without np.clip's Python wrapper (a hot path)
-    from numpy._core.umath import clip as _clip  # numpy >= 2
+    from numpy._core.umath import clip as clip_ufunc  # numpy >= 2
 except ImportError:  # numpy 1.26
-    from numpy.core.umath import clip as _clip
+    from numpy.core.umath import clip as clip_ufunc
 
 from bodyimage.posture.chain import ArmChain, MaskPlan
 from bodyimage.posture.config import IKConfig
@@ -101,11 +101,19 @@ class Workspace:
 
     def set_target(self, position: np.ndarray, quaternion: np.ndarray | None) -> None:
         """The world-frame target: position (m), orientation ``[w, x, y, z]`` or None."""
-        self.pos_t[:] = position
+        mujoco.mju_copy3(self.pos_t, position)
         self.has_ori = quaternion is not None
         if quaternion is not None:
-            self.quat_t[:] = quaternion
+            mujoco.mju_copy4(self.quat_t, quaternion)
         self._rows(6 if self.has_ori else 3)
+
+    def target_buffers(self, orientation: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The target's position (3,) and orientation (4,) arrays, to write a world-frame
+        target into in place (saves the copy of :meth:`set_target`; MuJoCo's small-array calls
+        cost about a microsecond each). ``orientation`` False: a position-only target."""
+        self.has_ori = orientation
+        self._rows(6 if orientation else 3)
+        return self.pos_t, self.quat_t
 
     def _rows(self, m: int) -> None:
         """Use the buffers of 3 (position) or 6 (pose) task rows."""
@@ -138,31 +146,61 @@ def attempt(
         gain: posture gain (0: the task alone).
 
     The iteration works on the full joint vector (``data.qpos``, one dof per joint) so that every
-    array MuJoCo and NumPy touch is contiguous. Its body is inline (locals hoisted) because it
-    is the solver's hot path; the error and the step are the two calls it makes.
+    array MuJoCo and NumPy touch is contiguous. Why one long function: this loop is the solver's
+    hot path (about 10 µs an iteration, most of it MuJoCo's calls); the error and the step are
+    written inline on locals hoisted once per attempt, because calling them as functions that
+    read the workspace's attributes made a solve about 10 % slower. Only the rare joint-limit
+    saturation (:func:`_saturate`) is a call.
     """
-    data, chain = ws.data, ws.chain
-    w2, tp2, to2 = cfg.orientation_weight**2, cfg.position_tolerance**2, cfg.orientation_tolerance**2
+    model, data, chain = ws.model, ws.data, ws.chain
+    kinematics, com_pos, jac_site = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite
+    # NumPy ufuncs with a positional output and MuJoCo's own small-matrix products (np.dot goes
+    # through a Python dispatcher): the cheapest calls for small arrays.
+    sub, add, norm = np.subtract, np.add, mujoco.mju_norm
+    mat_vec, mat_t_vec = mujoco.mju_mulMatVec, mujoco.mju_mulMatTVec
+    w2 = cfg.orientation_weight**2
+    tp2, to2 = cfg.position_tolerance**2, cfg.orientation_tolerance**2
     post_tol, max_step, max_it = cfg.posture_tolerance, cfg.max_step, cfg.max_iterations
     lam_e, lam_min = cfg.damping, cfg.min_damping
     stall_limit, progress = cfg.stall_limit, cfg.stall_improvement
+    e, e_p, e_r, jm, z, dq, qn, clipped = (
+        ws.e, ws.e_p, ws.e_r, ws.jac_rows, ws.z, ws.dq, ws.qn, ws.clipped
+    )  # fmt: skip
+    mm, mm_flat, damp_flat, y, tmp = ws.mm, ws.mm_flat, ws.damp_flat, ws.y, ws.tmp
+    xpos, xmat, rot, quat, quat_t, rvec = ws.xpos, ws.xmat, ws.xmat33, ws.quat, ws.quat_t, ws.rvec
+    pos_t, ref_full, has_ori, body_quat = ws.pos_t, ws.ref_full, ws.has_ori, ws.body_quat
+    cur_quat = quat if body_quat is None else body_quat
+    frozen_runs, lo_free, hi_free = plan.frozen_runs, plan.lo_free, plan.hi_free
+    sid, jacp, jacr = chain.site, ws.jacp, ws.jacr
     use_z = gain > 0.0
+
     q = data.qpos  # writing q moves the model; only the free joints ever change
     ws.q[:] = seed
     # Reference: the arm's free joints are pulled toward ``ref``; every other joint has its own
     # value as reference, so that its posture term z = gain (ref - q) is exactly zero.
-    np.copyto(ws.ref_full, q)
-    np.copyto(ws.ref_full[chain.qslice], ref, where=plan.free)
+    np.copyto(ref_full, q)
+    np.copyto(ref_full[chain.qslice], ref, where=plan.free)
     best_q = q.copy()
     best_score = best_ep2 = best_er2 = math.inf
     ep2 = er2 = 0.0
     last_peak = math.inf  # size of the previous step (rad)
     stall = it = 0
     ok = False
-    dq, add, norm = ws.dq, np.add, mujoco.mju_norm
     while it < max_it:
         it += 1
-        ep2, er2 = _error(ws)
+        # The task error: position, then orientation (site frame, rotated to the world).
+        kinematics(model, data)
+        sub(pos_t, xpos, e_p)
+        if has_ori:
+            if body_quat is None:
+                mujoco.mju_mat2Quat(quat, xmat)
+            mujoco.mju_subQuat(rvec, quat_t, cur_quat)
+            mat_vec(e_r, rot, rvec)
+            ex, ey, ez, rx, ry, rz = e.tolist()
+            er2 = rx * rx + ry * ry + rz * rz
+        else:
+            ex, ey, ez = e.tolist()
+        ep2 = ex * ex + ey * ey + ez * ez
         score = ep2 + w2 * er2
         task_ok = ep2 <= tp2 and er2 <= to2
         if score < best_score:
@@ -176,7 +214,32 @@ def attempt(
             break
         if stall > stall_limit and not task_ok:
             break
-        _step(ws, plan, gain, lam_e * score + lam_min)
+        # The damped step (module docstring).
+        com_pos(model, data)  # mj_jacSite needs the dof axes and subtree centres
+        jac_site(model, data, jacp, jacr, sid)
+        for a, b in frozen_runs:  # frozen joints: no Jacobian column
+            jm[:, a:b] = 0.0
+        mujoco.mju_mulMatMatT(mm, jm, jm)
+        lam = lam_e * score + lam_min
+        mujoco.mju_addToScl(mm_flat, damp_flat, lam)
+        mujoco.mju_cholFactor(mm, 0.0)
+        if use_z:
+            sub(ref_full, q, z)
+            if gain != 1.0:
+                mujoco.mju_scl(z, z, gain)
+            mat_vec(tmp, jm, z)
+            sub(e, tmp, tmp)
+            mujoco.mju_cholSolve(y, mm, tmp)
+            mat_t_vec(dq, jm, y)
+            add(dq, z, dq)
+        else:
+            mujoco.mju_cholSolve(y, mm, e)
+            mat_t_vec(dq, jm, y)
+        # Joint limits: q + dq equals its clip to the ranges exactly when it stays inside.
+        add(q, dq, qn)
+        clip_ufunc(qn, lo_free, hi_free, out=clipped)
+        if qn.tobytes() != clipped.tobytes():
+            _saturate(ws, q, plan, gain, lam)
         peak = norm(dq)
         if task_ok and peak <= post_tol:
             ok = True
@@ -187,7 +250,7 @@ def attempt(
         else:
             add(q, dq, q)
         last_peak = peak
-    sl, has_ori = chain.qslice, ws.has_ori
+    sl = chain.qslice
     if ok:
         return AttemptOutcome(True, q[sl].copy(), it, math.sqrt(ep2), _sqrt(er2, has_ori))
     return AttemptOutcome(False, best_q[sl], it, math.sqrt(best_ep2), _sqrt(best_er2, has_ori))
@@ -195,58 +258,6 @@ def attempt(
 
 def _sqrt(value: float, has: bool) -> float | None:
     return math.sqrt(value) if has else None
-
-
-def _error(ws: Workspace) -> tuple[float, float]:
-    """Kinematics at ``data.qpos``; the task error into ``ws.e``; (‖e_p‖² (m²), ‖e_r‖² (rad²))."""
-    mujoco.mj_kinematics(ws.model, ws.data)
-    e = ws.e
-    np.subtract(ws.pos_t, ws.xpos, ws.e_p)
-    if ws.has_ori:
-        body_quat = ws.body_quat
-        if body_quat is None:
-            mujoco.mju_mat2Quat(ws.quat, ws.xmat)
-            body_quat = ws.quat
-        mujoco.mju_subQuat(ws.rvec, ws.quat_t, body_quat)  # in the site frame
-        mujoco.mju_mulMatVec(ws.e_r, ws.xmat33, ws.rvec)  # in the world frame
-        ex, ey, ez, rx, ry, rz = e.tolist()
-        er2 = rx * rx + ry * ry + rz * rz
-    else:
-        ex, ey, ez = e.tolist()
-        er2 = 0.0
-    return ex * ex + ey * ey + ez * ez, er2
-
-
-def _step(ws: Workspace, plan: MaskPlan, gain: float, lam: float) -> None:
-    """The damped step (module doc) at ``data.qpos`` into ``ws.dq``, joint limits enforced."""
-    model, data = ws.model, ws.data
-    jm, mm, y, tmp, z, dq = ws.jac_rows, ws.mm, ws.y, ws.tmp, ws.z, ws.dq
-    mujoco.mj_comPos(model, data)  # mj_jacSite needs the dof axes and subtree centres
-    mujoco.mj_jacSite(model, data, ws.jacp, ws.jacr, ws.chain.site)
-    for a, b in plan.frozen_runs:  # frozen joints: no Jacobian column
-        jm[:, a:b] = 0.0
-    mujoco.mju_mulMatMatT(mm, jm, jm)
-    mujoco.mju_addToScl(ws.mm_flat, ws.damp_flat, lam)
-    mujoco.mju_cholFactor(mm, 0.0)
-    q = data.qpos
-    if gain > 0.0:
-        np.subtract(ws.ref_full, q, z)
-        if gain != 1.0:
-            mujoco.mju_scl(z, z, gain)
-        mujoco.mju_mulMatVec(tmp, jm, z)
-        np.subtract(ws.e, tmp, tmp)
-        mujoco.mju_cholSolve(y, mm, tmp)
-        mujoco.mju_mulMatTVec(dq, jm, y)
-        np.add(dq, z, dq)
-    else:
-        mujoco.mju_cholSolve(y, mm, ws.e)
-        mujoco.mju_mulMatTVec(dq, jm, y)
-    # Joint limits: q + dq equals its clip to the ranges exactly when it stays inside.
-    qn, clipped = ws.qn, ws.clipped
-    np.add(q, dq, qn)
-    _clip(qn, plan.lo_free, plan.hi_free, out=clipped)
-    if qn.tobytes() != clipped.tobytes():
-        _saturate(ws, q, plan, gain, lam)
 
 
 def _saturate(ws: Workspace, q: np.ndarray, plan: MaskPlan, gain: float, lam: float) -> None:
@@ -303,7 +314,7 @@ def _saturate(ws: Workspace, q: np.ndarray, plan: MaskPlan, gain: float, lam: fl
             mujoco.mju_mulMatTVec(dq, jm, y)
         add_to(dq, dq_fix)
         mujoco.mju_add(qn, q, dq)
-        _clip(qn, plan.lo_free, plan.hi_free, out=clipped)
+        clip_ufunc(qn, plan.lo_free, plan.hi_free, out=clipped)
     sub(dq, clipped, q)
 
 
@@ -390,7 +401,14 @@ class _BatchRun:
         self.xquat = np.zeros((b_count, 4))
         # Row views, made once: the loop over targets then only calls MuJoCo.
         self.rows = list(
-            zip(self.q_full, self.xpos, self.xquat, self.jac_full[:, :3], self.jac_full[:, 3:])
+            zip(
+                self.q_full,
+                self.xpos,
+                self.xquat,
+                self.jac_full[:, :3],
+                self.jac_full[:, 3:],
+                strict=True,
+            )
         )
         self.ep2, self.er2 = np.zeros(b_count), np.zeros(b_count)
         self.best_score = np.full(b_count, np.inf)

@@ -189,9 +189,7 @@ class HandIK:
     def _set_target(self, target: HandTarget, start: np.ndarray) -> Workspace:
         """The workspace of ``target``'s arm with the target set in the world frame."""
         ws = self._ws[target.side]
-        pos, quat = np.zeros(3), np.zeros(4)
-        self._to_world(target, start, pos, quat)
-        ws.set_target(pos, quat if target.quaternion is not None else None)
+        self._to_world(target, start, *ws.target_buffers(target.quaternion is not None))
         return ws
 
     # ------------------------------------------------------------------------ solving
@@ -219,7 +217,7 @@ class HandIK:
             raise InvalidInputError(f"target must be a HandTarget; got {type(target).__name__}.")
         start = self.as_qpos(q0, "q0")
         ref = self.reference if reference is None else self.as_qpos(reference, "reference")
-        mask = self.free_mask(target.side, frozen)
+        mask = self._chains[target.side].free_mask(frozen)  # the side is checked by HandTarget
         ws = self._set_target(target, start)
         return solve_one(ws, self.config, self._schedules[target.side], start, ref, mask)
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from bodyimage.posture.chain import ArmChain, MaskPlan
 from bodyimage.posture.config import IKConfig
-from bodyimage.posture.dls import AttemptOutcome, Workspace, attempt
+from bodyimage.posture.dls import AttemptOutcome, Workspace, attempt, clip_ufunc
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,7 @@ class AttemptSchedule:
         fallbacks: the fallback starts of the arm's joints (rad), in order.
         stages: posture gains of the runs from one start.
         polish: posture gains of the polish after a task-only run converged.
+        count: number of starts: the given one and the fallbacks.
         reach_check: index of the start before which the reach test runs.
     """
 
@@ -67,23 +68,21 @@ class AttemptSchedule:
         a, b = cfg.fallback_interior
         extra = [lo + (hi - lo) * rng.uniform(a, b, n) for _ in range(cfg.fallback_draws)]
         self.fallbacks = (np.clip(chain.home, lo, hi), 0.5 * (lo + hi), *extra)
+        self.count = 1 + len(self.fallbacks)
         self.lo, self.hi = lo, hi
         self.gain = cfg.posture_gain
         self.stages = cfg.stage_gains
         self.polish = cfg.polish
 
-    def __len__(self) -> int:
-        """Number of starts: the given one and the fallbacks."""
-        return 1 + len(self.fallbacks)
-
-    def seed(self, restart: int, q_start: np.ndarray, free: np.ndarray) -> np.ndarray:
+    def seed(self, restart: int, q_start: np.ndarray, plan: MaskPlan) -> np.ndarray:
         """The arm's joints (..., n) to start from at ``restart`` (0: ``q_start`` clipped to the
-        ranges; k: fallback k − 1); frozen joints (``free`` False) keep ``q_start``."""
-        if restart == 0:  # np.clip's values, without its Python wrapper (a hot path)
-            base = np.minimum(np.maximum(q_start, self.lo), self.hi)
-        else:
-            base = self.fallbacks[restart - 1]
-        return np.where(free, base, q_start)
+        ranges; k: fallback k − 1); the mask's frozen joints keep ``q_start``."""
+        if restart > 0:
+            return np.where(plan.free, self.fallbacks[restart - 1], q_start)
+        seed = clip_ufunc(q_start, self.lo, self.hi)
+        if not plan.all_free:
+            np.copyto(seed, q_start, where=plan.frozen)
+        return seed
 
     def needs_polish(self, gain: float) -> bool:
         """Whether a converged run with ``gain`` is followed by the posture polish."""
@@ -118,10 +117,10 @@ def solve_one(
     ref_arm, q_start = ref[sl], start[sl]
     best: tuple[float, AttemptOutcome] | None = None
     iterations = restarts = 0
-    for restart in range(len(schedule)):
+    for restart in range(schedule.count):
         if restart == schedule.reach_check and out_of_reach(ws, cfg, start, mask):
             break
-        seed = schedule.seed(restart, q_start, plan.free)
+        seed = schedule.seed(restart, q_start, plan)
         restarts = restart
         for gain in schedule.stages:
             out = attempt(ws, cfg, seed, ref_arm, plan, gain)
