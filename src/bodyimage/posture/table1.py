@@ -6,8 +6,10 @@ from typing import Any
 
 import numpy as np
 
+from bodyimage.posture.ik import IKResult
 from bodyimage.posture.rhythm import DEFAULT_RHYTHM_RATIO, RhythmIK
 from bodyimage.posture.target import HandTarget
+from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 
 # Table I's columns: scapula roll and yaw, shoulder roll and yaw, elbow.
@@ -48,19 +50,9 @@ def table1(
     robot = rhythm.robot
     target = HandTarget.from_pose(side, wheel.grip_point(side), wheel.grip_rotation(side))
     result = rhythm.solve(target)
-    arm = robot.arm_joints(side)
-    rows = {}
-    hands = {}
-    for key, stage in (("no_scapula", result.fixed_scapula), ("with_scapula", result.final)):
-        q = stage.qpos
-        rows[key] = {
-            "table": {j: float(q[robot.qpos_index(f"{side}_{j}")[0]]) for j in TABLE1_JOINTS},
-            "joints": robot.as_dict(q, arm),
-            "converged": stage.converged,
-            "position_error_m": stage.position_error,
-            "orientation_error_rad": stage.orientation_error,
-        }
-        hands[key] = robot.site_pose(q, f"{side}_hand_grip")
+    stages = {"no_scapula": result.fixed_scapula, "with_scapula": result.final}
+    rows = {key: _stage(robot, side, stage) for key, stage in stages.items()}
+    hands = {key: robot.site_pose(stage.qpos, f"{side}_hand_grip") for key, stage in stages.items()}
     distance = float(np.linalg.norm(hands["no_scapula"][0] - hands["with_scapula"][0]))
     rot = hands["no_scapula"][1].T @ hands["with_scapula"][1]
     angle = float(np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0)))
@@ -91,4 +83,16 @@ def table1(
         "hand_distance_m": distance,
         "hand_rotation_rad": angle,
         "finding": {"moves_less": less, "same_hand_pose": distance <= 1e-4},
+    }
+
+
+def _stage(robot: RobotModel, side: str, stage: IKResult) -> dict[str, Any]:
+    """One stage's entry: the Table I joints, every arm joint (rad), errors, convergence."""
+    q = stage.qpos
+    return {
+        "table": {j: float(q[robot.qpos_index(f"{side}_{j}")[0]]) for j in TABLE1_JOINTS},
+        "joints": robot.as_dict(q, robot.arm_joints(side)),
+        "converged": stage.converged,
+        "position_error_m": stage.position_error,
+        "orientation_error_rad": stage.orientation_error,
     }
