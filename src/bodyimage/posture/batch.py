@@ -61,7 +61,16 @@ def solve_group(
 class _Group:
     """Per-target state of :func:`solve_group`: best postures and errors, counts, flags."""
 
-    def __init__(self, ws, cfg, schedule, targets, starts, ref, mask):
+    def __init__(
+        self,
+        ws: Workspace,
+        cfg: IKConfig,
+        schedule: AttemptSchedule,
+        targets: tuple[np.ndarray, np.ndarray | None],
+        starts: np.ndarray,
+        ref: np.ndarray,
+        mask: np.ndarray,
+    ):
         sl = ws.chain.qslice
         self.ws, self.cfg, self.schedule = ws, cfg, schedule
         self.pos_w, self.quat_w = targets
@@ -132,7 +141,14 @@ class _Group:
             self.best_er[upd] = er[better]
         self.done[todo[out.ok]] = True
 
-    def _polish(self, todo, sel, q, ep, er) -> None:
+    def _polish(
+        self,
+        todo: np.ndarray,
+        sel: np.ndarray,
+        q: np.ndarray,
+        ep: np.ndarray,
+        er: np.ndarray | None,
+    ) -> None:
         """The posture polish of the converged ``todo[sel]``, in place on ``q``, ``ep``, ``er``:
         each polish gain for those the previous one did not converge; failures keep the
         posture they converged to."""
@@ -148,6 +164,7 @@ class _Group:
             sel = sel[~ok]
 
     def results(self) -> list[IKResult]:
+        """One result per target, in order (full qpos: the start outside the arm)."""
         sl, side = self.ws.chain.qslice, self.ws.chain.side
         out = []
         for k, start in enumerate(self.starts):

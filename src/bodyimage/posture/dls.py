@@ -22,7 +22,7 @@ budget; every constant is in :class:`bodyimage.posture.config.IKConfig`.
 
 The step has two implementations of the same formula, each bit-for-bit what the solver has
 always computed: :func:`attempt` for one target, in place on preallocated buffers with MuJoCo's
-small-matrix routines and a Cholesky factorisation (the hot path: about 10 µs an iteration), and
+small-matrix routines and a Cholesky factorisation (the hot path), and
 :func:`attempt_batch` for many targets at once, the linear algebra in NumPy across the batch
 (row-weighted Jacobian, LU solve). Rounding differs between the two, so the same target can stop
 one iteration apart (a step of at most ``posture_tolerance``).
@@ -109,8 +109,8 @@ class Workspace:
 
     def target_buffers(self, orientation: bool) -> tuple[np.ndarray, np.ndarray]:
         """The target's position (3,) and orientation (4,) arrays, to write a world-frame
-        target into in place (saves the copy of :meth:`set_target`; MuJoCo's small-array calls
-        cost about a microsecond each). ``orientation`` False: a position-only target."""
+        target into in place (saves the copies of :meth:`set_target` on the one-target hot
+        path). ``orientation`` False: a position-only target."""
         self.has_ori = orientation
         self._rows(6 if orientation else 3)
         return self.pos_t, self.quat_t
@@ -147,10 +147,10 @@ def attempt(
 
     The iteration works on the full joint vector (``data.qpos``, one dof per joint) so that every
     array MuJoCo and NumPy touch is contiguous. Why one long function: this loop is the solver's
-    hot path (about 10 µs an iteration, most of it MuJoCo's calls); the error and the step are
-    written inline on locals hoisted once per attempt, because calling them as functions that
-    read the workspace's attributes made a solve about 10 % slower. Only the rare joint-limit
-    saturation (:func:`_saturate`) is a call.
+    hot path; the error and the step are written inline on locals hoisted once per attempt,
+    because calling them as functions that read the workspace's attributes made every solve
+    measurably slower (``benchmarks/bench_posture.py``). Only the rare joint-limit saturation
+    (:func:`_saturate`) is a call.
     """
     model, data, chain = ws.model, ws.data, ws.chain
     kinematics, com_pos, jac_site = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite
@@ -374,7 +374,7 @@ def attempt_batch(
         active = active[keep]
         if active.size == 0:
             break
-        run.move(active, keep, gain)
+        run.move(active, gain)
         active = run.active
     er = np.sqrt(run.best_er2) if run.has_ori else None
     return BatchOutcome(run.ok, run.best_q, np.sqrt(run.best_ep2), er, run.iterations)
@@ -383,7 +383,16 @@ def attempt_batch(
 class _BatchRun:
     """The state of :func:`attempt_batch`: postures, errors, best postures, per target."""
 
-    def __init__(self, ws, cfg, targets, starts, seeds, ref, mask):
+    def __init__(
+        self,
+        ws: Workspace,
+        cfg: IKConfig,
+        targets: tuple[np.ndarray, np.ndarray | None],
+        starts: np.ndarray,
+        seeds: np.ndarray,
+        ref: np.ndarray,
+        mask: np.ndarray,
+    ):
         chain = ws.chain
         b_count, n = seeds.shape
         self.ws, self.cfg, self.mask, self.ref = ws, cfg, mask, ref
@@ -479,7 +488,7 @@ class _BatchRun:
         self.best_ep2[idx] = self.ep2[idx]
         self.best_er2[idx] = self.er2[idx]
 
-    def move(self, active: np.ndarray, keep: np.ndarray, gain: float) -> None:
+    def move(self, active: np.ndarray, gain: float) -> None:
         """The damped step of the active targets; ends those whose posture term settled."""
         cfg = self.cfg
         jw_full = self.jac_full[:, : self.m, self.ws.chain.qslice][active] * self.rowscale
@@ -494,7 +503,9 @@ class _BatchRun:
         self.last_peak[active] = np.minimum(peak, cfg.max_step)
         self.active = active[~done_now]
 
-    def _step(self, jw_full, qa, ref, gain, lam) -> np.ndarray:
+    def _step(
+        self, jw_full: np.ndarray, qa: np.ndarray, ref: np.ndarray, gain: float, lam: np.ndarray
+    ) -> np.ndarray:
         """Damped steps (B, n) with the posture term in the task's null space and saturation."""
         lo, hi, e, eye = self.ws.chain.lo, self.ws.chain.hi, self.e, self.eye
         work = np.broadcast_to(self.mask, qa.shape).copy()
