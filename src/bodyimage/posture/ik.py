@@ -299,7 +299,17 @@ class HandIK:
         """Whether no posture that moves only the non-frozen joints from ``q0`` reaches
         ``target``, by the exact chain geometry (see :meth:`ArmChain.out_of_reach`); cheap (one
         kinematics pass). False means possibly reachable, not certainly."""
-        start = self.as_qpos(q0, "q0")
-        mask = self.free_mask(target.side, frozen)
-        ws = self._set_target(target, start)
-        return out_of_reach(ws, self.config, start, mask)
+        return self.beyond_reach(
+            target, self.as_qpos(q0, "q0"), self.free_mask(target.side, frozen)
+        )
+
+    def beyond_reach(self, target: HandTarget, qpos: np.ndarray, mask: np.ndarray) -> bool:
+        """:meth:`out_of_reach` without the input checks, for a loop that tests many postures.
+
+        Args:
+            target: hand target, body frame.
+            qpos: a finite full qpos (nq,) in rad (not checked).
+            mask: the free-joint mask of ``target``'s arm, from :meth:`free_mask`.
+        """
+        ws = self._set_target(target, qpos)
+        return out_of_reach(ws, self.config, qpos, mask)

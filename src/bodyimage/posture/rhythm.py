@@ -124,12 +124,14 @@ class RhythmIK:
             seen.add(scap)
         self.initial = self.ik.as_qpos(initial, "initial")
         self._side = {}
+        self._scapula_fixed = {}  # free-joint masks of each arm with the scapula fixed
         for side in SIDES:
             scap_names = tuple(f"{side}_{j}" for j in SCAPULA_JOINTS)
             scap_idx = self.robot.qpos_index([f"{side}_{a}" for a, _ in self.pairs])
             shoulder_idx = self.robot.qpos_index([f"{side}_{b}" for _, b in self.pairs])
             lim = self.robot.joint_limits([f"{side}_{a}" for a, _ in self.pairs])
             self._side[side] = (scap_names, scap_idx, shoulder_idx, lim)
+            self._scapula_fixed[side] = self.ik.free_mask(side, scap_names)
 
     def solve(
         self, target: HandTarget, *, scapula: bool = True, initial: np.ndarray | None = None
@@ -163,7 +165,7 @@ class RhythmIK:
         hopeless = (
             self.reach_limited
             and first.converged
-            and ik.out_of_reach(target, q_mid, frozen=scap_names)
+            and ik.beyond_reach(target, q_mid, self._scapula_fixed[target.side])
         )
         final = None if hopeless else ik.solve(target, q_mid, frozen=scap_names)
         final, scale = self._limit_to_reach(target, first, final, moved)
@@ -179,13 +181,14 @@ class RhythmIK:
         if final is not None and (final.converged or not first.converged or not self.reach_limited):
             return final, 1.0
         scap_names, scap_idx, _, _ = self._side[target.side]
+        mask = self._scapula_fixed[target.side]
         rest = first.qpos[scap_idx]
         lo, hi, best = 0.0, 1.0, first  # s = 0: step 2's posture, which converged
         q = first.qpos.copy()
         for _ in range(self.limit_steps):
             s = 0.5 * (lo + hi)
             q[scap_idx] = rest + s * (moved - rest)
-            if self.ik.out_of_reach(target, q, frozen=scap_names):
+            if self.ik.beyond_reach(target, q, mask):
                 hi = s  # provably: no solve needed
                 continue
             trial = self.ik.solve(target, q, frozen=scap_names)
