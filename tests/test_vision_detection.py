@@ -137,6 +137,18 @@ def test_frontal_ambiguity_is_resolved_or_reported(detector):
 def test_bad_inputs(detector):
     with pytest.raises(InvalidInputError, match="uint8"):
         detector.detect(np.zeros((4, 4), float))
+    for shape in ((0, 0, 3), (480, 0), (4, 640, 3), (480, 640, 4), (480, 640, 3, 1)):
+        with pytest.raises(InvalidInputError, match=r"got dtype uint8, shape \(" + str(shape[0])):
+            detector.detect(np.zeros(shape, np.uint8))
+
+
+def test_a_one_channel_image_is_grey(detector):
+    img = draw_marker(FACING, np.array([0.0, 0.0, 0.5]))
+    grey = img if img.ndim == 2 else cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
+    flat = detector.detect(grey)
+    assert 1 in flat.observations
+    one = detector.detect(grey[:, :, None])
+    assert np.array_equal(one.observations[1].corners, flat.observations[1].corners)
     with pytest.raises(InvalidInputError, match="3x3"):
         MarkerDetector(np.eye(2), {1: 0.05})
     with pytest.raises(InvalidInputError, match="non-positive size"):

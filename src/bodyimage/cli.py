@@ -2,24 +2,99 @@
 
 from __future__ import annotations
 
+import os
+import re
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
 from bodyimage.exceptions import BodyImageError
 
+#: ``ctx.meta`` key of the ``--debug`` flag.
+DEBUG_KEY = "bodyimage.debug"
+_CLICK = {c.__name__: c for c in typer.BadParameter.__mro__}
+#: What click and typer raise on purpose (usage errors, exits): they pass through the guard.
+_CLI_CONTROL = (typer.Exit, typer.Abort, _CLICK["ClickException"])
+_USAGE_ERROR = _CLICK["UsageError"]
+
+
+def describe_error(exc: BaseException) -> str:
+    """One line for a user: what was wrong and, for a file, which path (docs/architecture.md,
+    "Files and failures")."""
+    if isinstance(exc, BodyImageError):
+        text = str(exc)
+    elif isinstance(exc, OSError):
+        paths = " -> ".join(str(p) for p in (exc.filename, exc.filename2) if p is not None)
+        what = exc.strerror or str(exc) or type(exc).__name__
+        text = f"{paths}: {what}" if paths else what
+    elif isinstance(exc, MemoryError):
+        text = "out of memory"
+    else:
+        text = (
+            f"unexpected {type(exc).__name__}: {exc} (`bodyimage --debug ...` shows the traceback)"
+        )
+    return re.sub(r"\s*\n\s*", " ", text.strip())
+
+
+def _usage_failure(exc) -> None:
+    """A command line that does not parse: one line (``bodyimage`` alone still shows the help)."""
+    if type(exc).__name__ == "NoArgsIsHelpError":
+        raise exc
+    where = exc.ctx.command_path if exc.ctx is not None else "bodyimage"
+    fail(f"{exc.format_message()} (see `{where} --help`)")
+
+
+class GuardedGroup(TyperGroup):
+    """The command group: an error anywhere below it becomes one line on stderr and exit status
+    2, never a traceback (``--debug`` or ``BODYIMAGE_DEBUG=1`` lets the traceback through)."""
+
+    def make_context(self, info_name, args, parent=None, **extra):
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except _USAGE_ERROR as exc:
+            _usage_failure(exc)
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except _USAGE_ERROR as exc:
+            _usage_failure(exc)
+        except _CLI_CONTROL:
+            raise
+        except Exception as exc:
+            if ctx.meta.get(DEBUG_KEY) or os.environ.get("BODYIMAGE_DEBUG") == "1":
+                raise
+            fail(describe_error(exc))
+
+
 app = typer.Typer(
+    cls=GuardedGroup,
     help="Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex).",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
 )
-model_app = typer.Typer(help="Inspect and render the nominal robot model.", no_args_is_help=True)
+model_app = typer.Typer(
+    help="Inspect and render the nominal robot model.", no_args_is_help=True, rich_markup_mode=None
+)
 app.add_typer(model_app, name="model")
 
-console = Console()
+console = Console(highlight=False)
+
+
+def say(text: str) -> None:
+    """Print a message as it is: brackets in it are text, not markup."""
+    console.print(text, markup=False, highlight=False, soft_wrap=True)
+
+
+def seed_option():
+    """The ``--seed`` option: a simulated robot's deformation seed, a whole number ≥ 0."""
+    return typer.Option(0, min=0, help="Which simulated robot (deformation seed, 0 or more).")
 
 
 def _version(value: bool) -> None:
@@ -32,11 +107,16 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def main_options(
+    ctx: typer.Context,
     version: bool = typer.Option(
         False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
     ),
+    debug: bool = typer.Option(
+        False, "--debug", help="On an error, show the traceback instead of one line."
+    ),
 ) -> None:
     """Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex)."""
+    ctx.meta[DEBUG_KEY] = debug
 
 
 def severity_option():
@@ -52,8 +132,9 @@ def severity_option():
 
 
 def fail(message: str) -> None:
-    """Print an error and exit with status 2."""
-    console.print(f"[bold red]error:[/] {message}")
+    """Print an error (one line, on stderr, as plain text) and exit with status 2."""
+    line = re.sub(r"\s*\n\s*", " ", str(message).strip())
+    typer.echo(f"error: {line}", err=True)
     raise typer.Exit(code=2)
 
 
@@ -64,10 +145,7 @@ def model_info(
     """Joints, muscles, groups and masses of the robot model, as tables."""
     from bodyimage.robot.model import RobotModel
 
-    try:
-        robot = RobotModel(model_path)
-    except BodyImageError as exc:
-        fail(str(exc))
+    robot = RobotModel(model_path)
     m = robot.model
     joints = Table(title="Joints (angles in degrees)")
     for col in ("joint", "min (deg)", "max (deg)", "home (deg)", "initial (deg)", "drive"):
@@ -116,33 +194,28 @@ def model_render(
     """PNG images of the robot from the head camera and from an outside camera."""
     import mujoco
 
+    from bodyimage.io import check_output_dir
     from bodyimage.report.render import render_camera, save_png
     from bodyimage.robot.model import RobotModel, default_scene_path
 
-    try:
-        robot = RobotModel(default_scene_path())
-        data = mujoco.MjData(robot.model)
-        data.qpos[:] = robot.keyframe(keyframe)
-        mujoco.mj_forward(robot.model, data)
-        for cam in ("head_camera", "outside"):
-            img = render_camera(robot.model, data, cam, width, height)
-            path = save_png(img, output / f"{keyframe}_{cam}.png")
-            console.print(f"wrote {path}")
-    except BodyImageError as exc:
-        fail(str(exc))
+    robot = RobotModel(default_scene_path())
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = robot.keyframe(keyframe)
+    mujoco.mj_forward(robot.model, data)
+    check_output_dir(output)
+    for cam in ("head_camera", "outside"):
+        img = render_camera(robot.model, data, cam, width, height)
+        path = save_png(img, output / f"{keyframe}_{cam}.png")
+        say(f"wrote {path}")
 
 
 def _read_ik_targets(path: Path) -> list:
     """Parse a TARGETS.json file; errors name the target index and field."""
-    import json
-
     from bodyimage.exceptions import InvalidInputError
+    from bodyimage.io import read_json
     from bodyimage.posture.target import HandTarget
 
-    try:
-        payload = json.loads(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InvalidInputError(f"Cannot read targets file {path}: {exc}") from exc
+    payload = read_json(path, "targets file")
     if not isinstance(payload, dict) or not isinstance(payload.get("targets"), list):
         raise InvalidInputError(f"{path}: expected an object with a 'targets' list.")
     return [HandTarget.from_dict(t, i) for i, t in enumerate(payload["targets"])]
@@ -164,14 +237,12 @@ def ik_command(
     """Hand-pose IK with the scapulohumeral rhythm for each target in a JSON file."""
     import time
 
-    from bodyimage.io import atomic_write_json
+    from bodyimage.io import atomic_write_json, check_output_file
     from bodyimage.posture.rhythm import RhythmIK
 
-    try:
-        targets = _read_ik_targets(input_path)
-        rhythm = RhythmIK(ratio=rhythm_ratio, reach_limited=not strict_rhythm)
-    except BodyImageError as exc:
-        fail(str(exc))
+    check_output_file(output, input_path)
+    targets = _read_ik_targets(input_path)
+    rhythm = RhythmIK(_hand_ik(), ratio=rhythm_ratio, reach_limited=not strict_rhythm)
     robot = rhythm.robot
     results = []
     for target in targets:
@@ -201,7 +272,15 @@ def ik_command(
     n_ok = sum(r["converged"] for r in results)
     n_limited = sum(r["rhythm_scale"] < 1.0 for r in results)
     limited = f" ({n_limited} with the rhythm limited to reach)" if n_limited else ""
-    console.print(f"{n_ok}/{len(results)} targets converged{limited}; wrote {output}")
+    say(f"{n_ok}/{len(results)} targets converged{limited}; wrote {output}")
+
+
+@lru_cache(maxsize=1)
+def _hand_ik():
+    """One hand IK per process (building it takes ~0.2 s); ``RhythmIK`` adds ratio and limit."""
+    from bodyimage.posture.ik import HandIK
+
+    return HandIK()
 
 
 @app.command("table1")
@@ -209,13 +288,12 @@ def table1_command(
     output: Path | None = typer.Option(None, "--output", help="Also write the JSON (radians)."),
 ) -> None:
     """The paper's Table I: right hand at the wheel's grip point, without and with the scapula."""
-    from bodyimage.io import atomic_write_json
+    from bodyimage.io import atomic_write_json, check_output_file
     from bodyimage.posture.table1 import TABLE1_JOINTS, table1
 
-    try:
-        result = table1()
-    except BodyImageError as exc:
-        fail(str(exc))
+    if output is not None:
+        check_output_file(output)
+    result = table1()
     table = Table(title=f"Table I (right hand at the wheel grip, A = {result['rhythm_ratio']:.4f})")
     table.add_column("")
     short = {"scapula": "sc", "shoulder": "sh", "roll": "r", "yaw": "y", "elbow": "elbow"}
@@ -231,13 +309,13 @@ def table1_command(
             f"{row['hand_error_m'] * 1e3:.2e}",
         )
     console.print(table)
-    console.print(
+    say(
         f"hands {result['hand_distance_m'] * 1e3:.2e} mm apart; glenohumeral and elbow angles "
         f"smaller with the scapula: {result['finding']['moves_less']}"
     )
     if output is not None:
         atomic_write_json(output, result)
-        console.print(f"wrote {output}")
+        say(f"wrote {output}")
 
 
 def default_cache_dir() -> Path:
@@ -271,7 +349,7 @@ def progress_bars():
 
 @app.command("learn")
 def learn_command(
-    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    seed: int = seed_option(),
     postures: int = typer.Option(300, min=1, help="Postures to collect."),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
     resume: bool = typer.Option(False, help="Continue the run saved in the output folder."),
@@ -284,42 +362,37 @@ def learn_command(
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
     from bodyimage.experiments.learning import LearningConfig, LearningRun
+    from bodyimage.io import check_output_dir
 
-    try:
-        config = LearningConfig(
-            postures=postures,
-            postures_per_round=per_round,
-            relative_to=relative_to,
-            severity=severity,
+    config = LearningConfig(
+        postures=postures,
+        postures_per_round=per_round,
+        relative_to=relative_to,
+        severity=severity,
+    )
+    check_output_dir(output)
+    bars, update = progress_bars()
+    with bars:
+        run = LearningRun(
+            seed,
+            output,
+            config,
+            cache_dir=cache or default_cache_dir(),
+            progress=lambda done, total, note: update(f"learning, seed {seed}", done, total, note),
         )
-        bars, update = progress_bars()
-        with bars:
-            run = LearningRun(
-                seed,
-                output,
-                config,
-                cache_dir=cache or default_cache_dir(),
-                progress=lambda done, total, note: update(
-                    f"learning, seed {seed}", done, total, note
-                ),
-            )
-            metrics = run.run(resume=resume)
-    except BodyImageError as exc:
-        fail(str(exc))
+        metrics = run.run(resume=resume)
     geo, fin = metrics["geometric"], metrics["final"]
-    console.print(
+    say(
         f"hand error (median): geometric {geo['hand_error_mm_median']:.1f} mm -> learned "
         f"{fin['hand_error_mm_median']:.1f} mm; joint error (RMS): "
         f"{geo['joint_error_deg_rms']:.2f} -> {fin['joint_error_deg_rms']:.2f} deg"
     )
-    console.print(
-        f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, learning_curve.png"
-    )
+    say(f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, learning_curve.png")
 
 
 @app.command("steer")
 def steer_command(
-    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    seed: int = seed_option(),
     body_image: str = typer.Option(
         "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
     ),
@@ -332,36 +405,36 @@ def steer_command(
     """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
     from bodyimage.experiments.demo import steer_and_record
     from bodyimage.experiments.steering import SteeringConfig
+    from bodyimage.io import check_output_dir
     from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.body_image import BodyImage
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
-    try:
-        config = SteeringConfig(amplitude_deg=amplitude_deg, cycles=cycles, severity=severity)
-        robot = RobotModel()
-        if body_image == "geometric":
-            image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
-        else:
-            image = BodyImage.load(Path(body_image), robot)
-        bars, update = progress_bars()
-        with bars:
-            metrics, _ = steer_and_record(
-                seed,
-                image,
-                body_image,
-                config,
-                output,
-                None,
-                lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
-            )
-    except (BodyImageError, FileNotFoundError) as exc:
-        fail(str(exc))
+    config = SteeringConfig(amplitude_deg=amplitude_deg, cycles=cycles, severity=severity)
+    robot = RobotModel()
+    if body_image == "geometric":
+        check_output_dir(output)
+        image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
+    else:
+        image = BodyImage.load(Path(body_image), robot)
+        check_output_dir(output)
+    bars, update = progress_bars()
+    with bars:
+        metrics, _ = steer_and_record(
+            seed,
+            image,
+            body_image,
+            config,
+            output,
+            None,
+            lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
+        )
     lost = (
         f"{metrics['grip_lost_side']} hand came off at {metrics['grip_lost_at_s']:.2f} s"
         if metrics["grip_lost"]
         else "no hand came off"
     )
-    console.print(
+    say(
         f"{lost}; wheel {metrics['wheel_angle_min_deg']:+.1f} .. "
         f"{metrics['wheel_angle_max_deg']:+.1f} deg; tracking RMS "
         + (
@@ -370,12 +443,12 @@ def steer_command(
             else f"{metrics['tracking_rms_deg']:.2f} deg"
         )
     )
-    console.print(f"wrote {output}/metrics.json, wheel_angle.png")
+    say(f"wrote {output}/metrics.json, wheel_angle.png")
 
 
 @app.command("demo")
 def demo_command(
-    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    seed: int = seed_option(),
     output: Path = typer.Option(Path("out/demo"), "--output", "-o", help="Output folder."),
     quick: bool = typer.Option(False, help="A short version (fewer postures, shorter runs)."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
@@ -383,21 +456,22 @@ def demo_command(
 ) -> None:
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
     from bodyimage.experiments.demo import run_demo
+    from bodyimage.io import check_output_dir
+    from bodyimage.sim.deform import check_severity
 
-    try:
-        bars, update = progress_bars()
-        with bars:
-            metrics = run_demo(
-                seed, output, quick, cache or default_cache_dir(), update, severity=severity
-            )
-    except BodyImageError as exc:
-        fail(str(exc))
+    check_severity(severity)
+    check_output_dir(output)
+    bars, update = progress_bars()
+    with bars:
+        metrics = run_demo(
+            seed, output, quick, cache or default_cache_dir(), update, severity=severity
+        )
     b, a = metrics["before"], metrics["after"]
-    console.print(
+    say(
         f"geometric: grip lost {b['grip_lost']}; learned: grip lost {a['grip_lost']}, "
         f"wheel {a['wheel_angle_min_deg']:+.1f} .. {a['wheel_angle_max_deg']:+.1f} deg"
     )
-    console.print(f"report: {output / 'report.html'}")
+    say(f"report: {output / 'report.html'}")
 
 
 def main() -> None:  # pragma: no cover - console entry point

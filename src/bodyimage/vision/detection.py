@@ -20,6 +20,9 @@ import numpy as np
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.transforms import rotation_angle
 
+#: Smallest image side the detector takes, px: an ArUco marker needs a few pixels per cell.
+MIN_IMAGE_SIDE = 8
+
 
 @dataclass(frozen=True)
 class DetectionLimits:
@@ -147,7 +150,7 @@ class MarkerDetector:
     def detect(
         self, image: np.ndarray, priors: Mapping[int, np.ndarray] | None = None
     ) -> Detections:
-        """Find the known markers in an RGB (H, W, 3) or grey (H, W) uint8 image.
+        """Find the known markers in an RGB (H, W, 3) or grey (H, W) or (H, W, 1) uint8 image.
 
         Args:
             image: the camera image.
@@ -156,9 +159,17 @@ class MarkerDetector:
                 least twice as far from the other).
         """
         img = np.asarray(image)
-        if img.dtype != np.uint8 or img.ndim not in (2, 3):
+        if img.ndim == 3 and img.shape[2] == 1:
+            img = img[:, :, 0]
+        if (
+            img.dtype != np.uint8
+            or img.ndim not in (2, 3)
+            or (img.ndim == 3 and img.shape[2] != 3)
+            or min(img.shape[:2], default=0) < MIN_IMAGE_SIDE
+        ):
             raise InvalidInputError(
-                f"Expected a uint8 grey or RGB image; got dtype {img.dtype}, shape {img.shape}."
+                "Expected a uint8 grey (H, W) or RGB (H, W, 3) image at least "
+                f"{MIN_IMAGE_SIDE} px on a side; got dtype {img.dtype}, shape {np.shape(image)}."
             )
         grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
         corners, ids, _ = self._detector.detectMarkers(grey)
