@@ -1,6 +1,7 @@
 """The online-learning loop: files, metrics, resume after a stop, and its targets."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -55,8 +56,8 @@ def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, requ
 
     with pytest.raises(Stop):
         LearningRun(0, out, TINY, cache_dir=cache, progress=stop_after_three).run()
-    state = json.loads((out / "learning_state.json").read_text())
-    assert state["postures_seen"] == 2  # the first round was checkpointed
+    state = json.loads((out / "checkpoint" / "learning_state.json").read_text())
+    assert state["counters"]["postures_seen"] == 2  # the first round was checkpointed
     metrics = LearningRun(0, out, TINY, cache_dir=cache).run(resume=True)
     assert [r["postures_seen"] for r in metrics["rounds"]] == [2, 4]
     for name in (
@@ -78,10 +79,12 @@ def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, requ
     teacher = TeacherData.load(out / "teacher_data.npz", RobotModel())
     assert len(teacher) == 4
     # The servo calibration saw every accepted estimate, and its offsets were saved.
-    state = json.loads((out / "learning_state.json").read_text())
+    state = json.loads((out / "checkpoint" / "learning_state.json").read_text())
     accepted = teacher.valid.reshape(4, 2, 2)[:, :, 0].sum(axis=0)  # (left, right) samples
     assert [state["servo_samples"][s] for s in ("left", "right")] == accepted.tolist()
     offsets = json.loads((out / "body_image.json").read_text())["servo_offsets"]
     assert any(v != 0.0 for v in offsets.values()) == bool(accepted.any())
-    with pytest.raises(BodyImageError, match="another seed or settings"):
+    with pytest.raises(BodyImageError, match="seed = 0 there, 1 here"):
         LearningRun(1, out, TINY, cache_dir=cache).run(resume=True)
+    with pytest.raises(BodyImageError, match="config.settle_s = 0.5 there, 0.4 here"):
+        LearningRun(0, out, replace(TINY, settle_s=0.4), cache_dir=cache).run(resume=True)

@@ -22,9 +22,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from bodyimage.checkpoint import LINK as CHECKPOINT_LINK
+from bodyimage.checkpoint import read_checkpoint, write_checkpoint
 from bodyimage.control.controller import BodyImageController
 from bodyimage.exceptions import BodyImageError, InvalidInputError
-from bodyimage.io import atomic_write_bytes, atomic_write_json
+from bodyimage.io import atomic_write_json, json_bytes, write_new_file
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import SIDES, RobotModel
@@ -39,8 +41,12 @@ from bodyimage.sim.plant import Plant
 from bodyimage.transforms import rotation_about
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 
+#: Files of a learning checkpoint (``bodyimage.checkpoint``; the body image's own two files too).
 STATE_FILE = "learning_state.json"
 OPTIMIZER_FILE = "optimizer.pt"
+PLANT_FILE = "plant.npz"
+REPLAY_FILE = "replay.npz"
+TEACHER_FILE = "teacher_data.npz"
 #: Online updates decay their learning rate as lr / (1 + updates / LR_DECAY_UPDATES): early
 #: updates move fast, later ones average out the teacher noise instead of chasing it.
 LR_DECAY_UPDATES = 20.0
@@ -185,20 +191,54 @@ class PostureSolver:
         return q
 
 
-def _save_optimizer(directory: Path, memory: dict) -> None:
-    """Adam's state between updates, saved atomically beside the body image."""
+def _npz_bytes(arrays: dict[str, np.ndarray], compressed: bool = False) -> bytes:
+    buf = io.BytesIO()
+    (np.savez_compressed if compressed else np.savez)(buf, **arrays)
+    return buf.getvalue()
+
+
+def _npz_arrays(payload: bytes) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(payload), allow_pickle=False) as f:
+        return {k: f[k] for k in f.files}
+
+
+def _optimizer_bytes(memory: dict) -> bytes:
+    """Adam's state between updates (``{group tuple: state dict}``) as bytes."""
     buf = io.BytesIO()
     torch.save({"|".join(key): value for key, value in memory.items()}, buf)
-    atomic_write_bytes(directory / OPTIMIZER_FILE, buf.getvalue())
+    return buf.getvalue()
 
 
-def _load_optimizer(directory: Path) -> dict:
-    """The state saved by :func:`_save_optimizer` ({} if there is none)."""
-    path = directory / OPTIMIZER_FILE
-    if not path.is_file():
-        return {}
-    saved = torch.load(io.BytesIO(path.read_bytes()), weights_only=True)
+def _optimizer_from(payload: bytes) -> dict:
+    saved = torch.load(io.BytesIO(payload), weights_only=True)
     return {tuple(key.split("|")): value for key, value in saved.items()}
+
+
+def _settings_differences(saved: dict, current: dict, prefix: str = "") -> list[str]:
+    """``name = saved, not current`` for every setting that differs (nested dicts flattened)."""
+    out = []
+    for key in sorted(set(saved) | set(current)):
+        a, b = saved.get(key, "(none)"), current.get(key, "(none)")
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _settings_differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            out.append(f"{prefix}{key} = {a!r} there, {b!r} here")
+    return out
+
+
+@dataclass
+class _RunState:
+    """Everything a learning run carries from one posture to the next (what a checkpoint holds)."""
+
+    image: BodyImage
+    teacher: TeacherData
+    adam: dict
+    metrics: dict
+    counters: dict
+    servo_counts: dict
+    rng: np.random.Generator
+    replay: Replay
+    plant: Plant
 
 
 class LearningRun:
@@ -267,64 +307,153 @@ class LearningRun:
         }
 
     # ------------------------------------------------------------------ the run
-    def run(self, resume: bool = False) -> dict:
-        """Pretrain, evaluate the geometric body image, learn in rounds; return the metrics."""
+    def identity(self) -> dict:
+        """What a checkpoint must have been made with to be resumed by this run."""
+        return {
+            "seed": self.seed,
+            "config": asdict(self.config),
+            "update": asdict(self.update_config),
+            "pretrain": json.loads(json.dumps(asdict(self.pretrain_config), default=str)),
+        }
+
+    def _evaluation_set(self) -> tuple[list, list]:
         cfg = self.config
-        self.output.mkdir(parents=True, exist_ok=True)
-        state_path = self.output / STATE_FILE
-        geometric, _ = pretrain(self.robot, self.pretrain_config, self.cache_dir)
         rng_eval = np.random.default_rng([self.seed, 61])
-        eval_targets, eval_thetas = [], []
-        while len(eval_targets) < cfg.eval_postures:
+        targets, thetas = [], []
+        while len(targets) < cfg.eval_postures:
             pair = task_targets(rng_eval, 1, cfg)[0]
             theta = self.posture.solve(pair)
             if theta is not None:
-                eval_targets.append(pair)
-                eval_thetas.append(theta)
+                targets.append(pair)
+                thetas.append(theta)
+        return targets, thetas
 
-        if resume and state_path.is_file():
-            state = json.loads(state_path.read_text())
-            if state.get("seed") != self.seed or state.get("config") != asdict(cfg):
-                raise BodyImageError(
-                    f"{self.output} holds a run with another seed or settings; use a new "
-                    "--output or drop --resume."
-                )
-            image = BodyImage.load(self.output, self.robot)
-            teacher = TeacherData.load(self.output / "teacher_data.npz", self.robot)
-            adam_state = _load_optimizer(self.output)
-            metrics = state["metrics"]
-            self.progress(state["postures_seen"], cfg.postures, "resumed")
-        else:
-            image = geometric.copy()
-            image.info["learned_on"] = {
-                "seed": self.seed,
-                "severity": cfg.severity,
-                "relative_to": cfg.relative_to,
-            }
-            teacher = TeacherData.for_robot(self.robot)
-            adam_state = {}
-            plant = self._new_plant()
-            self.progress(0, cfg.postures, "evaluating the geometric body image")
-            metrics = {
-                "seed": self.seed,
-                "severity": cfg.severity,
-                "postures": cfg.postures,
-                "relative_to": cfg.relative_to,
-                "rounds": [],
-                "geometric": self.evaluate(plant, geometric, eval_targets, eval_thetas),
-                "final": None,
-                # Where the initial-posture procedure left the robot against what the software
-                # assumes (truth, for the metrics only).
-                "calibration_error_deg": {
-                    k: float(np.degrees(v)) for k, v in Oracle(plant).calibration_error().items()
-                },
-            }
-            plant.close()
-            state = {"seed": self.seed, "config": asdict(cfg), "postures_seen": 0, "updates": 0}
-
-        replay = Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed)
-        rng = np.random.default_rng([self.seed, 17, state["postures_seen"]])
+    def _start(self, geometric: BodyImage, eval_targets, eval_thetas) -> _RunState:
+        """A new run: the geometric body image evaluated on a freshly placed robot."""
+        cfg = self.config
+        image = geometric.copy()
+        image.info["learned_on"] = {
+            "seed": self.seed,
+            "severity": cfg.severity,
+            "relative_to": cfg.relative_to,
+        }
         plant = self._new_plant()
+        self.progress(0, cfg.postures, "evaluating the geometric body image")
+        metrics = {
+            "seed": self.seed,
+            "severity": cfg.severity,
+            "postures": cfg.postures,
+            "relative_to": cfg.relative_to,
+            "rounds": [],
+            "geometric": self.evaluate(plant, geometric, eval_targets, eval_thetas),
+            "final": None,
+            # Where the initial-posture procedure left the robot against what the software
+            # assumes (truth, for the metrics only).
+            "calibration_error_deg": {
+                k: float(np.degrees(v)) for k, v in Oracle(plant).calibration_error().items()
+            },
+        }
+        plant.close()
+        return _RunState(
+            image=image,
+            teacher=TeacherData.for_robot(self.robot),
+            adam={},
+            metrics=metrics,
+            counters={"postures_seen": 0, "updates": 0},
+            servo_counts={},
+            rng=np.random.default_rng([self.seed, 17]),
+            replay=Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed),
+            plant=self._new_plant(),
+        )
+
+    def _checkpoint(self, run: _RunState) -> None:
+        """Commit everything a resume needs as one unit (``bodyimage.checkpoint``)."""
+        state = {
+            "counters": run.counters,
+            "servo_samples": run.servo_counts,
+            "rng": run.rng.bit_generator.state,
+            "metrics": run.metrics,
+        }
+        files = {
+            STATE_FILE: json_bytes(state),
+            OPTIMIZER_FILE: _optimizer_bytes(run.adam),
+            PLANT_FILE: _npz_bytes(run.plant.snapshot(), compressed=True),
+            REPLAY_FILE: _npz_bytes(run.replay.state()),
+        }
+
+        def write(folder: Path) -> None:
+            for name, payload in files.items():
+                write_new_file(folder / name, payload)
+            run.image.save(folder)
+            run.teacher.save(folder / TEACHER_FILE)
+
+        meta = {**self.identity(), "postures_seen": run.counters["postures_seen"]}
+        write_checkpoint(self.output, write, meta)
+
+    def _resume(self, eval_targets, eval_thetas) -> _RunState | None:
+        """The run as its last checkpoint left it (None: there is none)."""
+        found = read_checkpoint(self.output)
+        if found is None:
+            return None
+        meta, files = found
+        where = self.output / CHECKPOINT_LINK
+        differences = _settings_differences(
+            {k: meta.get(k) for k in self.identity()}, self.identity()
+        )
+        if differences:
+            raise InvalidInputError(
+                f"{self.output} holds a run with other settings ({'; '.join(differences)}); use "
+                "the same settings, a new --output, or drop --resume."
+            )
+        for name in (STATE_FILE, OPTIMIZER_FILE, PLANT_FILE, REPLAY_FILE, TEACHER_FILE):
+            if name not in files:
+                raise InvalidInputError(f"checkpoint {where} lacks {name}.")
+        try:
+            state = json.loads(files[STATE_FILE])
+            image = BodyImage.load(where, self.robot)
+            teacher = TeacherData.load(where / TEACHER_FILE, self.robot)
+            adam = _optimizer_from(files[OPTIMIZER_FILE])
+            replay = Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed)
+            replay.set_state(_npz_arrays(files[REPLAY_FILE]))
+            plant = self._new_plant()
+            plant.restore(_npz_arrays(files[PLANT_FILE]))
+        except BodyImageError as exc:
+            raise InvalidInputError(f"checkpoint {where} cannot be resumed: {exc}") from exc
+        rng = np.random.default_rng()
+        rng.bit_generator.state = state["rng"]
+        self.progress(state["counters"]["postures_seen"], self.config.postures, "resumed")
+        return _RunState(
+            image=image,
+            teacher=teacher,
+            adam=adam,
+            metrics=state["metrics"],
+            counters=state["counters"],
+            servo_counts=state["servo_samples"],
+            rng=rng,
+            replay=replay,
+            plant=plant,
+        )
+
+    def _write_outputs(self, run: _RunState) -> None:
+        """The run's results in the output folder (each file atomically), from its state."""
+        run.image.save(self.output)
+        run.teacher.save(self.output / TEACHER_FILE)
+        atomic_write_json(self.output / "metrics.json", run.metrics)
+
+    def run(self, resume: bool = False) -> dict:
+        """Pretrain, evaluate the geometric body image, learn in rounds; return the metrics.
+
+        A checkpoint is committed after every round; with ``resume`` the run continues from the
+        last one exactly as it would have gone on without the interruption.
+        """
+        cfg = self.config
+        self.output.mkdir(parents=True, exist_ok=True)
+        geometric, _ = pretrain(self.robot, self.pretrain_config, self.cache_dir)
+        eval_targets, eval_thetas = self._evaluation_set()
+        run = self._resume(eval_targets, eval_thetas) if resume else None
+        if run is None:
+            run = self._start(geometric, eval_targets, eval_thetas)
+        image, teacher, plant, counters = run.image, run.teacher, run.plant, run.counters
         estimator = JointAngleEstimator(
             self.robot,
             MarkerLayout.nominal(self.robot),
@@ -332,16 +461,17 @@ class LearningRun:
             cfg.height,
             posture=self.posture.rhythm,
         )
-        seen = state["postures_seen"]
         controller = BodyImageController(image, self.robot)
-        servo = ServoCalibration(image, counts=state.get("servo_samples"))
+        servo = ServoCalibration(image, counts=run.servo_counts)
         last_update = len(teacher)
-        while seen < cfg.postures:
+        metrics = run.metrics
+        while counters["postures_seen"] < cfg.postures:
+            seen = counters["postures_seen"]
             round_index = len(metrics["rounds"])
             n_round = min(cfg.postures_per_round, cfg.postures - seen)
             done = 0
             while done < n_round:
-                pair = task_targets(rng, 1, cfg)[0]
+                pair = task_targets(run.rng, 1, cfg)[0]
                 theta = self.posture.solve(pair)
                 if theta is None:
                     continue
@@ -364,33 +494,32 @@ class LearningRun:
                 done += 1
                 if (seen + done) % cfg.update_every == 0 or done == n_round:
                     new = np.arange(len(teacher)) >= last_update
-                    lr = self.update_config.lr / (1.0 + state["updates"] / LR_DECAY_UPDATES)
+                    lr = self.update_config.lr / (1.0 + counters["updates"] / LR_DECAY_UPDATES)
                     update(
                         image,
                         teacher,
-                        replay,
+                        run.replay,
                         replace(self.update_config, lr=lr),
                         new=new,
-                        optimizer_state=adam_state,
+                        optimizer_state=run.adam,
                     )
-                    state["updates"] += 1
+                    counters["updates"] += 1
                     last_update = len(teacher)
                 self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
-            seen += n_round
-            teacher.save(self.output / "teacher_data.npz")
-            row = {"postures_seen": seen, "accepted": int(teacher.valid.all(axis=1).sum())}
+            counters["postures_seen"] = seen + n_round
+            row = {
+                "postures_seen": counters["postures_seen"],
+                "accepted": int(teacher.valid.all(axis=1).sum()),
+            }
             row.update(self.evaluate(plant, image, eval_targets, eval_thetas))
             metrics["rounds"].append(row)
             metrics["final"] = {k: row[k] for k in ("hand_error_mm_median", "joint_error_deg_rms")}
-            # Checkpoint: body image, then the state that points at it.
-            image.save(self.output)
-            _save_optimizer(self.output, adam_state)
-            state.update(postures_seen=seen, metrics=metrics, servo_samples=servo.counts)
-            atomic_write_json(state_path, state)
-            atomic_write_json(self.output / "metrics.json", metrics)
+            run.servo_counts = dict(servo.counts)
+            self._checkpoint(run)
+            self._write_outputs(run)
         plant.close()
         from bodyimage.report.plots import plot_learning_curve
 
+        self._write_outputs(run)
         plot_learning_curve(metrics, self.output / "learning_curve.png")
-        atomic_write_json(self.output / "metrics.json", metrics)
         return metrics

@@ -22,6 +22,7 @@ The loop that produces teacher data (rhythm IK → command → plant → vision)
 from __future__ import annotations
 
 import copy
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -253,6 +254,23 @@ class Replay:
         for h in hits:
             self._allowed[group][h] = False
         self._seen[group].update(int(ids[k]) for k in new)
+
+    def state(self) -> dict[str, np.ndarray]:
+        """What changes as the replay is used (random generator, exclusions), to checkpoint."""
+        out = {"rng": np.array(json.dumps(self.rng.bit_generator.state))}
+        for g in self.geometric:
+            out[f"allowed.{g}"] = self._allowed[g].copy()
+            out[f"seen.{g}"] = np.array(sorted(self._seen[g]), dtype=np.int64)
+        return out
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Continue from :meth:`state` (of a replay built from the same pretraining samples)."""
+        for g in self.geometric:
+            if state[f"allowed.{g}"].shape != self._allowed[g].shape:
+                raise InvalidInputError(f"Replay state of group {g} is for other samples.")
+            self._allowed[g][:] = state[f"allowed.{g}"]
+            self._seen[g] = {int(i) for i in state[f"seen.{g}"]}
+        self.rng.bit_generator.state = json.loads(str(state["rng"]))
 
     def allowed_fraction(self, group: str) -> float:
         """Fraction of the group's geometric samples still replayed."""

@@ -382,6 +382,19 @@ class Plant:
         cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
         return intrinsics_from_fovy(np.radians(m.cam_fovy[cam]), width, height)
 
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The complete physical and internal state, to checkpoint (``sim.snapshot``)."""
+        from bodyimage.sim.snapshot import capture
+
+        return capture(self)
+
+    def restore(self, snapshot: dict[str, np.ndarray]) -> None:
+        """Continue from :meth:`snapshot` of a plant built the same way (seed, severity, wheel,
+        initial posture taken): bit for bit as the captured plant continues."""
+        from bodyimage.sim.snapshot import restore
+
+        restore(self, snapshot)
+
     def close(self) -> None:
         """Free the renderers."""
         for r in self._renderers.values():
