@@ -81,10 +81,37 @@ def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, requ
     # The servo calibration saw every accepted estimate, and its offsets were saved.
     state = json.loads((out / "checkpoint" / "learning_state.json").read_text())
     accepted = teacher.valid.reshape(4, 2, 2)[:, :, 0].sum(axis=0)  # (left, right) samples
-    assert [state["servo_samples"][s] for s in ("left", "right")] == accepted.tolist()
+    assert [state["servo"]["counts"][s] for s in ("left", "right")] == accepted.tolist()
     offsets = json.loads((out / "body_image.json").read_text())["servo_offsets"]
     assert any(v != 0.0 for v in offsets.values()) == bool(accepted.any())
     with pytest.raises(BodyImageError, match="seed = 0 there, 1 here"):
         LearningRun(1, out, TINY, cache_dir=cache).run(resume=True)
     with pytest.raises(BodyImageError, match="config.settle_s = 0.5 there, 0.4 here"):
         LearningRun(0, out, replace(TINY, settle_s=0.4), cache_dir=cache).run(resume=True)
+
+
+def test_without_usable_estimates_it_warns_then_stops_and_trains_nothing(
+    tmp_path, request, monkeypatch
+):
+    from bodyimage.vision.estimator import JointAngleEstimator
+
+    real = JointAngleEstimator.estimate
+
+    def blind(self, image, *args, **kwargs):  # a camera that sees nothing
+        return real(self, np.zeros_like(image), *args, **kwargs)
+
+    monkeypatch.setattr(JointAngleEstimator, "estimate", blind)
+    out = tmp_path / "blind"
+    said = []
+    config = replace(TINY, postures=6, warn_unusable=2, max_unusable=4)
+    run = LearningRun(0, out, config, cache_dir=cache_dir(request), warn=said.append)
+    with pytest.raises(BodyImageError, match="4 postures in a row without a usable estimate"):
+        run.run()
+    assert len(said) == 1 and "2 postures in a row" in said[0]
+    state = json.loads((out / "checkpoint" / "learning_state.json").read_text())
+    assert state["counters"]["postures_seen"] == 2
+    assert state["counters"]["updates"] == 0  # the learning-rate schedule did not advance
+    assert state["screen"]["rejected"]["vision"] == 4  # both arms, two postures
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["teacher_screening"]["accepted"] == 0
+    assert metrics["warnings"][0]["message"] == said[0]

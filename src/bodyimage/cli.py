@@ -379,6 +379,7 @@ def learn_command(
             config,
             cache_dir=cache or default_cache_dir(),
             progress=lambda done, total, note: update(f"learning, seed {seed}", done, total, note),
+            warn=lambda message: say(f"warning: {message}"),
         )
         metrics = run.run(resume=resume)
     geo, fin = metrics["geometric"], metrics["final"]

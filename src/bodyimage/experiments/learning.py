@@ -4,7 +4,10 @@ Wheel removed, marker on its stand at the wheel's centre of rotation. Each round
 around the task (the grip points of the wheel turned to random angles, with offsets) → rhythm IK
 → θ* → commands through the current body image → the robot moves → measured muscle lengths and
 tensions plus joint angles estimated from the head camera (object-relative) are teacher data →
-the networks are updated with replay. Samples the estimator rejected are not used.
+the networks are updated with replay. Samples the estimator rejected are not used, nor those
+the screening rejects (each arm's estimate against the body image's prediction from the measured
+lengths and tensions and against the commanded posture, with robust adaptive thresholds:
+``selfimage.screening``); the rejections are counted per reason in metrics.json.
 
 Metrics use the simulator's truth (this module is an experiment): on a fixed evaluation set of
 hand targets, not used for training, the distance between target and reached ``hand_grip``
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import io
 import json
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -34,6 +38,7 @@ from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, update
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
 from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
@@ -66,6 +71,9 @@ ONLINE_UPDATE = UpdateConfig(
     batch_geometric=64,
     lr=1e-3,
     geometric_weight=0.05,
+    # A teacher sample off by more than 2° (the estimate's noise is about 1°) pulls linearly, not
+    # quadratically: one that slipped through the screening cannot dominate an update.
+    huber_delta=float(np.radians(2.0)),
 )
 
 
@@ -89,6 +97,10 @@ class LearningConfig:
         relative_to: ``object`` (the paper's estimate) or ``camera`` (the ablation).
         width, height: head-camera image size, px.
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
+        screening: check every estimate against the body image's prediction and the commanded
+            posture before using it (:mod:`bodyimage.selfimage.screening`); False: the ablation.
+        warn_unusable: postures in a row without a usable estimate that give a warning.
+        max_unusable: postures in a row without a usable estimate that end the run (error).
     """
 
     postures: int = 300
@@ -106,6 +118,9 @@ class LearningConfig:
     width: int = 960
     height: int = 720
     severity: float = DEFAULT_SEVERITY
+    screening: bool = True
+    warn_unusable: int = 5
+    max_unusable: int = 30
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
@@ -228,14 +243,19 @@ def _settings_differences(saved: dict, current: dict, prefix: str = "") -> list[
 
 @dataclass
 class _RunState:
-    """Everything a learning run carries from one posture to the next (what a checkpoint holds)."""
+    """Everything a learning run carries from one posture to the next (what a checkpoint holds).
+
+    ``counters``: postures seen, network updates, postures in a row without a usable estimate;
+    ``servo``: the servo calibration's counts and history; ``screen``: the screening's state.
+    """
 
     image: BodyImage
     teacher: TeacherData
     adam: dict
     metrics: dict
     counters: dict
-    servo_counts: dict
+    servo: dict
+    screen: dict
     rng: np.random.Generator
     replay: Replay
     plant: Plant
@@ -252,6 +272,7 @@ class LearningRun:
         update_config: settings of each network update.
         cache_dir: pretraining cache (None: pretrain in memory).
         progress: called with (postures done, postures in all, message).
+        warn: called with a warning for the user (default: ``warnings.warn``).
     """
 
     def __init__(
@@ -263,8 +284,10 @@ class LearningRun:
         update_config: UpdateConfig | None = None,
         cache_dir: str | Path | None = None,
         progress: Callable[[int, int, str], None] | None = None,
+        warn: Callable[[str], None] | None = None,
     ):
         self.seed = int(seed)
+        self.warn = warn or (lambda message: warnings.warn(message, stacklevel=2))
         self.output = Path(output)
         self.config = config or LearningConfig()
         self.pretrain_config = pretrain_config or PretrainConfig()
@@ -345,6 +368,7 @@ class LearningRun:
             "postures": cfg.postures,
             "relative_to": cfg.relative_to,
             "rounds": [],
+            "warnings": [],
             "geometric": self.evaluate(plant, geometric, eval_targets, eval_thetas),
             "final": None,
             # Where the initial-posture procedure left the robot against what the software
@@ -359,8 +383,9 @@ class LearningRun:
             teacher=TeacherData.for_robot(self.robot),
             adam={},
             metrics=metrics,
-            counters={"postures_seen": 0, "updates": 0},
-            servo_counts={},
+            counters={"postures_seen": 0, "updates": 0, "unusable_in_a_row": 0},
+            servo={"counts": {}, "history": {}},
+            screen={},
             rng=np.random.default_rng([self.seed, 17]),
             replay=Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed),
             plant=self._new_plant(),
@@ -370,7 +395,8 @@ class LearningRun:
         """Commit everything a resume needs as one unit (``bodyimage.checkpoint``)."""
         state = {
             "counters": run.counters,
-            "servo_samples": run.servo_counts,
+            "servo": run.servo,
+            "screen": run.screen,
             "rng": run.rng.bit_generator.state,
             "metrics": run.metrics,
         }
@@ -428,11 +454,34 @@ class LearningRun:
             adam=adam,
             metrics=state["metrics"],
             counters=state["counters"],
-            servo_counts=state["servo_samples"],
+            servo=state["servo"],
+            screen=state["screen"],
             rng=rng,
             replay=replay,
             plant=plant,
         )
+
+    def _count_unusable(self, run: _RunState, usable: bool, screen: TeacherScreen) -> None:
+        """Warn after ``warn_unusable`` postures in a row without a usable estimate; stop the run
+        with an error after ``max_unusable``."""
+        cfg, counters = self.config, run.counters
+        counters["unusable_in_a_row"] = 0 if usable else counters["unusable_in_a_row"] + 1
+        n = counters["unusable_in_a_row"]
+        if n and n % cfg.warn_unusable == 0 and n < cfg.max_unusable:
+            message = (
+                f"{n} postures in a row without a usable estimate (rejections so far: "
+                f"{screen.rejected}); learning is not getting teacher data."
+            )
+            run.metrics.setdefault("warnings", []).append(
+                {"postures_seen": counters["postures_seen"], "message": message}
+            )
+            self.warn(message)
+        if n >= cfg.max_unusable:
+            raise BodyImageError(
+                f"Stopped: {n} postures in a row without a usable estimate from vision "
+                f"(rejected arm estimates so far: {screen.rejected}). Check that the head camera "
+                "sees the hand and object markers; the last checkpoint is kept."
+            )
 
     def _write_outputs(self, run: _RunState) -> None:
         """The run's results in the output folder (each file atomically), from its state."""
@@ -462,7 +511,8 @@ class LearningRun:
             posture=self.posture.rhythm,
         )
         controller = BodyImageController(image, self.robot)
-        servo = ServoCalibration(image, counts=run.servo_counts)
+        servo = ServoCalibration(image, counts=run.servo["counts"], history=run.servo["history"])
+        screen = TeacherScreen(image, self.robot, state=run.screen)
         last_update = len(teacher)
         metrics = run.metrics
         while counters["postures_seen"] < cfg.postures:
@@ -484,18 +534,24 @@ class LearningRun:
                 valid = {}
                 for side in SIDES:
                     hand = est.hands[side]
-                    ok = hand.joints is not None
-                    if ok:
+                    if hand.joints is not None:
                         q_est = self.robot.as_qpos(hand.joints, q_est)
-                        if cfg.servo_calibration:
-                            servo.observe(side, q_est, theta)
+                    ok = hand.joints is not None
+                    if ok and cfg.screening:
+                        reason = screen.check(side, q_est, theta, sensors.lengths, sensors.tensions)
+                        ok = reason is None
+                    elif not ok:
+                        screen.check(side, None, theta, sensors.lengths, sensors.tensions)
+                    if ok and cfg.servo_calibration:
+                        servo.observe(side, q_est, theta)
                     valid[f"{side}_scapula"] = valid[f"{side}_arm"] = ok
                 teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
+                self._count_unusable(run, any(valid.values()), screen)
                 done += 1
                 if (seen + done) % cfg.update_every == 0 or done == n_round:
                     new = np.arange(len(teacher)) >= last_update
                     lr = self.update_config.lr / (1.0 + counters["updates"] / LR_DECAY_UPDATES)
-                    update(
+                    report = update(
                         image,
                         teacher,
                         run.replay,
@@ -503,18 +559,22 @@ class LearningRun:
                         new=new,
                         optimizer_state=run.adam,
                     )
-                    counters["updates"] += 1
+                    if report.new_samples:  # the schedule advances only when something trained
+                        counters["updates"] += 1
                     last_update = len(teacher)
                 self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
             counters["postures_seen"] = seen + n_round
             row = {
                 "postures_seen": counters["postures_seen"],
                 "accepted": int(teacher.valid.all(axis=1).sum()),
+                "rejected_arms": dict(screen.rejected),
             }
             row.update(self.evaluate(plant, image, eval_targets, eval_thetas))
             metrics["rounds"].append(row)
             metrics["final"] = {k: row[k] for k in ("hand_error_mm_median", "joint_error_deg_rms")}
-            run.servo_counts = dict(servo.counts)
+            metrics["teacher_screening"] = screen.summary()
+            run.servo = {"counts": dict(servo.counts), "history": servo.history}
+            run.screen = screen.state()
             self._checkpoint(run)
             self._write_outputs(run)
         plant.close()

@@ -207,6 +207,9 @@ class UpdateConfig:
         geometric_weight: loss weight of geometric samples (teacher samples weigh 1).
         lr: Adam learning rate.
         max_steps: cap on Adam steps per group and update (bounds the update time).
+        huber_delta: with a value (rad), the loss of each joint error ``e`` is Huber's: ``e²``
+            up to ``delta``, growing linearly beyond (``2 delta |e| − delta²``), so that a wrong
+            teacher sample pulls with a bounded force; None: squared error.
     """
 
     epochs: int = 4
@@ -216,6 +219,7 @@ class UpdateConfig:
     geometric_weight: float = 0.5
     lr: float = 3e-4
     max_steps: int = 30
+    huber_delta: float | None = None
 
 
 class Replay:
@@ -349,7 +353,9 @@ def update(
     # at a quarter of the framework overhead.
     for n_steps in sorted({p.n_steps for p in plans}):
         stack = [p for p in plans if p.n_steps == n_steps]
-        first, last = _train_stacked(body_image, stack, config.lr, optimizer_state)
+        first, last = _train_stacked(
+            body_image, stack, config.lr, optimizer_state, config.huber_delta
+        )
         for k, plan in enumerate(stack):
             report.new_samples[plan.group] = plan.n_fresh
             report.steps[plan.group] = n_steps
@@ -406,7 +412,11 @@ def _draw_batches(
 
 
 def _train_stacked(
-    body_image: BodyImage, plans: list[_GroupBatches], lr: float, memory: dict | None = None
+    body_image: BodyImage,
+    plans: list[_GroupBatches],
+    lr: float,
+    memory: dict | None = None,
+    huber_delta: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Adam on the groups of ``plans`` together; returns each group's first and last loss."""
     nets = [body_image.networks[p.group] for p in plans]
@@ -456,7 +466,13 @@ def _train_stacked(
     losses = []
     for step in range(n_steps):
         out = torch.baddbmm(b2, torch.tanh(torch.baddbmm(b1, z[step], w1)), w2)
-        err = ((out * scale + centre - y[step]) * mask) ** 2
+        diff = (out * scale + centre - y[step]) * mask
+        if huber_delta is None:
+            err = diff**2
+        else:  # 2 × torch's Huber: e² inside ±delta, as the squared error
+            err = 2.0 * torch.nn.functional.huber_loss(
+                diff, torch.zeros_like(diff), reduction="none", delta=huber_delta
+            )
         per_group = (w[step] * err).sum(dim=(1, 2))
         opt.zero_grad()
         per_group.sum().backward()

@@ -7,10 +7,14 @@ vision estimates for them differ from the commands systematically, by up to ~1°
 generation) has no free scapula pitch, so it explains at the wrist the part of the hand
 orientation that the real shoulder complex gets wrong. That part of the difference between
 target and reached hand pose never reaches the group networks. ``ServoCalibration`` feeds it
-back as an offset on each servo command, ``offset ← offset − g (θ̂ − θ*)`` with θ̂ the
+back as an offset on each servo command, ``offset ← offset − g clip(θ̂ − θ*)`` with θ̂ the
 estimate and θ* the target posture: a running mean (g = 1/n) that keeps adapting with
 g ≥ 1/window. At the fixed point the estimated
 servo angles equal the targets', as the group joints do once learned.
+
+Robustly: no single sample has full weight (g ≤ 1/min_samples), and each residual is clipped
+to ±(median + 4 × 1.4826 MAD) of the recent residuals' magnitudes (at least ``clip_floor``),
+so that one wrong estimate moves an offset by a bounded amount.
 """
 
 from __future__ import annotations
@@ -32,13 +36,25 @@ class ServoCalibration:
     """
 
     def __init__(
-        self, body_image: BodyImage, window: int = 50, counts: dict[str, int] | None = None
+        self,
+        body_image: BodyImage,
+        window: int = 50,
+        counts: dict[str, int] | None = None,
+        min_samples: int = 5,
+        clip_floor: float = np.radians(0.5),
+        history: dict[str, list] | None = None,
     ):
-        if window < 1:
-            raise InvalidInputError(f"window must be at least 1; got {window}.")
+        if window < 1 or min_samples < 1:
+            raise InvalidInputError(
+                f"window and min_samples must be at least 1; got {window}, {min_samples}."
+            )
         self.body_image = body_image
         self.window = int(window)
+        self.min_samples = int(min_samples)
+        self.clip_floor = float(clip_floor)
         self.counts = {side: int((counts or {}).get(side, 0)) for side in SIDES}
+        #: Recent residual magnitudes per side (rad), for the clip; part of the state.
+        self.history = {side: list((history or {}).get(side, [])) for side in SIDES}
         robot = body_image.robot
         joints = body_image.servo_joints
         self._index = {
@@ -56,6 +72,14 @@ class ServoCalibration:
         residual = np.asarray(estimate, dtype=float)[qi] - np.asarray(target, dtype=float)[qi]
         if not np.all(np.isfinite(residual)):
             raise InvalidInputError(f"Servo calibration of the {side} arm got non-finite angles.")
+        recent = np.abs(np.asarray(self.history[side]).reshape(-1, len(qi)))
+        clip = np.full(len(qi), np.inf)
+        if len(recent) >= self.min_samples:
+            med = np.median(recent, axis=0)
+            mad = np.median(np.abs(recent - med), axis=0)
+            clip = np.maximum(med + 4.0 * 1.4826 * mad, self.clip_floor)
+        self.history[side].append(residual.tolist())
+        del self.history[side][: -self.window]
         self.counts[side] += 1
-        gain = max(1.0 / self.counts[side], 1.0 / self.window)
-        self.body_image.servo_offsets[own] -= gain * residual
+        gain = max(1.0 / max(self.counts[side], self.min_samples), 1.0 / self.window)
+        self.body_image.servo_offsets[own] -= gain * np.clip(residual, -clip, clip)

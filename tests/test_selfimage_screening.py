@@ -1,0 +1,58 @@
+"""Teacher screening: wrong estimates are rejected per reason, clean ones pass."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.selfimage.screening import RobustThreshold, TeacherScreen
+from selfimage_helpers import cache_dir, pretrained
+
+
+def test_threshold_follows_the_residuals_robustly():
+    t = RobustThreshold(k=4.0, floor=0.0, prior=1.0, window=50, min_samples=10)
+    assert t.limit() == 1.0  # the prior until enough residuals
+    rng = np.random.default_rng(0)
+    for r in np.abs(rng.normal(0.02, 0.005, 40)):
+        t.add(r)
+    clean = t.limit()
+    assert 0.03 < clean < 0.06
+    for _ in range(10):  # a burst of gross outliers (20 %) hardly moves it
+        t.add(5.0)
+    assert t.limit() < 1.5 * clean
+    assert len(t.values) == 50
+
+
+def test_screen_rejects_the_outliers_of_issue_12(robot, request):
+    """Six estimates with +29° shoulder pitch or +17° wrist pitch among clean ones."""
+    image = pretrained(robot, cache_dir(request))
+    muscles = GeometricMuscleModel(robot)
+    screen = TeacherScreen(image, robot)
+    rng = np.random.default_rng(1)
+    q0 = robot.keyframe("initial")
+    arm = robot.qpos_index(robot.arm_joints("right"))
+    shoulder, wrist = (
+        robot.qpos_index("right_shoulder_pitch"),
+        robot.qpos_index("right_wrist_pitch"),
+    )
+    outcomes = []
+    for k in range(40):
+        theta = q0.copy()
+        theta[arm] += rng.normal(0.0, np.radians(3.0), len(arm))
+        lengths = muscles.lengths(theta)
+        tensions = np.full(len(lengths), 40.0)
+        estimate = image.joint_angles_qpos(lengths, tensions, base=theta)  # as the robot believes
+        estimate[arm] += rng.normal(0.0, np.radians(0.5), len(arm))  # the estimate's noise
+        wrong = k >= 20 and k % 3 == 0  # six outliers, after the thresholds have settled
+        if wrong:
+            estimate[shoulder if k % 2 else wrist] += np.radians(29.0 if k % 2 else 17.0)
+        outcomes.append((wrong, screen.check("right", estimate, theta, lengths, tensions)))
+    assert [r for w, r in outcomes if w] and all(r is not None for w, r in outcomes if w)
+    assert sum(r is not None for w, r in outcomes if not w) <= 1
+    assert screen.rejected["vision"] == 0
+    assert screen.rejected["body_image"] + screen.rejected["command"] >= 6
+    assert screen.check("left", None, q0, lengths, tensions) == "vision"
+    summary = screen.summary()
+    assert summary["rejected"]["vision"] == 1 and summary["accepted"] == screen.accepted
+    resumed = TeacherScreen(image, robot, state=screen.state())
+    assert resumed.state() == screen.state()
