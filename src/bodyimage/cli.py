@@ -2,24 +2,99 @@
 
 from __future__ import annotations
 
+import os
+import re
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
 from bodyimage.exceptions import BodyImageError
 
+#: ``ctx.meta`` key of the ``--debug`` flag.
+DEBUG_KEY = "bodyimage.debug"
+_CLICK = {c.__name__: c for c in typer.BadParameter.__mro__}
+#: What click and typer raise on purpose (usage errors, exits): they pass through the guard.
+_CLI_CONTROL = (typer.Exit, typer.Abort, _CLICK["ClickException"])
+_USAGE_ERROR = _CLICK["UsageError"]
+
+
+def describe_error(exc: BaseException) -> str:
+    """One line for a user: what was wrong and, for a file, which path (docs/architecture.md,
+    "Files and failures")."""
+    if isinstance(exc, BodyImageError):
+        text = str(exc)
+    elif isinstance(exc, OSError):
+        paths = " -> ".join(str(p) for p in (exc.filename, exc.filename2) if p is not None)
+        what = exc.strerror or str(exc) or type(exc).__name__
+        text = f"{paths}: {what}" if paths else what
+    elif isinstance(exc, MemoryError):
+        text = "out of memory"
+    else:
+        text = (
+            f"unexpected {type(exc).__name__}: {exc} (`bodyimage --debug ...` shows the traceback)"
+        )
+    return re.sub(r"\s*\n\s*", " ", text.strip())
+
+
+def _usage_failure(exc) -> None:
+    """A command line that does not parse: one line (``bodyimage`` alone still shows the help)."""
+    if type(exc).__name__ == "NoArgsIsHelpError":
+        raise exc
+    where = exc.ctx.command_path if exc.ctx is not None else "bodyimage"
+    fail(f"{exc.format_message()} (see `{where} --help`)")
+
+
+class GuardedGroup(TyperGroup):
+    """The command group: an error anywhere below it becomes one line on stderr and exit status
+    2, never a traceback (``--debug`` or ``BODYIMAGE_DEBUG=1`` lets the traceback through)."""
+
+    def make_context(self, info_name, args, parent=None, **extra):
+        try:
+            return super().make_context(info_name, args, parent=parent, **extra)
+        except _USAGE_ERROR as exc:
+            _usage_failure(exc)
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except _USAGE_ERROR as exc:
+            _usage_failure(exc)
+        except _CLI_CONTROL:
+            raise
+        except Exception as exc:
+            if ctx.meta.get(DEBUG_KEY) or os.environ.get("BODYIMAGE_DEBUG") == "1":
+                raise
+            fail(describe_error(exc))
+
+
 app = typer.Typer(
+    cls=GuardedGroup,
     help="Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex).",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
 )
-model_app = typer.Typer(help="Inspect and render the nominal robot model.", no_args_is_help=True)
+model_app = typer.Typer(
+    help="Inspect and render the nominal robot model.", no_args_is_help=True, rich_markup_mode=None
+)
 app.add_typer(model_app, name="model")
 
-console = Console()
+console = Console(highlight=False)
+
+
+def say(text: str) -> None:
+    """Print a message as it is: brackets in it are text, not markup."""
+    console.print(text, markup=False, highlight=False, soft_wrap=True)
+
+
+def seed_option():
+    """The ``--seed`` option: a simulated robot's deformation seed, a whole number ≥ 0."""
+    return typer.Option(0, min=0, help="Which simulated robot (deformation seed, 0 or more).")
 
 
 def _version(value: bool) -> None:
@@ -32,11 +107,16 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def main_options(
+    ctx: typer.Context,
     version: bool = typer.Option(
         False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
     ),
+    debug: bool = typer.Option(
+        False, "--debug", help="On an error, show the traceback instead of one line."
+    ),
 ) -> None:
     """Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex)."""
+    ctx.meta[DEBUG_KEY] = debug
     from bodyimage.report.render import select_offscreen_gl
 
     select_offscreen_gl()  # before any command imports mujoco
@@ -55,8 +135,9 @@ def severity_option():
 
 
 def fail(message: str) -> None:
-    """Print an error and exit with status 2."""
-    console.print(f"[bold red]error:[/] {message}")
+    """Print an error (one line, on stderr, as plain text) and exit with status 2."""
+    line = re.sub(r"\s*\n\s*", " ", str(message).strip())
+    typer.echo(f"error: {line}", err=True)
     raise typer.Exit(code=2)
 
 
@@ -72,10 +153,7 @@ def model_info(
 
     from bodyimage.robot.model import RobotModel
 
-    try:
-        robot = RobotModel(model_path)
-    except BodyImageError as exc:
-        fail(str(exc))
+    robot = RobotModel(model_path)
     info = model_description(robot)
     if as_json:
         typer.echo(json.dumps(info, indent=2))
@@ -181,34 +259,29 @@ def model_render(
     """PNG images of the robot from the head camera and from an outside camera."""
     import mujoco
 
+    from bodyimage.io import check_output_dir
     from bodyimage.report.render import render_camera, save_png
     from bodyimage.robot.model import RobotModel, default_scene_path
 
-    try:
-        robot = RobotModel(default_scene_path())
-        data = mujoco.MjData(robot.model)
-        data.qpos[:] = robot.keyframe(keyframe)
-        mujoco.mj_forward(robot.model, data)
-        for cam in ("head_camera", "outside"):
-            img = render_camera(robot.model, data, cam, width, height)
-            path = save_png(img, output / f"{keyframe}_{cam}.png")
-            console.print(f"wrote {path}")
-    except BodyImageError as exc:
-        fail(str(exc))
+    robot = RobotModel(default_scene_path())
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = robot.keyframe(keyframe)
+    mujoco.mj_forward(robot.model, data)
+    check_output_dir(output)
+    for cam in ("head_camera", "outside"):
+        img = render_camera(robot.model, data, cam, width, height)
+        path = save_png(img, output / f"{keyframe}_{cam}.png")
+        say(f"wrote {path}")
 
 
 def _read_ik_targets(path: Path) -> list:
     """Parse a TARGETS.json file; errors name the target index and field."""
-    import json
-
     from bodyimage.exceptions import InvalidInputError
     from bodyimage.formats import validate
+    from bodyimage.io import read_json
     from bodyimage.posture.target import HandTarget
 
-    try:
-        payload = json.loads(Path(path).read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InvalidInputError(f"Cannot read targets file {path}: {exc}") from exc
+    payload = read_json(path, "targets file")
     if not isinstance(payload, dict) or not isinstance(payload.get("targets"), list):
         raise InvalidInputError(f"{path}: expected an object with a 'targets' list.")
     targets = [HandTarget.from_dict(t, i) for i, t in enumerate(payload["targets"])]
@@ -236,15 +309,13 @@ def ik_command(
     import time
 
     from bodyimage.formats import FORMAT_VERSION
-    from bodyimage.io import atomic_write_json
+    from bodyimage.io import atomic_write_json, check_output_file
     from bodyimage.posture.results import result_record
     from bodyimage.posture.rhythm import RhythmIK
 
-    try:
-        targets = _read_ik_targets(input_path)
-        rhythm = RhythmIK(ratio=rhythm_ratio, reach_limited=not strict_rhythm)
-    except BodyImageError as exc:
-        fail(str(exc))
+    check_output_file(output, input_path)
+    targets = _read_ik_targets(input_path)
+    rhythm = RhythmIK(_hand_ik(), ratio=rhythm_ratio, reach_limited=not strict_rhythm)
     results = []
     for index, target in enumerate(targets):
         t0 = time.perf_counter()
@@ -263,13 +334,21 @@ def ik_command(
     n_ok = sum(r["converged"] for r in results)
     n_limited = sum(r["rhythm_scale"] < 1.0 for r in results)
     limited = f" ({n_limited} with the rhythm limited to reach)" if n_limited else ""
-    console.print(f"{n_ok}/{len(results)} targets converged{limited}; wrote {output}")
+    say(f"{n_ok}/{len(results)} targets converged{limited}; wrote {output}")
     for r in results:
         if not r["converged"]:
-            console.print(
+            say(
                 f"target {r['index']} ({r['arm']} arm): {r['failure'].replace('_', ' ')}, "
                 f"hand {r['position_error_mm']:.1f} mm from the target"
             )
+
+
+@lru_cache(maxsize=1)
+def _hand_ik():
+    """One hand IK per process (building it takes ~0.2 s); ``RhythmIK`` adds ratio and limit."""
+    from bodyimage.posture.ik import HandIK
+
+    return HandIK()
 
 
 @app.command("table1")
@@ -279,13 +358,12 @@ def table1_command(
     ),
 ) -> None:
     """The paper's Table I: right hand at the wheel's grip point, without and with the scapula."""
-    from bodyimage.io import atomic_write_json
+    from bodyimage.io import atomic_write_json, check_output_file
     from bodyimage.posture.table1 import TABLE1_JOINTS, table1
 
-    try:
-        result = table1()
-    except BodyImageError as exc:
-        fail(str(exc))
+    if output is not None:
+        check_output_file(output)
+    result = table1()
     table = Table(title=f"Table I (right hand at the wheel grip, A = {result['rhythm_ratio']:.4f})")
     table.add_column("")
     short = {"scapula": "sc", "shoulder": "sh", "roll": "r", "yaw": "y", "elbow": "elbow"}
@@ -301,13 +379,13 @@ def table1_command(
             f"{row['hand_error_m'] * 1e3:.2e}",
         )
     console.print(table)
-    console.print(
+    say(
         f"hands {result['hand_distance_m'] * 1e3:.2e} mm apart; glenohumeral and elbow angles "
         f"smaller with the scapula: {result['finding']['moves_less']}"
     )
     if output is not None:
         atomic_write_json(output, result)
-        console.print(f"wrote {output}")
+        say(f"wrote {output}")
 
 
 def default_cache_dir() -> Path:
@@ -341,7 +419,7 @@ def progress_bars():
 
 @app.command("learn")
 def learn_command(
-    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    seed: int = seed_option(),
     postures: int = typer.Option(300, min=1, help="Postures to collect."),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
     resume: bool = typer.Option(False, help="Continue the run saved in the output folder."),
@@ -358,7 +436,8 @@ def learn_command(
     severity: float = severity_option(),
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
-    from bodyimage.experiments.learning import STATE_FILE, LearningConfig, LearningRun
+    from bodyimage.experiments.learning import LearningConfig, LearningRun
+    from bodyimage.io import check_output_dir
 
     if resume and overwrite:
         fail("--resume and --overwrite contradict each other; choose one.")
@@ -368,36 +447,31 @@ def learn_command(
             f"{output} is not empty; --resume continues the run saved there, --overwrite "
             "replaces it, or choose another --output."
         )
-    try:
-        config = LearningConfig(
-            postures=postures,
-            postures_per_round=per_round,
-            relative_to=relative_to,
-            severity=severity,
+    config = LearningConfig(
+        postures=postures,
+        postures_per_round=per_round,
+        relative_to=relative_to,
+        severity=severity,
+    )
+    check_output_dir(output)
+    bars, update = progress_bars()
+    with bars:
+        run = LearningRun(
+            seed,
+            output,
+            config,
+            cache_dir=cache or default_cache_dir(),
+            progress=lambda done, total, note: update(f"learning, seed {seed}", done, total, note),
+            warn=lambda message: say(f"warning: {message}"),
         )
-        if occupied:
-            (output / STATE_FILE).unlink(missing_ok=True)  # no stale checkpoint to resume from
-        bars, update = progress_bars()
-        with bars:
-            run = LearningRun(
-                seed,
-                output,
-                config,
-                cache_dir=cache or default_cache_dir(),
-                progress=lambda done, total, note: update(
-                    f"learning, seed {seed}", done, total, note
-                ),
-            )
-            metrics = run.run(resume=resume)
-    except BodyImageError as exc:
-        fail(str(exc))
+        metrics = run.run(resume=resume)
     geo, fin = metrics["geometric"], metrics["final"]
-    console.print(
+    say(
         f"hand error (median): geometric {geo['hand_error_mm_median']:.1f} mm -> learned "
         f"{fin['hand_error_mm_median']:.1f} mm; joint error (RMS): "
         f"{geo['joint_error_deg_rms']:.2f} -> {fin['joint_error_deg_rms']:.2f} deg"
     )
-    console.print(
+    say(
         f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, trace.csv, "
         "learning_curve.png"
     )
@@ -405,7 +479,7 @@ def learn_command(
 
 @app.command("steer")
 def steer_command(
-    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    seed: int = seed_option(),
     body_image: str = typer.Option(
         "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
     ),
@@ -418,36 +492,36 @@ def steer_command(
     """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
     from bodyimage.experiments.demo import steer_and_record
     from bodyimage.experiments.steering import SteeringConfig
+    from bodyimage.io import check_output_dir
     from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.body_image import BodyImage
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
-    try:
-        config = SteeringConfig(amplitude_deg=amplitude_deg, cycles=cycles, severity=severity)
-        robot = RobotModel()
-        if body_image == "geometric":
-            image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
-        else:
-            image = BodyImage.load(Path(body_image), robot)
-        bars, update = progress_bars()
-        with bars:
-            metrics, _ = steer_and_record(
-                seed,
-                image,
-                body_image,
-                config,
-                output,
-                None,
-                lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
-            )
-    except (BodyImageError, FileNotFoundError) as exc:
-        fail(str(exc))
+    config = SteeringConfig(amplitude_deg=amplitude_deg, cycles=cycles, severity=severity)
+    robot = RobotModel()
+    if body_image == "geometric":
+        check_output_dir(output)
+        image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
+    else:
+        image = BodyImage.load(Path(body_image), robot)
+        check_output_dir(output)
+    bars, update = progress_bars()
+    with bars:
+        metrics, _ = steer_and_record(
+            seed,
+            image,
+            body_image,
+            config,
+            output,
+            None,
+            lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
+        )
     lost = (
         f"{metrics['grip_lost_side']} hand came off at {metrics['grip_lost_at_s']:.2f} s"
         if metrics["grip_lost"]
         else "no hand came off"
     )
-    console.print(
+    say(
         f"{lost}; wheel {metrics['wheel_angle_min_deg']:+.1f} .. "
         f"{metrics['wheel_angle_max_deg']:+.1f} deg; tracking RMS "
         + (
@@ -456,12 +530,12 @@ def steer_command(
             else f"{metrics['tracking_rms_deg']:.2f} deg"
         )
     )
-    console.print(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
+    say(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
 
 
 @app.command("view")
 def view_command(
-    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    seed: int = seed_option(),
     body_image: str = typer.Option(
         "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
     ),
@@ -490,24 +564,22 @@ def view_command(
             viewer.append(PlantViewer(plant, speed))
         viewer[0].show()
 
+    config = SteeringConfig(amplitude_deg=amplitude_deg, severity=severity)
+    robot = RobotModel()
+    if body_image == "geometric":
+        image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
+    else:
+        image = BodyImage.load(Path(body_image), robot)
+    say("space: pause / resume; close the window to stop")
     try:
-        config = SteeringConfig(amplitude_deg=amplitude_deg, severity=severity)
-        robot = RobotModel()
-        if body_image == "geometric":
-            image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
-        else:
-            image = BodyImage.load(Path(body_image), robot)
-        console.print("space: pause / resume; close the window to stop")
         metrics, _ = run_steering(seed, image, config, body_image, show)
     except ViewerClosed:
-        console.print("viewer closed")
+        say("viewer closed")
         return
-    except (BodyImageError, FileNotFoundError) as exc:
-        fail(str(exc))
     finally:
         for v in viewer:
             v.close()
-    console.print(
+    say(
         f"wheel {metrics['wheel_angle_min_deg']:+.1f} .. "
         f"{metrics['wheel_angle_max_deg']:+.1f} deg; "
         f"a hand came off: {'yes' if metrics['grip_lost'] else 'no'}"
@@ -516,7 +588,7 @@ def view_command(
 
 @app.command("demo")
 def demo_command(
-    seed: int = typer.Option(0, help="Which simulated robot (deformation seed)."),
+    seed: int = seed_option(),
     output: Path = typer.Option(Path("out/demo"), "--output", "-o", help="Output folder."),
     quick: bool = typer.Option(False, help="A short version (fewer postures, shorter runs)."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
@@ -524,21 +596,22 @@ def demo_command(
 ) -> None:
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
     from bodyimage.experiments.demo import run_demo
+    from bodyimage.io import check_output_dir
+    from bodyimage.sim.deform import check_severity
 
-    try:
-        bars, update = progress_bars()
-        with bars:
-            metrics = run_demo(
-                seed, output, quick, cache or default_cache_dir(), update, severity=severity
-            )
-    except BodyImageError as exc:
-        fail(str(exc))
+    check_severity(severity)
+    check_output_dir(output)
+    bars, update = progress_bars()
+    with bars:
+        metrics = run_demo(
+            seed, output, quick, cache or default_cache_dir(), update, severity=severity
+        )
     b, a = metrics["before"], metrics["after"]
-    console.print(
+    say(
         f"geometric: grip lost {b['grip_lost']}; learned: grip lost {a['grip_lost']}, "
         f"wheel {a['wheel_angle_min_deg']:+.1f} .. {a['wheel_angle_max_deg']:+.1f} deg"
     )
-    console.print(f"report: {output / 'report.html'}")
+    say(f"report: {output / 'report.html'}")
 
 
 @app.command("sweep")
@@ -574,59 +647,57 @@ def sweep_command(
 
     if list_conditions:
         for c in CONDITIONS.values():
-            console.print(f"{c.name}: {c.description}", markup=False, highlight=False)
+            say(f"{c.name}: {c.description}")
         raise typer.Exit()
-    try:
-        settings = SweepSettings(
-            seeds=parse_seeds(seeds),
-            conditions=tuple(conditions),
-            severities=tuple(severities),
-            postures=postures,
-            amplitude_deg=amplitude_deg,
-            quick=quick,
-        )
-        bars = Progress(
-            TextColumn("[bold]sweep"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[note]}"),
-            console=console,
-        )
-        with bars:
-            bar = bars.add_task("sweep", total=None, note="")
+    from bodyimage.io import check_output_dir
 
-            def show(state) -> None:
-                eta = state.eta_s(workers)
-                note = f"{state.running} running, {state.failed} failed, {state.kept} kept" + (
-                    "" if eta is None else f", ~{eta / 60:.0f} min left"
-                )
-                bars.update(
-                    bar,
-                    total=state.total,
-                    completed=state.kept + state.done + state.failed,
-                    note=note,
-                )
+    settings = SweepSettings(
+        seeds=parse_seeds(seeds),
+        conditions=tuple(conditions),
+        severities=tuple(severities),
+        postures=postures,
+        amplitude_deg=amplitude_deg,
+        quick=quick,
+    )
+    check_output_dir(output)
+    bars = Progress(
+        TextColumn("[bold]sweep"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[note]}"),
+        console=console,
+    )
+    with bars:
+        bar = bars.add_task("sweep", total=None, note="")
 
-            records = run_sweep(
-                settings, output, workers, backend, address, cache or default_cache_dir(), show
+        def show(state) -> None:
+            eta = state.eta_s(workers)
+            note = f"{state.running} running, {state.failed} failed, {state.kept} kept" + (
+                "" if eta is None else f", ~{eta / 60:.0f} min left"
             )
-        summary = write_outputs(output, settings, records)
-    except BodyImageError as exc:
-        fail(str(exc))
+            bars.update(
+                bar,
+                total=state.total,
+                completed=state.kept + state.done + state.failed,
+                note=note,
+            )
+
+        records = run_sweep(
+            settings, output, workers, backend, address, cache or default_cache_dir(), show
+        )
+    summary = write_outputs(output, settings, records)
     failed = [r["task"] for r in records if r["status"] != "ok"]
     for cond, per_sev in summary["conditions"].items():
         for sev, v in per_sev.items():
             if v.get("robots"):
                 b, a = v["lost_before"], v["lost_after"]
-                console.print(
+                say(
                     f"{cond}, severity {sev}: {b['lost']}/{b['robots']} robots lose the wheel "
-                    f"with the geometric body image, {a['lost']}/{a['robots']} after learning",
-                    markup=False,
-                    highlight=False,
+                    f"with the geometric body image, {a['lost']}/{a['robots']} after learning"
                 )
     if failed:
-        console.print(f"{len(failed)} task(s) failed: {', '.join(failed)}", markup=False)
-    console.print(f"report: {output / 'report.html'}", markup=False)
+        say(f"{len(failed)} task(s) failed: {', '.join(failed)}")
+    say(f"report: {output / 'report.html'}")
     if failed:
         raise typer.Exit(code=1)
 

@@ -4,7 +4,10 @@ Wheel removed, marker on its stand at the wheel's centre of rotation. Each round
 around the task (the grip points of the wheel turned to random angles, with offsets) → rhythm IK
 → θ* → commands through the current body image → the robot moves → measured muscle lengths and
 tensions plus joint angles estimated from the head camera (object-relative) are teacher data →
-the networks are updated with replay. Samples the estimator rejected are not used.
+the networks are updated with replay. Samples the estimator rejected are not used, nor those
+the screening rejects (each arm's estimate against the body image's prediction from the measured
+lengths and tensions and against the commanded posture, with robust adaptive thresholds:
+``selfimage.screening``); the rejections are counted per reason in metrics.json.
 
 Metrics use the simulator's truth (this module is an experiment): on a fixed evaluation set of
 hand targets, not used for training, the distance between target and reached ``hand_grip``
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import io
 import json
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -22,12 +26,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from bodyimage.checkpoint import LINK as CHECKPOINT_LINK
+from bodyimage.checkpoint import read_checkpoint, write_checkpoint
 from bodyimage.control.controller import BodyImageController
 from bodyimage.exceptions import BodyImageError, InvalidInputError, UnknownNameError
 from bodyimage.experiments.posture_error import JointErrorSplit
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.formats import FORMAT_VERSION
-from bodyimage.io import atomic_write_bytes, atomic_write_json
+from bodyimage.io import atomic_write_json, json_bytes, write_new_file
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import SIDES, RobotModel
@@ -35,6 +41,7 @@ from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, update
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
 from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
@@ -43,8 +50,12 @@ from bodyimage.trace import TRACE_FILE, Trace
 from bodyimage.transforms import rotation_about
 from bodyimage.vision.estimator import ESTIMATION_SOLVERS, JointAngleEstimator, MarkerLayout
 
+#: Files of a learning checkpoint (``bodyimage.checkpoint``; the body image's own two files too).
 STATE_FILE = "learning_state.json"
 OPTIMIZER_FILE = "optimizer.pt"
+PLANT_FILE = "plant.npz"
+REPLAY_FILE = "replay.npz"
+TEACHER_FILE = "teacher_data.npz"
 #: Online updates decay their learning rate as lr / (1 + updates / LR_DECAY_UPDATES): early
 #: updates move fast, later ones average out the teacher noise instead of chasing it.
 LR_DECAY_UPDATES = 20.0
@@ -64,6 +75,9 @@ ONLINE_UPDATE = UpdateConfig(
     batch_geometric=64,
     lr=1e-3,
     geometric_weight=0.05,
+    # A teacher sample off by more than 2° (the estimate's noise is about 1°) pulls linearly, not
+    # quadratically: one that slipped through the screening cannot dominate an update.
+    huber_delta=float(np.radians(2.0)),
 )
 
 
@@ -90,6 +104,10 @@ class LearningConfig:
             (ablations; ``vision.estimator.ESTIMATION_SOLVERS``).
         width, height: head-camera image size, px.
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
+        screening: check every estimate against the body image's prediction and the commanded
+            posture before using it (:mod:`bodyimage.selfimage.screening`); False: the ablation.
+        warn_unusable: postures in a row without a usable estimate that give a warning.
+        max_unusable: postures in a row without a usable estimate that end the run (error).
     """
 
     postures: int = 300
@@ -108,6 +126,9 @@ class LearningConfig:
     width: int = 960
     height: int = 720
     severity: float = DEFAULT_SEVERITY
+    screening: bool = True
+    warn_unusable: int = 5
+    max_unusable: int = 30
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
@@ -195,19 +216,26 @@ class PostureSolver:
         return q
 
 
-def _save_optimizer(directory: Path, memory: dict) -> None:
-    """Adam's state between updates, saved atomically beside the body image."""
+def _npz_bytes(arrays: dict[str, np.ndarray], compressed: bool = False) -> bytes:
+    buf = io.BytesIO()
+    (np.savez_compressed if compressed else np.savez)(buf, **arrays)
+    return buf.getvalue()
+
+
+def _npz_arrays(payload: bytes) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(payload), allow_pickle=False) as f:
+        return {k: f[k] for k in f.files}
+
+
+def _optimizer_bytes(memory: dict) -> bytes:
+    """Adam's state between updates (``{group tuple: state dict}``) as bytes."""
     buf = io.BytesIO()
     torch.save({"|".join(key): value for key, value in memory.items()}, buf)
-    atomic_write_bytes(directory / OPTIMIZER_FILE, buf.getvalue())
+    return buf.getvalue()
 
 
-def _load_optimizer(directory: Path) -> dict:
-    """The state saved by :func:`_save_optimizer` ({} if there is none)."""
-    path = directory / OPTIMIZER_FILE
-    if not path.is_file():
-        return {}
-    saved = torch.load(io.BytesIO(path.read_bytes()), weights_only=True)
+def _optimizer_from(payload: bytes) -> dict:
+    saved = torch.load(io.BytesIO(payload), weights_only=True)
     return {tuple(key.split("|")): value for key, value in saved.items()}
 
 
@@ -218,6 +246,40 @@ EVALUATION_KEYS = (
     "arm_joint_error_moving_hand_deg_rms",
     "arm_joint_error_null_space_deg_rms",
 )
+
+
+def _settings_differences(saved: dict, current: dict, prefix: str = "") -> list[str]:
+    """``name = saved, not current`` for every setting that differs (nested dicts flattened)."""
+    out = []
+    for key in sorted(set(saved) | set(current)):
+        a, b = saved.get(key, "(none)"), current.get(key, "(none)")
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _settings_differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            out.append(f"{prefix}{key} = {a!r} there, {b!r} here")
+    return out
+
+
+@dataclass
+class _RunState:
+    """Everything a learning run carries from one posture to the next (what a checkpoint holds).
+
+    ``counters``: postures seen, network updates, postures in a row without a usable estimate;
+    ``servo``: the servo calibration's counts and history; ``screen``: the screening's state;
+    ``trace``: one row per posture (``bodyimage.trace``).
+    """
+
+    image: BodyImage
+    teacher: TeacherData
+    adam: dict
+    metrics: dict
+    counters: dict
+    servo: dict
+    screen: dict
+    rng: np.random.Generator
+    replay: Replay
+    plant: Plant
+    trace: Trace
 
 
 class LearningRun:
@@ -231,6 +293,7 @@ class LearningRun:
         update_config: settings of each network update.
         cache_dir: pretraining cache (None: pretrain in memory).
         progress: called with (postures done, postures in all, message).
+        warn: called with a warning for the user (default: ``warnings.warn``).
     """
 
     def __init__(
@@ -242,8 +305,10 @@ class LearningRun:
         update_config: UpdateConfig | None = None,
         cache_dir: str | Path | None = None,
         progress: Callable[[int, int, str], None] | None = None,
+        warn: Callable[[str], None] | None = None,
     ):
         self.seed = int(seed)
+        self.warn = warn or (lambda message: warnings.warn(message, stacklevel=2))
         self.output = Path(output)
         self.config = config or LearningConfig()
         self.pretrain_config = pretrain_config or PretrainConfig()
@@ -302,68 +367,185 @@ class LearningRun:
         }
 
     # ------------------------------------------------------------------ the run
-    def run(self, resume: bool = False) -> dict:
-        """Pretrain, evaluate the geometric body image, learn in rounds; return the metrics."""
+    def identity(self) -> dict:
+        """What a checkpoint must have been made with to be resumed by this run."""
+        return {
+            "seed": self.seed,
+            "config": asdict(self.config),
+            "update": asdict(self.update_config),
+            "pretrain": json.loads(json.dumps(asdict(self.pretrain_config), default=str)),
+        }
+
+    def _evaluation_set(self) -> tuple[list, list]:
         cfg = self.config
-        self.output.mkdir(parents=True, exist_ok=True)
-        state_path = self.output / STATE_FILE
-        geometric, _ = pretrain(self.robot, self.pretrain_config, self.cache_dir)
         rng_eval = np.random.default_rng([self.seed, 61])
-        eval_targets, eval_thetas = [], []
-        while len(eval_targets) < cfg.eval_postures:
+        targets, thetas = [], []
+        while len(targets) < cfg.eval_postures:
             pair = task_targets(rng_eval, 1, cfg)[0]
             theta = self.posture.solve(pair)
             if theta is not None:
-                eval_targets.append(pair)
-                eval_thetas.append(theta)
+                targets.append(pair)
+                thetas.append(theta)
+        return targets, thetas
 
-        if resume and state_path.is_file():
-            state = json.loads(state_path.read_text())
-            if state.get("seed") != self.seed or state.get("config") != asdict(cfg):
-                raise BodyImageError(
-                    f"{self.output} holds a run with another seed or settings; use a new "
-                    "--output or drop --resume."
-                )
-            image = BodyImage.load(self.output, self.robot)
-            teacher = TeacherData.load(self.output / "teacher_data.npz", self.robot)
-            adam_state = _load_optimizer(self.output)
-            metrics = state["metrics"]
-            trace_path = self.output / TRACE_FILE
-            trace = Trace.read(trace_path) if trace_path.is_file() else Trace()
-            self.progress(state["postures_seen"], cfg.postures, "resumed")
-        else:
-            image = geometric.copy()
-            image.info["learned_on"] = {
-                "seed": self.seed,
-                "severity": cfg.severity,
-                "relative_to": cfg.relative_to,
-            }
-            teacher = TeacherData.for_robot(self.robot)
-            trace = Trace()
-            adam_state = {}
-            plant = self._new_plant()
-            self.progress(0, cfg.postures, "evaluating the geometric body image")
-            metrics = {
-                "format_version": FORMAT_VERSION,
-                "seed": self.seed,
-                "severity": cfg.severity,
-                "postures": cfg.postures,
-                "relative_to": cfg.relative_to,
-                "rounds": [],
-                "geometric": self.evaluate(plant, geometric, eval_targets, eval_thetas),
-                "final": None,
-                # Where the initial-posture procedure left the robot against what the software
-                # assumes (truth, for the metrics only).
-                "calibration_error_deg": {
-                    k: float(np.degrees(v)) for k, v in Oracle(plant).calibration_error().items()
-                },
-            }
-            plant.close()
-            state = {"seed": self.seed, "config": asdict(cfg), "postures_seen": 0, "updates": 0}
-
-        replay = Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed)
-        rng = np.random.default_rng([self.seed, 17, state["postures_seen"]])
+    def _start(self, geometric: BodyImage, eval_targets, eval_thetas) -> _RunState:
+        """A new run: the geometric body image evaluated on a freshly placed robot."""
+        cfg = self.config
+        image = geometric.copy()
+        image.info["learned_on"] = {
+            "seed": self.seed,
+            "severity": cfg.severity,
+            "relative_to": cfg.relative_to,
+        }
         plant = self._new_plant()
+        self.progress(0, cfg.postures, "evaluating the geometric body image")
+        metrics = {
+            "format_version": FORMAT_VERSION,
+            "seed": self.seed,
+            "severity": cfg.severity,
+            "postures": cfg.postures,
+            "relative_to": cfg.relative_to,
+            "rounds": [],
+            "warnings": [],
+            "geometric": self.evaluate(plant, geometric, eval_targets, eval_thetas),
+            "final": None,
+            # Where the initial-posture procedure left the robot against what the software
+            # assumes (truth, for the metrics only).
+            "calibration_error_deg": {
+                k: float(np.degrees(v)) for k, v in Oracle(plant).calibration_error().items()
+            },
+        }
+        plant.close()
+        return _RunState(
+            image=image,
+            teacher=TeacherData.for_robot(self.robot),
+            adam={},
+            metrics=metrics,
+            counters={"postures_seen": 0, "updates": 0, "unusable_in_a_row": 0},
+            servo={"counts": {}, "history": {}},
+            screen={},
+            rng=np.random.default_rng([self.seed, 17]),
+            replay=Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed),
+            plant=self._new_plant(),
+            trace=Trace(),
+        )
+
+    def _checkpoint(self, run: _RunState) -> None:
+        """Commit everything a resume needs as one unit (``bodyimage.checkpoint``)."""
+        state = {
+            "counters": run.counters,
+            "servo": run.servo,
+            "screen": run.screen,
+            "rng": run.rng.bit_generator.state,
+            "metrics": run.metrics,
+        }
+        files = {
+            STATE_FILE: json_bytes(state),
+            OPTIMIZER_FILE: _optimizer_bytes(run.adam),
+            PLANT_FILE: _npz_bytes(run.plant.snapshot(), compressed=True),
+            REPLAY_FILE: _npz_bytes(run.replay.state()),
+        }
+
+        def write(folder: Path) -> None:
+            for name, payload in files.items():
+                write_new_file(folder / name, payload)
+            run.image.save(folder)
+            run.teacher.save(folder / TEACHER_FILE)
+            run.trace.write(folder / TRACE_FILE)
+
+        meta = {**self.identity(), "postures_seen": run.counters["postures_seen"]}
+        write_checkpoint(self.output, write, meta)
+
+    def _resume(self, eval_targets, eval_thetas) -> _RunState | None:
+        """The run as its last checkpoint left it (None: there is none)."""
+        found = read_checkpoint(self.output)
+        if found is None:
+            return None
+        meta, files = found
+        where = self.output / CHECKPOINT_LINK
+        differences = _settings_differences(
+            {k: meta.get(k) for k in self.identity()}, self.identity()
+        )
+        if differences:
+            raise InvalidInputError(
+                f"{self.output} holds a run with other settings ({'; '.join(differences)}); use "
+                "the same settings, a new --output, or drop --resume."
+            )
+        for name in (STATE_FILE, OPTIMIZER_FILE, PLANT_FILE, REPLAY_FILE, TEACHER_FILE):
+            if name not in files:
+                raise InvalidInputError(f"checkpoint {where} lacks {name}.")
+        try:
+            state = json.loads(files[STATE_FILE])
+            image = BodyImage.load(where, self.robot)
+            teacher = TeacherData.load(where / TEACHER_FILE, self.robot)
+            adam = _optimizer_from(files[OPTIMIZER_FILE])
+            replay = Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed)
+            replay.set_state(_npz_arrays(files[REPLAY_FILE]))
+            plant = self._new_plant()
+            plant.restore(_npz_arrays(files[PLANT_FILE]))
+            trace = Trace.read(where / TRACE_FILE) if TRACE_FILE in files else Trace()
+        except BodyImageError as exc:
+            raise InvalidInputError(f"checkpoint {where} cannot be resumed: {exc}") from exc
+        rng = np.random.default_rng()
+        rng.bit_generator.state = state["rng"]
+        self.progress(state["counters"]["postures_seen"], self.config.postures, "resumed")
+        return _RunState(
+            image=image,
+            teacher=teacher,
+            adam=adam,
+            metrics=state["metrics"],
+            counters=state["counters"],
+            servo=state["servo"],
+            screen=state["screen"],
+            rng=rng,
+            replay=replay,
+            plant=plant,
+            trace=trace,
+        )
+
+    def _count_unusable(self, run: _RunState, usable: bool, screen: TeacherScreen) -> None:
+        """Warn after ``warn_unusable`` postures in a row without a usable estimate; stop the run
+        with an error after ``max_unusable``."""
+        cfg, counters = self.config, run.counters
+        counters["unusable_in_a_row"] = 0 if usable else counters["unusable_in_a_row"] + 1
+        n = counters["unusable_in_a_row"]
+        if n and n % cfg.warn_unusable == 0 and n < cfg.max_unusable:
+            message = (
+                f"{n} postures in a row without a usable estimate (rejections so far: "
+                f"{screen.rejected}); learning is not getting teacher data."
+            )
+            run.metrics.setdefault("warnings", []).append(
+                {"postures_seen": counters["postures_seen"], "message": message}
+            )
+            self.warn(message)
+        if n >= cfg.max_unusable:
+            raise BodyImageError(
+                f"Stopped: {n} postures in a row without a usable estimate from vision "
+                f"(rejected arm estimates so far: {screen.rejected}). Check that the head camera "
+                "sees the hand and object markers; the last checkpoint is kept."
+            )
+
+    def _write_outputs(self, run: _RunState) -> None:
+        """The run's results in the output folder (each file atomically), from its state."""
+        run.image.save(self.output)
+        run.teacher.save(self.output / TEACHER_FILE)
+        run.trace.write(self.output / TRACE_FILE)
+        atomic_write_json(self.output / "metrics.json", run.metrics)
+
+    def run(self, resume: bool = False) -> dict:
+        """Pretrain, evaluate the geometric body image, learn in rounds; return the metrics.
+
+        A checkpoint is committed after every round; with ``resume`` the run continues from the
+        last one exactly as it would have gone on without the interruption.
+        """
+        cfg = self.config
+        self.output.mkdir(parents=True, exist_ok=True)
+        geometric, _ = pretrain(self.robot, self.pretrain_config, self.cache_dir)
+        eval_targets, eval_thetas = self._evaluation_set()
+        run = self._resume(eval_targets, eval_thetas) if resume else None
+        if run is None:
+            run = self._start(geometric, eval_targets, eval_thetas)
+        image, teacher, plant, counters = run.image, run.teacher, run.plant, run.counters
         estimator = JointAngleEstimator(
             self.robot,
             MarkerLayout.nominal(self.robot),
@@ -372,20 +554,20 @@ class LearningRun:
             posture=self.posture.rhythm,
             solver=cfg.estimator_ik,
         )
-        seen = state["postures_seen"]
         controller = BodyImageController(image, self.robot)
-        servo = ServoCalibration(image, counts=state.get("servo_samples"))
+        servo = ServoCalibration(image, counts=run.servo["counts"], history=run.servo["history"])
+        screen = TeacherScreen(image, self.robot, state=run.screen)
         record = TraceRecorder(self.robot, None)
         oracle = Oracle(plant)
-        # Trace time runs on across a resume (the new plant's settling not counted).
-        time_offset = trace.rows[-1]["time_s"] - plant.time if len(trace) else 0.0
         last_update = len(teacher)
-        while seen < cfg.postures:
+        metrics = run.metrics
+        while counters["postures_seen"] < cfg.postures:
+            seen = counters["postures_seen"]
             round_index = len(metrics["rounds"])
             n_round = min(cfg.postures_per_round, cfg.postures - seen)
             done = 0
             while done < n_round:
-                pair = task_targets(rng, 1, cfg)[0]
+                pair = task_targets(run.rng, 1, cfg)[0]
                 theta = self.posture.solve(pair)
                 if theta is None:
                     continue
@@ -398,11 +580,16 @@ class LearningRun:
                 valid = {}
                 for side in SIDES:
                     hand = est.hands[side]
-                    ok = hand.joints is not None
-                    if ok:
+                    if hand.joints is not None:
                         q_est = self.robot.as_qpos(hand.joints, q_est)
-                        if cfg.servo_calibration:
-                            servo.observe(side, q_est, theta)
+                    ok = hand.joints is not None
+                    if ok and cfg.screening:
+                        reason = screen.check(side, q_est, theta, sensors.lengths, sensors.tensions)
+                        ok = reason is None
+                    elif not ok:
+                        screen.check(side, None, theta, sensors.lengths, sensors.tensions)
+                    if ok and cfg.servo_calibration:
+                        servo.observe(side, q_est, theta)
                     valid[f"{side}_scapula"] = valid[f"{side}_arm"] = ok
                 teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
                 estimate = q_est.copy()
@@ -410,45 +597,48 @@ class LearningRun:
                     if not valid[f"{side}_arm"]:
                         estimate[self.robot.qpos_index(self.robot.arm_joints(side))] = np.nan
                 row = {
-                    "time_s": time_offset + plant.time,
+                    "time_s": plant.time,  # a resumed plant goes on with its own clock
                     "posture": seen + done,
                     "round": round_index,
                 }
-                trace.append(
+                run.trace.append(
                     record.row(row, cmd.lengths, cmd.servo_angles, sensors, theta, oracle, estimate)
                 )
+                self._count_unusable(run, any(valid.values()), screen)
                 done += 1
                 if (seen + done) % cfg.update_every == 0 or done == n_round:
                     new = np.arange(len(teacher)) >= last_update
-                    lr = self.update_config.lr / (1.0 + state["updates"] / LR_DECAY_UPDATES)
-                    update(
+                    lr = self.update_config.lr / (1.0 + counters["updates"] / LR_DECAY_UPDATES)
+                    report = update(
                         image,
                         teacher,
-                        replay,
+                        run.replay,
                         replace(self.update_config, lr=lr),
                         new=new,
-                        optimizer_state=adam_state,
+                        optimizer_state=run.adam,
                     )
-                    state["updates"] += 1
+                    if report.new_samples:  # the schedule advances only when something trained
+                        counters["updates"] += 1
                     last_update = len(teacher)
                 self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
-            seen += n_round
-            teacher.save(self.output / "teacher_data.npz")
-            trace.write(self.output / TRACE_FILE)
-            metrics["trace"] = TRACE_FILE
-            row = {"postures_seen": seen, "accepted": int(teacher.valid.all(axis=1).sum())}
+            counters["postures_seen"] = seen + n_round
+            row = {
+                "postures_seen": counters["postures_seen"],
+                "accepted": int(teacher.valid.all(axis=1).sum()),
+                "rejected_arms": dict(screen.rejected),
+            }
             row.update(self.evaluate(plant, image, eval_targets, eval_thetas))
             metrics["rounds"].append(row)
             metrics["final"] = {k: row[k] for k in EVALUATION_KEYS}
-            # Checkpoint: body image, then the state that points at it.
-            image.save(self.output)
-            _save_optimizer(self.output, adam_state)
-            state.update(postures_seen=seen, metrics=metrics, servo_samples=servo.counts)
-            atomic_write_json(state_path, state)
-            atomic_write_json(self.output / "metrics.json", metrics)
+            metrics["trace"] = TRACE_FILE
+            metrics["teacher_screening"] = screen.summary()
+            run.servo = {"counts": dict(servo.counts), "history": servo.history}
+            run.screen = screen.state()
+            self._checkpoint(run)
+            self._write_outputs(run)
         plant.close()
         from bodyimage.report.plots import plot_learning_curve
 
+        self._write_outputs(run)
         plot_learning_curve(metrics, self.output / "learning_curve.png")
-        atomic_write_json(self.output / "metrics.json", metrics)
         return metrics
