@@ -4,8 +4,8 @@ Hypothesis drives ``ik`` (random and hostile targets files, options and output p
 option parsing of every command. Whatever comes in: exit status 0 or 2, never a traceback, an
 error is one line on stderr, no temporary file is left behind, and on failure an existing output
 file and the input are untouched. The long-running work behind ``learn``, ``steer``, ``demo``,
-``table1``, ``sweep`` and ``model render`` is replaced by a stub that exits 0 once the command line has
-been checked: only parsing and validation are fuzzed, not the physics.
+``table1``, ``sweep`` and ``model render`` is replaced by a stub that exits 0 once the command
+line has been checked: only parsing and validation are fuzzed, not the physics.
 """
 
 from __future__ import annotations
