@@ -67,9 +67,8 @@ from bodyimage.transforms import quaternion
 #: 'Severity'). The scale was meant to be identified from the paper's one observation of the
 #: real robot (with its geometric body image Kengoro's hand came off the wheel soon after the
 #: start of the ±10° protocol; benchmarks/identify_severity.py). It is NOT identified: on this
-#: robot no severity reproduces that observation on most robots (at most 3 in 8 lose the wheel,
-#: at severity 2; beyond 3 the hands already slip during the initial posture), so the default
-#: stays at the physical estimates. README, "The paper's experiment", gives the numbers.
+#: robot no plausible severity reproduces that observation on most robots (README, "The paper's
+#: experiment"), so the default stays at the physical estimates.
 DEFAULT_SEVERITY = 1.0
 #: Beyond this the magnitudes stop being a robot anyone would build (via points off by 2.5 cm).
 MAX_SEVERITY = 5.0
