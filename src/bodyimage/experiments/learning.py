@@ -228,15 +228,46 @@ def _npz_arrays(payload: bytes) -> dict[str, np.ndarray]:
 
 
 def _optimizer_bytes(memory: dict) -> bytes:
-    """Adam's state between updates (``{group tuple: state dict}``) as bytes."""
+    """Adam's state between updates (``{group tuple: state dict}``) as bytes, canonically: the
+    tensors flat by path, everything else as one JSON text. (Pickling the state dicts directly
+    gives bytes that depend on which Python objects happen to be shared: a state loaded from a
+    checkpoint would not save to the same bytes as the state it was saved from.)"""
+    tensors: dict[str, torch.Tensor] = {}
+
+    def plain(value, path: str):
+        if torch.is_tensor(value):
+            tensors[path] = value.detach().clone().contiguous()
+            return {"tensor": path}
+        if isinstance(value, dict):
+            return {"dict": [[plain(k, f"{path}/k{i}"), plain(v, f"{path}/{i}")]
+                             for i, (k, v) in enumerate(value.items())]}  # fmt: skip
+        if isinstance(value, list | tuple):
+            kind = "list" if isinstance(value, list) else "tuple"
+            return {kind: [plain(v, f"{path}/{i}") for i, v in enumerate(value)]}
+        return {"value": value}
+
+    meta = plain({"|".join(key): value for key, value in memory.items()}, "")
     buf = io.BytesIO()
-    torch.save({"|".join(key): value for key, value in memory.items()}, buf)
+    torch.save({"meta": json.dumps(meta, sort_keys=True), "tensors": tensors}, buf)
     return buf.getvalue()
 
 
 def _optimizer_from(payload: bytes) -> dict:
     saved = torch.load(io.BytesIO(payload), weights_only=True)
-    return {tuple(key.split("|")): value for key, value in saved.items()}
+    tensors = saved["tensors"]
+
+    def back(node):
+        ((kind, value),) = node.items()
+        if kind == "tensor":
+            return tensors[value]
+        if kind == "dict":
+            return {back(k): back(v) for k, v in value}
+        if kind in ("list", "tuple"):
+            items = [back(v) for v in value]
+            return items if kind == "list" else tuple(items)
+        return value
+
+    return {tuple(key.split("|")): value for key, value in back(json.loads(saved["meta"])).items()}
 
 
 #: What :meth:`LearningRun.evaluate` measures (the geometric and the final rows carry them all).

@@ -311,6 +311,9 @@ def pretrain(
     image.info = {"pretrain_config": config.as_dict(), "pretrain_report": report.as_dict()}
     if cache is not None:
         image.save(cache)
+        # The image as a later call loads it: a run that pretrained and a run that loaded the
+        # cache must continue identically (a checkpoint resumed in another process).
+        image = BodyImage.load(cache, robot)
     return image, report
 
 

@@ -116,8 +116,6 @@ class CompliantGuides:
         self._g = np.array(guides, dtype=int)
         self._from_start = np.array(from_start, dtype=bool)
         self._offset = np.array(offset, dtype=int)
-        self._scatter = np.zeros((len(ids), len(tendons)))  # guide ← (tendon, guide) pairs
-        self._scatter[self._g, np.arange(len(tendons))] = 1.0
         self.shift = np.zeros((len(ids), 3))  # current shift of each guide, bone frame, m
 
     def reset(self) -> None:
@@ -138,9 +136,12 @@ class CompliantGuides:
         u_out /= np.maximum(np.linalg.norm(u_out, axis=1, keepdims=True), 1e-9)
         u_in += u_out
         u_in *= tension[:, None]
-        force = self._scatter @ u_in  # world frame, N
+        # Sums and products in a fixed order (no BLAS: its kernels round by memory alignment, and
+        # a resumed run must continue bit for bit).
+        n = len(self._site)
+        force = np.stack([np.bincount(self._g, u_in[:, k], minlength=n) for k in range(3)], 1)
         rot = d.xmat[self._body].reshape(-1, 3, 3)
-        local = np.matmul(force[:, None, :], rot)[:, 0, :]  # Rᵀ F: the bone frame
+        local = (rot * force[:, :, None]).sum(axis=1)  # Rᵀ F: the bone frame
         target = local * self._compliance[:, None]
         norm = np.linalg.norm(target, axis=1, keepdims=True)
         target *= np.minimum(1.0, self._stop / np.maximum(norm, 1e-12))
