@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 from bodyimage.io import atomic_write_bytes  # noqa: E402
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -61,7 +61,7 @@ def plot_wheel_angle(
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower left", fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_learning_curve(metrics: dict, path: Path) -> Path:
@@ -96,4 +96,4 @@ def plot_learning_curve(metrics: dict, path: Path) -> Path:
         loc="lower left",
         fontsize=8,
     )
-    return _save(fig, path)
+    return save_figure(fig, path)

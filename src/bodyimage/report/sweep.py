@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import html
-import io
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -14,13 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from bodyimage.io import atomic_write_bytes  # noqa: E402
-
-
-def _save(fig, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    return atomic_write_bytes(Path(path), buf.getvalue())
+from bodyimage.report.plots import save_figure  # noqa: E402
 
 
 def plot_lost_shares(summary: Mapping[str, Any], path: Path) -> Path:
@@ -60,7 +53,7 @@ def plot_lost_shares(summary: Mapping[str, Any], path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("A hand comes off the rim after the start (Wilson 95 % intervals)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _bars(shares: Sequence[Mapping[str, float]]) -> list[list[float]]:
@@ -107,7 +100,7 @@ def plot_hand_errors(rows: Sequence[Mapping[str, Any]], path: Path) -> Path:
     if sevs:
         ax.legend(fontsize=8)
     ax.set_title("Hand error before and after learning, per robot")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 _STYLE = """
