@@ -169,9 +169,21 @@ def test_sweep_runs_in_parallel_records_failures_and_resumes(tmp_path):
 
 
 def test_sweep_runs_on_ray(tmp_path):
-    pytest.importorskip("ray")
-    settings = SweepSettings(seeds=(0, 1), conditions=("paper",))
-    records = run_sweep(settings, tmp_path, backend="ray", task_runner=fake_task)
+    ray = pytest.importorskip("ray")
+    # The workers import this test module to run its fake task: give them its folder. A sweep
+    # uses a Ray that is already running and leaves it running.
+    tests = str(Path(__file__).resolve().parent)
+    ray.init(
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={"env_vars": {"PYTHONPATH": tests, "MUJOCO_GL": "egl"}},
+    )
+    try:
+        settings = SweepSettings(seeds=(0, 1), conditions=("paper",))
+        records = run_sweep(settings, tmp_path, backend="ray", task_runner=fake_task)
+        assert ray.is_initialized()
+    finally:
+        ray.shutdown()
     assert [r["status"] for r in records] == ["ok"] * 4
     assert len(_calls(tmp_path)) == 4
 

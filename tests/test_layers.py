@@ -47,7 +47,7 @@ LAYERS = (
     "cli",
     "__main__",
 )
-BASE = ("exceptions", "io", "transforms", "formats", "trace", "__init__")
+BASE = ("exceptions", "io", "transforms", "formats", "trace", "checkpoint", "__init__")
 
 
 def layer_of(parts: tuple[str, ...]) -> int:

@@ -35,8 +35,6 @@ import numpy as np
 
 from bodyimage.robot.model import SIDES
 
-# (body, {axis label: (axis in the parent frame of the left side, stiffness N/m)}, stop m,
-#  moving mass kg)
 GLENOHUMERAL_SHEAR = 1.0e5  # N/m
 GLENOHUMERAL_NORMAL = 4.0e5  # N/m
 GLENOHUMERAL_STOP = 0.004  # m
@@ -47,9 +45,10 @@ SCAPULA_MASS = 4.5  # kg: the shoulder girdle with the arm
 STIFFNESS_LOGSTD = 0.2
 DAMPING_RATIO = 0.3
 
-#: The open joints: body whose rotations get a movable centre, and its three slide axes (left
-#: side; the right side mirrors y). The glenoid faces laterally (+y on the left), so x and z are
-#: shear across its face and y is into the socket.
+#: The open joints: {body whose rotations get a movable centre: ((axis label, axis in the parent
+#: frame of the left side, stiffness N/m) × 3, stop m, moving mass kg)}; the right side mirrors
+#: y. The glenoid faces laterally (+y on the left), so x and z are shear across its face and y is
+#: into the socket.
 OPEN_JOINTS = {
     "upper_arm": (
         (
