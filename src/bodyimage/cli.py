@@ -477,6 +477,16 @@ def learn_command(
     )
 
 
+def load_body_image(name: str, robot, cache: Path | None):
+    """``geometric`` (pretrained on the geometric model, cached) or a learning folder's image."""
+    from bodyimage.selfimage.body_image import BodyImage
+    from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
+
+    if name == "geometric":
+        return pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
+    return BodyImage.load(Path(name), robot)
+
+
 @app.command("steer")
 def steer_command(
     seed: int = seed_option(),
@@ -494,17 +504,13 @@ def steer_command(
     from bodyimage.experiments.steering import SteeringConfig
     from bodyimage.io import check_output_dir
     from bodyimage.robot.model import RobotModel
-    from bodyimage.selfimage.body_image import BodyImage
-    from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
     config = SteeringConfig(amplitude_deg=amplitude_deg, cycles=cycles, severity=severity)
     robot = RobotModel()
-    if body_image == "geometric":
+    if body_image == "geometric":  # before the pretraining, which may take minutes
         check_output_dir(output)
-        image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
-    else:
-        image = BodyImage.load(Path(body_image), robot)
-        check_output_dir(output)
+    image = load_body_image(body_image, robot, cache)
+    check_output_dir(output)
     bars, update = progress_bars()
     with bars:
         metrics, _ = steer_and_record(
@@ -554,8 +560,6 @@ def view_command(
         )
     from bodyimage.experiments.steering import SteeringConfig, run_steering
     from bodyimage.robot.model import RobotModel
-    from bodyimage.selfimage.body_image import BodyImage
-    from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
     viewer: list[PlantViewer] = []
 
@@ -566,10 +570,7 @@ def view_command(
 
     config = SteeringConfig(amplitude_deg=amplitude_deg, severity=severity)
     robot = RobotModel()
-    if body_image == "geometric":
-        image = pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
-    else:
-        image = BodyImage.load(Path(body_image), robot)
+    image = load_body_image(body_image, robot, cache)
     say("space: pause / resume; close the window to stop")
     try:
         metrics, _ = run_steering(seed, image, config, body_image, show)
