@@ -29,3 +29,12 @@ def test_overwrite_passes_the_check_and_keeps_the_old_run_until_the_settings_are
     result = runner.invoke(app, ["learn", "-o", str(tmp_path), "--overwrite", "--severity", "9"])
     assert result.exit_code == 2 and "Severity must be between 0" in " ".join(result.output.split())
     assert (tmp_path / "learning_state.json").exists()
+
+
+def test_corrupt_frames_and_frames_are_checked_by_the_options(tmp_path):
+    for option, value in (("--corrupt-frames", "1.5"), ("--corrupt-frames", "-0.1"),
+                          ("--frames", "0"), ("--frames", "5")):  # fmt: skip
+        result = runner.invoke(app, ["learn", "-o", str(tmp_path / "run"), option, value])
+        assert result.exit_code == 2, (option, value)
+        assert option in " ".join(result.output.split())
+    assert not (tmp_path / "run").exists()

@@ -112,12 +112,12 @@ def test_without_usable_estimates_it_warns_then_stops_and_trains_nothing(
 ):
     from bodyimage.vision.estimator import JointAngleEstimator
 
-    real = JointAngleEstimator.estimate
+    real = JointAngleEstimator.observe
 
     def blind(self, image, *args, **kwargs):  # a camera that sees nothing
         return real(self, np.zeros_like(image), *args, **kwargs)
 
-    monkeypatch.setattr(JointAngleEstimator, "estimate", blind)
+    monkeypatch.setattr(JointAngleEstimator, "observe", blind)
     out = tmp_path / "blind"
     said = []
     config = replace(TINY, postures=6, warn_unusable=2, max_unusable=4)
@@ -132,3 +132,14 @@ def test_without_usable_estimates_it_warns_then_stops_and_trains_nothing(
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["teacher_screening"]["accepted"] == 0
     assert metrics["warnings"][0]["message"] == said[0]
+
+
+def test_corrupted_frames_are_counted_and_the_harmful_ones_kept_out(tmp_path, request):
+    config = replace(TINY, corrupt_frames=0.6)
+    metrics = LearningRun(2, tmp_path / "faulty", config, cache_dir=cache_dir(request)).run()
+    frames = metrics["frames"]
+    assert frames["corrupted"] > 0 and frames["clean"] > 0
+    assert sum(k["corrupted"] for k in frames["by_kind"].values()) == frames["corrupted"]
+    assert frames["harmful_rejected"] == frames["harmful"]  # none of them became teacher data
+    assert frames["largest_harm_used_mm"] <= 3.0
+    assert 0.0 <= frames["share_clean_rejected"] <= 1.0

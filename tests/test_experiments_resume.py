@@ -24,6 +24,7 @@ SMALL = LearningConfig(
     refine_s=0.2,
     width=640,
     height=480,
+    corrupt_frames=0.5,  # the camera-fault stream and its ledger resume too
 )
 
 

@@ -434,6 +434,20 @@ def learn_command(
     ),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
+    frames: int = typer.Option(
+        2,
+        min=1,
+        max=4,
+        help="Camera frames per estimate; a hand pose counts once two agree (1: one frame, "
+        "unchecked).",
+    ),
+    corrupt_frames: float = typer.Option(
+        0.0,
+        min=0.0,
+        max=1.0,
+        help="Fault injection: share of camera frames corrupted (shift, zoom, occlusion, "
+        "swapped marker, blur, noise) before the software sees them.",
+    ),
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
     from bodyimage.experiments.learning import LearningConfig, LearningRun
@@ -452,6 +466,8 @@ def learn_command(
         postures_per_round=per_round,
         relative_to=relative_to,
         severity=severity,
+        min_frames=frames,
+        corrupt_frames=corrupt_frames,
     )
     check_output_dir(output)
     bars, update = progress_bars()
@@ -471,6 +487,13 @@ def learn_command(
         f"{fin['hand_error_mm_median']:.1f} mm; joint error (RMS): "
         f"{geo['joint_error_deg_rms']:.2f} -> {fin['joint_error_deg_rms']:.2f} deg"
     )
+    fr = metrics["frames"]
+    if corrupt_frames:
+        say(
+            f"corrupted frames: {fr['corrupted']} arm-frames, {fr['harmful']} harmful "
+            f"(> {fr['harm_threshold_mm']:.0f} mm), {fr['harmful_rejected']} of them rejected; "
+            f"clean arm-frames rejected: {fr['clean_rejected']} of {fr['clean']}"
+        )
     say(
         f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, trace.csv, "
         "learning_curve.png"

@@ -30,6 +30,7 @@ from bodyimage.checkpoint import LINK as CHECKPOINT_LINK
 from bodyimage.checkpoint import read_checkpoint, write_checkpoint
 from bodyimage.control.controller import BodyImageController
 from bodyimage.exceptions import BodyImageError, InvalidInputError, UnknownNameError
+from bodyimage.experiments.frame_faults import FrameLedger
 from bodyimage.experiments.posture_error import JointErrorSplit
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.formats import FORMAT_VERSION
@@ -43,11 +44,13 @@ from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, upda
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
+from bodyimage.sim.camera_faults import FrameCorruptor, check_share
 from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.trace import TRACE_FILE, Trace
 from bodyimage.transforms import rotation_about
+from bodyimage.vision.consensus import FRAME_INTERVAL, ConsensusConfig, FrameConsensus
 from bodyimage.vision.estimator import ESTIMATION_SOLVERS, JointAngleEstimator, MarkerLayout
 
 #: Files of a learning checkpoint (``bodyimage.checkpoint``; the body image's own two files too).
@@ -108,6 +111,11 @@ class LearningConfig:
             posture before using it (:mod:`bodyimage.selfimage.screening`); False: the ablation.
         warn_unusable: postures in a row without a usable estimate that give a warning.
         max_unusable: postures in a row without a usable estimate that end the run (error).
+        min_frames, max_frames: head-camera frames per estimate; an arm's pose is used only
+            once two frames agree (:mod:`bodyimage.vision.consensus`; ``min_frames`` 1: one
+            frame, unchecked).
+        corrupt_frames: share of camera frames corrupted before the software sees them
+            (:mod:`bodyimage.sim.camera_faults`; a fault-injection experiment, 0 = off).
     """
 
     postures: int = 300
@@ -129,9 +137,14 @@ class LearningConfig:
     screening: bool = True
     warn_unusable: int = 5
     max_unusable: int = 30
+    min_frames: int = 2
+    max_frames: int = 4
+    corrupt_frames: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
+        object.__setattr__(self, "corrupt_frames", check_share(self.corrupt_frames))
+        self.consensus()  # checks the frame counts
         if min(self.postures, self.postures_per_round, self.update_every, self.eval_postures) < 1:
             raise InvalidInputError(
                 "postures, postures_per_round, update_every and eval_postures must be ≥ 1."
@@ -142,6 +155,10 @@ class LearningConfig:
             raise InvalidInputError(
                 f"relative_to must be 'object' or 'camera'; got {self.relative_to!r}."
             )
+
+    def consensus(self) -> ConsensusConfig:
+        """How the estimate uses its frames."""
+        return ConsensusConfig(min_frames=self.min_frames, max_frames=self.max_frames)
 
 
 def _small_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
@@ -297,7 +314,8 @@ class _RunState:
 
     ``counters``: postures seen, network updates, postures in a row without a usable estimate;
     ``servo``: the servo calibration's counts and history; ``screen``: the screening's state;
-    ``trace``: one row per posture (``bodyimage.trace``).
+    ``trace``: one row per posture (``bodyimage.trace``); ``faults``: the camera-fault stream
+    (its draws happen with every frame, corrupted or not) and ``ledger`` its bookkeeping.
     """
 
     image: BodyImage
@@ -311,6 +329,8 @@ class _RunState:
     replay: Replay
     plant: Plant
     trace: Trace
+    faults: np.random.Generator
+    ledger: FrameLedger
 
 
 class LearningRun:
@@ -459,6 +479,8 @@ class LearningRun:
             replay=Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed),
             plant=self._new_plant(),
             trace=Trace(),
+            faults=np.random.default_rng([self.seed, 29]),
+            ledger=FrameLedger(),
         )
 
     def _checkpoint(self, run: _RunState) -> None:
@@ -468,6 +490,8 @@ class LearningRun:
             "servo": run.servo,
             "screen": run.screen,
             "rng": run.rng.bit_generator.state,
+            "faults_rng": run.faults.bit_generator.state,
+            "ledger": run.ledger.counts,
             "metrics": run.metrics,
         }
         files = {
@@ -517,8 +541,9 @@ class LearningRun:
             trace = Trace.read(where / TRACE_FILE) if TRACE_FILE in files else Trace()
         except BodyImageError as exc:
             raise InvalidInputError(f"checkpoint {where} cannot be resumed: {exc}") from exc
-        rng = np.random.default_rng()
+        rng, faults = np.random.default_rng(), np.random.default_rng()
         rng.bit_generator.state = state["rng"]
+        faults.bit_generator.state = state["faults_rng"]
         self.progress(state["counters"]["postures_seen"], self.config.postures, "resumed")
         return _RunState(
             image=image,
@@ -532,7 +557,27 @@ class LearningRun:
             replay=replay,
             plant=plant,
             trace=trace,
+            faults=faults,
+            ledger=FrameLedger(state["ledger"]),
         )
+
+    def _look(self, plant: Plant, consensus: FrameConsensus, corruptor: FrameCorruptor):
+        """The estimate of the posture the robot holds, from frames ``FRAME_INTERVAL`` apart
+        (the robot holds its commands meanwhile): the estimate, each frame's hand poses, and
+        per frame its fault (None: clean) and the clean image (for the metrics only)."""
+        cfg = self.config
+        faults: list = []
+
+        def grab(k: int) -> np.ndarray:
+            if k:
+                plant.step(FRAME_INTERVAL)
+            clean = plant.camera_image(cfg.width, cfg.height)
+            image, fault = corruptor(clean)
+            faults.append((fault, clean))
+            return image
+
+        est, frames = consensus.estimate(grab, relative_to=cfg.relative_to)
+        return est, frames, faults
 
     def _count_unusable(self, run: _RunState, usable: bool, screen: TeacherScreen) -> None:
         """Warn after ``warn_unusable`` postures in a row without a usable estimate; stop the run
@@ -585,6 +630,8 @@ class LearningRun:
             posture=self.posture.rhythm,
             solver=cfg.estimator_ik,
         )
+        consensus = FrameConsensus(estimator, cfg.consensus())
+        corruptor = FrameCorruptor(cfg.corrupt_frames, run.faults)
         controller = BodyImageController(image, self.robot)
         servo = ServoCalibration(image, counts=run.servo["counts"], history=run.servo["history"])
         screen = TeacherScreen(image, self.robot, state=run.screen)
@@ -604,9 +651,7 @@ class LearningRun:
                     continue
                 cmd = self._move(plant, controller, theta)
                 sensors = plant.sensors()
-                est = estimator.estimate(
-                    plant.camera_image(cfg.width, cfg.height), relative_to=cfg.relative_to
-                )
+                est, frames, faults = self._look(plant, consensus, corruptor)
                 q_est = self.robot.keyframe("initial")
                 valid = {}
                 for side in SIDES:
@@ -623,6 +668,12 @@ class LearningRun:
                         servo.observe(side, q_est, theta)
                     valid[f"{side}_scapula"] = valid[f"{side}_arm"] = ok
                 teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
+                truth = [
+                    (f, None if f is None else estimator.observe(c, relative_to=cfg.relative_to))
+                    for f, c in faults
+                ]
+                accepted = {side: valid[f"{side}_arm"] for side in SIDES}
+                run.ledger.record(truth, frames, est.frames, accepted)
                 estimate = q_est.copy()
                 for side in SIDES:
                     if not valid[f"{side}_arm"]:
@@ -663,6 +714,7 @@ class LearningRun:
             metrics["final"] = {k: row[k] for k in EVALUATION_KEYS}
             metrics["trace"] = TRACE_FILE
             metrics["teacher_screening"] = screen.summary()
+            metrics["frames"] = run.ledger.summary()
             run.servo = {"counts": dict(servo.counts), "history": servo.history}
             run.screen = screen.state()
             self._checkpoint(run)

@@ -104,9 +104,46 @@ class HandEstimate:
 
 @dataclass
 class Estimate:
-    """What one image gave for both arms."""
+    """What one image (or a run of frames, ``vision.consensus``) gave for both arms.
+
+    Attributes:
+        hands: per side, the estimate or why there is none.
+        detections: the (first) image's marker detections.
+        frames: per side, the indices of the frames whose hand poses agreed and were used (empty
+            for a single image).
+        frames_taken: images looked at.
+    """
 
     hands: dict[str, HandEstimate] = field(default_factory=dict)
+    detections: Detections | None = None
+    frames: dict[str, tuple[int, ...]] = field(default_factory=dict)
+    frames_taken: int = 1
+
+
+@dataclass(frozen=True)
+class HandPose:
+    """One hand's pose in the body frame as one image shows it (T_body←grip, 4×4).
+
+    Attributes:
+        side: the arm.
+        pose: the pose the estimate uses (``object_relative`` or ``camera_relative``, as asked),
+            None if the markers it needs were not seen.
+        object_relative, camera_relative: the two paths' poses (None where markers are missing).
+        reason: why ``pose`` is None.
+    """
+
+    side: str
+    pose: np.ndarray | None
+    object_relative: np.ndarray | None
+    camera_relative: np.ndarray | None
+    reason: str | None = None
+
+
+@dataclass
+class Observation:
+    """The hand poses one image gives, before the IK."""
+
+    hands: dict[str, HandPose] = field(default_factory=dict)
     detections: Detections | None = None
 
 
@@ -165,6 +202,16 @@ class JointAngleEstimator:
             relative_to: ``"object"`` (the method) or ``"camera"`` (the ablation: the hand pose
                 from the nominal camera pose goes to the IK instead).
         """
+        seen = self.observe(image, sides, relative_to)
+        return Estimate(
+            hands={side: self.solve(seen.hands[side]) for side in sides},
+            detections=seen.detections,
+        )
+
+    def observe(
+        self, image: np.ndarray, sides: tuple[str, ...] = SIDES, relative_to: str = "object"
+    ) -> Observation:
+        """The hand poses in the body frame that one image gives (no IK yet)."""
         if relative_to not in ("object", "camera"):
             raise InvalidInputError(
                 f"relative_to must be 'object' or 'camera'; got {relative_to!r}."
@@ -172,7 +219,7 @@ class JointAngleEstimator:
         lay = self.layout
         cam_to_obj_nominal = invert(self.camera_in_body_nominal) @ lay.object_in_body
         det = self.detector.detect(image, priors={lay.object_marker_id: cam_to_obj_nominal[:3, :3]})
-        out = Estimate(detections=det)
+        out = Observation(detections=det)
         obj = det.observations.get(lay.object_marker_id)
         for side in sides:
             hand = det.observations.get(lay.hand_marker_id[side])
@@ -184,25 +231,28 @@ class JointAngleEstimator:
                     obj_to_hand = invert(obj.transform()) @ hand.transform()
                     rel = lay.object_in_body @ obj_to_hand @ marker_to_grip
             pose = rel if relative_to == "object" else cam
+            reason = None
             if pose is None:
-                if hand is None:
-                    reason = det.reason(lay.hand_marker_id[side])
-                else:
-                    reason = det.reason(lay.object_marker_id)
-                out.hands[side] = HandEstimate(side, rel, cam, None, reason)
-                continue
-            target = HandTarget.from_pose(side, pose[:3, 3], pose[:3, :3])
-            qpos, converged, err = self._solve(target)
-            if not converged or err > self.ik_tolerance:
-                reason = (
-                    f"IK did not reach the {side} hand pose (residual {err * 1000:.2f} mm): "
-                    "outside the arm's reach or an inconsistent marker pose"
-                )
-                out.hands[side] = HandEstimate(side, rel, cam, None, reason, err)
-                continue
-            joints = self.robot.as_dict(qpos, self.robot.arm_joints(side))
-            out.hands[side] = HandEstimate(side, rel, cam, joints, None, err)
+                missing = lay.hand_marker_id[side] if hand is None else lay.object_marker_id
+                reason = det.reason(missing)
+            out.hands[side] = HandPose(side, pose, rel, cam, reason)
         return out
+
+    def solve(self, seen: HandPose) -> HandEstimate:
+        """The joint angles of one seen hand pose, by the estimation IK (or why there are none)."""
+        side, rel, cam = seen.side, seen.object_relative, seen.camera_relative
+        if seen.pose is None:
+            return HandEstimate(side, rel, cam, None, seen.reason)
+        target = HandTarget.from_pose(side, seen.pose[:3, 3], seen.pose[:3, :3])
+        qpos, converged, err = self._solve(target)
+        if not converged or err > self.ik_tolerance:
+            reason = (
+                f"IK did not reach the {side} hand pose (residual {err * 1000:.2f} mm): "
+                "outside the arm's reach or an inconsistent marker pose"
+            )
+            return HandEstimate(side, rel, cam, None, reason, err)
+        joints = self.robot.as_dict(qpos, self.robot.arm_joints(side))
+        return HandEstimate(side, rel, cam, joints, None, err)
 
     def _solve(self, target: HandTarget) -> tuple[np.ndarray, bool, float]:
         """(qpos, converged, position residual m) of the chosen estimation IK."""
