@@ -116,6 +116,7 @@ class CompliantGuides:
         self._g = np.array(guides, dtype=int)
         self._from_start = np.array(from_start, dtype=bool)
         self._offset = np.array(offset, dtype=int)
+        self._bins = (3 * self._g[:, None] + np.arange(3)).ravel()  # (guide, axis) of each term
         self.shift = np.zeros((len(ids), 3))  # current shift of each guide, bone frame, m
 
     def reset(self) -> None:
@@ -125,25 +126,27 @@ class CompliantGuides:
 
     def update(self) -> None:
         """Move each guide a share of the way to its equilibrium under the present pull."""
-        m, d = self.model, self.data
+        d = self.data
         tension = np.maximum(-self._force[self._t], 0.0)
         adr, num = d.ten_wrapadr[self._t], d.ten_wrapnum[self._t]
         k = np.where(self._from_start, adr + self._offset, adr + num - 1 - self._offset)
         points = d.wrap_xpos.reshape(-1, 3)  # the path points, flat (MuJoCo stores 2 a row)
         p = points[k]
         u_in, u_out = points[k - 1] - p, points[k + 1] - p
-        u_in /= np.maximum(np.linalg.norm(u_in, axis=1, keepdims=True), 1e-9)
-        u_out /= np.maximum(np.linalg.norm(u_out, axis=1, keepdims=True), 1e-9)
+        # |u| as np.linalg.norm computes it (the same rounding), without its overhead.
+        u_in /= np.maximum(np.sqrt(np.add.reduce(u_in * u_in, axis=1)), 1e-9)[:, None]
+        u_out /= np.maximum(np.sqrt(np.add.reduce(u_out * u_out, axis=1)), 1e-9)[:, None]
         u_in += u_out
         u_in *= tension[:, None]
         # Sums and products in a fixed order (no BLAS: its kernels round by memory alignment, and
-        # a resumed run must continue bit for bit).
+        # a resumed run must continue bit for bit): one bincount over (guide, axis) bins adds
+        # each bin's terms in pair order.
         n = len(self._site)
-        force = np.stack([np.bincount(self._g, u_in[:, k], minlength=n) for k in range(3)], 1)
+        force = np.bincount(self._bins, u_in.ravel(), minlength=3 * n).reshape(n, 3)
         rot = d.xmat[self._body].reshape(-1, 3, 3)
         local = (rot * force[:, :, None]).sum(axis=1)  # Rᵀ F: the bone frame
         target = local * self._compliance[:, None]
-        norm = np.linalg.norm(target, axis=1, keepdims=True)
+        norm = np.sqrt(np.add.reduce(target * target, axis=1))[:, None]
         target *= np.minimum(1.0, self._stop / np.maximum(norm, 1e-12))
         self.shift += RELAXATION * (target - self.shift)
-        m.site_pos[self._site] = self.built + self.shift
+        self.model.site_pos[self._site] = self.built + self.shift
