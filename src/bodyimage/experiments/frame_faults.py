@@ -27,16 +27,20 @@ HARM_MM = 3.0
 class FrameLedger:
     """Counts per arm-frame (one frame, one arm whose pose some frame of the posture gave).
 
-    ``counts`` keys: ``clean``, ``clean_rejected``; ``corrupted``, ``corrupted_rejected``,
-    ``harmful``, ``harmful_rejected``; ``by_kind`` per fault kind the same three corrupted
-    counts. ``largest_harm_used_mm``: the largest change of a corrupted frame that was used.
+    ``counts`` keys: ``clean`` (clean frames that gave the arm's hand pose), ``clean_rejected``
+    (of those, the ones whose pose did not end in a teacher sample), ``clean_without_pose``
+    (clean frames in which vision's own checks found no pose: an ambiguous or unseen marker, no
+    estimate to reject); ``corrupted``, ``corrupted_rejected``, ``harmful``,
+    ``harmful_rejected``; ``by_kind`` per fault kind the same three corrupted counts.
+    ``largest_harm_used_mm``: the largest change of a corrupted frame that was used.
     """
 
     counts: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         base = {k: 0 for k in ("clean", "clean_rejected", "corrupted", "corrupted_rejected")}
-        base.update(harmful=0, harmful_rejected=0, largest_harm_used_mm=0.0)
+        base.update(clean_without_pose=0, harmful=0, harmful_rejected=0)
+        base["largest_harm_used_mm"] = 0.0
         base["by_kind"] = {k: {"corrupted": 0, "rejected": 0, "harmful": 0} for k in FAULT_KINDS}
         for key, value in base.items():
             self.counts.setdefault(key, value)
@@ -58,8 +62,11 @@ class FrameLedger:
             for k, ((fault, clean), frame) in enumerate(zip(faults, frames, strict=True)):
                 taken = accepted[side] and k in used.get(side, ())
                 if fault is None:
-                    c["clean"] += 1
-                    c["clean_rejected"] += not taken
+                    if frame.hands[side].pose is None:
+                        c["clean_without_pose"] += 1
+                    else:
+                        c["clean"] += 1
+                        c["clean_rejected"] += not taken
                     continue
                 harm = _harm_mm(clean.hands[side].pose, frame.hands[side].pose)
                 harmful = harm > HARM_MM
