@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.muscles import GeometricMuscleModel
@@ -169,6 +170,30 @@ def test_adam_state_carries_over_between_updates(image, robot):
         teacher.append(lengths, tensions, q, round_=r)
         config = UpdateConfig(epochs=7, max_steps=7)
         update(learned, teacher, None, config, optimizer_state=memory)
-    (state,) = memory.values()
-    steps = {float(s["step"]) for s in state["state"].values()}
-    assert steps == {14.0}  # one Adam over both updates
+    assert set(memory) == set(robot.groups)
+    assert {state["step"] for state in memory.values()} == {14.0}  # one Adam over both updates
+
+
+def test_a_group_left_out_of_an_update_keeps_its_adam_state(image, robot):
+    """Adam's state is per group: an update that trains only some groups (the others had no
+    accepted sample) neither drops nor restarts the others' moments, and their next update
+    continues them, exactly as updates of that group alone would."""
+    plant = _Deformed(robot)
+    lengths, tensions, q = plant.task(20, seed=30)
+    config = UpdateConfig(epochs=5, max_steps=5)
+    left_only = {g: g.startswith("left") for g in robot.groups}
+    mixed, memory = image.copy(), {}
+    teacher = TeacherData.for_robot(robot)
+    teacher.append(lengths, tensions, q, round_=0)
+    update(mixed, teacher, None, config, optimizer_state=memory)
+    before = {g: memory[g]["exp_avg"][0].clone() for g in robot.groups}
+    teacher.append(lengths, tensions, q, valid=left_only, round_=1)
+    update(mixed, teacher, None, config, optimizer_state=memory)
+    for g in robot.groups:
+        trained = g.startswith("left")
+        assert memory[g]["step"] == (10.0 if trained else 5.0)
+        assert torch.equal(memory[g]["exp_avg"][0], before[g]) != trained
+    # All trained once more: the left groups go on to 15 steps, the right ones to 10.
+    teacher.append(lengths, tensions, q, round_=2)
+    update(mixed, teacher, None, config, optimizer_state=memory)
+    assert {memory[g]["step"] for g in robot.groups} == {15.0, 10.0}

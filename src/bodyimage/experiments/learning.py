@@ -245,10 +245,10 @@ def _npz_arrays(payload: bytes) -> dict[str, np.ndarray]:
 
 
 def _optimizer_bytes(memory: dict) -> bytes:
-    """Adam's state between updates (``{group tuple: state dict}``) as bytes, canonically: the
-    tensors flat by path, everything else as one JSON text. (Pickling the state dicts directly
-    gives bytes that depend on which Python objects happen to be shared: a state loaded from a
-    checkpoint would not save to the same bytes as the state it was saved from.)"""
+    """Adam's state between updates (``{group: selfimage.learning.adam_state}``) as bytes,
+    canonically: the tensors flat by path, everything else as one JSON text. (Pickling the
+    state directly gives bytes that depend on which Python objects happen to be shared: a state
+    loaded from a checkpoint would not save to the same bytes as the state it was saved from.)"""
     tensors: dict[str, torch.Tensor] = {}
 
     def plain(value, path: str):
@@ -263,7 +263,7 @@ def _optimizer_bytes(memory: dict) -> bytes:
             return {kind: [plain(v, f"{path}/{i}") for i, v in enumerate(value)]}
         return {"value": value}
 
-    meta = plain({"|".join(key): value for key, value in memory.items()}, "")
+    meta = plain(dict(memory), "")
     buf = io.BytesIO()
     torch.save({"meta": json.dumps(meta, sort_keys=True), "tensors": tensors}, buf)
     return buf.getvalue()
@@ -284,7 +284,7 @@ def _optimizer_from(payload: bytes) -> dict:
             return items if kind == "list" else tuple(items)
         return value
 
-    return {tuple(key.split("|")): value for key, value in back(json.loads(saved["meta"])).items()}
+    return back(json.loads(saved["meta"]))
 
 
 #: What :meth:`LearningRun.evaluate` measures (the geometric and the final rows carry them all).
@@ -534,6 +534,12 @@ class LearningRun:
             image = BodyImage.load(where, self.robot)
             teacher = TeacherData.load(where / TEACHER_FILE, self.robot)
             adam = _optimizer_from(files[OPTIMIZER_FILE])
+            unknown = sorted(set(adam) - set(self.robot.groups))
+            if unknown:
+                raise InvalidInputError(
+                    f"{OPTIMIZER_FILE} holds the optimizer state of {unknown}, no group of this "
+                    "robot (a checkpoint of another version or robot)"
+                )
             replay = Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed)
             replay.set_state(_npz_arrays(files[REPLAY_FILE]))
             plant = self._new_plant()

@@ -21,7 +21,6 @@ The loop that produces teacher data (rhythm IK → command → plant → vision)
 
 from __future__ import annotations
 
-import copy
 import json
 import time
 from dataclasses import dataclass, field
@@ -320,8 +319,9 @@ def update(
         replay: geometric replay (None: teacher data only, which forgets the rest).
         config: update settings.
         new: boolean mask (len(teacher),) of the new samples; default: the latest round.
-        optimizer_state: a dict the caller keeps from one update to the next: Adam's moment
-            estimates carry over (updated in place); None: a fresh Adam for this update.
+        optimizer_state: a dict the caller keeps from one update to the next, one entry per
+            group (:func:`adam_state`): each group's Adam moments and step count carry over
+            (updated in place), whichever groups the next update trains; None: a fresh Adam.
 
     Returns:
         What was done, per group.
@@ -347,12 +347,14 @@ def update(
             everything, all_ids = teacher.group_samples(robot, name)
             replay.exclude_near(name, everything.angles, all_ids)
         plans.append(_draw_batches(name, fresh, old, replay, rng, config))
-    # Groups with the same number of steps train together: one loss (the sum of the groups'
-    # losses), one backward and one Adam step on zero-padded stacked weights. Adam is
-    # element-wise and the padding gets no gradient, so this is the per-group update, exactly,
-    # at a quarter of the framework overhead.
-    for n_steps in sorted({p.n_steps for p in plans}):
-        stack = [p for p in plans if p.n_steps == n_steps]
+    # Groups with the same number of steps and the same Adam step count train together: one
+    # loss (the sum of the groups' losses), one backward and one Adam step on zero-padded
+    # stacked weights. Adam is element-wise and the padding gets no gradient, so this is the
+    # per-group update, exactly, at a quarter of the framework overhead.
+    memory = optimizer_state
+    done = {} if memory is None else {g: memory[g]["step"] for g in memory}
+    for n_steps, adam_steps in sorted({(p.n_steps, done.get(p.group, 0)) for p in plans}):
+        stack = [p for p in plans if (p.n_steps, done.get(p.group, 0)) == (n_steps, adam_steps)]
         first, last = _train_stacked(
             body_image, stack, config.lr, optimizer_state, config.huber_delta
         )
@@ -458,11 +460,19 @@ def _train_stacked(
     for p in params:
         p.requires_grad_(True)
     opt = torch.optim.Adam(params, lr=lr, fused=True)
-    key = tuple(p.group for p in plans)
-    if memory is not None and key in memory:
-        opt.load_state_dict(memory[key])
-        for group in opt.param_groups:
-            group["lr"] = lr
+    saved = [memory.get(p.group) for p in plans] if memory is not None else []
+    if any(saved):
+        state = opt.state_dict()
+        for i, param in enumerate(params):
+            moments = {}
+            for moment in ("exp_avg", "exp_avg_sq"):
+                stacked = torch.zeros_like(param)
+                for k, ((ni, nh, no), group) in enumerate(zip(shapes, saved, strict=True)):
+                    stacked[k][_block(i, ni, nh, no)] = group[moment][i]
+                moments[moment] = stacked
+            step = torch.tensor(float(saved[0]["step"]), dtype=torch.float32)
+            state["state"][i] = {"step": step, **moments}
+        opt.load_state_dict(state)
     losses = []
     for step in range(n_steps):
         out = torch.baddbmm(b2, torch.tanh(torch.baddbmm(b1, z[step], w1)), w2)
@@ -480,7 +490,15 @@ def _train_stacked(
         if step == 0 or step == n_steps - 1:
             losses.append(per_group.detach().numpy().copy())
     if memory is not None:
-        memory[key] = copy.deepcopy(opt.state_dict())
+        for k, (plan, (ni, nh, no)) in enumerate(zip(plans, shapes, strict=True)):
+            state = [opt.state[p] for p in params]
+            memory[plan.group] = adam_state(
+                float(state[0]["step"]),
+                *(
+                    [st[m][k][_block(i, ni, nh, no)].detach().clone() for i, st in enumerate(state)]
+                    for m in ("exp_avg", "exp_avg_sq")
+                ),
+            )
     with torch.no_grad():
         for k, (net, (ni, nh, no)) in enumerate(zip(nets, shapes, strict=True)):
             net.hidden.weight.copy_(w1[k, :ni, :nh].T)
@@ -488,6 +506,19 @@ def _train_stacked(
             net.output.weight.copy_(w2[k, :nh, :no].T)
             net.output.bias.copy_(b2[k, 0, :no])
     return losses[0], losses[-1]
+
+
+def adam_state(step: float, exp_avg: list, exp_avg_sq: list) -> dict:
+    """One group's Adam state: its step count and the first and second moments of its four
+    parameters (hidden weight (inputs, hidden) and bias (1, hidden), output weight (hidden,
+    joints) and bias (1, joints), in that order, as stacked training sees them)."""
+    return {"step": float(step), "exp_avg": list(exp_avg), "exp_avg_sq": list(exp_avg_sq)}
+
+
+def _block(i: int, ni: int, nh: int, no: int) -> tuple[slice, slice]:
+    """One group's block of stacked parameter ``i`` (w1, b1, w2, b2)."""
+    return ((slice(0, ni), slice(0, nh)), (slice(0, 1), slice(0, nh)),
+            (slice(0, nh), slice(0, no)), (slice(0, 1), slice(0, no)))[i]  # fmt: skip
 
 
 def _cyclic(order: np.ndarray, start: int, n: int) -> np.ndarray:
