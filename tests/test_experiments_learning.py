@@ -9,6 +9,7 @@ import pytest
 from bodyimage.exceptions import BodyImageError, InvalidInputError
 from bodyimage.experiments.learning import LearningConfig, LearningRun, task_targets
 from bodyimage.formats import validate
+from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.trace import read_trace, vector
 from selfimage_helpers import cache_dir
@@ -90,7 +91,6 @@ def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, requ
     assert set(saved) >= {"seed", "postures", "rounds", "geometric", "final"}
     for key in ("hand_error_mm_median", "joint_error_deg_rms"):
         assert np.isfinite(saved["geometric"][key]) and np.isfinite(saved["final"][key])
-    from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.learning import TeacherData
 
     teacher = TeacherData.load(out / "teacher_data.npz", RobotModel())
@@ -143,3 +143,15 @@ def test_corrupted_frames_are_counted_and_the_harmful_ones_kept_out(tmp_path, re
     assert frames["harmful_rejected"] == frames["harmful"]  # none of them became teacher data
     assert frames["largest_harm_used_mm"] <= 3.0
     assert 0.0 <= frames["share_clean_rejected"] <= 1.0
+
+
+def test_a_length_only_run_learns_a_body_image_that_ignores_tension(tmp_path, request):
+    from bodyimage.selfimage.body_image import BodyImage
+
+    out = tmp_path / "length_only"
+    config = replace(TINY, tension_input=False)
+    metrics = LearningRun(1, out, config, cache_dir=cache_dir(request)).run()
+    assert metrics["final"]["hand_error_mm_median"] > 0
+    image = BodyImage.load(out, RobotModel())
+    assert image.info["inputs"] == "length"
+    assert not any(net.uses_tension for net in image.networks.values())

@@ -123,3 +123,26 @@ def test_servo_offsets_round_trip_and_bad_names(image, robot, tmp_path):
         BodyImage(robot, image.networks, servo_offsets={"left_wrist_yaw": 0.1})
     with pytest.raises(InvalidInputError, match="not finite"):
         BodyImage(robot, image.networks, servo_offsets={"left_wrist_roll": float("nan")})
+
+
+def test_a_length_only_image_ignores_tension_and_round_trips(image, robot, tmp_path):
+    lengths, tensions = _inputs(robot)
+    image = image.copy()
+    with torch.no_grad():  # an image that uses tension (untrained ones start without)
+        for net in image.networks.values():
+            net.hidden.weight[:, net.n_muscles :] = 0.01
+    image.mark_changed()
+    only = image.length_only()
+    assert only.info["inputs"] == "length" and "inputs" not in image.info
+    assert all(not net.uses_tension for net in only.networks.values())
+    assert all(net.uses_tension for net in image.networks.values())  # the original is kept
+    a = only.joint_angles_qpos(lengths, tensions)
+    b = only.joint_angles_qpos(lengths, tensions * 0.2 + 40.0)
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, image.joint_angles_qpos(lengths, tensions))
+    for group, net in only.numpy_networks().items():  # nor does the inverse used by control
+        t = tensions[0, only.muscle_index(group)]
+        np.testing.assert_array_equal(net.tension_offset(t), net.tension_offset(t + 50.0))
+    only.save(tmp_path)
+    back = BodyImage.load(tmp_path, robot)
+    np.testing.assert_array_equal(back.joint_angles_qpos(lengths, tensions), a)

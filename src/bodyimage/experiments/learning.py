@@ -109,6 +109,8 @@ class LearningConfig:
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
         screening: check every estimate against the body image's prediction and the commanded
             posture before using it (:mod:`bodyimage.selfimage.screening`); False: the ablation.
+        tension_input: the body image maps (lengths, tensions) to joint angles (the paper);
+            False: lengths only (the ablation; ``BodyImage.length_only``).
         warn_unusable: postures in a row without a usable estimate that give a warning.
         max_unusable: postures in a row without a usable estimate that end the run (error).
         min_frames, max_frames: head-camera frames per estimate; an arm's pose is used only
@@ -135,6 +137,7 @@ class LearningConfig:
     height: int = 720
     severity: float = DEFAULT_SEVERITY
     screening: bool = True
+    tension_input: bool = True
     warn_unusable: int = 5
     max_unusable: int = 30
     min_frames: int = 2
@@ -442,7 +445,7 @@ class LearningRun:
     def _start(self, geometric: BodyImage, eval_targets, eval_thetas) -> _RunState:
         """A new run: the geometric body image evaluated on a freshly placed robot."""
         cfg = self.config
-        image = geometric.copy()
+        image = geometric.copy() if cfg.tension_input else geometric.length_only()
         image.info["learned_on"] = {
             "seed": self.seed,
             "severity": cfg.severity,
@@ -458,7 +461,7 @@ class LearningRun:
             "relative_to": cfg.relative_to,
             "rounds": [],
             "warnings": [],
-            "geometric": self.evaluate(plant, geometric, eval_targets, eval_thetas),
+            "geometric": self.evaluate(plant, image, eval_targets, eval_thetas),
             "final": None,
             # Where the initial-posture procedure left the robot against what the software
             # assumes (truth, for the metrics only).

@@ -77,6 +77,12 @@ CONDITIONS: dict[str, Condition] = {
             {"estimator_ik": "scapula-fixed"},
         ),
         Condition(
+            "length-only",
+            "the body image maps muscle lengths alone to joint angles (l -> θ, no tension input), "
+            "from the same geometric pretraining",
+            {"tension_input": False},
+        ),
+        Condition(
             "no-servo-offsets",
             "the forearm and wrist servos' offsets are not learned",
             {"servo_calibration": False},

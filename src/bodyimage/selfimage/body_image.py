@@ -321,6 +321,16 @@ class BodyImage:
             nets[name] = net
         return cls(robot, nets, info=meta.get("info"), servo_offsets=meta.get("servo_offsets"))
 
+    def length_only(self) -> BodyImage:
+        """A copy whose networks see the muscle lengths only (l → θ, the tensions ignored):
+        :meth:`GroupNetwork.drop_tension_input` on every group."""
+        out = self.copy()
+        for net in out.networks.values():
+            net.drop_tension_input()
+        out.info["inputs"] = "length"
+        out.mark_changed()
+        return out
+
     def copy(self) -> BodyImage:
         """An independent deep copy (same robot)."""
         nets = {}

@@ -130,6 +130,18 @@ class GroupNetwork(torch.nn.Module):
             self.output_scale.detach().numpy().copy(),
         )
 
+    def drop_tension_input(self) -> None:
+        """Make the network a function of the lengths alone: its tension inputs stay at their
+        normalised value 0 (the training mean) whatever the tensions are. The ablation of a
+        length-only body image l → θ (docs/architecture.md, "Sweeps")."""
+        with torch.no_grad():
+            self.input_transform[self.n_muscles :, :] = 0.0
+
+    @property
+    def uses_tension(self) -> bool:
+        """Whether the tensions reach the network (False after :meth:`drop_tension_input`)."""
+        return bool(torch.any(self.input_transform[self.n_muscles :, :] != 0.0))
+
     def normalise(self, lengths: torch.Tensor, tensions: torch.Tensor) -> torch.Tensor:
         """Normalised input z, shape (N, 2 n_muscles)."""
         x = torch.cat([lengths, tensions], dim=-1)
