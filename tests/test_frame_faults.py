@@ -113,11 +113,12 @@ def test_ledger_counts_harmful_frames_and_wrongly_rejected_clean_ones(scene):
         faults=[(fault, clean_obs), (None, None), (None, None)],
         frames=[shifted_obs, clean_obs, clean_obs],
         used={"left": (1, 2), "right": (1, 2)},
-        accepted={"left": True, "right": False},
+        outcome={"left": None, "right": "screening"},
     )
     s = ledger.summary()
     assert s["corrupted"] == 2 and s["corrupted_rejected"] == 2
     assert s["clean"] == 4 and s["clean_rejected"] == 2  # the right arm's two
+    assert s["clean_rejected_by"] == {"no_agreement": 0, "estimate": 0, "screening": 2}
     assert s["by_kind"]["shift"]["corrupted"] == 2
     assert s["harmful"] >= 1 and s["share_harmful_rejected"] == 1.0
     assert FrameLedger(dict(s)).counts["clean"] == 4  # restored from a checkpoint

@@ -21,6 +21,9 @@ from bodyimage.vision.estimator import Observation
 
 #: A corrupted frame that moves a hand pose by more than this is harmful, mm.
 HARM_MM = 3.0
+#: Why an arm's sample of a posture was not used: no two frames agreed (``vision.consensus``),
+#: the estimate failed on the agreed pose (the estimation IK), the screening rejected it.
+OUTCOMES = ("no_agreement", "estimate", "screening")
 
 
 @dataclass
@@ -31,8 +34,10 @@ class FrameLedger:
     (of those, the ones whose pose did not end in a teacher sample), ``clean_without_pose``
     (clean frames in which vision's own checks found no pose: an ambiguous or unseen marker, no
     estimate to reject); ``corrupted``, ``corrupted_rejected``, ``harmful``,
-    ``harmful_rejected``; ``by_kind`` per fault kind the same three corrupted counts.
-    ``largest_harm_used_mm``: the largest change of a corrupted frame that was used.
+    ``harmful_rejected``; ``by_kind`` per fault kind the same three corrupted counts;
+    ``clean_rejected_by``: the clean frames rejected, per :data:`OUTCOMES`.
+    ``largest_harm_used_mm``: the largest change of a corrupted frame that was used. An arm
+    counts in a posture if some frame, clean or the clean version of a corrupted one, shows it.
     """
 
     counts: dict = field(default_factory=dict)
@@ -42,6 +47,7 @@ class FrameLedger:
         base.update(clean_without_pose=0, harmful=0, harmful_rejected=0)
         base["largest_harm_used_mm"] = 0.0
         base["by_kind"] = {k: {"corrupted": 0, "rejected": 0, "harmful": 0} for k in FAULT_KINDS}
+        base["clean_rejected_by"] = dict.fromkeys(OUTCOMES, 0)
         for key, value in base.items():
             self.counts.setdefault(key, value)
 
@@ -50,23 +56,30 @@ class FrameLedger:
         faults: list[tuple[Fault | None, Observation | None]],
         frames: list[Observation],
         used: dict[str, tuple[int, ...]],
-        accepted: dict[str, bool],
+        outcome: dict[str, str | None],
     ) -> None:
         """One posture: per frame its fault and the clean frame's poses (None when clean), the
-        frames' poses as learning saw them, the frames each arm's estimate came from and whether
-        the arm's sample was accepted."""
+        frames' poses as learning saw them, the frames each arm's estimate came from and, per
+        arm, why its sample was not used (:data:`OUTCOMES`; None: it was)."""
         c = self.counts
-        for side in accepted:
-            if all(f.hands[side].pose is None for f in frames):
+        for side, why in outcome.items():
+            truth = [
+                frame if clean is None else clean
+                for (_, clean), frame in zip(faults, frames, strict=True)
+            ]
+            if all(f.hands[side].pose is None for f in truth):
                 continue  # the arm was not in view: nothing to accept or reject
             for k, ((fault, clean), frame) in enumerate(zip(faults, frames, strict=True)):
-                taken = accepted[side] and k in used.get(side, ())
+                taken = why is None and k in used.get(side, ())
                 if fault is None:
                     if frame.hands[side].pose is None:
                         c["clean_without_pose"] += 1
+                    elif not taken:
+                        c["clean"] += 1
+                        c["clean_rejected"] += 1
+                        c["clean_rejected_by"][why or "no_agreement"] += 1
                     else:
                         c["clean"] += 1
-                        c["clean_rejected"] += not taken
                     continue
                 harm = _harm_mm(clean.hands[side].pose, frame.hands[side].pose)
                 harmful = harm > HARM_MM

@@ -50,7 +50,12 @@ from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.trace import TRACE_FILE, Trace
 from bodyimage.transforms import rotation_about
-from bodyimage.vision.consensus import FRAME_INTERVAL, ConsensusConfig, FrameConsensus
+from bodyimage.vision.consensus import (
+    FRAME_INTERVAL,
+    UNREPEATED,
+    ConsensusConfig,
+    FrameConsensus,
+)
 from bodyimage.vision.estimator import ESTIMATION_SOLVERS, JointAngleEstimator, MarkerLayout
 
 #: Files of a learning checkpoint (``bodyimage.checkpoint``; the body image's own two files too).
@@ -334,6 +339,23 @@ class _RunState:
     trace: Trace
     faults: np.random.Generator
     ledger: FrameLedger
+
+
+def _outcomes(est, valid: dict[str, bool]) -> dict[str, str | None]:
+    """Per arm, why its sample was not used (``experiments.frame_faults.OUTCOMES``; None: it
+    was)."""
+    out: dict[str, str | None] = {}
+    for side in SIDES:
+        hand = est.hands[side]
+        if valid[f"{side}_arm"]:
+            out[side] = None
+        elif hand.joints is not None:
+            out[side] = "screening"
+        elif UNREPEATED in (hand.reason or ""):
+            out[side] = "no_agreement"
+        else:
+            out[side] = "estimate"
+    return out
 
 
 class LearningRun:
@@ -681,8 +703,7 @@ class LearningRun:
                     (f, None if f is None else estimator.observe(c, relative_to=cfg.relative_to))
                     for f, c in faults
                 ]
-                accepted = {side: valid[f"{side}_arm"] for side in SIDES}
-                run.ledger.record(truth, frames, est.frames, accepted)
+                run.ledger.record(truth, frames, est.frames, _outcomes(est, valid))
                 estimate = q_est.copy()
                 for side in SIDES:
                     if not valid[f"{side}_arm"]:

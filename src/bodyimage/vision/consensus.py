@@ -31,6 +31,8 @@ from bodyimage.vision.estimator import Estimate, HandEstimate, JointAngleEstimat
 
 #: Time between two frames of the head camera, s (30 fps).
 FRAME_INTERVAL = 1.0 / 30.0
+#: The words of the reason of an arm whose pose no two frames agreed on.
+UNREPEATED = "pose did not repeat"
 
 
 @dataclass(frozen=True)
@@ -122,7 +124,7 @@ class FrameConsensus:
         if not _seen_in(seen, side):
             return HandEstimate(side, None, None, None, first.reason)
         reason = (
-            f"the {side} hand's pose did not repeat in {len(seen)} frames (a faulty frame: "
+            f"the {side} hand's {UNREPEATED} in {len(seen)} frames (a faulty frame: "
             "vision.consensus)"
         )
         return HandEstimate(side, first.object_relative, first.camera_relative, None, reason)
