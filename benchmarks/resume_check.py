@@ -32,6 +32,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def learn_command(args, output: Path, resume: bool) -> list[str]:
     cmd = [sys.executable, "-m", "bodyimage", "learn", "--seed", str(args.seed)]
     cmd += ["--postures", str(args.postures), "--per-round", str(args.per_round), "-o", str(output)]
+    # A pretraining cache of its own: the body image's provenance (the pretraining report, with
+    # its timings) comes from the cache entry, which another program could rewrite meanwhile.
+    cmd += ["--cache", str(args.work / "cache")]
     return cmd + (["--resume"] if resume else [])
 
 
