@@ -17,6 +17,10 @@ from bodyimage.exceptions import BodyImageError
 
 #: ``ctx.meta`` key of the ``--debug`` flag.
 DEBUG_KEY = "bodyimage.debug"
+#: ``ctx.meta`` key of the ``--robot`` given before the command.
+ROBOT_KEY = "bodyimage.robot"
+#: The commands that run the simulated robot, which is built for Kengoro only.
+PLANT_COMMANDS = ("learn", "steer", "demo", "view", "sweep")
 _CLICK = {c.__name__: c for c in typer.BadParameter.__mro__}
 #: What click and typer raise on purpose (usage errors, exits): they pass through the guard.
 _CLI_CONTROL = (typer.Exit, typer.Abort, _CLICK["ClickException"])
@@ -97,6 +101,46 @@ def seed_option():
     return typer.Option(0, min=0, help="Which simulated robot (deformation seed, 0 or more).")
 
 
+#: The ``--robot`` option of the group and of every command: a robot description (TOML,
+#: docs/robot.md); Kengoro without it.
+ROBOT_OPTION = typer.Option(
+    None,
+    "--robot",
+    help="Robot description (TOML, docs/robot.md); default: Kengoro, the packaged robot.",
+)
+
+
+@lru_cache(maxsize=1)
+def _kengoro():
+    """The packaged Kengoro, once per process (the default robot of every command)."""
+    from bodyimage.robot.model import RobotModel
+
+    return RobotModel()
+
+
+def load_robot(ctx: typer.Context | None, path: Path | None = None):
+    """The robot a command works on: its ``--robot`` FILE, else the one given before the
+    command (``bodyimage --robot FILE ...``), else Kengoro. One instance, handed to everything
+    the command runs."""
+    if path is None and ctx is not None:
+        path = ctx.find_root().meta.get(ROBOT_KEY)
+    if path is None:
+        return _kengoro()
+    from bodyimage.robot.model import RobotModel
+
+    return RobotModel.from_file(path)
+
+
+def plant_robot(ctx: typer.Context, path: Path | None, command: str):
+    """:func:`load_robot` for a command that runs the simulated robot: Kengoro only (a clear
+    error for any other robot, docs/robot.md, "What needs Kengoro")."""
+    from bodyimage.sim.deform import require_kengoro
+
+    return require_kengoro(
+        load_robot(ctx, path), f"`bodyimage {command}` runs the simulated robot, which"
+    )
+
+
 def _version(value: bool) -> None:
     if value:
         from bodyimage import __version__
@@ -114,9 +158,13 @@ def main_options(
     debug: bool = typer.Option(
         False, "--debug", help="On an error, show the traceback instead of one line."
     ),
+    robot: Path | None = ROBOT_OPTION,
 ) -> None:
-    """Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex)."""
+    """Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex).
+
+    Every command works on the robot of --robot FILE (docs/robot.md), Kengoro by default."""
     ctx.meta[DEBUG_KEY] = debug
+    ctx.meta[ROBOT_KEY] = robot
     from bodyimage.report.render import select_offscreen_gl
 
     select_offscreen_gl()  # before any command imports mujoco
@@ -143,17 +191,23 @@ def fail(message: str) -> None:
 
 @model_app.command("info")
 def model_info(
-    model_path: Path | None = typer.Option(None, "--model", help="MJCF file (default: packaged)."),
+    ctx: typer.Context,
+    model_path: Path | None = typer.Option(
+        None, "--model", help="MJCF file (default: the robot description's model)."
+    ),
     as_json: bool = typer.Option(
         False, "--json", help="Print JSON instead of tables (docs/formats.md, model_info)."
     ),
+    robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """Joints, muscles, groups and masses of the robot model, as tables (or JSON)."""
+    """Joints, muscles, groups, arms and masses of the robot model, as tables (or JSON)."""
     import json
 
     from bodyimage.robot.model import RobotModel
 
-    robot = RobotModel(model_path)
+    robot = load_robot(ctx, robot_file)
+    if model_path is not None:
+        robot = RobotModel(model_path, description=robot.description)
     info = model_description(robot)
     if as_json:
         typer.echo(json.dumps(info, indent=2))
@@ -184,6 +238,21 @@ def model_info(
         groups.add_row(g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]))
     print_whole(groups)
 
+    arms = Table(title=f"Arms (rhythm ratio A = {info['rhythm_ratio']:.4f})")
+    for col in ("arm", "joints", "hand site", "scapula", "rhythm partner", "servos"):
+        arms.add_column(col, no_wrap=True)
+    for a in info["arms"]:
+        partner = {p["scapula"]: p["shoulder"] for p in a["rhythm"]}
+        arms.add_row(
+            a["side"],
+            "\n".join(a["joints"]),
+            a["hand_site"],
+            "\n".join(a["scapula"]),
+            "\n".join(partner.get(j, "-") for j in a["scapula"]),
+            "\n".join(a["servos"]),
+        )
+    print_whole(arms)
+
     bodies = Table(title=f"Bodies (total {info['total_mass_kg']:.2f} kg)")
     bodies.add_column("body", no_wrap=True, min_width=max(len(b["name"]) for b in info["bodies"]))
     for col in ("mass (kg)", "inertia diag (kg m²)"):
@@ -211,7 +280,7 @@ def model_description(robot) -> dict:
 
     m = robot.model
     home, init = robot.keyframe("home"), robot.keyframe("initial")
-    servo = {j for s in ("left", "right") for j in robot.servo_joints(s)}
+    servo = set(robot.servo_joint_names)
     joints = [
         {
             "name": name,
@@ -229,9 +298,21 @@ def model_description(robot) -> dict:
         )
     ]
     groups = [
-        {"name": g.name, "joints": list(g.joints), "muscles": list(g.muscles)}
+        {"name": g.name, "arm": g.side, "joints": list(g.joints), "muscles": list(g.muscles)}
         for g in robot.groups.values()
     ]
+    arms = [
+        {
+            "side": side,
+            "joints": list(robot.arm_joints(side)),
+            "hand_site": robot.hand_site(side),
+            "scapula": list(robot.scapula_joints(side)),
+            "rhythm": [{"scapula": a, "shoulder": b} for a, b in robot.rhythm_pairs(side)],
+            "servos": list(robot.servo_joints(side)),
+        }
+        for side in robot.arms
+    ]
+    source = robot.description.source
     bodies = [
         {
             "name": robot.body_names[b],
@@ -242,8 +323,17 @@ def model_description(robot) -> dict:
     ]
     return {
         "format_version": FORMAT_VERSION,
+        "robot": {"name": robot.name, "description": None if source is None else str(source)},
+        "body_frame": robot.body_frame,
+        "head_camera": robot.head_camera,
         "joints": joints,
         "groups": groups,
+        "arms": arms,
+        "rhythm_ratio": robot.rhythm_ratio,
+        "tensions": {
+            "working_N": list(robot.working_tensions),
+            "holding_N": list(robot.holding_tensions),
+        },
         "bodies": bodies,
         "total_mass_kg": float(robot.total_mass),
     }
@@ -251,31 +341,39 @@ def model_description(robot) -> dict:
 
 @model_app.command("render")
 def model_render(
+    ctx: typer.Context,
     output: Path = typer.Option(Path("out/render"), "--output", "-o", help="Folder for the PNGs."),
     keyframe: str = typer.Option("initial", help="Keyframe to show (home or initial)."),
     width: int = typer.Option(640, min=64, max=4096, help="Image width in pixels."),
     height: int = typer.Option(480, min=48, max=4096, help="Image height in pixels."),
+    robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """PNG images of the robot from the head camera and from an outside camera."""
+    """PNG images of the robot from the head camera and from the scene's outside camera (if
+    the robot description's scene has one)."""
     import mujoco
 
     from bodyimage.io import check_output_dir
     from bodyimage.report.render import render_camera, save_png
-    from bodyimage.robot.model import RobotModel, default_scene_path
+    from bodyimage.robot.model import RobotModel
 
-    robot = RobotModel(default_scene_path())
-    data = mujoco.MjData(robot.model)
-    data.qpos[:] = robot.keyframe(keyframe)
-    mujoco.mj_forward(robot.model, data)
+    robot = load_robot(ctx, robot_file)
+    scene = RobotModel(robot.scene_path, description=robot.description)
+    data = mujoco.MjData(scene.model)
+    data.qpos[:] = scene.keyframe(keyframe)
+    mujoco.mj_forward(scene.model, data)
     check_output_dir(output)
-    for cam in ("head_camera", "outside"):
-        img = render_camera(robot.model, data, cam, width, height)
+    cameras = [robot.head_camera]
+    if mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_CAMERA, "outside") >= 0:
+        cameras.append("outside")
+    for cam in cameras:
+        img = render_camera(scene.model, data, cam, width, height)
         path = save_png(img, output / f"{keyframe}_{cam}.png")
         say(f"wrote {path}")
 
 
-def _read_ik_targets(path: Path) -> list:
-    """Parse a TARGETS.json file; errors name the target index and field."""
+def _read_ik_targets(path: Path, arms: tuple[str, ...]) -> list:
+    """Parse a TARGETS.json file for a robot with ``arms``; errors name the target index and
+    field."""
     from bodyimage.exceptions import InvalidInputError
     from bodyimage.formats import validate
     from bodyimage.io import read_json
@@ -284,23 +382,27 @@ def _read_ik_targets(path: Path) -> list:
     payload = read_json(path, "targets file")
     if not isinstance(payload, dict) or not isinstance(payload.get("targets"), list):
         raise InvalidInputError(f"{path}: expected an object with a 'targets' list.")
-    targets = [HandTarget.from_dict(t, i) for i, t in enumerate(payload["targets"])]
+    targets = [HandTarget.from_dict(t, i, arms) for i, t in enumerate(payload["targets"])]
     validate(payload, "ik_targets", str(path))
     return targets
 
 
 @app.command("ik")
 def ik_command(
+    ctx: typer.Context,
     input_path: Path = typer.Option(..., "--input", help="TARGETS.json (body frame, metres)."),
     output: Path = typer.Option(..., "--output", "-o", help="RESULT.json to write."),
     no_scapula: bool = typer.Option(False, "--no-scapula", help="Stop after the fixed-scapula IK."),
-    rhythm_ratio: float = typer.Option(1.0 / 2.7, "--rhythm-ratio", help="Rhythm ratio A."),
+    rhythm_ratio: float | None = typer.Option(
+        None, "--rhythm-ratio", help="Rhythm ratio A (default: the robot description's)."
+    ),
     strict_rhythm: bool = typer.Option(
         False,
         "--strict-rhythm",
         help="Always apply the full rhythm, even where it leaves the target out of reach "
         "(default: apply the largest share that reaches it, reported as rhythm_scale).",
     ),
+    robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Hand-pose IK with the scapulohumeral rhythm for each target in a JSON file.
 
@@ -314,8 +416,9 @@ def ik_command(
     from bodyimage.posture.rhythm import RhythmIK
 
     check_output_file(output, input_path)
-    targets = _read_ik_targets(input_path)
-    rhythm = RhythmIK(_hand_ik(), ratio=rhythm_ratio, reach_limited=not strict_rhythm)
+    robot = load_robot(ctx, robot_file)
+    targets = _read_ik_targets(input_path, robot.arms)
+    rhythm = RhythmIK(_hand_ik(robot), ratio=rhythm_ratio, reach_limited=not strict_rhythm)
     results = []
     for index, target in enumerate(targets):
         t0 = time.perf_counter()
@@ -344,48 +447,64 @@ def ik_command(
 
 
 @lru_cache(maxsize=1)
-def _hand_ik():
-    """One hand IK per process (building it takes ~0.2 s); ``RhythmIK`` adds ratio and limit."""
+def _hand_ik(robot):
+    """One hand IK per robot (building it takes ~0.2 s); ``RhythmIK`` adds ratio and limit."""
     from bodyimage.posture.ik import HandIK
 
-    return HandIK()
+    return HandIK(robot)
 
 
 @app.command("table1")
 def table1_command(
+    ctx: typer.Context,
     output: Path | None = typer.Option(
         None, "--output", "-o", help="Also write the JSON (radians)."
     ),
+    robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """The paper's Table I: right hand at the wheel's grip point, without and with the scapula."""
+    """The paper's Table I: one hand target without and with the scapula (Kengoro: the right
+    hand at the wheel's grip point; another robot: its description's table1)."""
     from bodyimage.io import atomic_write_json, check_output_file
-    from bodyimage.posture.table1 import TABLE1_JOINTS, table1
+    from bodyimage.posture.rhythm import RhythmIK
+    from bodyimage.posture.table1 import table1
 
     if output is not None:
         check_output_file(output)
-    result = table1()
-    table = Table(title=f"Table I (right hand at the wheel grip, A = {result['rhythm_ratio']:.4f})")
+    robot = load_robot(ctx, robot_file)
+    result = table1(RhythmIK(_hand_ik(robot)))
+    where = {"wheel": "at the wheel grip", "initial": "where keyframe 'initial' puts it"}
+    aim = where.get(robot.table1.target, "at the description's target")
+    table = Table(title=f"Table I ({result['side']} hand {aim}, A = {result['rhythm_ratio']:.4f})")
     table.add_column("")
-    short = {"scapula": "sc", "shoulder": "sh", "roll": "r", "yaw": "y", "elbow": "elbow"}
-    for j in TABLE1_JOINTS:
-        parts = j.split("_")
-        label = "elbow" if parts[0] == "elbow" else f"{short[parts[0]]}-{short[parts[1]]}"
-        table.add_column(f"{label} [deg]", justify="right")
+    for label in result["columns"]:
+        table.add_column(f"{_column_label(label)} [deg]", justify="right")
     table.add_column("hand err [mm]", justify="right")
     for row in result["rows"]:
         table.add_row(
             row["label"],
-            *(f"{np.degrees(row[j]):.2f}" for j in TABLE1_JOINTS),
+            *(f"{np.degrees(row[j]):.2f}" for j in result["columns"]),
             f"{row['hand_error_m'] * 1e3:.2e}",
         )
     console.print(table)
     say(
-        f"hands {result['hand_distance_m'] * 1e3:.2e} mm apart; glenohumeral and elbow angles "
+        f"hands {result['hand_distance_m'] * 1e3:.2e} mm apart; angles outside the scapula "
         f"smaller with the scapula: {result['finding']['moves_less']}"
     )
     if output is not None:
         atomic_write_json(output, result)
         say(f"wrote {output}")
+
+
+def _column_label(name: str) -> str:
+    """A Table I column's header: Kengoro's joint names short (``scapula_roll``: ``sc-r``), any
+    other name as it is."""
+    short = {"scapula": "sc", "shoulder": "sh", "roll": "r", "yaw": "y", "pitch": "p"}
+    parts = name.split("_")
+    if parts[0] == "elbow":
+        return "elbow"
+    if len(parts) == 2 and all(p in short for p in parts):
+        return f"{short[parts[0]]}-{short[parts[1]]}"
+    return name
 
 
 def default_cache_dir() -> Path:
@@ -419,6 +538,7 @@ def progress_bars():
 
 @app.command("learn")
 def learn_command(
+    ctx: typer.Context,
     seed: int = seed_option(),
     postures: int = typer.Option(300, min=1, help="Postures to collect."),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
@@ -434,11 +554,13 @@ def learn_command(
     ),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
+    robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
     from bodyimage.experiments.learning import LearningConfig, LearningRun
     from bodyimage.io import check_output_dir
 
+    robot = plant_robot(ctx, robot_file, "learn")
     if resume and overwrite:
         fail("--resume and --overwrite contradict each other; choose one.")
     occupied = not resume and output.is_dir() and any(output.iterdir())
@@ -463,6 +585,7 @@ def learn_command(
             cache_dir=cache or default_cache_dir(),
             progress=lambda done, total, note: update(f"learning, seed {seed}", done, total, note),
             warn=lambda message: say(f"warning: {message}"),
+            robot=robot,
         )
         metrics = run.run(resume=resume)
     geo, fin = metrics["geometric"], metrics["final"]
@@ -483,12 +606,13 @@ def load_body_image(name: str, robot, cache: Path | None):
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
     if name == "geometric":
-        return pretrain(robot, PretrainConfig(), cache or default_cache_dir())[0]
+        return pretrain(robot, PretrainConfig.for_robot(robot), cache or default_cache_dir())[0]
     return BodyImage.load(Path(name), robot)
 
 
 @app.command("steer")
 def steer_command(
+    ctx: typer.Context,
     seed: int = seed_option(),
     body_image: str = typer.Option(
         "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
@@ -498,15 +622,15 @@ def steer_command(
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
+    robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
     from bodyimage.experiments.demo import steer_and_record
     from bodyimage.experiments.steering import SteeringConfig
     from bodyimage.io import check_output_dir
-    from bodyimage.robot.model import RobotModel
 
+    robot = plant_robot(ctx, robot_file, "steer")
     config = SteeringConfig(amplitude_deg=amplitude_deg, cycles=cycles, severity=severity)
-    robot = RobotModel()
     if body_image == "geometric":  # before the pretraining, which may take minutes
         check_output_dir(output)
     image = load_body_image(body_image, robot, cache)
@@ -541,6 +665,7 @@ def steer_command(
 
 @app.command("view")
 def view_command(
+    ctx: typer.Context,
     seed: int = seed_option(),
     body_image: str = typer.Option(
         "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
@@ -549,17 +674,18 @@ def view_command(
     speed: float = typer.Option(1.0, min=0.05, max=10.0, help="Playback speed (1 = real time)."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
+    robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Watch the steering protocol in MuJoCo's interactive viewer (space pauses)."""
     from bodyimage.sim.viewer import PlantViewer, ViewerClosed, display_available
 
+    robot = plant_robot(ctx, robot_file, "view")
     if not display_available():
         fail(
             "no display: the viewer needs a screen (DISPLAY or WAYLAND_DISPLAY is not set); "
             "`bodyimage demo` writes a video of the runs instead."
         )
     from bodyimage.experiments.steering import SteeringConfig, run_steering
-    from bodyimage.robot.model import RobotModel
 
     viewer: list[PlantViewer] = []
 
@@ -569,7 +695,6 @@ def view_command(
         viewer[0].show()
 
     config = SteeringConfig(amplitude_deg=amplitude_deg, severity=severity)
-    robot = RobotModel()
     image = load_body_image(body_image, robot, cache)
     say("space: pause / resume; close the window to stop")
     try:
@@ -589,23 +714,32 @@ def view_command(
 
 @app.command("demo")
 def demo_command(
+    ctx: typer.Context,
     seed: int = seed_option(),
     output: Path = typer.Option(Path("out/demo"), "--output", "-o", help="Output folder."),
     quick: bool = typer.Option(False, help="A short version (fewer postures, shorter runs)."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
+    robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
     from bodyimage.experiments.demo import run_demo
     from bodyimage.io import check_output_dir
     from bodyimage.sim.deform import check_severity
 
+    robot = plant_robot(ctx, robot_file, "demo")
     check_severity(severity)
     check_output_dir(output)
     bars, update = progress_bars()
     with bars:
         metrics = run_demo(
-            seed, output, quick, cache or default_cache_dir(), update, severity=severity
+            seed,
+            output,
+            quick,
+            cache or default_cache_dir(),
+            update,
+            severity=severity,
+            robot=robot,
         )
     b, a = metrics["before"], metrics["after"]
     say(
@@ -617,6 +751,7 @@ def demo_command(
 
 @app.command("sweep")
 def sweep_command(
+    ctx: typer.Context,
     seeds: str = typer.Option("0-9", help="Robots: e.g. 0-9, or 0,3,5, or 0-4,10."),
     conditions: list[str] = typer.Option(
         ["paper"], "--condition", "-c", help="Condition(s) to compare (repeat the option)."
@@ -631,6 +766,7 @@ def sweep_command(
     output: Path = typer.Option(Path("out/sweep"), "--output", "-o", help="Output folder."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     list_conditions: bool = typer.Option(False, help="List the conditions and exit."),
+    robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The paper's experiment over many robots: learn and steer per seed x condition x severity.
 
@@ -651,6 +787,8 @@ def sweep_command(
             say(f"{c.name}: {c.description}")
         raise typer.Exit()
     from bodyimage.io import check_output_dir
+
+    plant_robot(ctx, robot_file, "sweep")  # every task builds Kengoro (experiments/sweep.py)
 
     settings = SweepSettings(
         seeds=parse_seeds(seeds),

@@ -29,9 +29,10 @@ class MuscleCommand:
     Attributes:
         lengths: muscle-length targets l*, (n_muscles,) m, tendon order.
         tensions: holding tensions t*, (n_muscles,) N, tendon order.
-        servo_angles: forearm and wrist targets, (6,) rad, in ``servo_joints`` order: θ* plus
-            the body image's servo offsets, within the joint ranges.
-        servo_joints: names of the servo joints (left arm then right arm).
+        servo_angles: servo targets (Kengoro: forearm and wrist, (6,)) in rad, in
+            ``servo_joints`` order: θ* plus the body image's servo offsets, within the joint
+            ranges.
+        servo_joints: names of the servo joints, arm after arm.
         feasible: every group's tensions hold the posture within the limits.
         torque_residual: ``{group: Rᵀ t* − τ}`` in N m (zero when feasible).
         angle_error: ``{group: θ* − f(l*, t*)}`` in rad.
@@ -53,7 +54,8 @@ class BodyImageController:
         body_image: the self-body image (its robot is the nominal model used for gravity and
             the geometric prior).
         robot: the nominal robot; defaults to ``body_image.robot``.
-        limits: tension limits for the QP, N (default :class:`TensionLimits`).
+        limits: tension limits for the QP, N (default: the robot description's,
+            :meth:`TensionLimits.for_robot`).
         reference: tension the QP stays closest to (scalar or (n_muscles,) N); the minimum
             tension if None.
         iterations: maximum Gauss–Newton iterations of the inverse.
@@ -69,7 +71,7 @@ class BodyImageController:
     ):
         self.body_image = body_image
         self.robot = robot or body_image.robot
-        self.limits = limits = limits or TensionLimits()
+        self.limits = limits = limits or TensionLimits.for_robot(self.robot)
         self.iterations = iterations
         m = self.robot.model
         self.model, self.data = m, mujoco.MjData(m)

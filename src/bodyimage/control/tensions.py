@@ -29,7 +29,10 @@ _EQ = 5  # DAQP sense: equality constraint
 
 @dataclass(frozen=True)
 class TensionLimits:
-    """Tension bounds in N: no slack below ``minimum``; a margin under the 300 N motor limit."""
+    """Tension bounds in N: no slack below ``minimum``; a margin under the 300 N motor limit.
+
+    The defaults are Kengoro's; :meth:`for_robot` takes a robot description's
+    (``tensions.holding_N``, docs/robot.md)."""
 
     minimum: float = 20.0
     maximum: float = 250.0
@@ -39,6 +42,12 @@ class TensionLimits:
             raise InvalidInputError(
                 f"Tension limits need 0 <= minimum < maximum; got {self.minimum}, {self.maximum}."
             )
+
+    @classmethod
+    def for_robot(cls, robot: RobotModel) -> TensionLimits:
+        """The holding-tension bounds of ``robot``'s description."""
+        minimum, maximum = robot.holding_tensions
+        return cls(minimum, maximum)
 
 
 @dataclass(frozen=True)
@@ -143,8 +152,8 @@ class HoldingTorques:
         self.data = mujoco.MjData(self.model)
         self._jacp = np.zeros((3, self.model.nv))
         self._jacr = np.zeros((3, self.model.nv))
-        self._sites = {s: robot.site_id(f"{s}_hand_grip") for s in ("left", "right")}
-        self._torso = robot.body_id("torso")
+        self._sites = {s: robot.site_id(robot.hand_site(s)) for s in robot.arms}
+        self._torso = robot.body_id(robot.body_frame)
 
     def compute(self, qpos: np.ndarray, load: dict[str, np.ndarray] | None = None) -> np.ndarray:
         """Holding torques (nv,) in N m at ``qpos``.
@@ -152,8 +161,8 @@ class HoldingTorques:
         Args:
             qpos: posture, (nq,), rad.
             load: ``{side: wrench}``: the force (3,) in N, or force and torque (6,) in N and N m,
-                that the environment applies at ``{side}_hand_grip``, in the body (torso) frame.
-                For a held mass m: force (0, 0, −m g) in the torso frame's orientation.
+                that the environment applies at the arm's hand site, in the body frame.
+                For a held mass m: force (0, 0, −m g) in the body frame's orientation.
         """
         m, d = self.model, self.data
         d.qpos[:] = qpos
@@ -165,7 +174,8 @@ class HoldingTorques:
         mujoco.mj_rne(m, d, 0, tau)
         for side, wrench in (load or {}).items():
             if side not in self._sites:
-                raise InvalidInputError(f"Load side must be 'left' or 'right'; got {side!r}.")
+                allowed = " or ".join(repr(s) for s in self._sites)
+                raise InvalidInputError(f"Load side must be {allowed}; got {side!r}.")
             w = np.asarray(wrench, dtype=float)
             if w.shape not in ((3,), (6,)):
                 raise InvalidInputError(

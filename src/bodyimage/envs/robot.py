@@ -28,8 +28,8 @@ import gymnasium as gym
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.model import SIDES, RobotModel
-from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
+from bodyimage.robot.model import RobotModel
+from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity, require_kengoro
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 
@@ -48,6 +48,7 @@ class RobotEnv(gym.Env):
         camera: add the head-camera image to the observation.
         width, height: head-camera image size, px.
         render_mode: None or ``rgb_array`` (the outside camera, 640 x 480).
+        robot: the nominal robot (default Kengoro, the only one the plant is built for).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -63,6 +64,7 @@ class RobotEnv(gym.Env):
         width: int = 320,
         height: int = 240,
         render_mode: str | None = None,
+        robot: RobotModel | None = None,
     ):
         if render_mode not in (None, "rgb_array"):
             raise InvalidInputError(
@@ -76,8 +78,10 @@ class RobotEnv(gym.Env):
         self.servo_range_rad = float(servo_range_rad)
         self.camera, self.width, self.height = bool(camera), int(width), int(height)
         self.render_mode = render_mode
-        self.robot = RobotModel()
-        self.servo_joints = [j for s in SIDES for j in self.robot.servo_joints(s)]
+        self.robot = require_kengoro(
+            robot if robot is not None else RobotModel(), "The environment"
+        )
+        self.servo_joints = list(self.robot.servo_joint_names)
         n_m, n_s = len(self.robot.muscle_names), len(self.servo_joints)
         self._servo_initial = self.robot.keyframe("initial")[
             self.robot.qpos_index(self.servo_joints)
@@ -127,7 +131,9 @@ class RobotEnv(gym.Env):
             robot_seed = int(self.np_random.integers(ROBOT_SEEDS))
         self.close()
         self.robot_seed = int(robot_seed)
-        self.plant = Plant(self.robot_seed, severity=self.severity, wheel=self.wheel)
+        self.plant = Plant(
+            self.robot_seed, severity=self.severity, wheel=self.wheel, robot=self.robot
+        )
         self.plant.initial_posture()
         self.oracle = Oracle(self.plant)
         self._sensors = self.plant.sensors()

@@ -19,7 +19,6 @@ import numpy as np
 from bodyimage.envs.robot import RobotEnv
 from bodyimage.experiments.learning import LearningConfig, task_targets
 from bodyimage.experiments.steering import SteeringConfig, target_angle
-from bodyimage.robot.model import SIDES
 
 
 class SteeringEnv(RobotEnv):
@@ -60,7 +59,7 @@ class SteeringEnv(RobotEnv):
     def task_reward(self) -> tuple[float, bool, dict]:
         error = abs(self.oracle.wheel_angle() - self._target())
         grips = self.oracle.grip_state()
-        lost = [s for s in SIDES if not grips[s]["gripping"]]
+        lost = [s for s in self.robot.arms if not grips[s]["gripping"]]
         info = {"wheel_angle_error_rad": error, "grip_lost": lost}
         if lost:
             return -self.grip_lost_penalty, True, info
@@ -83,11 +82,11 @@ class ReachEnv(RobotEnv):
         self._targets = np.zeros((2, 3))
 
     def task_observation_names(self) -> tuple[str, ...]:
-        return tuple(f"hand_target_m.{s}_{axis}" for s in SIDES for axis in "xyz")
+        return tuple(f"hand_target_m.{s}_{axis}" for s in self.robot.arms for axis in "xyz")
 
     def task_reset(self) -> None:
-        pair = task_targets(self.np_random, 1, LearningConfig())[0]
-        self._targets = np.array([pair[s].position for s in SIDES])
+        pair = task_targets(self.np_random, 1, LearningConfig(), sides=self.robot.arms)[0]
+        self._targets = np.array([pair[s].position for s in self.robot.arms])
 
     def task_observation(self) -> np.ndarray:
         return self._targets.reshape(-1).copy()
@@ -95,6 +94,6 @@ class ReachEnv(RobotEnv):
     def task_reward(self) -> tuple[float, bool, dict]:
         dist = [
             float(np.linalg.norm(self.oracle.hand_pose(s)[0] - t))
-            for s, t in zip(SIDES, self._targets, strict=True)
+            for s, t in zip(self.robot.arms, self._targets, strict=True)
         ]
-        return -sum(dist), False, {"hand_distance_m": dict(zip(SIDES, dist, strict=True))}
+        return -sum(dist), False, {"hand_distance_m": dict(zip(self.robot.arms, dist, strict=True))}

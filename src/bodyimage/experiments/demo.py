@@ -18,6 +18,8 @@ from bodyimage.experiments.learning import LearningConfig, LearningRun
 from bodyimage.experiments.steering import SteeringConfig, SteeringTrace, run_steering
 from bodyimage.formats import FORMAT_VERSION
 from bodyimage.io import atomic_write_json, relative_path
+from bodyimage.posture.ik import HandIK
+from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.table1 import table1
 from bodyimage.report.html import write_report
 from bodyimage.report.plots import plot_wheel_angle
@@ -25,7 +27,7 @@ from bodyimage.report.video import VideoRecorder
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
-from bodyimage.sim.deform import DEFAULT_SEVERITY
+from bodyimage.sim.deform import DEFAULT_SEVERITY, require_kengoro
 from bodyimage.trace import TRACE_FILE
 
 VIDEO_SIZE = (640, 480)
@@ -129,18 +131,20 @@ def run_demo(
     cache_dir: str | Path | None = None,
     progress: Progress | None = None,
     severity: float = DEFAULT_SEVERITY,
+    robot: RobotModel | None = None,
 ) -> dict:
-    """Run the whole demo; returns ``{"before", "learning", "after"}`` (also metrics.json)."""
+    """Run the whole demo; returns ``{"before", "learning", "after"}`` (also metrics.json).
+    ``robot``: the nominal robot (default Kengoro, the only one the plant is built for)."""
     learning_cfg, steering_cfg = demo_configs(quick, severity)  # checks the settings first
+    robot = require_kengoro(robot if robot is not None else RobotModel(), "The demo")
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda stage, done, total, msg: None)
-    robot = RobotModel()
 
     say("pretraining on the geometric model", 0, 1, "")
-    geometric, _ = pretrain(robot, PretrainConfig(), cache_dir)
+    geometric, _ = pretrain(robot, PretrainConfig.for_robot(robot), cache_dir)
     say("pretraining on the geometric model", 1, 1, "done")
-    t1 = table1()
+    t1 = table1(RhythmIK(HandIK(robot)))
     atomic_write_json(out / "table1.json", t1)
 
     video = VideoRecorder(out / "steering.mp4", fps=1.0 / steering_cfg.camera_dt, size=VIDEO_SIZE)
@@ -160,6 +164,7 @@ def run_demo(
             learning_cfg,
             cache_dir=cache_dir,
             progress=lambda d, n, m: say("learning from vision", d, n, m),
+            robot=robot,
         ).run()
         learned = BodyImage.load(out / "learning", robot)
         after, _ = steer_and_record(

@@ -34,16 +34,17 @@ from bodyimage.experiments.posture_error import JointErrorSplit
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.formats import FORMAT_VERSION
 from bodyimage.io import atomic_write_json, json_bytes, write_new_file
+from bodyimage.posture.ik import HandIK
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.model import SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, update
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
-from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
+from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity, require_kengoro
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.trace import TRACE_FILE, Trace
@@ -150,15 +151,20 @@ def _small_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
 
 
 def task_targets(
-    rng: np.random.Generator, n: int, config: LearningConfig, wheel: WheelGeometry | None = None
+    rng: np.random.Generator,
+    n: int,
+    config: LearningConfig,
+    wheel: WheelGeometry | None = None,
+    sides: tuple[str, ...] = ("left", "right"),
 ) -> list[dict[str, HandTarget]]:
-    """``n`` pairs of hand targets around the grip points of the wheel turned to random angles."""
+    """``n`` sets of hand targets (one per side in ``sides``) around the grip points of the
+    wheel turned to random angles."""
     wheel = wheel or WheelGeometry()
     out = []
     for _ in range(n):
         angle = np.radians(rng.uniform(-config.wheel_range_deg, config.wheel_range_deg))
         pair = {}
-        for side in SIDES:
+        for side in sides:
             pos = wheel.grip_point(side, angle) + rng.uniform(-config.offset_m, config.offset_m, 3)
             rot = _small_rotation(rng, np.radians(config.tilt_deg)) @ wheel.grip_rotation(
                 side, angle
@@ -199,12 +205,19 @@ def move_to(
 
 
 class PostureSolver:
-    """Both arms' θ* for a pair of hand targets by the rhythm IK (None if unreachable)."""
+    """Every arm's θ* for a set of hand targets by the rhythm IK (None if unreachable).
+
+    Args:
+        robot: the nominal robot.
+        rhythm: the rhythm IK, on ``robot`` (default: a new one on ``robot``).
+    """
 
     def __init__(self, robot: RobotModel, rhythm: RhythmIK | None = None):
+        if rhythm is not None and rhythm.robot is not robot:
+            raise InvalidInputError("The posture solver's rhythm IK must be on its robot.")
         self.robot = robot
-        self.rhythm = rhythm or RhythmIK()
-        self._arm = {s: robot.qpos_index(robot.arm_joints(s)) for s in SIDES}
+        self.rhythm = rhythm if rhythm is not None else RhythmIK(HandIK(robot))
+        self._arm = {s: robot.qpos_index(robot.arm_joints(s)) for s in robot.arms}
 
     def solve(self, targets: dict[str, HandTarget]) -> np.ndarray | None:
         q = self.robot.keyframe("initial")
@@ -320,11 +333,13 @@ class LearningRun:
         seed: which simulated robot.
         output: folder for the body image, teacher data, metrics and plot.
         config: settings.
-        pretrain_config: geometric pretraining settings.
+        pretrain_config: geometric pretraining settings (default:
+            ``PretrainConfig.for_robot(robot)``).
         update_config: settings of each network update.
         cache_dir: pretraining cache (None: pretrain in memory).
         progress: called with (postures done, postures in all, message).
         warn: called with a warning for the user (default: ``warnings.warn``).
+        robot: the nominal robot (default: Kengoro, the plant's robot).
     """
 
     def __init__(
@@ -337,27 +352,26 @@ class LearningRun:
         cache_dir: str | Path | None = None,
         progress: Callable[[int, int, str], None] | None = None,
         warn: Callable[[str], None] | None = None,
+        robot: RobotModel | None = None,
     ):
+        self.robot = require_kengoro(robot if robot is not None else RobotModel(), "Learning")
         self.seed = int(seed)
         self.warn = warn or (lambda message: warnings.warn(message, stacklevel=2))
         self.output = Path(output)
         self.config = config or LearningConfig()
-        self.pretrain_config = pretrain_config or PretrainConfig()
+        self.pretrain_config = pretrain_config or PretrainConfig.for_robot(self.robot)
         self.update_config = update_config or ONLINE_UPDATE
         self.cache_dir = cache_dir
         self.progress = progress or (lambda done, total, msg: None)
-        self.robot = RobotModel()
         self.posture = PostureSolver(self.robot)
-        self._servo = self.robot.qpos_index([j for s in SIDES for j in self.robot.servo_joints(s)])
-        self._learned = self.robot.qpos_index(
-            [j for g in self.robot.groups.values() for j in g.joints]
-        )
-        self._arm = {s: self.robot.qpos_index(self.robot.arm_joints(s)) for s in SIDES}
+        self._servo = self.robot.qpos_index(self.robot.servo_joint_names)
+        self._learned = self.robot.qpos_index(self.robot.learned_joint_names)
+        self._arm = {s: self.robot.qpos_index(self.robot.arm_joints(s)) for s in self.robot.arms}
         self._split = JointErrorSplit(self.robot)
 
     # ------------------------------------------------------------------ robot interaction
     def _new_plant(self) -> Plant:
-        plant = Plant(self.seed, severity=self.config.severity, wheel="removed")
+        plant = Plant(self.seed, severity=self.config.severity, wheel="removed", robot=self.robot)
         plant.initial_posture()
         return plant
 
@@ -380,7 +394,7 @@ class LearningRun:
                 hand.append(1000.0 * float(np.linalg.norm(pos - target.position)))
             q_true = oracle.qpos_nominal_order()
             joint.append(q_true[self._learned] - theta[self._learned])
-            for side in SIDES:
+            for side in self.robot.arms:
                 arm = self._arm[side]
                 a, b = self._split.split(theta, q_true[arm] - theta[arm], side)
                 moving.append(a)
@@ -412,7 +426,7 @@ class LearningRun:
         rng_eval = np.random.default_rng([self.seed, 61])
         targets, thetas = [], []
         while len(targets) < cfg.eval_postures:
-            pair = task_targets(rng_eval, 1, cfg)[0]
+            pair = task_targets(rng_eval, 1, cfg, sides=self.robot.arms)[0]
             theta = self.posture.solve(pair)
             if theta is not None:
                 targets.append(pair)
@@ -598,7 +612,7 @@ class LearningRun:
             n_round = min(cfg.postures_per_round, cfg.postures - seen)
             done = 0
             while done < n_round:
-                pair = task_targets(run.rng, 1, cfg)[0]
+                pair = task_targets(run.rng, 1, cfg, sides=self.robot.arms)[0]
                 theta = self.posture.solve(pair)
                 if theta is None:
                     continue
@@ -608,8 +622,8 @@ class LearningRun:
                     plant.camera_image(cfg.width, cfg.height), relative_to=cfg.relative_to
                 )
                 q_est = self.robot.keyframe("initial")
-                valid = {}
-                for side in SIDES:
+                valid, usable = {}, {}
+                for side in self.robot.arms:
                     hand = est.hands[side]
                     if hand.joints is not None:
                         q_est = self.robot.as_qpos(hand.joints, q_est)
@@ -621,12 +635,15 @@ class LearningRun:
                         screen.check(side, None, theta, sensors.lengths, sensors.tensions)
                     if ok and cfg.servo_calibration:
                         servo.observe(side, q_est, theta)
-                    valid[f"{side}_scapula"] = valid[f"{side}_arm"] = ok
+                    usable[side] = ok
+                    for group in self.robot.groups.values():
+                        if group.side == side:
+                            valid[group.name] = ok
                 teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
                 estimate = q_est.copy()
-                for side in SIDES:
-                    if not valid[f"{side}_arm"]:
-                        estimate[self.robot.qpos_index(self.robot.arm_joints(side))] = np.nan
+                for side in self.robot.arms:
+                    if not usable[side]:
+                        estimate[self._arm[side]] = np.nan
                 row = {
                     "time_s": plant.time,  # a resumed plant goes on with its own clock
                     "posture": seen + done,
@@ -635,7 +652,7 @@ class LearningRun:
                 run.trace.append(
                     record.row(row, cmd.lengths, cmd.servo_angles, sensors, theta, oracle, estimate)
                 )
-                self._count_unusable(run, any(valid.values()), screen)
+                self._count_unusable(run, any(usable.values()), screen)
                 done += 1
                 if (seen + done) % cfg.update_every == 0 or done == n_round:
                     new = np.arange(len(teacher)) >= last_update

@@ -15,7 +15,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from bodyimage.robot.model import SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 
 ORIENTATION_LENGTH = 0.1  # m per rad
 
@@ -31,16 +31,16 @@ class JointErrorSplit:
         self.robot = robot
         self.model = robot.model
         self.data = mujoco.MjData(self.model)
-        self._arm = {s: robot.qpos_index(robot.arm_joints(s)) for s in SIDES}
+        self._arm = {s: robot.qpos_index(robot.arm_joints(s)) for s in robot.arms}
         joint_id = {
             s: [
                 mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, j)
                 for j in robot.arm_joints(s)
             ]
-            for s in SIDES
+            for s in robot.arms
         }
         self._dof = {s: self.model.jnt_dofadr[ids] for s, ids in joint_id.items()}
-        self._site = {s: robot.site_id(f"{s}_hand_grip") for s in SIDES}
+        self._site = {s: robot.site_id(robot.hand_site(s)) for s in robot.arms}
 
     def split(
         self, theta: np.ndarray, error: np.ndarray, side: str

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bodyimage.robot.model import SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import MuscleSensors
@@ -25,8 +25,8 @@ class TraceRecorder:
     def __init__(self, robot: RobotModel, body_image: BodyImage | None):
         self.robot = robot
         self.body_image = body_image
-        self.servos = [j for s in SIDES for j in robot.servo_joints(s)]
-        self.learned = [j for g in robot.groups.values() for j in g.joints]
+        self.servos = list(robot.servo_joint_names)
+        self.learned = list(robot.learned_joint_names)
         self._learned_idx = robot.qpos_index(self.learned)
 
     def row(

@@ -23,10 +23,10 @@ from bodyimage.experiments.learning import PostureSolver
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.formats import FORMAT_VERSION
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.model import SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
-from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
+from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity, require_kengoro
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.trace import Trace
@@ -113,7 +113,9 @@ class SteeringTrace:
     true_at_camera_deg: list[float] = field(default_factory=list)
 
 
-def grip_poses(estimate, wheel: WheelGeometry) -> dict[str, np.ndarray | None]:
+def grip_poses(
+    estimate, wheel: WheelGeometry, sides: tuple[str, ...] = ("left", "right")
+) -> dict[str, np.ndarray | None]:
     """Where each hand grips, as T_wheel←grip at wheel angle 0, from the object-relative estimate.
 
     The person placed the hands near, not exactly on, the nominal grip points; targets that keep
@@ -123,7 +125,7 @@ def grip_poses(estimate, wheel: WheelGeometry) -> dict[str, np.ndarray | None]:
     centre, rot = wheel.pose(0.0)
     body_to_wheel = invert(transform(rot, centre))
     out: dict[str, np.ndarray | None] = {}
-    for side in SIDES:
+    for side in sides:
         hand = estimate.hands[side].hand_in_body
         out[side] = None if hand is None else body_to_wheel @ hand
     return out
@@ -132,11 +134,12 @@ def grip_poses(estimate, wheel: WheelGeometry) -> dict[str, np.ndarray | None]:
 def hand_targets(
     wheel: WheelGeometry, grips: dict[str, np.ndarray | None], angle: float
 ) -> dict[str, HandTarget]:
-    """Hand targets (body frame) with the wheel turned to ``angle`` (rad)."""
+    """Hand targets (body frame) with the wheel turned to ``angle`` (rad), one per side of
+    ``grips``."""
     centre, rot = wheel.pose(angle)
     wheel_pose = transform(rot, centre)
     out = {}
-    for side in SIDES:
+    for side in grips:
         grip = grips.get(side)
         if grip is None:
             pos, r = wheel.grip_point(side, angle), wheel.grip_rotation(side, angle)
@@ -159,17 +162,19 @@ def run_steering(
 
     Args:
         seed: which simulated robot.
-        body_image: the self-body image that turns θ* into commands.
+        body_image: the self-body image that turns θ* into commands; its robot is the nominal
+            robot of the run (Kengoro: the plant's).
         config: protocol.
         body_image_name: how the metrics name the body image (``geometric`` or a path).
         frame_callback: called with the plant at every camera tick (for a video).
         progress: called with (ticks done, ticks in all, message).
     """
-    robot = RobotModel()
+    robot = require_kengoro(body_image.robot, "Steering")
+    sides = robot.arms
     wheel = WheelGeometry()
     posture = PostureSolver(robot)
     controller = BodyImageController(body_image, robot)
-    plant = Plant(seed, severity=config.severity, wheel="mounted")
+    plant = Plant(seed, severity=config.severity, wheel="mounted", robot=robot)
     plant.initial_posture()
     oracle = Oracle(plant)
     layout = MarkerLayout.nominal(robot)
@@ -180,13 +185,13 @@ def run_steering(
     )
     first = estimator.estimate(plant.camera_image(config.width, config.height))
     meter.set_zero(first.detections)
-    grips_at_zero = grip_poses(first, wheel)
+    grips_at_zero = grip_poses(first, wheel, sides)
     trace = SteeringTrace()
     ticks = int(round(config.duration / config.control_dt))
     cam_every = max(1, int(round(config.camera_dt / config.control_dt)))
-    rim = {s: [] for s in SIDES}
-    peak_force = dict.fromkeys(SIDES, 0.0)  # grip force during the protocol (N)
-    peak_pull = dict.fromkeys(SIDES, 0.0)  # pull along the hand's opening direction (N)
+    rim = {s: [] for s in sides}
+    peak_force = dict.fromkeys(sides, 0.0)  # grip force during the protocol (N)
+    peak_pull = dict.fromkeys(sides, 0.0)  # pull along the hand's opening direction (N)
     tensions_min, tensions_max, saturated = np.inf, -np.inf, False
     both_gripping: list[bool] = []
     theta_prev = robot.keyframe("initial")
@@ -212,9 +217,9 @@ def run_steering(
         tensions_max = max(tensions_max, float(sensors.tensions.max()))
         saturated |= bool(sensors.saturated.any())
         grips = oracle.grip_state()
-        gripping = all(grips[s]["gripping"] for s in SIDES)
+        gripping = all(grips[s]["gripping"] for s in sides)
         both_gripping.append(gripping)
-        for s in SIDES:
+        for s in sides:
             if grips[s]["gripping"]:
                 rim[s].append(1000.0 * oracle.hand_rim_distance(s))
                 peak_force[s] = max(peak_force[s], float(grips[s]["force_N"]))
@@ -241,7 +246,7 @@ def run_steering(
             "wheel_angle_measured_deg": None if measured is None else float(np.degrees(measured)),
             "wheel_angle_true_deg": trace.true_deg[-1],
         }
-        for side in SIDES:
+        for side in sides:
             row[f"grip_true.{side}"] = float(grips[side]["gripping"])
             row[f"grip_force_true_N.{side}"] = float(grips[side]["force_N"])
         trace.table.append(record.row(row, lengths, cmd.servo_angles, sensors, theta, oracle))
@@ -249,7 +254,7 @@ def run_steering(
             progress(k + 1, ticks, f"target {np.degrees(phi):+.1f} deg")
     grips = oracle.grip_state()
     plant.close()
-    lost = [(s, grips[s]["lost_at_s"]) for s in SIDES if grips[s]["lost_at_s"] is not None]
+    lost = [(s, grips[s]["lost_at_s"]) for s in sides if grips[s]["lost_at_s"] is not None]
     lost.sort(key=lambda x: x[1])
     t0 = trace.time_s[0] - config.control_dt
     grip_mask = np.array(both_gripping)
@@ -286,7 +291,7 @@ def run_steering(
             s: {"mean": float(np.mean(rim[s])), "max": float(np.max(rim[s]))}
             if rim[s]
             else {"mean": None, "max": None}
-            for s in SIDES
+            for s in sides
         },
         "tension_min_N": tensions_min,
         "tension_max_N": tensions_max,
@@ -295,7 +300,7 @@ def run_steering(
         # Against the finger's squeeze (sim.hand.FINGER_SQUEEZE, 25 N), which a larger pull
         # overcomes: how close each hand came to being pulled open.
         "grip_peak_opening_pull_N": peak_pull,
-        "grip_from_vision": {s: grips_at_zero[s] is not None for s in SIDES},
+        "grip_from_vision": {s: grips_at_zero[s] is not None for s in sides},
     }
     trace.time_s = [t - t0 for t in trace.time_s]
     trace.camera_time_s = [t - t0 for t in trace.camera_time_s]
@@ -304,10 +309,13 @@ def run_steering(
     return metrics, trace
 
 
-def calibration_error_rms_deg(metrics: dict) -> tuple[float, float]:
+def calibration_error_rms_deg(
+    metrics: dict, robot: RobotModel | None = None
+) -> tuple[float, float]:
     """RMS and largest calibration error (deg) over the muscle-driven joints of a steering run's
-    ``metrics`` (the servo joints are held by their servos, not calibrated)."""
-    robot = RobotModel()
-    servo = {j for s in SIDES for j in robot.servo_joints(s)}
+    ``metrics`` (the servo joints are held by their servos, not calibrated; ``robot`` names
+    them, default Kengoro)."""
+    robot = robot if robot is not None else RobotModel()
+    servo = set(robot.servo_joint_names)
     errors = [v for k, v in metrics["calibration_error_deg"].items() if k not in servo]
     return float(np.sqrt(np.mean(np.square(errors)))), float(np.max(np.abs(errors)))

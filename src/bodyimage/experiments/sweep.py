@@ -193,7 +193,11 @@ def _configs(settings: SweepSettings, task: Task):
 
 
 def run_task(task: Task, settings: SweepSettings, folder: Path, cache_dir: Path | None) -> dict:
-    """Run ``task`` and return its record (``status`` ``ok`` or ``failed`` with the error)."""
+    """Run ``task`` and return its record (``status`` ``ok`` or ``failed`` with the error).
+
+    A task runs in a process of its own (a local worker or Ray's), so it is an edge: it builds
+    its robot, Kengoro, the only one the simulated robot is built for (docs/robot.md, "What
+    needs Kengoro"), and hands that one instance to everything it runs."""
     import torch
 
     torch.set_num_threads(1)
@@ -209,15 +213,17 @@ def run_task(task: Task, settings: SweepSettings, folder: Path, cache_dir: Path 
         learning_cfg, steering_cfg = _configs(settings, task)
         robot = RobotModel()
         if task.condition is None:
-            image = pretrain(robot, PretrainConfig(), cache_dir)[0]
+            image = pretrain(robot, PretrainConfig.for_robot(robot), cache_dir)[0]
             metrics, _ = run_steering(task.seed, image, steering_cfg)
-            record["calibration_error_deg_rms"] = calibration_error_rms_deg(metrics)[0]
+            record["calibration_error_deg_rms"] = calibration_error_rms_deg(metrics, robot)[0]
             record["steering"] = _steer_row(metrics)
         else:
             out = folder / "learning" / task.name
             if out.exists():  # an interrupted task: start it again from nothing
                 shutil.rmtree(out)
-            learned = LearningRun(task.seed, out, learning_cfg, cache_dir=cache_dir).run()
+            learned = LearningRun(
+                task.seed, out, learning_cfg, cache_dir=cache_dir, robot=robot
+            ).run()
             image = BodyImage.load(out, robot)
             metrics, _ = run_steering(task.seed, image, steering_cfg, str(out.relative_to(folder)))
             record["geometric"] = {

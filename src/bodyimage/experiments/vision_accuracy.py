@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bodyimage.robot.model import SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
@@ -46,16 +46,22 @@ def _rot_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def hand_pose_errors(
-    seed: int, postures: int, width: int, height: int, settle_s: float = 0.6
+    seed: int,
+    postures: int,
+    width: int,
+    height: int,
+    settle_s: float = 0.6,
+    robot: RobotModel | None = None,
 ) -> dict[str, list]:
-    """Per-sample hand pose errors (object- and camera-relative) and rejection reasons."""
-    robot = RobotModel()
+    """Per-sample hand pose errors (object- and camera-relative) and rejection reasons
+    (``robot`` default: Kengoro, the plant's robot)."""
+    robot = robot if robot is not None else RobotModel()
     muscles = GeometricMuscleModel(robot)
-    plant = Plant(seed, wheel="removed")
+    plant = Plant(seed, wheel="removed", robot=robot)
     plant.initial_posture()
     oracle = Oracle(plant)
     estimator = JointAngleEstimator(robot, MarkerLayout.nominal(robot), width, height)
-    servo_idx = robot.qpos_index([j for s in SIDES for j in robot.servo_joints(s)])
+    servo_idx = robot.qpos_index(robot.servo_joint_names)
     rng = np.random.default_rng([seed, 5])
     out: dict[str, list] = {k: [] for k in ("obj_mm", "obj_deg", "cam_mm", "cam_deg", "joint_deg")}
     out["rejected"] = []
@@ -66,7 +72,7 @@ def hand_pose_errors(
         plant.step(settle_s)
         est = estimator.estimate(plant.camera_image(width, height))
         truth_q = oracle.qpos_nominal_order()
-        for side in SIDES:
+        for side in robot.arms:
             h = est.hands[side]
             if h.joints is None:
                 out["rejected"].append(h.reason)
@@ -84,10 +90,13 @@ def hand_pose_errors(
     return out
 
 
-def wheel_angle_errors(seed: int, width: int, height: int, angles_deg=None) -> list[float]:
-    """Hub-marker wheel angle minus the truth (deg) at wheel angles turned by hand."""
-    robot = RobotModel()
-    plant = Plant(seed, wheel="mounted")
+def wheel_angle_errors(
+    seed: int, width: int, height: int, angles_deg=None, robot: RobotModel | None = None
+) -> list[float]:
+    """Hub-marker wheel angle minus the truth (deg) at wheel angles turned by hand (``robot``
+    default: Kengoro)."""
+    robot = robot if robot is not None else RobotModel()
+    plant = Plant(seed, wheel="mounted", robot=robot)
     oracle = Oracle(plant)
     estimator = JointAngleEstimator(robot, MarkerLayout.nominal(robot), width, height)
     layout = estimator.layout
@@ -109,12 +118,18 @@ def wheel_angle_errors(seed: int, width: int, height: int, angles_deg=None) -> l
 
 
 def run(
-    seeds=(0, 1, 2, 3, 4), postures_per_seed: int = 20, width: int = 960, height: int = 720
+    seeds=(0, 1, 2, 3, 4),
+    postures_per_seed: int = 20,
+    width: int = 960,
+    height: int = 720,
+    robot: RobotModel | None = None,
 ) -> dict:
-    """The issue-5 accuracy figures over ``seeds``; hand samples = 2 × postures per seed."""
-    per = [hand_pose_errors(s, postures_per_seed, width, height) for s in seeds]
+    """The issue-5 accuracy figures over ``seeds``; hand samples = 2 × postures per seed
+    (``robot`` default: Kengoro)."""
+    robot = robot if robot is not None else RobotModel()
+    per = [hand_pose_errors(s, postures_per_seed, width, height, robot=robot) for s in seeds]
     pool = {k: [v for p in per for v in p[k]] for k in per[0]}
-    wheel = [e for s in seeds for e in wheel_angle_errors(s, width, height)]
+    wheel = [e for s in seeds for e in wheel_angle_errors(s, width, height, robot=robot)]
     med = {k: float(np.median(pool[k])) for k in ("obj_mm", "obj_deg", "cam_mm", "cam_deg")}
     reasons: dict[str, int] = {}
     for r in pool["rejected"]:

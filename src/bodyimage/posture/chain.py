@@ -64,7 +64,7 @@ class ArmChain:
         qadr: their qpos (and dof) addresses, contiguous.
         qslice: the same as a slice of qpos.
         lo, hi: joint ranges (rad), arm order.
-        site: MuJoCo id of the site ``{side}_hand_grip``.
+        site: MuJoCo id of the arm's hand site (Kengoro: ``{side}_hand_grip``).
         site_body: id of the site's body.
         site_rotated: whether the site is rotated on its body (else its orientation is the
             body's).
@@ -87,7 +87,7 @@ class ArmChain:
         self.qslice = slice(int(self.qadr[0]), int(self.qadr[0]) + n)
         self.nv = int(model.nv)
         self._all_joints = tuple(robot.joint_names)
-        self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand_grip")
+        self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, robot.hand_site(side))
         self.site_body = int(model.site_bodyid[self.site])
         self.site_rotated = not np.allclose(model.site_quat[self.site], [1, 0, 0, 0], atol=0.0)
         lim = robot.joint_limits(self.names)

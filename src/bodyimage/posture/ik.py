@@ -5,7 +5,8 @@ the world frame and runs the attempt schedule (:mod:`bodyimage.posture.schedule`
 damped-least-squares iteration (:mod:`bodyimage.posture.dls`) on the arm's chain
 (:mod:`bodyimage.posture.chain`), one target at a time or vectorised over many
 (:mod:`bodyimage.posture.batch`). Its constants are an :class:`IKConfig`. Targets and results are
-in the body (``torso``) frame; angles in rad, positions in m, quaternions ``[w, x, y, z]``.
+in the body frame (the robot description's ``body_frame``, Kengoro's ``torso``); angles in rad,
+positions in m, quaternions ``[w, x, y, z]``.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from bodyimage.posture.config import IKConfig
 from bodyimage.posture.dls import Workspace
 from bodyimage.posture.schedule import AttemptSchedule, IKResult, out_of_reach, solve_one
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.model import BODY_FRAME, SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 
 __all__ = ["HandIK", "IKConfig", "IKResult"]
 
@@ -36,7 +37,7 @@ class HandIK:
     an instance is not thread-safe.
 
     Args:
-        robot: the robot model (default: the packaged nominal model).
+        robot: the robot model (default: Kengoro, the packaged nominal model).
         reference: reference posture for the redundancy, a full qpos or a keyframe name
             (default keyframe ``initial``).
         config: the solver's constants (default :class:`IKConfig`'s).
@@ -79,16 +80,18 @@ class HandIK:
         self.data = mujoco.MjData(self.model)
         self._initial = self.robot.keyframe("initial")
         self.reference = self.as_qpos(reference, "reference")
-        self._torso = self.robot.body_id(BODY_FRAME)
-        # With every joint in the two arms (the nominal model), the body frame never moves.
-        arm_joints = {j for side in SIDES for j in self.robot.arm_joints(side)}
+        self._torso = self.robot.body_id(self.robot.body_frame)
+        # With every joint in the arms (Kengoro's nominal model), the body frame never moves.
+        arm_joints = {j for side in self.robot.arms for j in self.robot.arm_joints(side)}
         self._torso_fixed = arm_joints == set(self.robot.joint_names)
         self.data.qpos[:] = self.reference
         mujoco.mj_kinematics(self.model, self.data)
         self._torso_pose = tuple(
             a[self._torso].copy() for a in (self.data.xpos, self.data.xmat, self.data.xquat)
         )
-        self._chains = {side: ArmChain(self.robot, side, self.reference) for side in SIDES}
+        self._chains = {
+            side: ArmChain(self.robot, side, self.reference) for side in self.robot.arms
+        }
         weight = self.config.orientation_weight
         self._ws = {s: Workspace(c, self.data, weight) for s, c in self._chains.items()}
         self._schedules = {s: AttemptSchedule(c, self.config) for s, c in self._chains.items()}
@@ -129,7 +132,7 @@ class HandIK:
         """The arm chain of ``side`` (joints, limits, hand site, reach geometry)."""
         chain = self._chains.get(side)
         if chain is None:
-            raise UnknownNameError("side", side, SIDES)
+            raise UnknownNameError("side", side, self._chains)
         return chain
 
     def as_qpos(self, q: np.ndarray | str | None, what: str = "q0") -> np.ndarray:
@@ -217,7 +220,7 @@ class HandIK:
             raise InvalidInputError(f"target must be a HandTarget; got {type(target).__name__}.")
         start = self.as_qpos(q0, "q0")
         ref = self.reference if reference is None else self.as_qpos(reference, "reference")
-        mask = self._chains[target.side].free_mask(frozen)  # the side is checked by HandTarget
+        mask = self.chain(target.side).free_mask(frozen)
         ws = self._set_target(target, start)
         return solve_one(ws, self.config, self._schedules[target.side], start, ref, mask)
 
@@ -245,6 +248,8 @@ class HandIK:
         for i, target in enumerate(targets):
             if not isinstance(target, HandTarget):
                 raise InvalidInputError(f"target {i} is not a HandTarget.")
+            if target.side not in self._chains:
+                raise UnknownNameError("side", target.side, self._chains)
         starts = self._starts(q0, len(targets))
         ref = self.reference if reference is None else self.as_qpos(reference, "reference")
         unknown = [j for j in frozen if j not in self.robot.joint_names]
@@ -261,7 +266,7 @@ class HandIK:
                 out.append(solve_one(ws, cfg, self._schedules[t.side], start, ref, masks[t.side]))
             return out
         results: list[IKResult | None] = [None] * len(targets)
-        for side in SIDES:
+        for side in self._chains:
             for has_ori in (True, False):
                 group = [
                     i

@@ -10,7 +10,6 @@ import numpy as np
 
 from bodyimage.posture.rhythm import RhythmIK, RhythmResult
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.model import SCAPULA_JOINTS
 
 #: Why a target was not reached (``failure`` of a result record; None when it was).
 FAILURES = ("out_of_reach", "joint_limits", "not_converged")
@@ -36,7 +35,7 @@ def failure_reason(rhythm: RhythmIK, target: HandTarget, result: RhythmResult) -
     ``not_converged``."""
     if result.converged:
         return None
-    scapula = [f"{target.side}_{j}" for j in SCAPULA_JOINTS]
+    scapula = list(rhythm.robot.scapula_joints(target.side))
     if rhythm.ik.out_of_reach(target, result.qpos, frozen=scapula):
         return "out_of_reach"
     free_at_limit = [j for j in joints_at_limit(rhythm, result) if j not in scapula]

@@ -7,8 +7,8 @@
    neutral), clipped to the scapula joint's range; a clip is reported.
 4. Fix the moved scapula and solve the hand IK again with the same joints.
 
-``A`` defaults to 1/2.7 (the paper's human reference value); the coupled pairs default to
-roll↔roll and yaw↔yaw as in the paper's Table I.
+``A`` and the coupled pairs come from the robot description (docs/robot.md); Kengoro's are the
+paper's: ``A = 1/2.7`` (its human reference value) and roll↔roll, yaw↔yaw as in its Table I.
 
 Reach limit: the scapula pivots at the sternoclavicular joint, so the rhythm also moves the
 glenohumeral centre (up to ~7 cm at large shoulder roll). For about one target in eight of the
@@ -30,8 +30,9 @@ import numpy as np
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.posture.ik import HandIK, IKResult
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.model import DEFAULT_RHYTHM_PAIRS, SCAPULA_JOINTS, SHOULDER_JOINTS, SIDES
+from bodyimage.robot.model import RobotModel
 
+#: The paper's human reference value of the rhythm ratio (Kengoro's description has it).
 DEFAULT_RHYTHM_RATIO = 1.0 / 2.7
 
 
@@ -81,10 +82,14 @@ class RhythmIK:
     """Posture generation with the scapulohumeral rhythm on top of :class:`HandIK`.
 
     Args:
-        ik: the hand-pose IK solver (default: a new one on the nominal model).
-        ratio: rhythm ratio ``A`` (dimensionless); ``θ_scapula = A · θ_shoulder``.
-        pairs: (scapula joint, shoulder joint) base names without side prefix, for example
-            ``(("scapula_roll", "shoulder_roll"), ("scapula_yaw", "shoulder_yaw"))``.
+        ik: the hand-pose IK solver (default: a new one on Kengoro).
+        ratio: rhythm ratio ``A`` (dimensionless); ``θ_scapula = A · θ_shoulder``. Default: the
+            robot description's.
+        pairs: (scapula joint, shoulder joint) pairs for every arm, each name a joint of the arm
+            or what follows the arm's side and an underscore (Kengoro's
+            ``(("scapula_roll", "shoulder_roll"),)`` means ``left_scapula_roll`` with
+            ``left_shoulder_roll`` on the left arm). Default: each arm's pairs in the robot
+            description.
         initial: the initial posture of step 1, a full qpos (rad) or keyframe name.
         reach_limited: when step 4 cannot converge with the full rhythm, apply the largest share
             of it that converges (reported); False: the procedure exactly as stated, which then
@@ -96,8 +101,8 @@ class RhythmIK:
         self,
         ik: HandIK | None = None,
         *,
-        ratio: float = DEFAULT_RHYTHM_RATIO,
-        pairs: Iterable[tuple[str, str]] = DEFAULT_RHYTHM_PAIRS,
+        ratio: float | None = None,
+        pairs: Iterable[tuple[str, str]] | None = None,
         initial: np.ndarray | str = "initial",
         reach_limited: bool = True,
         limit_steps: int = 6,
@@ -107,29 +112,23 @@ class RhythmIK:
         if limit_steps < 1:
             raise InvalidInputError(f"limit_steps must be at least 1; got {limit_steps}.")
         self.limit_steps = int(limit_steps)
-        self.robot = self.ik.robot
-        ratio = float(ratio)
+        self.robot = robot = self.ik.robot
+        ratio = float(robot.rhythm_ratio if ratio is None else ratio)
         if not np.isfinite(ratio):
             raise InvalidInputError(f"rhythm ratio must be a finite number; got {ratio}.")
         self.ratio = ratio
-        self.pairs = tuple((str(a), str(b)) for a, b in pairs)
-        seen = set()
-        for scap, shoulder in self.pairs:
-            if scap not in SCAPULA_JOINTS:
-                raise UnknownNameError("scapula joint", scap, SCAPULA_JOINTS)
-            if shoulder not in SHOULDER_JOINTS:
-                raise UnknownNameError("shoulder joint", shoulder, SHOULDER_JOINTS)
-            if scap in seen:
-                raise InvalidInputError(f"scapula joint {scap!r} appears in two rhythm pairs.")
-            seen.add(scap)
+        given = None if pairs is None else tuple((str(a), str(b)) for a, b in pairs)
         self.initial = self.ik.as_qpos(initial, "initial")
+        self.pairs: dict[str, tuple[tuple[str, str], ...]] = {}  # per arm, joint names
         self._side = {}
         self._scapula_fixed = {}  # free-joint masks of each arm with the scapula fixed
-        for side in SIDES:
-            scap_names = tuple(f"{side}_{j}" for j in SCAPULA_JOINTS)
-            scap_idx = self.robot.qpos_index([f"{side}_{a}" for a, _ in self.pairs])
-            shoulder_idx = self.robot.qpos_index([f"{side}_{b}" for _, b in self.pairs])
-            lim = self.robot.joint_limits([f"{side}_{a}" for a, _ in self.pairs])
+        for side in robot.arms:
+            scap_names = robot.scapula_joints(side)
+            coupled = robot.rhythm_pairs(side) if given is None else _arm_pairs(robot, side, given)
+            self.pairs[side] = coupled
+            scap_idx = robot.qpos_index([a for a, _ in coupled])
+            shoulder_idx = robot.qpos_index([b for _, b in coupled])
+            lim = robot.joint_limits([a for a, _ in coupled])
             self._side[side] = (scap_names, scap_idx, shoulder_idx, lim)
             self._scapula_fixed[side] = self.ik.free_mask(side, scap_names)
 
@@ -238,7 +237,7 @@ class RhythmIK:
         for i, t in enumerate(targets):
             if not isinstance(t, HandTarget):
                 raise InvalidInputError(f"target {i} is not a HandTarget.")
-        frozen = tuple(j for side in SIDES for j in self._side[side][0])
+        frozen = tuple(j for side in self.robot.arms for j in self._side[side][0])
         first = self.ik.solve_many(targets, self.initial, frozen=frozen)
         if not scapula:
             return [
@@ -257,3 +256,30 @@ class RhythmIK:
             r2, scale = self._limit_to_reach(t, r1, r2, moved)
             out.append(self._result(t.side, r1, r2, commanded, moved, scale))
         return out
+
+
+def _arm_pairs(
+    robot: RobotModel, side: str, pairs: tuple[tuple[str, str], ...]
+) -> tuple[tuple[str, str], ...]:
+    """``pairs`` as joint names of ``side``'s arm: each name a joint of the arm, or the arm's
+    side and an underscore in front of it; the scapula joint must be one of the arm's scapula
+    joints, its partner a muscle-driven joint of the arm outside the scapula."""
+    arm = robot.arm(side)
+    scapula = arm.scapula
+    partners = tuple(j for j in arm.joints if j not in scapula and j not in arm.servos)
+
+    def resolve(name: str, kind: str, allowed: tuple[str, ...]) -> str:
+        for candidate in (name, f"{side}_{name}"):
+            if candidate in allowed:
+                return candidate
+        raise UnknownNameError(kind, name, allowed)
+
+    out, seen = [], set()
+    for scap, shoulder in pairs:
+        a = resolve(scap, "scapula joint", scapula)
+        b = resolve(shoulder, "shoulder joint", partners)
+        if a in seen:
+            raise InvalidInputError(f"scapula joint {scap!r} appears in two rhythm pairs.")
+        seen.add(a)
+        out.append((a, b))
+    return tuple(out)

@@ -7,12 +7,13 @@ from typing import Any
 import numpy as np
 
 from bodyimage.posture.ik import IKResult
-from bodyimage.posture.rhythm import DEFAULT_RHYTHM_RATIO, RhythmIK
+from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 
-# Table I's columns: scapula roll and yaw, shoulder roll and yaw, elbow.
+#: Kengoro's Table I columns, as the paper has them: scapula roll and yaw, shoulder roll and yaw,
+#: elbow (each robot's columns are in its description, ``table1.columns``).
 TABLE1_JOINTS: tuple[str, ...] = (
     "scapula_roll",
     "scapula_yaw",
@@ -25,40 +26,46 @@ TABLE1_JOINTS: tuple[str, ...] = (
 def table1(
     rhythm: RhythmIK | None = None,
     *,
-    side: str = "right",
+    side: str | None = None,
     wheel: WheelGeometry | None = None,
-    ratio: float = DEFAULT_RHYTHM_RATIO,
+    ratio: float | None = None,
 ) -> dict[str, Any]:
-    """Table I for the hand target at the wheel's grip point (wheel angle 0), body frame.
+    """Table I for one hand target, body frame: the robot description's (``table1``; Kengoro's
+    is the wheel's grip point at wheel angle 0).
 
     Args:
-        rhythm: the rhythm solver (default: a new one with ``ratio``).
-        side: which hand (the paper's table is the right hand).
-        wheel: wheel geometry (default: :class:`WheelGeometry`).
-        ratio: rhythm ratio ``A`` if ``rhythm`` is not given.
+        rhythm: the rhythm solver (default: a new one on Kengoro with ``ratio``).
+        side: which hand (default: the description's; the paper's table is the right hand).
+        wheel: wheel geometry, for a ``wheel`` target (default: :class:`WheelGeometry`).
+        ratio: rhythm ratio ``A`` if ``rhythm`` is not given (default: the description's).
 
     Returns:
-        A JSON-ready dict in SI units (rad, m): the target; ``rows``, one per line of the table
-        (``label``, the Table I joints, ``hand_error_m``); for each of ``no_scapula`` (step 2)
-        and ``with_scapula`` (step 4) the Table I joints, every joint of the arm, the hand
-        errors and convergence; ``hand_distance_m`` between the two hand positions; and
-        ``finding``: whether each glenohumeral/elbow angle is smaller in magnitude with the
-        scapula.
+        A JSON-ready dict in SI units (rad, m): the target; ``columns`` (the description's
+        column names); ``rows``, one per line of the table (``label``, the columns,
+        ``hand_error_m``); for each of ``no_scapula`` (step 2) and ``with_scapula`` (step 4) the
+        columns, every joint of the arm, the hand errors and convergence; ``hand_distance_m``
+        between the two hand positions; and ``finding``: whether each column's angle outside
+        the scapula (Kengoro: glenohumeral and elbow) is smaller in magnitude with the scapula.
     """
     rhythm = rhythm if rhythm is not None else RhythmIK(ratio=ratio)
-    wheel = wheel if wheel is not None else WheelGeometry()
     robot = rhythm.robot
-    target = HandTarget.from_pose(side, wheel.grip_point(side), wheel.grip_rotation(side))
+    spec = robot.table1
+    side = spec.side if side is None else robot.check_side(side)
+    columns = {label: robot.arm_joint(side, label) for label in spec.columns}
+    target = _target(robot, side, spec.target, wheel)
     result = rhythm.solve(target)
     stages = {"no_scapula": result.fixed_scapula, "with_scapula": result.final}
-    rows = {key: _stage(robot, side, stage) for key, stage in stages.items()}
-    hands = {key: robot.site_pose(stage.qpos, f"{side}_hand_grip") for key, stage in stages.items()}
+    rows = {key: _stage(robot, side, columns, stage) for key, stage in stages.items()}
+    site = robot.hand_site(side)
+    hands = {key: robot.site_pose(stage.qpos, site) for key, stage in stages.items()}
     distance = float(np.linalg.norm(hands["no_scapula"][0] - hands["with_scapula"][0]))
     rot = hands["no_scapula"][1].T @ hands["with_scapula"][1]
     angle = float(np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0)))
+    scapula = robot.scapula_joints(side)
     less = {
-        j: abs(rows["with_scapula"]["table"][j]) < abs(rows["no_scapula"]["table"][j])
-        for j in ("shoulder_roll", "shoulder_yaw", "elbow_pitch")
+        label: abs(rows["with_scapula"]["table"][label]) < abs(rows["no_scapula"]["table"][label])
+        for label, joint in columns.items()
+        if joint not in scapula
     }
     labels = {"no_scapula": "No scapula", "with_scapula": "With scapula"}
     table_rows = [
@@ -75,8 +82,9 @@ def table1(
         "rhythm_ratio": rhythm.ratio,
         "target": {
             "position": target.position.tolist(),
-            "quaternion": target.quaternion.tolist(),
+            "quaternion": None if target.quaternion is None else target.quaternion.tolist(),
         },
+        "columns": list(columns),
         "rows": table_rows,
         **rows,
         "clipped": list(result.clipped),
@@ -86,11 +94,25 @@ def table1(
     }
 
 
-def _stage(robot: RobotModel, side: str, stage: IKResult) -> dict[str, Any]:
-    """One stage's entry: the Table I joints, every arm joint (rad), errors, convergence."""
+def _target(robot: RobotModel, side: str, spec, wheel: WheelGeometry | None) -> HandTarget:
+    """Table I's hand target (body frame) from the description's ``table1.target``."""
+    if spec == "wheel":
+        wheel = wheel if wheel is not None else WheelGeometry()
+        return HandTarget.from_pose(side, wheel.grip_point(side), wheel.grip_rotation(side))
+    if spec == "initial":
+        pos, rot = robot.site_pose(robot.keyframe("initial"), robot.hand_site(side))
+        return HandTarget.from_pose(side, pos, rot)
+    position, quaternion = spec
+    return HandTarget(side, position, quaternion)
+
+
+def _stage(
+    robot: RobotModel, side: str, columns: dict[str, str], stage: IKResult
+) -> dict[str, Any]:
+    """One stage's entry: the Table I columns, every arm joint (rad), errors, convergence."""
     q = stage.qpos
     return {
-        "table": {j: float(q[robot.qpos_index(f"{side}_{j}")[0]]) for j in TABLE1_JOINTS},
+        "table": {label: float(q[robot.qpos_index(j)[0]]) for label, j in columns.items()},
         "joints": robot.as_dict(q, robot.arm_joints(side)),
         "converged": stage.converged,
         "position_error_m": stage.position_error,

@@ -1,4 +1,5 @@
-"""Hand targets: a pose of ``{side}_hand_grip`` in the body (``torso``) frame."""
+"""Hand targets: a pose of one arm's hand site in the body frame (Kengoro: ``{side}_hand_grip``
+in the ``torso`` frame)."""
 
 from __future__ import annotations
 
@@ -33,9 +34,10 @@ class HandTarget:
     """Target pose of one hand's grip site, in the body frame.
 
     Attributes:
-        side: ``left`` or ``right``: which arm and which ``{side}_hand_grip`` site.
-        position: grip-site position in the torso frame (m), shape (3,).
-        quaternion: grip-site orientation in the torso frame, ``[w, x, y, z]``, unit norm
+        side: ``left`` or ``right``: which arm (arms are named by their side, docs/robot.md),
+            and so which hand site (Kengoro: ``{side}_hand_grip``).
+        position: hand-site position in the body frame (m), shape (3,).
+        quaternion: hand-site orientation in the body frame, ``[w, x, y, z]``, unit norm
             (normalised on construction), or None for a position-only target.
     """
 
@@ -58,7 +60,7 @@ class HandTarget:
 
     @classmethod
     def from_pose(cls, side: str, position: np.ndarray, rotation: np.ndarray | None) -> HandTarget:
-        """A target from a position (m) and a 3x3 rotation matrix (torso frame), or None."""
+        """A target from a position (m) and a 3x3 rotation matrix (body frame), or None."""
         if rotation is None:
             return cls(side, position)
         rot = np.asarray(rotation, dtype=float)
@@ -69,8 +71,12 @@ class HandTarget:
         return cls(side, position, quat)
 
     @classmethod
-    def from_dict(cls, obj: Any, index: int | None = None) -> HandTarget:
-        """Parse ``{"arm", "position", "quaternion"?}``; errors name the target and field."""
+    def from_dict(
+        cls, obj: Any, index: int | None = None, arms: tuple[str, ...] = SIDES
+    ) -> HandTarget:
+        """Parse ``{"arm", "position", "quaternion"?}``; errors name the target and field.
+
+        ``arms`` are the arms a target may name (the robot's; default either side)."""
         where = "target" if index is None else f"target {index}"
         if not isinstance(obj, Mapping):
             raise InvalidInputError(f"{where}: must be an object with 'arm' and 'position'.")
@@ -81,8 +87,9 @@ class HandTarget:
             if key not in obj:
                 raise InvalidInputError(f"{where}: field '{key}' is missing.")
         arm = obj["arm"]
-        if arm not in SIDES:
-            raise InvalidInputError(f"{where}: field 'arm' must be 'left' or 'right'; got {arm!r}.")
+        if not isinstance(arm, str) or arm not in arms:
+            allowed = " or ".join(repr(a) for a in arms)
+            raise InvalidInputError(f"{where}: field 'arm' must be {allowed}; got {arm!r}.")
         try:
             position = _vector(_plain(obj["position"]), 3, "position")
         except InvalidInputError as exc:
@@ -98,7 +105,7 @@ class HandTarget:
 
     @property
     def rotation(self) -> np.ndarray | None:
-        """Target orientation as a 3x3 rotation matrix (torso frame), or None."""
+        """Target orientation as a 3x3 rotation matrix (body frame), or None."""
         if self.quaternion is None:
             return None
         mat = np.zeros(9)
@@ -120,7 +127,7 @@ def _plain(value: Any) -> Any:
 def fk_targets(
     robot: RobotModel, n: int, seed: int, orientation: bool = True
 ) -> tuple[list[HandTarget], np.ndarray]:
-    """Reachable targets by FK of random configurations, alternating arms (issue 3's test set).
+    """Reachable targets by FK of random configurations, the arms in turn (issue 3's test set).
 
     The scapula stays at keyframe ``initial``; every other arm joint is uniform in the middle 80%
     of its range.
@@ -132,13 +139,14 @@ def fk_targets(
     base = robot.keyframe("initial")
     targets, qs = [], []
     for i in range(n):
-        side = ("left", "right")[i % 2]
-        names = robot.arm_joints(side)[3:]
+        side = robot.arms[i % len(robot.arms)]
+        scapula = robot.scapula_joints(side)
+        names = tuple(j for j in robot.arm_joints(side) if j not in scapula)
         lim = robot.joint_limits(names)
         width = lim[:, 1] - lim[:, 0]
         q = base.copy()
         q[robot.qpos_index(names)] = rng.uniform(lim[:, 0] + 0.1 * width, lim[:, 1] - 0.1 * width)
-        pos, rot = robot.site_pose(q, f"{side}_hand_grip")
+        pos, rot = robot.site_pose(q, robot.hand_site(side))
         targets.append(HandTarget.from_pose(side, pos, rot if orientation else None))
         qs.append(q)
     return targets, np.array(qs)

@@ -1,12 +1,16 @@
-"""RobotModel: the nominal (geometric) robot description and what follows from it alone.
+"""RobotModel: the nominal (geometric) robot model and what follows from it alone.
 
-Names, joint and muscle groups, joint limits, keyframes and frames of the Kengoro-like model in
-``kengoro.xml``. Frames: x forward, y left, z up; the body frame is the ``torso`` body.
+A MuJoCo model plus its robot description (:mod:`bodyimage.robot.description`,
+docs/robot.md): which joints form each arm, the scapula joints and their rhythm partners, the
+muscle groups, the body frame, the head camera, the servo joints and the tension limits. The
+default is Kengoro (``kengoro.xml`` with ``kengoro.toml``). Frames: x forward, y left, z up;
+the body frame is the description's ``body_frame`` body (Kengoro: ``torso``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import filecmp
+from dataclasses import replace
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
@@ -15,44 +19,32 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError, ModelError, UnknownNameError
-
-SIDES: tuple[str, ...] = ("left", "right")
-BODY_FRAME = "torso"
-HEAD_CAMERA = "head_camera"
-
-SCAPULA_JOINTS: tuple[str, ...] = ("scapula_roll", "scapula_pitch", "scapula_yaw")
-SHOULDER_JOINTS: tuple[str, ...] = ("shoulder_roll", "shoulder_pitch", "shoulder_yaw")
-ELBOW_JOINTS: tuple[str, ...] = ("elbow_pitch",)
-SERVO_JOINTS: tuple[str, ...] = ("forearm_yaw", "wrist_roll", "wrist_pitch")
-ARM_CHAIN: tuple[str, ...] = SCAPULA_JOINTS + SHOULDER_JOINTS + ELBOW_JOINTS + SERVO_JOINTS
-
-SCAPULA_MUSCLES: tuple[str, ...] = (
-    "rhomboid",
-    "trapezius_upper",
-    "trapezius_middle",
-    "serratus_anterior",
-    "trapezius_lower_1",
-    "trapezius_lower_2",
+from bodyimage.robot.description import (
+    ARM_NAMES,
+    DOC,
+    ArmDescription,
+    MuscleGroup,
+    RobotDescription,
+    Table1Description,
+    arm_joint,
+    kengoro_description,
+    load_description,
 )
-ARM_MUSCLES: tuple[str, ...] = (
-    "deltoid_anterior",
-    "deltoid_middle",
-    "deltoid_posterior",
-    "teres_major",
-    "subscapularis",
-    "supraspinatus",
-    "infraspinatus",
-    "biceps",
-    "triceps_long",
-    "brachialis",
-    "triceps_lateral",
-)
+from bodyimage.robot.tendons import moment_arms_at, positively_spans
 
-# Scapulohumeral-rhythm pairs (scapula joint, shoulder joint), as in the paper's Table I.
-DEFAULT_RHYTHM_PAIRS: tuple[tuple[str, str], ...] = (
-    ("scapula_roll", "shoulder_roll"),
-    ("scapula_yaw", "shoulder_yaw"),
-)
+__all__ = [
+    "SIDES",
+    "MuscleGroup",
+    "RobotModel",
+    "check_side",
+    "default_model_path",
+    "default_scene_path",
+]
+
+#: The names an arm can have: the side of the body it is on (docs/robot.md, "Arms").
+SIDES: tuple[str, ...] = ARM_NAMES
+#: A moment arm below this (m) counts as none: a muscle that does not cross the joint.
+MOMENT_ARM_ZERO = 1e-9
 
 
 def default_model_path() -> Path:
@@ -65,69 +57,36 @@ def default_scene_path() -> Path:
     return Path(str(resources.files("bodyimage.robot").joinpath("scene.xml")))
 
 
-def side_names(side: str, names: tuple[str, ...]) -> tuple[str, ...]:
-    """Prefix ``names`` with ``side`` (``left`` or ``right``)."""
-    check_side(side)
-    return tuple(f"{side}_{n}" for n in names)
-
-
 def check_side(side: str) -> str:
-    """Return ``side`` if it is ``left`` or ``right``; raise otherwise."""
+    """Return ``side`` if it can name an arm (``left`` or ``right``); raise otherwise."""
     if side not in SIDES:
         raise UnknownNameError("side", side, SIDES)
     return side
 
 
-@dataclass(frozen=True)
-class MuscleGroup:
-    """A group of functionally close muscles and the joints they drive (paper §IV-B).
-
-    Attributes:
-        name: ``{side}_scapula`` or ``{side}_arm``.
-        side: ``left`` or ``right``.
-        joints: joint names the group's muscles move.
-        muscles: muscle (tendon) names of the group.
-    """
-
-    name: str
-    side: str
-    joints: tuple[str, ...]
-    muscles: tuple[str, ...]
-
-
-def _build_groups() -> dict[str, MuscleGroup]:
-    groups = {}
-    for side in SIDES:
-        groups[f"{side}_scapula"] = MuscleGroup(
-            f"{side}_scapula",
-            side,
-            side_names(side, SCAPULA_JOINTS),
-            side_names(side, SCAPULA_MUSCLES),
-        )
-        groups[f"{side}_arm"] = MuscleGroup(
-            f"{side}_arm",
-            side,
-            side_names(side, SHOULDER_JOINTS + ELBOW_JOINTS),
-            side_names(side, ARM_MUSCLES),
-        )
-    return groups
-
-
-GROUPS: dict[str, MuscleGroup] = _build_groups()
-
-
 class RobotModel:
-    """The nominal robot: a MuJoCo model plus the names and groups of docs/architecture.md
-    ("The robot").
+    """The nominal robot: a MuJoCo model plus its robot description (docs/robot.md).
 
     Args:
-        path: MJCF file; defaults to the packaged ``kengoro.xml``.
+        path: MJCF file; defaults to the description's model.
         model: an already compiled model (for example a scene); takes precedence over ``path``.
+        description: the robot description; defaults to Kengoro's.
+
+    Raises:
+        ModelError: the model file is missing or does not load, or the model and the
+            description do not fit together (the message names the description's entry).
     """
 
-    def __init__(self, path: str | Path | None = None, model: mujoco.MjModel | None = None):
+    def __init__(
+        self,
+        path: str | Path | None = None,
+        model: mujoco.MjModel | None = None,
+        *,
+        description: RobotDescription | None = None,
+    ):
+        self.description = description if description is not None else kengoro_description()
         if model is None:
-            path = Path(path) if path is not None else default_model_path()
+            path = Path(path) if path is not None else self.description.model
             if not path.is_file():
                 raise ModelError(f"Robot model file not found: {path}")
             try:
@@ -136,7 +95,14 @@ class RobotModel:
                 raise ModelError(f"Could not load robot model {path}: {exc}") from exc
         self.path = path
         self.model = model
-        self._check_names()
+        self._arms = {arm.side: arm for arm in self.description.arms}
+        self._groups = {g.name: g for g in self.description.groups}
+        self._check()
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> RobotModel:
+        """The robot of a description file (TOML, docs/robot.md) and the model it names."""
+        return cls(description=load_description(path))
 
     # ----------------------------------------------------------------------------- names
     def _names(self, obj: mujoco.mjtObj, count: int) -> tuple[str, ...]:
@@ -165,51 +131,240 @@ class RobotModel:
         return self._names(mujoco.mjtObj.mjOBJ_KEY, self.model.nkey)
 
     @property
+    def name(self) -> str:
+        """The robot's name (its description's)."""
+        return self.description.name
+
+    @property
+    def body_frame(self) -> str:
+        """The body whose frame is the body frame (Kengoro: ``torso``)."""
+        return self.description.body_frame
+
+    @property
+    def head_camera(self) -> str:
+        """The camera vision looks through (Kengoro: ``head_camera``)."""
+        return self.description.head_camera
+
+    @property
+    def arms(self) -> tuple[str, ...]:
+        """The arms' names (their sides), in the description's order."""
+        return tuple(self._arms)
+
+    @property
     def groups(self) -> dict[str, MuscleGroup]:
-        """The four muscle groups: ``{side}_scapula`` and ``{side}_arm``."""
-        return GROUPS
+        """The muscle groups, in the description's order (Kengoro: ``{side}_scapula`` and
+        ``{side}_arm``)."""
+        return self._groups
 
     def group(self, name: str) -> MuscleGroup:
-        if name not in GROUPS:
-            raise UnknownNameError("muscle group", name, GROUPS)
-        return GROUPS[name]
+        if name not in self._groups:
+            raise UnknownNameError("muscle group", name, self._groups)
+        return self._groups[name]
+
+    def arm(self, side: str) -> ArmDescription:
+        """The description of the arm on ``side``."""
+        arm = self._arms.get(side)
+        if arm is None:
+            raise UnknownNameError("side", side, self._arms)
+        return arm
+
+    def check_side(self, side: str) -> str:
+        """Return ``side`` if the robot has an arm there; raise otherwise."""
+        return self.arm(side).side
 
     def arm_joints(self, side: str) -> tuple[str, ...]:
-        """The 10 joints of one arm, scapula to wrist, in chain order."""
-        return side_names(side, ARM_CHAIN)
+        """The joints of one arm, from the body outward, in chain order."""
+        return self.arm(side).joints
+
+    def arm_joint(self, side: str, name: str) -> str:
+        """The joint of ``side``'s arm that ``name`` means: ``name`` itself, or ``{side}_{name}``
+        (so that Kengoro's ``scapula_roll`` names the scapula roll of either arm)."""
+        joint = arm_joint(self.arm(side), name)
+        if joint is None:
+            raise UnknownNameError(f"joint of the {side} arm", name, self.arm_joints(side))
+        return joint
+
+    def scapula_joints(self, side: str) -> tuple[str, ...]:
+        """The scapula (shoulder girdle) joints of one arm."""
+        return self.arm(side).scapula
 
     def servo_joints(self, side: str) -> tuple[str, ...]:
-        """Forearm and wrist joints of one arm, driven by position servos (not learned)."""
-        return side_names(side, SERVO_JOINTS)
+        """Joints of one arm driven by position servos (not learned)."""
+        return self.arm(side).servos
+
+    def hand_site(self, side: str) -> str:
+        """The site of one arm's hand that the IK moves (Kengoro: ``{side}_hand_grip``)."""
+        return self.arm(side).hand_site
 
     def rhythm_pairs(self, side: str) -> tuple[tuple[str, str], ...]:
-        """Default (scapula joint, shoulder joint) pairs of the scapulohumeral rhythm."""
-        return tuple((f"{side}_{a}", f"{side}_{b}") for a, b in DEFAULT_RHYTHM_PAIRS)
+        """(scapula joint, shoulder joint) pairs of the scapulohumeral rhythm of one arm."""
+        return self.arm(side).rhythm
 
-    def _check_names(self) -> None:
-        expected_joints = [j for s in SIDES for j in self.arm_joints(s)]
-        expected_muscles = [m for g in GROUPS.values() for m in g.muscles]
-        expected_sites = [f"{s}_hand_grip" for s in SIDES]
-        for kind, wanted, have in (
-            ("joint", expected_joints, self.joint_names),
-            ("muscle", expected_muscles, self.muscle_names),
-            ("site", expected_sites, self.site_names),
-            ("body", [BODY_FRAME], self.body_names),
-        ):
-            missing = sorted(set(wanted) - set(have))
-            if missing:
-                raise ModelError(
-                    f"Robot model lacks the {kind}(s) {missing} that docs/architecture.md "
-                    "('The robot') names."
-                )
-        if mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA) < 0:
-            raise ModelError(f"Robot model lacks the camera {HEAD_CAMERA!r}.")
-        for j in range(self.model.njnt):
+    @property
+    def rhythm_ratio(self) -> float:
+        """The rhythm ratio ``A`` of the description."""
+        return self.description.rhythm_ratio
+
+    @property
+    def servo_joint_names(self) -> tuple[str, ...]:
+        """Every arm's servo joints, arm after arm (the order of servo commands)."""
+        return tuple(j for side in self.arms for j in self.servo_joints(side))
+
+    @property
+    def learned_joint_names(self) -> tuple[str, ...]:
+        """Every group's joints, group after group (the joints the body image learns)."""
+        return tuple(j for g in self._groups.values() for j in g.joints)
+
+    @property
+    def working_tensions(self) -> tuple[float, float]:
+        """(low, high) N: the tensions the muscles carry in normal use."""
+        return self.description.working_tensions
+
+    @property
+    def holding_tensions(self) -> tuple[float, float]:
+        """(minimum, maximum) N of the holding-tension QP."""
+        return self.description.holding_tensions
+
+    @property
+    def table1(self) -> Table1Description:
+        """What the paper's Table I shows for this robot."""
+        return self.description.table1
+
+    @property
+    def scene_path(self) -> Path | None:
+        """The description's scene (the model in its surroundings), or its model file."""
+        return self.description.scene or (Path(self.path) if self.path is not None else None)
+
+    @cached_property
+    def is_kengoro(self) -> bool:
+        """Whether this is the packaged Kengoro (its model file and description): the robot the
+        simulated plant is built from (docs/robot.md, "What needs Kengoro")."""
+        kengoro = kengoro_description()
+        files = {"model": kengoro.model, "scene": kengoro.scene}  # compared by content
+        if replace(self.description, **files) != kengoro or self.path is None:
+            return False
+        mine = Path(self.path)
+        return mine.is_file() and filecmp.cmp(mine, kengoro.model, shallow=False)
+
+    # ----------------------------------------------------------------------------- checks
+    def _fail(self, key: str, message: str) -> ModelError:
+        return ModelError(f"{self.description.where}: {key}: {message} ({DOC}).")
+
+    def _check(self) -> None:
+        """The description against the compiled model (docs/robot.md, "Checks")."""
+        d, m = self.description, self.model
+        where = f"the model {self.path}" if self.path is not None else "the model"
+        for j in range(m.njnt):
             # Hinges only: every qpos entry is then an angle and qpos index == dof index.
-            if self.model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+            if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
                 raise ModelError(
                     f"Joint {self.joint_names[j]!r} is not a hinge; the nominal model must "
                     "keep qpos and qvel aligned."
+                )
+        for key, kind, names, have in (
+            ("arms.*.joints", "joint", [j for a in d.arms for j in a.joints], self.joint_names),
+            (
+                "groups.*.muscles",
+                "muscle",
+                [x for g in d.groups for x in g.muscles],
+                self.muscle_names,
+            ),
+            ("arms.*.hand_site", "site", [a.hand_site for a in d.arms], self.site_names),
+            ("body_frame", "body", [d.body_frame], self.body_names),
+            ("keyframes", "keyframe", ["home", "initial"], self.keyframe_names),
+        ):
+            missing = [n for n in names if n not in have]
+            if missing:
+                raise self._fail(key, f"{where} lacks the {kind}(s) {missing}")
+        if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, d.head_camera) < 0:
+            raise self._fail("head_camera", f"{where} lacks the camera {d.head_camera!r}")
+        for arm in d.arms:
+            self._check_chain(arm)
+        ungrouped = [
+            t for t in self.muscle_names if t not in {x for g in d.groups for x in g.muscles}
+        ]
+        if ungrouped:
+            raise self._fail("groups", f"the muscle(s) {ungrouped} of {where} are in no group")
+        self._check_muscles()
+
+    def _check_chain(self, arm: ArmDescription) -> None:
+        """The arm's joints form a chain from the body outward, contiguous in qpos, and the hand
+        site rides on its last body."""
+        m, key = self.model, f"arms.{arm.side}"
+        ids = [self.joint_id(j) for j in arm.joints]
+        adr = m.jnt_qposadr[ids]
+        if not np.array_equal(adr, np.arange(adr[0], adr[0] + len(adr))):
+            raise self._fail(f"{key}.joints", "the joints must be contiguous in qpos, in order")
+
+        def ancestors(body: int) -> set[int]:
+            out = set()
+            while body > 0:
+                out.add(body)
+                body = int(m.body_parentid[body])
+            return out
+
+        for prev, this in zip(arm.joints, arm.joints[1:], strict=False):
+            if int(m.jnt_bodyid[self.joint_id(prev)]) not in ancestors(
+                int(m.jnt_bodyid[self.joint_id(this)])
+            ):
+                raise self._fail(
+                    f"{key}.joints", f"{this!r} does not come after {prev!r} in the kinematic tree"
+                )
+        site_body = int(m.site_bodyid[self.site_id(arm.hand_site)])
+        if int(m.jnt_bodyid[ids[-1]]) not in ancestors(site_body):
+            raise self._fail(
+                f"{key}.hand_site",
+                f"{arm.hand_site!r} is not on the body of {arm.joints[-1]!r} or one below it",
+            )
+
+    def _check_muscles(self) -> None:
+        """At keyframe ``initial``: every group's muscles move only joints of the group (so
+        none a joint of another arm), and positively span the group's joints."""
+        m = self.model
+        for t in range(m.ntendon):
+            adr, num = m.tendon_adr[t], m.tendon_num[t]
+            if any(m.wrap_type[w] != mujoco.mjtWrap.mjWRAP_SITE for w in range(adr, adr + num)):
+                raise self._fail(
+                    "groups",
+                    f"the muscle {self.muscle_names[t]!r} wraps; the geometric model draws "
+                    "straight lines between via-point sites only",
+                )
+        arms = moment_arms_at(m, self.keyframe("initial"))
+        side_of = {j: a.side for a in self.description.arms for j in a.joints}
+        for g in self.description.groups:
+            key = f"groups.{g.name}"
+            rows = arms[self.muscle_index(g.muscles)]
+            for muscle, row in zip(g.muscles, rows, strict=True):
+                moved = [self.joint_names[j] for j in np.flatnonzero(np.abs(row) > MOMENT_ARM_ZERO)]
+                elsewhere = [j for j in moved if side_of.get(j) not in (None, g.side)]
+                if elsewhere:
+                    side = side_of[elsewhere[0]]
+                    raise self._fail(
+                        f"{key}.muscles",
+                        f"{muscle!r} is a muscle of arm {side!r}: it moves {elsewhere}, and the "
+                        f"group belongs to arm {g.side!r}",
+                    )
+                outside = [j for j in moved if j not in g.joints]
+                if outside:
+                    raise self._fail(
+                        f"{key}.muscles",
+                        f"{muscle!r} also moves {outside}, which the group lacks: a group's "
+                        "muscles may move only the group's joints",
+                    )
+                if not moved:
+                    raise self._fail(
+                        f"{key}.muscles", f"{muscle!r} moves none of the group's joints"
+                    )
+            group_arms = rows[:, self.qpos_index(g.joints)]
+            if not positively_spans(group_arms):
+                idle = [j for j, col in zip(g.joints, group_arms.T, strict=True) if not np.any(col)]
+                why = (
+                    f"no muscle of it moves {idle}"
+                    if idle
+                    else "tensions >= 0 of its muscles cannot drive every direction of its joints"
+                )
+                raise self._fail(
+                    key, f"the group does not span its joints at keyframe 'initial': {why}"
                 )
 
     # ----------------------------------------------------------------------------- indices
@@ -316,15 +471,15 @@ class RobotModel:
     def in_body_frame(
         self, data: mujoco.MjData, pos: np.ndarray, rot: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Express a world pose in the body (``torso``) frame of ``data``'s current kinematics."""
-        b = self.body_id(BODY_FRAME)
+        """Express a world pose in the body frame of ``data``'s current kinematics."""
+        b = self.body_id(self.body_frame)
         r_wb = data.xmat[b].reshape(3, 3)
         return r_wb.T @ (pos - data.xpos[b]), r_wb.T @ rot
 
     @cached_property
     def kinematic_skeleton(self) -> mujoco.MjModel:
         """The model's kinematic tree alone: bodies, joints with their ranges, keyframes' qpos
-        and the two ``{side}_hand_grip`` sites; no geoms, other sites, tendons or actuators.
+        and the arms' hand sites; no geoms, other sites, tendons or actuators.
 
         Same qpos layout and body ids, and the same body and grip-site poses at every qpos
         (``mj_kinematics`` then skips the muscles' via-point sites and the geoms: half the cost,
@@ -334,7 +489,7 @@ class RobotModel:
         if self.path is None:
             return self.model
         spec = mujoco.MjSpec.from_file(str(self.path))
-        keep = {f"{side}_hand_grip" for side in SIDES}
+        keep = {self.hand_site(side) for side in self.arms}
         for element in [*spec.tendons, *spec.actuators, *spec.sensors, *spec.cameras]:
             spec.delete(element)
         for site in list(spec.sites):

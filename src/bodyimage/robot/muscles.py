@@ -10,25 +10,11 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
-from scipy.optimize import linprog
 
 from bodyimage.robot.model import MuscleGroup, RobotModel
+from bodyimage.robot.tendons import positively_spans, tendon_jacobian_scatter
 
-
-def tendon_jacobian_scatter(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """Index arrays that scatter MuJoCo's sparse tendon Jacobian into a dense one.
-
-    ``dense.ravel()[flat] = data.ten_J[src]`` fills a (ntendon, nv) matrix of ∂l/∂q.
-    """
-    m = model
-    rows = np.repeat(np.arange(m.ntendon), m.ten_J_rownnz)
-    cols = np.concatenate(
-        [m.ten_J_colind[a : a + n] for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
-    )
-    src = np.concatenate(
-        [np.arange(a, a + n) for a, n in zip(m.ten_J_rowadr, m.ten_J_rownnz, strict=True)]
-    )
-    return rows * m.nv + cols, src
+__all__ = ["GeometricMuscleModel", "positively_spans", "tendon_jacobian_scatter"]
 
 
 class GeometricMuscleModel:
@@ -149,27 +135,3 @@ class GeometricMuscleModel:
     def group_moment_arms(self, qpos: np.ndarray, group: MuscleGroup) -> np.ndarray:
         """Moment arms of one group's muscles about the group's joints, (N, n_muscles, n_joints)."""
         return self.moment_arms(qpos, group.muscles, group.joints)
-
-
-def positively_spans(arms: np.ndarray, rank_tol: float = 1e-9) -> bool:
-    """Whether non-negative tensions reach every joint-torque direction.
-
-    The columns rᵢ (torque per unit tension of muscle i) positively span Rⁿ iff they span Rⁿ and
-    some strictly positive combination of them is zero (then any torque is reachable by adding
-    enough of that null combination to a signed solution). Solved as an LP: find t ≥ 1, Σ tᵢ rᵢ = 0.
-
-    Args:
-        arms: moment arms of one group at one posture, shape (n_muscles, n_joints).
-    """
-    a = np.asarray(arms, dtype=float).T  # (n_joints, n_muscles): torque = a @ t
-    n_joints, n_muscles = a.shape
-    if np.linalg.matrix_rank(a, tol=rank_tol) < n_joints:
-        return False
-    res = linprog(
-        c=np.ones(n_muscles),
-        A_eq=a,
-        b_eq=np.zeros(n_joints),
-        bounds=[(1.0, None)] * n_muscles,
-        method="highs",
-    )
-    return bool(res.status == 0)

@@ -1,4 +1,4 @@
-"""BodyImage: the four group networks, batched evaluation, Jacobians, and atomic save/load.
+"""BodyImage: one network per muscle group, batched evaluation, Jacobians, and atomic save/load.
 
 Files: ``body_image.pt`` (a plain state dict: ``{group}.{parameter}``) and ``body_image.json``
 (format version, groups with joint and muscle names, joint limits, normalisation, hidden size, a
@@ -20,7 +20,7 @@ import torch
 
 from bodyimage.exceptions import BodyImageMismatchError, InvalidInputError, UnknownNameError
 from bodyimage.io import atomic_write_bytes
-from bodyimage.robot.model import SIDES, MuscleGroup, RobotModel
+from bodyimage.robot.model import MuscleGroup, RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.selfimage.network import DTYPE, GroupNetwork, Normalisation, NumpyGroupNetwork
 
@@ -66,9 +66,9 @@ class BodyImage:
         robot: the nominal robot (names, groups, limits).
         networks: ``{group name: network}`` for every group of ``robot.groups``.
         info: free JSON-ready provenance (for example the pretraining report).
-        servo_offsets: ``{servo joint: rad}`` added to the servo commands of the forearm and
-            wrist joints, held as the array ``servo_offsets`` in ``servo_joints`` order (left arm,
-            then right); missing joints 0.
+        servo_offsets: ``{servo joint: rad}`` added to the servo commands (Kengoro: the forearm
+            and wrist joints), held as the array ``servo_offsets`` in ``servo_joints`` order (the
+            robot's servo joints, arm after arm); missing joints 0.
     """
 
     def __init__(
@@ -95,7 +95,7 @@ class BodyImage:
         self.robot = robot
         self.networks = {name: networks[name] for name in robot.groups}
         self.info = dict(info or {})
-        self.servo_joints = tuple(j for side in SIDES for j in robot.servo_joints(side))
+        self.servo_joints = robot.servo_joint_names
         self.servo_offsets = np.zeros(len(self.servo_joints))
         for name, value in (servo_offsets or {}).items():
             if name not in self.servo_joints:

@@ -247,7 +247,7 @@ class Replay:
         cls, robot: RobotModel, config: PretrainConfig | None = None, **kwargs
     ) -> Replay:
         """Replay of the pretraining samples (regenerated deterministically from ``config``)."""
-        return cls(training_samples(robot, config or PretrainConfig()), **kwargs)
+        return cls(training_samples(robot, config), **kwargs)
 
     def exclude_near(self, group: str, angles: np.ndarray, ids: np.ndarray) -> None:
         """Stop replaying geometric samples near the teacher samples ``ids`` (angles (N, n))."""

@@ -6,11 +6,13 @@ around the task posture (keyframe ``initial``), and t drawn uniformly over the w
 range: the geometric model ignores tension, so the networks learn to ignore it until teacher data
 says otherwise. Training is Adam (one-cycle) then full-batch L-BFGS, float64, seeded.
 
-Domain: the shoulder's roll and yaw axes align at shoulder pitch −90° (a gimbal singularity of
-the roll-pitch-yaw glenohumeral chain). There the arm's configuration, and therefore every muscle
-length, depends only on roll + yaw, so joint angles are not a function of muscle lengths and no
-network can return them; near it the map is ill-conditioned. The default domain keeps shoulder
-pitch in [−60°, 40°], the task side of the singularity (the task posture is at −20°).
+Domain: the joint ranges, narrowed where the robot description says so (``body_image.domain_deg``,
+docs/robot.md). Kengoro's shoulder roll and yaw axes align at shoulder pitch −90° (a gimbal
+singularity of the roll-pitch-yaw glenohumeral chain). There the arm's configuration, and
+therefore every muscle length, depends only on roll + yaw, so joint angles are not a function of
+muscle lengths and no network can return them; near it the map is ill-conditioned. Kengoro's
+domain keeps shoulder pitch in [−60°, 40°], the task side of the singularity (the task posture
+is at −20°). The tensions come from the description's working range.
 
 Left and right groups are sampled with the same seed. On a mirror-symmetric geometric model their
 data are then identical and the fit is done once and copied (detected by hashing the data, so an
@@ -43,7 +45,8 @@ REGIONS = ("range", "task")
 
 @dataclass(frozen=True)
 class PretrainConfig:
-    """Pretraining settings. Angles in rad, tensions in N.
+    """Pretraining settings. Angles in rad, tensions in N. The defaults are Kengoro's;
+    :meth:`for_robot` takes the tension range and the domain from a robot's description.
 
     Attributes:
         hidden: hidden units per group network.
@@ -51,7 +54,8 @@ class PretrainConfig:
         task_samples: training postures drawn around keyframe ``initial``, per group.
         task_std: standard deviation of the task-region postures about ``initial``, rad.
         tension_range: working tension range the inputs are drawn from, N.
-        range_overrides: (joint suffix, low, high) replacing a joint's range in the domain.
+        range_overrides: (joint name or suffix, low, high) replacing the range of that joint, or
+            of every joint whose name ends with ``_`` and the suffix, in the domain.
         adam_epochs: Adam epochs before L-BFGS.
         adam_lr: Adam peak learning rate (one-cycle schedule).
         batch_size: Adam mini-batch size.
@@ -78,6 +82,23 @@ class PretrainConfig:
     def as_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(dataclasses.asdict(self)))
 
+    @classmethod
+    def for_robot(cls, robot: RobotModel, **settings: Any) -> PretrainConfig:
+        """The settings for ``robot``: its working tension range and pretraining domain (robot
+        description, docs/robot.md), the other defaults, and ``settings`` on top. Kengoro's are
+        the plain defaults."""
+        return cls(
+            **{
+                "tension_range": tuple(robot.working_tensions),
+                "range_overrides": tuple(robot.description.pretraining_domain),
+                **settings,
+            }
+        )
+
+
+def _resolve(robot: RobotModel, config: PretrainConfig | None) -> PretrainConfig:
+    return PretrainConfig.for_robot(robot) if config is None else config
+
 
 @dataclass
 class PretrainReport:
@@ -93,11 +114,15 @@ class PretrainReport:
 
 
 # ---------------------------------------------------------------------------------- sampling
-def pretraining_domain(robot: RobotModel, config: PretrainConfig = PretrainConfig()) -> np.ndarray:
-    """Joint limits of the pretraining domain, (nq, 2) rad: the ranges with the overrides."""
+def pretraining_domain(robot: RobotModel, config: PretrainConfig | None = None) -> np.ndarray:
+    """Joint limits of the pretraining domain, (nq, 2) rad: the ranges with the overrides
+    (``config`` default: :meth:`PretrainConfig.for_robot`)."""
+    config = _resolve(robot, config)
     lim = robot.joint_limits().copy()
     for suffix, lo, hi in config.range_overrides:
-        hits = [i for i, n in enumerate(robot.joint_names) if n.endswith(f"_{suffix}")]
+        hits = [
+            i for i, n in enumerate(robot.joint_names) if n == suffix or n.endswith(f"_{suffix}")
+        ]
         if not hits:
             raise InvalidInputError(f"Range override {suffix!r} names no joint of the robot.")
         for i in hits:
@@ -118,7 +143,7 @@ def sample_group_postures(
     group: MuscleGroup,
     n: int,
     region: str,
-    config: PretrainConfig = PretrainConfig(),
+    config: PretrainConfig | None = None,
     rng: np.random.Generator | None = None,
 ) -> np.ndarray:
     """Postures for one group: its joints sampled, the others at keyframe ``initial``.
@@ -132,6 +157,7 @@ def sample_group_postures(
     """
     if region not in REGIONS:
         raise InvalidInputError(f"Region must be one of {REGIONS}; got {region!r}.")
+    config = _resolve(robot, config)
     rng = rng or np.random.default_rng(config.seed)
     idx = robot.qpos_index(group.joints)
     lim = pretraining_domain(robot, config)[idx]
@@ -150,7 +176,7 @@ def geometric_samples(
     group: MuscleGroup,
     n: int,
     region: str,
-    config: PretrainConfig = PretrainConfig(),
+    config: PretrainConfig | None = None,
     salt: int = 0,
     geo: GeometricMuscleModel | None = None,
 ) -> GroupSamples:
@@ -158,6 +184,7 @@ def geometric_samples(
 
     ``salt`` 0 is the training set; use other salts for held-out sets.
     """
+    config = _resolve(robot, config)
     rng = _group_seed(config.seed, group, region, salt)
     q = sample_group_postures(robot, group, n, region, config, rng)
     geo = geo or GeometricMuscleModel(robot)
@@ -167,9 +194,10 @@ def geometric_samples(
 
 
 def training_samples(
-    robot: RobotModel, config: PretrainConfig = PretrainConfig(), salt: int = 0
+    robot: RobotModel, config: PretrainConfig | None = None, salt: int = 0
 ) -> dict[str, GroupSamples]:
     """Range and task samples of every group (the pretraining set for ``salt`` 0)."""
+    config = _resolve(robot, config)
     geo = GeometricMuscleModel(robot)
     out = {}
     for name, g in robot.groups.items():
@@ -266,20 +294,22 @@ def cache_key(robot: RobotModel, config: PretrainConfig) -> str:
 
 def pretrain(
     robot: RobotModel,
-    config: PretrainConfig = PretrainConfig(),
+    config: PretrainConfig | None = None,
     cache_dir: str | Path | None = None,
 ) -> tuple[BodyImage, PretrainReport]:
     """Pretrain every group network on the geometric model.
 
     Args:
         robot: the nominal robot.
-        config: settings (deterministic in ``config.seed``).
+        config: settings (deterministic in ``config.seed``); default
+            :meth:`PretrainConfig.for_robot`.
         cache_dir: if given, a finished pretraining is stored in ``cache_dir/pretrain-<key>``
             and reused when robot and config match.
 
     Returns:
         (body image, report).
     """
+    config = _resolve(robot, config)
     cache = Path(cache_dir) / f"pretrain-{cache_key(robot, config)}" if cache_dir else None
     if cache is not None and (cache / "body_image.json").is_file():
         image = BodyImage.load(cache, robot)
@@ -326,7 +356,7 @@ def rms_error_deg(image: BodyImage, group: str, samples: GroupSamples) -> float:
 
 def evaluate_geometric(
     image: BodyImage,
-    config: PretrainConfig = PretrainConfig(),
+    config: PretrainConfig | None = None,
     n: int = 2000,
     salt: int = 1,
 ) -> dict[str, dict[str, float]]:
@@ -338,6 +368,7 @@ def evaluate_geometric(
         ``{"task": {group: rms, ..., "all": rms}, "range": {...}}``.
     """
     robot = image.robot
+    config = _resolve(robot, config)
     geo = GeometricMuscleModel(robot)
     out: dict[str, dict[str, float]] = {}
     for region in REGIONS:

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bodyimage.robot.model import SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 
 #: Reasons a sample is rejected, in the order they are checked.
@@ -75,9 +75,9 @@ class TeacherScreen:
             side: robot.qpos_index(
                 [j for g in robot.groups.values() if g.side == side for j in g.joints]
             )
-            for side in SIDES
+            for side in robot.arms
         }
-        self._arm = {side: robot.qpos_index(robot.arm_joints(side)) for side in SIDES}
+        self._arm = {side: robot.qpos_index(robot.arm_joints(side)) for side in robot.arms}
         state = state or {}
         self.thresholds = {
             check: RobustThreshold(values=list(state.get("residuals", {}).get(check, [])))

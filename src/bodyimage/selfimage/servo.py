@@ -22,7 +22,6 @@ from __future__ import annotations
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.model import SIDES, check_side
 from bodyimage.selfimage.body_image import BodyImage
 
 
@@ -52,23 +51,22 @@ class ServoCalibration:
         self.window = int(window)
         self.min_samples = int(min_samples)
         self.clip_floor = float(clip_floor)
-        self.counts = {side: int((counts or {}).get(side, 0)) for side in SIDES}
-        #: Recent residual magnitudes per side (rad), for the clip; part of the state.
-        self.history = {side: list((history or {}).get(side, [])) for side in SIDES}
         robot = body_image.robot
+        self.counts = {side: int((counts or {}).get(side, 0)) for side in robot.arms}
+        #: Recent residual magnitudes per side (rad), for the clip; part of the state.
+        self.history = {side: list((history or {}).get(side, [])) for side in robot.arms}
         joints = body_image.servo_joints
         self._index = {
             side: (
                 np.array([joints.index(j) for j in robot.servo_joints(side)]),
                 robot.qpos_index(robot.servo_joints(side)),
             )
-            for side in SIDES
+            for side in robot.arms
         }
 
     def observe(self, side: str, estimate: np.ndarray, target: np.ndarray) -> None:
         """One accepted estimate of ``side``: full qpos estimated (rad) and θ* commanded (rad)."""
-        check_side(side)
-        own, qi = self._index[side]
+        own, qi = self._index[self.body_image.robot.check_side(side)]
         residual = np.asarray(estimate, dtype=float)[qi] - np.asarray(target, dtype=float)[qi]
         if not np.all(np.isfinite(residual)):
             raise InvalidInputError(f"Servo calibration of the {side} arm got non-finite angles.")

@@ -1,8 +1,11 @@
 """The actual robot: the nominal model plus seeded deformations a geometric model does not know.
 
 :func:`build_plant_spec` starts from the packaged scene (``robot/scene.xml``) and edits it with
-``mujoco.MjSpec``. Every magnitude below is a physical estimate for a Kengoro-class robot, with
-its reasoning beside it; none was chosen to make a result look better or worse. The seed selects
+``mujoco.MjSpec``. It is Kengoro's: the edits name Kengoro's bodies, sites and muscles (the
+deltoids' wraps, the spine and neck, the masses, the hand markers), so it builds only from the
+packaged Kengoro (docs/robot.md, "What needs Kengoro"). Every magnitude below is a physical
+estimate for a Kengoro-class robot, with its reasoning beside it; none was chosen to make a
+result look better or worse. The seed selects
 one robot: the same seed gives the same robot bit for bit. ``severity`` scales every spread,
 offset, friction and compliance together (docs/architecture.md, "Severity"); severity 0 (or
 ``ideal=True``) switches every deformation off and makes the wires nearly inextensible, to check
@@ -40,17 +43,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from bodyimage.exceptions import InvalidInputError
+from bodyimage.exceptions import InvalidInputError, ModelError
 from bodyimage.robot.markers import MarkerSpec, hand_marker
-from bodyimage.robot.model import (
-    ARM_MUSCLES,
-    BODY_FRAME,
-    HEAD_CAMERA,
-    SCAPULA_MUSCLES,
-    SIDES,
-    RobotModel,
-    default_scene_path,
-)
+from bodyimage.robot.model import SIDES, RobotModel, default_scene_path
 from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
 from bodyimage.sim.joint_play import add_joint_play
 from bodyimage.sim.markers import add_marker
@@ -489,13 +484,13 @@ def _rebuild_tendons(spec: mujoco.MjSpec, paths, new_paths: dict[str, list]) -> 
 
 
 def _add_compliance(
-    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float
+    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float, torso: str
 ) -> None:
-    """Compliant lumbar and neck hinges; the compliance (1 / stiffness) and its spread scale with
-    the severity."""
+    """Compliant lumbar and neck hinges (the ``torso`` body on the spine); the compliance
+    (1 / stiffness) and its spread scale with the severity."""
     if ideal:
         return
-    torso, neck = spec.body(BODY_FRAME), spec.body("neck")
+    torso, neck = spec.body(torso), spec.body("neck")
     for body, table, damping, pos in (
         (torso, SPINE_STIFFNESS, SPINE_DAMPING, SPINE_PIVOT),
         (neck, NECK_STIFFNESS, NECK_DAMPING, np.zeros(3)),
@@ -548,9 +543,9 @@ def _scale_masses(
 
 
 def _camera_error(
-    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float
+    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float, camera: str
 ) -> None:
-    cam = spec.camera(HEAD_CAMERA)  # orientation already resolved to a quaternion
+    cam = spec.camera(camera)  # orientation already resolved to a quaternion
     if ideal:
         return
     dpos = severity * rng.normal(0.0, CAMERA_POS_STD, 3)
@@ -700,11 +695,11 @@ def mounted_hand_marker(report: DeformationReport, side: str) -> MarkerSpec:
     )
 
 
-def _nominal_torso_pose(spec: mujoco.MjSpec) -> tuple[np.ndarray, np.ndarray]:
+def _nominal_torso_pose(spec: mujoco.MjSpec, torso: str) -> tuple[np.ndarray, np.ndarray]:
     m = spec.compile()
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
-    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, BODY_FRAME)
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, torso)
     return d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()
 
 
@@ -726,6 +721,17 @@ def _set_spine_reference(spec: mujoco.MjSpec, robot: RobotModel, report: Deforma
         ref = float(d.qfrc_bias[dof] / k)  # −k (0 − ref) = gravity load at q = 0
         spec.joint(name).springref = float(np.degrees(ref))  # degrees in the spec
         report.compliance[name]["springref"] = ref
+
+
+def require_kengoro(robot: RobotModel, what: str = "The simulated robot") -> RobotModel:
+    """``robot`` if it is the packaged Kengoro, which the simulated robot is built from; raise
+    otherwise (docs/robot.md, "What needs Kengoro")."""
+    if not robot.is_kengoro:
+        raise ModelError(
+            f"{what} is built for Kengoro only (docs/robot.md, 'What needs Kengoro'); "
+            f"{robot.description.where} describes {robot.name!r}."
+        )
+    return robot
 
 
 def check_severity(severity: float) -> float:
@@ -750,6 +756,8 @@ def build_plant_spec(
     ideal: bool = False,
     wheel: str = "mounted",
     severity: float = DEFAULT_SEVERITY,
+    *,
+    robot: RobotModel | None = None,
 ) -> tuple[mujoco.MjSpec, DeformationReport]:
     """The actual robot's model for ``seed``, as an editable spec, with what was deformed.
 
@@ -763,6 +771,7 @@ def build_plant_spec(
             wrong.
         wheel: ``mounted`` (steering wheel with hub marker), ``removed`` (marker on a stand at
             the wheel's centre of rotation) or ``none``.
+        robot: the nominal robot (its names; default Kengoro, the only robot this builds).
 
     Returns:
         (spec, report). Compile with ``spec.compile()``.
@@ -773,7 +782,7 @@ def build_plant_spec(
         raise UnknownNameError("wheel mode", wheel, WHEEL_MODES)
     severity = 0.0 if ideal else check_severity(severity)
     ideal = severity == 0.0
-    robot = RobotModel()
+    robot = require_kengoro(robot if robot is not None else RobotModel(), "The plant builder")
     spec = mujoco.MjSpec.from_file(str(default_scene_path()))
     report = DeformationReport(seed=int(seed), ideal=ideal, wheel=wheel, severity=severity)
     # Keyframes are in the nominal qpos layout, which the added joints change: the plant maps
@@ -781,27 +790,26 @@ def build_plant_spec(
     for key in list(spec.keys):
         spec.delete(key)
     # Resolve the camera's orientation to a quaternion before perturbing it.
-    head_cam = spec.camera(HEAD_CAMERA)
-    head_cam.quat = _camera_quat(spec)
+    head_cam = spec.camera(robot.head_camera)
+    head_cam.quat = _camera_quat(spec, robot.head_camera)
     head_cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
-    torso_pos, torso_rot = _nominal_torso_pose(spec)
+    torso_pos, torso_rot = _nominal_torso_pose(spec, robot.body_frame)
     paths = _muscle_paths(spec)
-    expected = [f"{s}_{m}" for s in SIDES for m in SCAPULA_MUSCLES + ARM_MUSCLES]
-    if [p[0] for p in paths] != expected:
+    if [p[0] for p in paths] != list(robot.muscle_names):
         raise InvalidInputError("The nominal model's muscles are not in the expected order.")
     if not ideal:
         _via_point_errors(spec, paths, _rng(seed, "via"), report, severity)
         new_paths = _add_wraps(spec, _rng(seed, "wrap"), report, severity)
         _rebuild_tendons(spec, paths, new_paths)
         _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
-    _add_compliance(spec, _rng(seed, "compliance"), ideal, report, severity)
+    _add_compliance(spec, _rng(seed, "compliance"), ideal, report, severity, robot.body_frame)
     if not ideal:
         report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
         sites = guide_sites([s.name for s in spec.sites])
         report.guides = draw_guides(sites, _rng(seed, "routes"), severity)
     _add_friction(spec, robot, _rng(seed, "friction"), ideal, report, severity)
     _scale_masses(spec, _rng(seed, "mass"), ideal, report, severity)
-    _camera_error(spec, _rng(seed, "camera"), ideal, report, severity)
+    _camera_error(spec, _rng(seed, "camera"), ideal, report, severity, robot.head_camera)
     report.muscle_units = _muscle_units(seed, ideal, len(paths), scale=severity)
     _muscle_actuators(spec, [p[0] for p in paths], report.muscle_units)
     _add_hand_markers(spec, _rng(seed, "marker"), ideal, report, severity)
@@ -821,8 +829,8 @@ def build_plant_spec(
     return spec, report
 
 
-def _camera_quat(spec: mujoco.MjSpec) -> np.ndarray:
+def _camera_quat(spec: mujoco.MjSpec, camera: str) -> np.ndarray:
     """The head camera's orientation in the head frame as a quaternion, from the compiled model."""
     m = spec.compile()
-    cid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+    cid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, camera)
     return m.cam_quat[cid].copy()

@@ -12,7 +12,6 @@ import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.markers import object_marker
-from bodyimage.robot.model import BODY_FRAME, HEAD_CAMERA, SIDES, check_side
 from bodyimage.sim.deform import mounted_hand_marker
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.wheel import WHEEL_BODY, WHEEL_JOINT
@@ -27,16 +26,18 @@ class Oracle:
 
     def __init__(self, plant: Plant):
         self.plant = plant
-        m = plant._model
+        self.robot = robot = plant.robot
+        m, self._data = plant.physics
         self._m = m
-        self._torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, BODY_FRAME)
-        self._cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+        self._qadr, self._vadr = plant.nominal_addresses
+        self._torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.body_frame)
+        self._cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, robot.head_camera)
         self._wheel_jnt = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, WHEEL_JOINT)
         self._wheel_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, WHEEL_BODY)
 
     @property
     def _d(self) -> mujoco.MjData:
-        return self.plant._data
+        return self._data
 
     # ------------------------------------------------------------------ joints
     def joint_angles(self) -> dict[str, float]:
@@ -49,12 +50,12 @@ class Oracle:
 
     def qpos_nominal_order(self) -> np.ndarray:
         """The 20 nominal joints' true angles in the nominal model's qpos order, rad."""
-        return self._d.qpos[self.plant._qadr].copy()
+        return self._d.qpos[self._qadr].copy()
 
     def calibration_state(self) -> dict[str, np.ndarray | float]:
         """The truth at the encoders' calibration: ``qpos`` (nominal joints, rad), ``speed``
         (fastest nominal joint, rad/s) and ``tensions`` (true, N)."""
-        truth = self.plant._calibration_truth
+        truth = self.plant.calibration_truth
         if truth is None:
             raise InvalidInputError("The initial-posture procedure has not run on this plant.")
         return dict(truth)
@@ -68,7 +69,7 @@ class Oracle:
 
     def joint_velocities_nominal_order(self) -> np.ndarray:
         """The 20 nominal joints' true velocities, rad/s."""
-        return self._d.qvel[self.plant._vadr].copy()
+        return self._d.qvel[self._vadr].copy()
 
     # ------------------------------------------------------------------ frames
     def _in_torso(self, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,10 +83,10 @@ class Oracle:
         return d.xpos[self._torso].copy(), d.xmat[self._torso].reshape(3, 3).copy()
 
     def hand_pose(self, side: str) -> tuple[np.ndarray, np.ndarray]:
-        """Pose of ``{side}_hand_grip`` in the body frame: (position m, rotation torso ← hand)."""
-        check_side(side)
+        """Pose of ``side``'s hand site in the body frame: (position m, rotation torso ← hand)."""
+        site = self.robot.hand_site(side)
         d = self._d
-        sid = mujoco.mj_name2id(self._m, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand_grip")
+        sid = mujoco.mj_name2id(self._m, mujoco.mjtObj.mjOBJ_SITE, site)
         return self._in_torso(d.site_xpos[sid].copy(), d.site_xmat[sid].reshape(3, 3).copy())
 
     def camera_pose(self, frame: str = "torso") -> tuple[np.ndarray, np.ndarray]:
@@ -128,9 +129,9 @@ class Oracle:
 
     def grip_state(self) -> dict[str, dict[str, float | bool | None]]:
         """{side: {"gripping", "lost_at_s", "force_N", "torque_Nm", "peak_force_N", ...}}."""
-        grips = self.plant._grips
+        grips = self.plant.grips
         out: dict[str, dict[str, float | bool | None]] = {}
-        for side in SIDES:
+        for side in self.robot.arms:
             if grips is None:
                 out[side] = {
                     "gripping": False,
@@ -162,17 +163,17 @@ class Oracle:
         hand comes off. A slide along the rim does not change it (``GripState.slip`` has that)."""
         from bodyimage.sim.wheel import rim_distance
 
-        check_side(side)
+        site = self.robot.hand_site(side)
         if self._wheel_body < 0:
             raise InvalidInputError("This plant has no steering wheel mounted.")
         m, d = self._m, self._d
-        hs = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand_grip")
+        hs = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, site)
         return rim_distance(m, d, d.site_xpos[hs])
 
     # ------------------------------------------------------------------ muscles
     def true_tensions(self) -> np.ndarray:
         """Wire tensions without sensor bias or noise, N, muscle order."""
-        return self.plant._units.tension.copy()
+        return self.plant.muscle_units.tension.copy()
 
     def path_lengths(self) -> np.ndarray:
         """MuJoCo path lengths of the muscles, m."""

@@ -17,7 +17,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from bodyimage.robot.model import SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 
 JOINT_STD = np.radians(3.0)  # rad, per joint
@@ -53,7 +53,7 @@ def placement_posture(
     lim = robot.joint_limits()
     q = q0.copy()
     clip = ACROSS_RIM_CLIP
-    for side in SIDES:
+    for side in robot.arms:
         idx = robot.qpos_index(robot.arm_joints(side))
         dq0 = severity * rng.normal(0.0, JOINT_STD, len(idx))
         q[idx] = np.clip(q0[idx] + dq0, lim[idx, 0], lim[idx, 1])
@@ -68,7 +68,7 @@ def placement_posture(
             + radial * np.clip(severity * rng.normal(0.0, ACROSS_RIM_STD), -clip, clip)
             + axial * np.clip(severity * rng.normal(0.0, ACROSS_RIM_STD), -clip, clip)
         )
-        sid = robot.site_id(f"{side}_hand_grip")
+        sid = robot.site_id(robot.hand_site(side))
         jac = np.zeros((3, m.nv))
         for _ in range(iterations):
             d.qpos[:] = q
@@ -79,7 +79,7 @@ def placement_posture(
             if np.linalg.norm(err) < 1e-6:
                 break
             mujoco.mj_jacSite(m, d, jac, None, sid)
-            r_wb = d.xmat[robot.body_id("torso")].reshape(3, 3)
+            r_wb = d.xmat[robot.body_id(robot.body_frame)].reshape(3, 3)
             j = (r_wb.T @ jac)[:, idx]
             dq = j.T @ np.linalg.solve(j @ j.T + 1e-6 * np.eye(3), err)
             q[idx] = np.clip(q[idx] + dq, lim[idx, 0], lim[idx, 1])

@@ -5,6 +5,10 @@ units, and angles for the 6 forearm and wrist servos. Sensors: measured muscle l
 tensions (load cells), saturation, and the head-camera image. Nothing else: the truth (joint
 angles, hand poses, wheel angle, grip) is read only through :class:`bodyimage.sim.oracle.Oracle`.
 
+The plant is Kengoro's: it is built from the packaged scene by Kengoro-specific builders
+(``sim/deform.py``: via points, wraps, masses and markers by Kengoro's names), so it takes only
+the packaged Kengoro as its robot (docs/robot.md, "What needs Kengoro").
+
 Physics rate: each 2 ms step computes the wire tensions from MuJoCo's tendon path lengths and the
 motors' states (``actuator.MuscleUnits``) between ``mj_step1`` and ``mj_step2``, so the tension
 uses the positions of the same step, and applies them through the tendon motors' controls.
@@ -18,7 +22,7 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.model import HEAD_CAMERA, SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.sim.actuator import INITIAL_TENSION, MuscleUnits
 from bodyimage.sim.deform import (
@@ -26,6 +30,7 @@ from bodyimage.sim.deform import (
     DeformationReport,
     build_plant_spec,
     check_severity,
+    require_kengoro,
 )
 from bodyimage.sim.placement import placement_posture
 from bodyimage.sim.routes import CompliantGuides
@@ -93,6 +98,8 @@ class Plant:
         wheel: ``mounted`` (steering wheel, the hands hold it from the initial posture on),
             ``removed`` (the initial posture is taken on the wheel, which is then removed and the
             object marker put on a stand at its centre of rotation: paper §IV-B) or ``none``.
+        robot: the nominal robot the software believes in (its names and its geometric model);
+            default Kengoro, the only robot the plant is built for (:func:`require_kengoro`).
 
     After construction the arms are at keyframe ``initial`` with taut, unloaded wires; call
     :meth:`initial_posture` to run the paper's procedure before anything else.
@@ -105,14 +112,17 @@ class Plant:
         severity: float = DEFAULT_SEVERITY,
         ideal: bool = False,
         wheel: str = "mounted",
+        robot: RobotModel | None = None,
     ):
         self.seed = int(seed)
         self.severity = 0.0 if ideal else check_severity(severity)
         self.ideal = self.severity == 0.0
         self.wheel = wheel
-        self.robot = RobotModel()
+        self.robot = require_kengoro(robot if robot is not None else RobotModel())
         self.muscle_names: tuple[str, ...] = self.robot.muscle_names
-        spec, report = build_plant_spec(self.seed, self.ideal, wheel, self.severity)
+        spec, report = build_plant_spec(
+            self.seed, self.ideal, wheel, self.severity, robot=self.robot
+        )
         self._report: DeformationReport = report
         self._model = spec.compile()
         self._data = mujoco.MjData(self._model)
@@ -134,8 +144,10 @@ class Plant:
                 for j in self.robot.joint_names
             ]
         )
-        servo_names = [j for s in SIDES for j in self.robot.servo_joints(s)]
-        held = [j for s in SIDES for j in self.robot.arm_joints(s) if j not in servo_names]
+        servo_names = list(self.robot.servo_joint_names)
+        held = [
+            j for s in self.robot.arms for j in self.robot.arm_joints(s) if j not in servo_names
+        ]
         self._held_j = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in held])
         self._servo_act = np.array(
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j) for j in servo_names]
@@ -188,6 +200,37 @@ class Plant:
         """What this robot's deformations are (for reports; not for control or learning)."""
         return self._report
 
+    # ------------------------------------------------------------------ the simulator's side
+    # The truth, for the simulator's own modules only (the oracle, snapshots, the viewer and the
+    # test rigs): the robot's software reads the sensors (docs/architecture.md, "The truth
+    # boundary").
+    @property
+    def physics(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """The simulator's MuJoCo model and data (simulator side only)."""
+        return self._model, self._data
+
+    @property
+    def nominal_addresses(self) -> tuple[np.ndarray, np.ndarray]:
+        """(qpos, dof) addresses in :attr:`physics` of the nominal joints, in the nominal
+        model's qpos order (simulator side only)."""
+        return self._qadr, self._vadr
+
+    @property
+    def calibration_truth(self) -> dict[str, np.ndarray | float] | None:
+        """The truth at the encoders' calibration, None before the initial-posture procedure
+        (simulator side only; ``Oracle.calibration_state``)."""
+        return self._calibration_truth
+
+    @property
+    def grips(self) -> Grips | None:
+        """The contact grips' monitor, None once the wheel is removed (simulator side only)."""
+        return self._grips
+
+    @property
+    def muscle_units(self) -> MuscleUnits:
+        """The muscle units: motors, wires and their true tensions (simulator side only)."""
+        return self._units
+
     # ------------------------------------------------------------------ procedure
     def _place(self, qpos_nominal: np.ndarray) -> None:
         m, d = self._model, self._data
@@ -236,7 +279,7 @@ class Plant:
         rng = np.random.default_rng([self.seed, 200]) if rng_placement else None
         q_place = placement_posture(self.robot, rng, severity=self.severity)
         self._place(q_place)
-        for side in SIDES:
+        for side in self.robot.arms:
             self._grips.take_hold(self._data, side)
         self._person_holds(True)
         for k in range(1, TENSION_RAMP_STEPS + 1):  # the operator's software ramps the tensions
@@ -275,7 +318,7 @@ class Plant:
     def _remove_wheel(self) -> None:
         """Take the wheel away after the initial posture (wheel ``removed`` or ``none``): the
         hands open, the wheel goes, the stand with the object marker (``removed``) goes up."""
-        for side in SIDES:
+        for side in self.robot.arms:
             self._grips.release(self._data, side)
         remove_wheel(self._model, self.wheel)
         self._grips = None
@@ -366,7 +409,7 @@ class Plant:
 
     def camera_image(self, width: int = 640, height: int = 480) -> np.ndarray:
         """RGB image (height, width, 3), uint8, from the head camera as it really is mounted."""
-        return self._render(HEAD_CAMERA, width, height)
+        return self._render(self.robot.head_camera, width, height)
 
     def observer_image(self, width: int = 640, height: int = 480) -> np.ndarray:
         """RGB image from the scene's ``outside`` camera: an observer's view for videos and
@@ -392,7 +435,7 @@ class Plant:
         """3×3 pinhole intrinsics (OpenCV convention, px) from the NOMINAL camera's fovy."""
 
         m = self.robot.model
-        cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+        cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, self.robot.head_camera)
         return intrinsics_from_fovy(np.radians(m.cam_fovy[cam]), width, height)
 
     def snapshot(self) -> dict[str, np.ndarray]:

@@ -18,7 +18,7 @@ def turn_wheel_by_hand(plant: Plant, angle: float) -> None:
 
     Only meaningful while the robot's hands do not grip (before the initial posture).
     """
-    m, d = plant._model, plant._data
+    m, d = plant.physics
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, WHEEL_JOINT)
     if j < 0:
         raise BodyImageError("This plant has no steering wheel (wheel mode 'mounted' needed).")

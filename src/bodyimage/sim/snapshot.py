@@ -109,7 +109,7 @@ def capture(plant) -> dict[str, np.ndarray]:
     Brings the plant's derived quantities up to date first (``mj_forward``; the state itself is
     unchanged), as :func:`restore` does after writing.
     """
-    model, data = plant._model, plant._data
+    model, data = plant.physics
     mujoco.mj_forward(model, data)
     size = mujoco.mj_stateSize(model, STATE_SPEC)
     physics = np.empty(size)
@@ -131,7 +131,7 @@ def restore(plant, snapshot: dict[str, np.ndarray]) -> None:
     """
     if str(snapshot.get("format", "")) != FORMAT:
         raise InvalidInputError(f"Not a plant snapshot ({FORMAT}).")
-    model, data = plant._model, plant._data
+    model, data = plant.physics
     python_saved = json.loads(str(snapshot["python"]))
     arrays_now: dict[str, np.ndarray] = {}
     python_now: dict[str, Any] = {"model.opt": {"scalars": _model_scalars(model)}}

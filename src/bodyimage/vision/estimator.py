@@ -20,9 +20,10 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
+from bodyimage.posture.ik import HandIK
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.model import HEAD_CAMERA, SIDES, RobotModel
+from bodyimage.robot.model import RobotModel
 from bodyimage.transforms import intrinsics_from_fovy, invert, transform
 from bodyimage.vision.detection import Detections, MarkerDetector
 
@@ -31,8 +32,8 @@ MUJOCO_TO_OPENCV_CAMERA = np.diag([1.0, -1.0, -1.0])
 
 
 def nominal_camera_in_body(robot: RobotModel) -> np.ndarray:
-    """T_body←camera (OpenCV camera frame) of the nominal model's ``head_camera``."""
-    cam = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+    """T_body←camera (OpenCV camera frame) of the nominal model's head camera."""
+    cam = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, robot.head_camera)
     data = mujoco.MjData(robot.model)
     data.qpos[:] = robot.keyframe("initial")
     mujoco.mj_fwdPosition(robot.model, data)  # camera poses come from mj_camlight
@@ -76,7 +77,9 @@ class MarkerLayout:
             hand_marker_id=ids,
             object_marker_id=markers.OBJECT_MARKER_ID,
             sizes=sizes,
-            grip_from_hand_marker={s: markers.grip_in_hand_marker(robot.model, s) for s in SIDES},
+            grip_from_hand_marker={
+                s: markers.grip_in_hand_marker(robot.model, s) for s in robot.arms
+            },
             object_in_body=markers.object_marker_in_body(0.0),
         )
 
@@ -118,11 +121,12 @@ class JointAngleEstimator:
     """Object-relative hand pose and joint-angle estimation from head-camera images.
 
     Args:
-        robot: the nominal robot model (its ``head_camera`` gives the nominal camera pose and the
+        robot: the nominal robot model (its head camera gives the nominal camera pose and the
             field of view for the intrinsics).
         layout: marker ids, sizes and known poses.
         width, height: image size (px).
-        posture: the rhythm IK shared with posture generation.
+        posture: the rhythm IK shared with posture generation (default: a new one on
+            ``robot``).
         ik_tolerance: largest IK position residual accepted as an estimate (m).
         solver: which IK turns the hand pose into joint angles: ``rhythm`` (the paper: the same
             four-step rhythm IK as posture generation), ``scapula-fixed`` (its steps 1-2 only:
@@ -147,21 +151,21 @@ class JointAngleEstimator:
 
         self.robot = robot
         self.layout = layout
-        cam = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, HEAD_CAMERA)
+        cam = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, robot.head_camera)
         self.intrinsics = intrinsics_from_fovy(np.radians(robot.model.cam_fovy[cam]), width, height)
         self.detector = MarkerDetector(self.intrinsics, layout.sizes)
-        self.posture = posture if posture is not None else RhythmIK()
+        self.posture = posture if posture is not None else RhythmIK(HandIK(robot))
         self.ik_tolerance = ik_tolerance
         self.camera_in_body_nominal = nominal_camera_in_body(robot)
 
     def estimate(
-        self, image: np.ndarray, sides: tuple[str, ...] = SIDES, relative_to: str = "object"
+        self, image: np.ndarray, sides: tuple[str, ...] | None = None, relative_to: str = "object"
     ) -> Estimate:
         """Estimate the joint angles of ``sides`` from one head-camera image.
 
         Args:
             image: RGB head-camera image.
-            sides: arms to estimate.
+            sides: arms to estimate (default: every arm of the robot).
             relative_to: ``"object"`` (the method) or ``"camera"`` (the ablation: the hand pose
                 from the nominal camera pose goes to the IK instead).
         """
@@ -169,6 +173,7 @@ class JointAngleEstimator:
             raise InvalidInputError(
                 f"relative_to must be 'object' or 'camera'; got {relative_to!r}."
             )
+        sides = self.robot.arms if sides is None else sides
         lay = self.layout
         cam_to_obj_nominal = invert(self.camera_in_body_nominal) @ lay.object_in_body
         det = self.detector.detect(image, priors={lay.object_marker_id: cam_to_obj_nominal[:3, :3]})

@@ -1,0 +1,440 @@
+"""The robot description: which parts of an MJCF model are the arms, scapulae, muscle groups and
+the rest that bodyimage needs (docs/robot.md, the file format and a full example).
+
+A description is a TOML file beside its MJCF model. :func:`load_description` reads one and
+checks everything that the file alone decides (types, keys, names that refer to each other);
+:class:`bodyimage.robot.model.RobotModel` then checks it against the compiled model (every name
+exists, the arms are chains, each group's muscles move its joints and span them). Kengoro's
+description ships with the package (:func:`kengoro_description`). Angles in the file are in
+degrees where the key says so (``_deg``), tensions in N (``_N``); inside, SI units.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from bodyimage.exceptions import InvalidInputError
+
+FORMAT_VERSION = 1
+#: Arms are named by the side of the body they are on (the body frame's +y is left).
+ARM_NAMES: tuple[str, ...] = ("left", "right")
+#: Where a message sends the reader.
+DOC = "docs/robot.md"
+#: Table I's hand target: the steering wheel's grip point (``robot/wheel.py``) or the hand at
+#: keyframe ``initial``; a table ``{position, quaternion}`` gives any other pose.
+TABLE1_TARGETS = ("wheel", "initial")
+
+
+@dataclass(frozen=True)
+class MuscleGroup:
+    """A group of functionally close muscles and the joints they drive (paper §IV-B); the
+    self-body image has one network per group.
+
+    Attributes:
+        name: the group's name (Kengoro: ``{side}_scapula`` or ``{side}_arm``).
+        side: the arm the group belongs to (``left`` or ``right``).
+        joints: joint names the group's muscles move, in the network's output order.
+        muscles: muscle (tendon) names of the group, in the network's input order.
+    """
+
+    name: str
+    side: str
+    joints: tuple[str, ...]
+    muscles: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class ArmDescription:
+    """One arm.
+
+    Attributes:
+        side: ``left`` or ``right``.
+        joints: the arm's joints from the body outward, in chain order (the IK's chain).
+        hand_site: the site the IK moves (the hand's grip point).
+        scapula: the arm's scapula (shoulder girdle) joints, held in steps 2 and 4 of the rhythm.
+        rhythm: (scapula joint, shoulder joint) pairs of the scapulohumeral rhythm:
+            ``θ_scapula = A · θ_shoulder``.
+        servos: joints driven by position servos, not by muscles (not learned).
+    """
+
+    side: str
+    joints: tuple[str, ...]
+    hand_site: str
+    scapula: tuple[str, ...]
+    rhythm: tuple[tuple[str, str], ...]
+    servos: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Table1Description:
+    """What the paper's Table I shows for this robot.
+
+    Attributes:
+        side: the arm whose hand is solved.
+        columns: the columns' joints, in order, each a joint's name or what follows the arm's
+            side and an underscore (Kengoro: ``scapula_roll``), so that the same columns name
+            the joints of either arm (:func:`arm_joint`).
+        target: ``wheel``, ``initial`` or a pose ``(position (3,) m, quaternion (4,) or None)``
+            in the body frame.
+    """
+
+    side: str
+    columns: tuple[str, ...]
+    target: str | tuple[tuple[float, ...], tuple[float, ...] | None]
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """A robot description as read from its file (docs/robot.md). Paths are absolute.
+
+    Attributes:
+        name: the robot's name.
+        model: the MJCF file of the nominal (geometric) model.
+        scene: an MJCF file that includes the model in a scene (for rendering), or None.
+        body_frame: the body whose frame is the body frame (x forward, y left, z up).
+        head_camera: the camera vision looks through.
+        rhythm_ratio: the rhythm ratio ``A`` (dimensionless).
+        arms: the arms, in order.
+        groups: the muscle groups, in order (one body-image network each).
+        working_tensions: (low, high) N: the tensions muscles carry in normal use; pretraining
+            draws the body image's tension inputs from it.
+        holding_tensions: (minimum, maximum) N of the holding-tension QP (control).
+        pretraining_domain: (joint name or ``_``-suffix of joint names, low, high) in rad: joint
+            ranges narrowed for the body image's pretraining.
+        table1: Table I's arm, columns and target.
+        source: the TOML file it was read from (None: built in memory); not compared.
+    """
+
+    name: str
+    model: Path
+    scene: Path | None
+    body_frame: str
+    head_camera: str
+    rhythm_ratio: float
+    arms: tuple[ArmDescription, ...]
+    groups: tuple[MuscleGroup, ...]
+    working_tensions: tuple[float, float]
+    holding_tensions: tuple[float, float]
+    pretraining_domain: tuple[tuple[str, float, float], ...]
+    table1: Table1Description
+    source: Path | None = field(default=None, compare=False)
+
+    @property
+    def where(self) -> str:
+        """How messages name this description: its file, or its name."""
+        return f"robot file {self.source}" if self.source is not None else f"robot {self.name!r}"
+
+    def arm(self, side: str) -> ArmDescription | None:
+        """The arm on ``side``, or None."""
+        return next((a for a in self.arms if a.side == side), None)
+
+
+def arm_joint(arm: ArmDescription, name: str) -> str | None:
+    """The joint of ``arm`` that ``name`` means: ``name`` itself, or ``{side}_{name}``; None if
+    neither is a joint of the arm."""
+    for candidate in (name, f"{arm.side}_{name}"):
+        if candidate in arm.joints:
+            return candidate
+    return None
+
+
+def kengoro_path() -> Path:
+    """Path of Kengoro's description shipped with the package (``robot/kengoro.toml``)."""
+    return Path(str(resources.files("bodyimage.robot").joinpath("kengoro.toml")))
+
+
+@lru_cache(maxsize=1)
+def kengoro_description() -> RobotDescription:
+    """Kengoro's description (read once; a description is immutable)."""
+    return load_description(kengoro_path())
+
+
+def load_description(path: str | Path) -> RobotDescription:
+    """Read and check a robot description (TOML; docs/robot.md).
+
+    Raises:
+        InvalidInputError: the file is missing, not TOML, or an entry is wrong; the message names
+            the file and the key.
+    """
+    path = Path(path)
+    where = f"robot file {path}"
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InvalidInputError(f"{where} not found ({DOC} describes the format).") from None
+    except IsADirectoryError:
+        raise InvalidInputError(f"{where} is a folder, not a robot description.") from None
+    except OSError as exc:
+        raise InvalidInputError(f"{where} cannot be read: {exc.strerror or exc}.") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(f"{where} is not TOML: not UTF-8 text ({exc.reason}).") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidInputError(f"{where} is not TOML: {exc} ({DOC}).") from None
+    return _Parser(path).description(data)
+
+
+class _Parser:
+    """Reads the TOML tables into a :class:`RobotDescription`; every error names file and key."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.folder = path.resolve().parent
+
+    def fail(self, key: str, message: str) -> InvalidInputError:
+        return InvalidInputError(f"robot file {self.path}: {key}: {message} ({DOC}).")
+
+    # ------------------------------------------------------------------ typed values
+    def table(
+        self, value: Any, key: str, required: tuple[str, ...], optional: tuple[str, ...] = ()
+    ) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(key, f"must be a table; got {_shown(value)}")
+        unknown = [k for k in value if k not in required + optional]
+        if unknown:
+            known = ", ".join(required + optional)
+            raise self.fail(_join(key, unknown[0]), f"unknown key (known here: {known})")
+        for k in required:
+            if k not in value:
+                raise self.fail(_join(key, k), "missing")
+        return value
+
+    def text(self, value: Any, key: str) -> str:
+        if not isinstance(value, str) or not value:
+            raise self.fail(key, f"must be a non-empty string; got {_shown(value)}")
+        return value
+
+    def names(self, value: Any, key: str, allow_empty: bool = False) -> tuple[str, ...]:
+        if not isinstance(value, list) or (not value and not allow_empty):
+            what = "a list of names" if allow_empty else "a non-empty list of names"
+            raise self.fail(key, f"must be {what}; got {_shown(value)}")
+        out = tuple(self.text(v, f"{key}[{i}]") for i, v in enumerate(value))
+        for i, name in enumerate(out):
+            if name in out[:i]:
+                raise self.fail(f"{key}[{i}]", f"{name!r} appears twice")
+        return out
+
+    def number(self, value: Any, key: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(key, f"must be a number; got {_shown(value)}")
+        if not math.isfinite(value):
+            raise self.fail(key, f"must be finite; got {value}")
+        return float(value)
+
+    def interval(self, value: Any, key: str, minimum: float | None = None) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            raise self.fail(key, f"must be [low, high]; got {_shown(value)}")
+        lo, hi = (self.number(v, f"{key}[{i}]") for i, v in enumerate(value))
+        if not lo < hi:
+            raise self.fail(key, f"low must be below high; got [{lo:g}, {hi:g}]")
+        if minimum is not None and lo < minimum:
+            raise self.fail(key, f"must not go below {minimum:g}; got [{lo:g}, {hi:g}]")
+        return lo, hi
+
+    def file(self, value: Any, key: str) -> Path:
+        name = self.text(value, key)
+        path = (self.folder / name).resolve()
+        if not path.is_file():
+            raise self.fail(key, f"the file {path} does not exist")
+        return path
+
+    # ------------------------------------------------------------------ sections
+    def description(self, data: dict[str, Any]) -> RobotDescription:
+        top = self.table(
+            data,
+            "",
+            ("name", "model", "body_frame", "head_camera", "tensions", "arms", "groups"),
+            ("format_version", "scene", "rhythm", "body_image", "table1"),
+        )
+        version = top.get("format_version", FORMAT_VERSION)
+        if isinstance(version, bool) or version != FORMAT_VERSION:
+            raise self.fail("format_version", f"must be {FORMAT_VERSION}; got {_shown(version)}")
+        rhythm = self.table(top.get("rhythm", {}), "rhythm", (), ("ratio",))
+        ratio = self.number(rhythm.get("ratio", 1.0 / 2.7), "rhythm.ratio")
+        tensions = self.table(top["tensions"], "tensions", ("working_N", "holding_N"))
+        arms = self.arms(top["arms"])
+        groups = self.groups(top["groups"], arms)
+        image = self.table(top.get("body_image", {}), "body_image", (), ("domain_deg",))
+        return RobotDescription(
+            name=self.text(top["name"], "name"),
+            model=self.file(top["model"], "model"),
+            scene=self.file(top["scene"], "scene") if "scene" in top else None,
+            body_frame=self.text(top["body_frame"], "body_frame"),
+            head_camera=self.text(top["head_camera"], "head_camera"),
+            rhythm_ratio=ratio,
+            arms=arms,
+            groups=groups,
+            working_tensions=self.interval(tensions["working_N"], "tensions.working_N", 0.0),
+            holding_tensions=self.interval(tensions["holding_N"], "tensions.holding_N", 0.0),
+            pretraining_domain=self.domain(image.get("domain_deg", {})),
+            table1=self.table1(top.get("table1"), arms, groups),
+            source=self.path,
+        )
+
+    def arms(self, value: Any) -> tuple[ArmDescription, ...]:
+        if not isinstance(value, dict) or not value:
+            raise self.fail("arms", f"must be a table of at least one arm; got {_shown(value)}")
+        out = []
+        for side, entry in value.items():
+            key = f"arms.{side}"
+            if side not in ARM_NAMES:
+                raise self.fail(
+                    key, f"an arm is named by its side of the body, 'left' or 'right'; got {side!r}"
+                )
+            arm = self.table(entry, key, ("joints", "hand_site"), ("scapula", "rhythm", "servos"))
+            joints = self.names(arm["joints"], f"{key}.joints")
+            scapula = self.names(arm.get("scapula", []), f"{key}.scapula", allow_empty=True)
+            servos = self.names(arm.get("servos", []), f"{key}.servos", allow_empty=True)
+            for part, names in (("scapula", scapula), ("servos", servos)):
+                for i, name in enumerate(names):
+                    if name not in joints:
+                        raise self.fail(
+                            f"{key}.{part}[{i}]", f"{name!r} is not one of {key}.joints"
+                        )
+            both = [j for j in scapula if j in servos]
+            if both:
+                raise self.fail(f"{key}.servos", f"{both[0]!r} is a scapula joint too")
+            pairs = arm.get("rhythm", {})
+            if not isinstance(pairs, dict):
+                raise self.fail(
+                    f"{key}.rhythm",
+                    f"must be a table {{scapula joint = shoulder joint}}; got {_shown(pairs)}",
+                )
+            rhythm = []
+            for scap, partner in pairs.items():
+                pkey = f"{key}.rhythm.{scap}"
+                partner = self.text(partner, pkey)
+                if scap not in scapula:
+                    raise self.fail(pkey, f"{scap!r} is not one of {key}.scapula")
+                if partner not in joints or partner in scapula or partner in servos:
+                    raise self.fail(
+                        pkey,
+                        f"the partner {partner!r} must be a muscle-driven joint of {key}.joints "
+                        "outside the scapula",
+                    )
+                rhythm.append((scap, partner))
+            out.append(
+                ArmDescription(
+                    side=side,
+                    joints=joints,
+                    hand_site=self.text(arm["hand_site"], f"{key}.hand_site"),
+                    scapula=scapula,
+                    rhythm=tuple(rhythm),
+                    servos=servos,
+                )
+            )
+        return tuple(out)
+
+    def groups(self, value: Any, arms: tuple[ArmDescription, ...]) -> tuple[MuscleGroup, ...]:
+        if not isinstance(value, dict) or not value:
+            raise self.fail("groups", f"must be a table of at least one group; got {_shown(value)}")
+        by_side = {a.side: a for a in arms}
+        owner: dict[str, str] = {}  # joint or muscle -> the group that has it
+        out = []
+        for name, entry in value.items():
+            key = f"groups.{name}"
+            group = self.table(entry, key, ("arm", "joints", "muscles"))
+            side = self.text(group["arm"], f"{key}.arm")
+            arm = by_side.get(side)
+            if arm is None:
+                raise self.fail(f"{key}.arm", f"{side!r} is not one of the arms {list(by_side)}")
+            joints = self.names(group["joints"], f"{key}.joints")
+            muscles = self.names(group["muscles"], f"{key}.muscles")
+            for i, joint in enumerate(joints):
+                jkey = f"{key}.joints[{i}]"
+                if joint not in arm.joints:
+                    raise self.fail(jkey, f"{joint!r} is not one of arms.{side}.joints")
+                if joint in arm.servos:
+                    raise self.fail(jkey, f"{joint!r} is a servo joint (arms.{side}.servos)")
+            for kind, items in (("joints", joints), ("muscles", muscles)):
+                for i, item in enumerate(items):
+                    if item in owner:
+                        raise self.fail(
+                            f"{key}.{kind}[{i}]", f"{item!r} is in groups.{owner[item]} already"
+                        )
+                    owner[item] = name
+            out.append(MuscleGroup(name, side, joints, muscles))
+        for arm in arms:
+            for joint in arm.joints:
+                if joint not in arm.servos and joint not in owner:
+                    raise self.fail(
+                        f"arms.{arm.side}.joints",
+                        f"{joint!r} is neither a servo nor in a muscle group",
+                    )
+        return tuple(out)
+
+    def domain(self, value: Any) -> tuple[tuple[str, float, float], ...]:
+        key = "body_image.domain_deg"
+        if not isinstance(value, dict):
+            raise self.fail(key, f"must be a table {{joint = [low, high]}}; got {_shown(value)}")
+        out = []
+        for joint, interval in value.items():
+            lo, hi = self.interval(interval, f"{key}.{joint}")
+            out.append((joint, math.radians(lo), math.radians(hi)))
+        return tuple(out)
+
+    def table1(
+        self, value: Any, arms: tuple[ArmDescription, ...], groups: tuple[MuscleGroup, ...]
+    ) -> Table1Description:
+        entry = self.table(
+            {} if value is None else value, "table1", (), ("arm", "columns", "target")
+        )
+        side = self.text(entry.get("arm", arms[0].side), "table1.arm")
+        arm = next((a for a in arms if a.side == side), None)
+        if arm is None:
+            sides = [a.side for a in arms]
+            raise self.fail("table1.arm", f"{side!r} is not one of the arms {sides}")
+        learned = {j for g in groups if g.side == side for j in g.joints}
+        default = [j for j in arm.joints if j in learned]
+        columns = self.names(entry.get("columns", default), "table1.columns")
+        for i, name in enumerate(columns):
+            if arm_joint(arm, name) is None:
+                raise self.fail(
+                    f"table1.columns[{i}]",
+                    f"{name!r} is no joint of arms.{side}.joints, with or without '{side}_'",
+                )
+        return Table1Description(side, columns, self.target(entry.get("target", "initial")))
+
+    def target(self, value: Any) -> str | tuple[tuple[float, ...], tuple[float, ...] | None]:
+        key = "table1.target"
+        if isinstance(value, str):
+            if value not in TABLE1_TARGETS:
+                raise self.fail(key, f"must be 'wheel', 'initial' or a pose; got {value!r}")
+            return value
+        pose = self.table(value, key, ("position",), ("quaternion",))
+        position = self.vector(pose["position"], f"{key}.position", 3)
+        quat = pose.get("quaternion")
+        quaternion = None if quat is None else self.vector(quat, f"{key}.quaternion", 4)
+        if quaternion is not None and not any(quaternion):
+            raise self.fail(f"{key}.quaternion", "has zero norm; give [w, x, y, z] of a rotation")
+        return position, quaternion
+
+    def vector(self, value: Any, key: str, n: int) -> tuple[float, ...]:
+        if not isinstance(value, list) or len(value) != n:
+            raise self.fail(key, f"must be a list of {n} numbers; got {_shown(value)}")
+        return tuple(self.number(v, f"{key}[{i}]") for i, v in enumerate(value))
+
+
+def _join(key: str, sub: str) -> str:
+    return f"{key}.{sub}" if key else sub
+
+
+def _shown(value: Any) -> str:
+    """A value as a message shows it: its TOML type and, if short, the value."""
+    kind = {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "an array",
+        dict: "a table",
+    }.get(type(value), type(value).__name__)
+    text = repr(value)
+    return f"{kind} {text}" if len(text) <= 40 else kind
