@@ -11,6 +11,7 @@ import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 from typer.core import TyperGroup
 
 from bodyimage.exceptions import BodyImageError
@@ -477,15 +478,16 @@ def table1_command(
     table = Table(title=f"Table I ({result['side']} hand {aim}, A = {result['rhythm_ratio']:.4f})")
     table.add_column("")
     for label in result["columns"]:
-        table.add_column(f"{_column_label(label)} [deg]", justify="right")
-    table.add_column("hand err [mm]", justify="right")
+        # Text, not markup: "[deg]" is the unit, not a style.
+        table.add_column(Text(f"{_column_label(label)} [deg]"), justify="right", no_wrap=True)
+    table.add_column(Text("hand err [mm]"), justify="right", no_wrap=True)
     for row in result["rows"]:
         table.add_row(
             row["label"],
             *(f"{np.degrees(row[j]):.2f}" for j in result["columns"]),
             f"{row['hand_error_m'] * 1e3:.2e}",
         )
-    console.print(table)
+    print_whole(table)
     say(
         f"hands {result['hand_distance_m'] * 1e3:.2e} mm apart; angles outside the scapula "
         f"smaller with the scapula: {result['finding']['moves_less']}"

@@ -261,18 +261,18 @@ class RobotModel:
                     f"Joint {self.joint_names[j]!r} is not a hinge; the nominal model must "
                     "keep qpos and qvel aligned."
                 )
-        for key, kind, names, have in (
-            ("arms.*.joints", "joint", [j for a in d.arms for j in a.joints], self.joint_names),
-            (
-                "groups.*.muscles",
-                "muscle",
-                [x for g in d.groups for x in g.muscles],
-                self.muscle_names,
-            ),
-            ("arms.*.hand_site", "site", [a.hand_site for a in d.arms], self.site_names),
+        entries = [(f"arms.{a.side}.joints", "joint", a.joints, self.joint_names) for a in d.arms]
+        entries += [
+            (f"arms.{a.side}.hand_site", "site", [a.hand_site], self.site_names) for a in d.arms
+        ]
+        entries += [
+            (f"groups.{g.name}.muscles", "muscle", g.muscles, self.muscle_names) for g in d.groups
+        ]
+        entries += [
             ("body_frame", "body", [d.body_frame], self.body_names),
-            ("keyframes", "keyframe", ["home", "initial"], self.keyframe_names),
-        ):
+            ("model", "keyframe", ["home", "initial"], self.keyframe_names),
+        ]
+        for key, kind, names, have in entries:
             missing = [n for n in names if n not in have]
             if missing:
                 raise self._fail(key, f"{where} lacks the {kind}(s) {missing}")
