@@ -4,6 +4,7 @@ description that does not fit its model is refused with."""
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -199,3 +200,16 @@ def test_arm_chain_rules(tmp_path):
     reordered = other_copy(tmp_path, swapped)
     with pytest.raises(ModelError, match="contiguous in qpos, in order"):
         RobotModel.from_file(reordered)
+
+
+def test_the_example_of_docs_robot_md_is_the_second_robots_file(tmp_path):
+    """docs/robot.md's full example is tests/data/other_robot/other.toml, key for key."""
+    import re
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[1] / "docs" / "robot.md").read_text()
+    (example,) = [b for b in re.findall(r"```toml\n(.*?)```", doc, flags=re.S) if "tern" in b]
+    shutil.copy(OTHER_XML, tmp_path / "other.xml")
+    (tmp_path / "other.toml").write_text(example)
+    documented = load_description(tmp_path / "other.toml")
+    assert replace(documented, model=OTHER_XML.resolve()) == load_description(OTHER_TOML)
