@@ -78,11 +78,11 @@ def main() -> None:
 
     ik_note = "bodyimage.posture.RhythmIK, left then right target, each from keyframe 'initial'"
     try:
-        from bodyimage.posture import HandTarget, RhythmIK
+        from bodyimage.posture import HandIK, HandTarget, RhythmIK
     except ImportError:
         ik_ms, full_ms, ik_note = None, None, "bodyimage.posture not available: IK not included"
     else:
-        rhythm = RhythmIK()
+        rhythm = RhythmIK(HandIK(robot))
         targets = [
             [
                 HandTarget.from_pose(s, *robot.site_pose(q, f"{s}_hand_grip"))

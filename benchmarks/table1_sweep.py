@@ -37,8 +37,9 @@ def main() -> None:
     pin_one_core()
     from bodyimage.control.controller import BodyImageController
     from bodyimage.experiments.learning import LearningConfig, task_targets
+    from bodyimage.posture.ik import HandIK
     from bodyimage.posture.rhythm import RhythmIK
-    from bodyimage.robot.model import SIDES, RobotModel
+    from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
     parser = argparse.ArgumentParser()
@@ -46,15 +47,16 @@ def main() -> None:
     parser.add_argument("--ratios", type=float, nargs="+", default=list(RATIOS))
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    robot = RobotModel()
+    robot = RobotModel()  # one robot for the solvers, the body image and the names
     controller = BodyImageController(pretrain(robot, PretrainConfig(), RESULTS / "cache")[0])
+    ik = HandIK(robot)
     pairs = task_targets(np.random.default_rng(args.seed), args.targets, LearningConfig())
     per_ratio = {}
     for ratio in args.ratios:
-        rhythm = RhythmIK(ratio=ratio)
+        rhythm = RhythmIK(ik, ratio=ratio)
         rows, missed = [], 0
         for pair in pairs:
-            for side in SIDES:
+            for side in robot.arms:
                 result = rhythm.solve(pair[side])
                 if not (result.fixed_scapula.converged and result.final.converged):
                     missed += 1

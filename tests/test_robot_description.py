@@ -213,3 +213,35 @@ def test_the_example_of_docs_robot_md_is_the_second_robots_file(tmp_path):
     (tmp_path / "other.toml").write_text(example)
     documented = load_description(tmp_path / "other.toml")
     assert replace(documented, model=OTHER_XML.resolve()) == load_description(OTHER_TOML)
+
+
+def test_a_target_for_an_arm_the_robot_lacks(other):
+    from bodyimage.exceptions import UnknownNameError
+    from bodyimage.posture import HandIK, HandTarget, RhythmIK
+
+    rhythm = RhythmIK(HandIK(other))
+    left = HandTarget("left", [0.3, 0.2, -0.1])
+    for solve in (rhythm.solve, rhythm.ik.solve, lambda t: rhythm.solve_many([t])):
+        with pytest.raises(UnknownNameError, match="side 'left'.*right"):
+            solve(left)
+
+
+def test_a_pretraining_cache_belongs_to_the_groups_too(tmp_path, other):
+    """Two descriptions of one model that split its muscles differently pretrain apart."""
+    from bodyimage.selfimage.pretrain import cache_key
+
+    merged = other_copy(
+        tmp_path,
+        (r'^\[groups.girdle\]  # chest -> girdle\n', "[groups.upper]\n"),
+        (r'^joints = \["girdle_lift", "girdle_swing"\]\n',
+         'joints = ["girdle_lift", "girdle_swing", "shoulder_abduct", "shoulder_flex", '
+         '"shoulder_twist"]\n'),
+        (r'^muscles = \["levator", "subclavius", "retractor"\]\n',
+         'muscles = ["levator", "subclavius", "retractor", "cuff_out", "cap_rear", "cap_top", '
+         '"pectoral", "dorsal"]\n'),
+        (r"^\[groups.shoulder\].*\narm = .*\njoints = .*\nmuscles = .*\n\n", ""),
+    )  # fmt: skip
+    upper = RobotModel.from_file(merged)
+    assert list(upper.groups) == ["upper", "elbow"]
+    config = PretrainConfig.for_robot(other)
+    assert cache_key(upper, config) != cache_key(other, config)

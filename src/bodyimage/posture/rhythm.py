@@ -147,6 +147,8 @@ class RhythmIK:
         """
         if not isinstance(target, HandTarget):
             raise InvalidInputError(f"target must be a HandTarget; got {type(target).__name__}.")
+        if target.side not in self._side:
+            raise UnknownNameError("side", target.side, self._side)
         q_init = self.initial if initial is None else self.ik.as_qpos(initial, "initial")
         scap_names, scap_idx, _, _ = self._side[target.side]
         ik = self.ik

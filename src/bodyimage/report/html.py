@@ -125,7 +125,8 @@ def metrics_table(columns: Mapping[str, Mapping[str, Any]]) -> str:
 
 
 def table1_html(table1: Mapping[str, Any]) -> str:
-    """Table I (degrees) from the ``bodyimage table1`` JSON (radians)."""
+    """Table I (degrees) from the ``bodyimage table1`` JSON (radians): its ``columns`` (a file
+    without them, Kengoro's)."""
     import math
 
     from bodyimage.posture.table1 import TABLE1_JOINTS
@@ -133,7 +134,7 @@ def table1_html(table1: Mapping[str, Any]) -> str:
     rows = table1.get("rows", [])
     if not rows:
         return "<p>Table I not available.</p>"
-    cols = [c for c in TABLE1_JOINTS if c in rows[0]]
+    cols = [c for c in table1.get("columns", TABLE1_JOINTS) if c in rows[0]]
     head = "".join(f"<th>{html.escape(c.replace('_', ' '))} (deg)</th>" for c in cols)
     body = []
     for r in rows:

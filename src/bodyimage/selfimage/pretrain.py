@@ -277,13 +277,15 @@ def _data_key(samples: GroupSamples, norm: Normalisation, config: PretrainConfig
 
 
 def cache_key(robot: RobotModel, config: PretrainConfig) -> str:
-    """Key of a cached pretraining: robot fingerprint, config, this code and library versions."""
+    """Key of a cached pretraining: robot fingerprint, its muscle groups (two descriptions of
+    one model may split it differently), config, this code and library versions."""
     image = BodyImage.untrained(robot, hidden=2)
     code = hashlib.sha256()
     for module in (__file__, network_module.__file__):
         code.update(Path(module).read_bytes())
     content = {
         "robot": image.fingerprint()["hash"],
+        "groups": [[g.name, list(g.joints), list(g.muscles)] for g in robot.groups.values()],
         "code": code.hexdigest(),
         "config": config.as_dict(),
         "torch": torch.__version__.split("+")[0],
