@@ -245,3 +245,19 @@ def test_a_pretraining_cache_belongs_to_the_groups_too(tmp_path, other):
     assert list(upper.groups) == ["upper", "elbow"]
     config = PretrainConfig.for_robot(other)
     assert cache_key(upper, config) != cache_key(other, config)
+
+
+def test_what_needs_kengoro_says_so(other):
+    from bodyimage.experiments.learning import LearningRun
+    from bodyimage.sim.deform import build_plant_spec
+    from bodyimage.sim.plant import Plant
+    from bodyimage.vision.estimator import MarkerLayout
+
+    for build in (
+        lambda: Plant(0, robot=other),
+        lambda: build_plant_spec(0, robot=other),
+        lambda: LearningRun(0, "unused", robot=other),
+        lambda: MarkerLayout.nominal(other),
+    ):
+        with pytest.raises(ModelError, match="Kengoro only.*What needs Kengoro.*'tern'"):
+            build()

@@ -135,11 +135,8 @@ def load_robot(ctx: typer.Context | None, path: Path | None = None):
 def plant_robot(ctx: typer.Context, path: Path | None, command: str):
     """:func:`load_robot` for a command that runs the simulated robot: Kengoro only (a clear
     error for any other robot, docs/robot.md, "What needs Kengoro")."""
-    from bodyimage.sim.deform import require_kengoro
-
-    return require_kengoro(
-        load_robot(ctx, path), f"`bodyimage {command}` runs the simulated robot, which"
-    )
+    what = f"`bodyimage {command}` runs the simulated robot, which"
+    return load_robot(ctx, path).require_kengoro(what)
 
 
 def _version(value: bool) -> None:

@@ -29,7 +29,7 @@ import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.model import RobotModel
-from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity, require_kengoro
+from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 
@@ -78,8 +78,8 @@ class RobotEnv(gym.Env):
         self.servo_range_rad = float(servo_range_rad)
         self.camera, self.width, self.height = bool(camera), int(width), int(height)
         self.render_mode = render_mode
-        self.robot = require_kengoro(
-            robot if robot is not None else RobotModel(), "The environment"
+        self.robot = (robot if robot is not None else RobotModel()).require_kengoro(
+            "The environment"
         )
         self.servo_joints = list(self.robot.servo_joint_names)
         n_m, n_s = len(self.robot.muscle_names), len(self.servo_joints)

@@ -27,7 +27,7 @@ from bodyimage.report.video import VideoRecorder
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
-from bodyimage.sim.deform import DEFAULT_SEVERITY, require_kengoro
+from bodyimage.sim.deform import DEFAULT_SEVERITY
 from bodyimage.trace import TRACE_FILE
 
 VIDEO_SIZE = (640, 480)
@@ -136,7 +136,7 @@ def run_demo(
     """Run the whole demo; returns ``{"before", "learning", "after"}`` (also metrics.json).
     ``robot``: the nominal robot (default Kengoro, the only one the plant is built for)."""
     learning_cfg, steering_cfg = demo_configs(quick, severity)  # checks the settings first
-    robot = require_kengoro(robot if robot is not None else RobotModel(), "The demo")
+    robot = (robot if robot is not None else RobotModel()).require_kengoro("The demo")
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda stage, done, total, msg: None)

@@ -44,7 +44,7 @@ from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, upda
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
-from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity, require_kengoro
+from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.trace import TRACE_FILE, Trace
@@ -354,7 +354,7 @@ class LearningRun:
         warn: Callable[[str], None] | None = None,
         robot: RobotModel | None = None,
     ):
-        self.robot = require_kengoro(robot if robot is not None else RobotModel(), "Learning")
+        self.robot = (robot if robot is not None else RobotModel()).require_kengoro("Learning")
         self.seed = int(seed)
         self.warn = warn or (lambda message: warnings.warn(message, stacklevel=2))
         self.output = Path(output)

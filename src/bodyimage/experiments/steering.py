@@ -26,7 +26,7 @@ from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
-from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity, require_kengoro
+from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.trace import Trace
@@ -169,7 +169,7 @@ def run_steering(
         frame_callback: called with the plant at every camera tick (for a video).
         progress: called with (ticks done, ticks in all, message).
     """
-    robot = require_kengoro(body_image.robot, "Steering")
+    robot = body_image.robot.require_kengoro("Steering")
     sides = robot.arms
     wheel = WheelGeometry()
     posture = PostureSolver(robot)

@@ -246,6 +246,17 @@ class RobotModel:
         mine = Path(self.path)
         return mine.is_file() and filecmp.cmp(mine, kengoro.model, shallow=False)
 
+    def require_kengoro(self, what: str = "The simulated robot") -> RobotModel:
+        """This robot if it is the packaged Kengoro; else a clear error that ``what`` (a
+        sentence's subject: the simulated robot, or what runs it) is built for Kengoro only
+        (docs/robot.md, "What needs Kengoro")."""
+        if not self.is_kengoro:
+            raise ModelError(
+                f"{what} is built for Kengoro only (docs/robot.md, 'What needs Kengoro'); "
+                f"{self.description.where} describes {self.name!r}."
+            )
+        return self
+
     # ----------------------------------------------------------------------------- checks
     def _fail(self, key: str, message: str) -> ModelError:
         return ModelError(f"{self.description.where}: {key}: {message} ({DOC}).")

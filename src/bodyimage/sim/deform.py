@@ -43,7 +43,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from bodyimage.exceptions import InvalidInputError, ModelError
+from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.markers import MarkerSpec, hand_marker
 from bodyimage.robot.model import SIDES, RobotModel, default_scene_path
 from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
@@ -723,17 +723,6 @@ def _set_spine_reference(spec: mujoco.MjSpec, robot: RobotModel, report: Deforma
         report.compliance[name]["springref"] = ref
 
 
-def require_kengoro(robot: RobotModel, what: str = "The simulated robot") -> RobotModel:
-    """``robot`` if it is the packaged Kengoro, which the simulated robot is built from; raise
-    otherwise (docs/robot.md, "What needs Kengoro")."""
-    if not robot.is_kengoro:
-        raise ModelError(
-            f"{what} is built for Kengoro only (docs/robot.md, 'What needs Kengoro'); "
-            f"{robot.description.where} describes {robot.name!r}."
-        )
-    return robot
-
-
 def check_severity(severity: float) -> float:
     """``severity`` as a float, or a clear error if it is not in 0..MAX_SEVERITY."""
     try:
@@ -782,7 +771,7 @@ def build_plant_spec(
         raise UnknownNameError("wheel mode", wheel, WHEEL_MODES)
     severity = 0.0 if ideal else check_severity(severity)
     ideal = severity == 0.0
-    robot = require_kengoro(robot if robot is not None else RobotModel(), "The plant builder")
+    robot = (robot if robot is not None else RobotModel()).require_kengoro("The plant builder")
     spec = mujoco.MjSpec.from_file(str(default_scene_path()))
     report = DeformationReport(seed=int(seed), ideal=ideal, wheel=wheel, severity=severity)
     # Keyframes are in the nominal qpos layout, which the added joints change: the plant maps

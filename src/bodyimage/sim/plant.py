@@ -30,7 +30,6 @@ from bodyimage.sim.deform import (
     DeformationReport,
     build_plant_spec,
     check_severity,
-    require_kengoro,
 )
 from bodyimage.sim.placement import placement_posture
 from bodyimage.sim.routes import CompliantGuides
@@ -99,7 +98,8 @@ class Plant:
             ``removed`` (the initial posture is taken on the wheel, which is then removed and the
             object marker put on a stand at its centre of rotation: paper §IV-B) or ``none``.
         robot: the nominal robot the software believes in (its names and its geometric model);
-            default Kengoro, the only robot the plant is built for (:func:`require_kengoro`).
+            default Kengoro, the only robot the plant is built for
+            (:meth:`RobotModel.require_kengoro`).
 
     After construction the arms are at keyframe ``initial`` with taut, unloaded wires; call
     :meth:`initial_posture` to run the paper's procedure before anything else.
@@ -118,7 +118,7 @@ class Plant:
         self.severity = 0.0 if ideal else check_severity(severity)
         self.ideal = self.severity == 0.0
         self.wheel = wheel
-        self.robot = require_kengoro(robot if robot is not None else RobotModel())
+        self.robot = (robot if robot is not None else RobotModel()).require_kengoro()
         self.muscle_names: tuple[str, ...] = self.robot.muscle_names
         spec, report = build_plant_spec(
             self.seed, self.ideal, wheel, self.severity, robot=self.robot

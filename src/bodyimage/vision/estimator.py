@@ -66,9 +66,12 @@ class MarkerLayout:
         """The layout of :mod:`bodyimage.vision.markers` on the nominal robot and wheel.
 
         The object marker is the hub marker at wheel angle 0, which is also where the stand puts
-        it when the wheel is removed.
+        it when the wheel is removed. Kengoro's markers (on its hands, the wheel's hub): Kengoro
+        only (docs/robot.md, "What needs Kengoro").
         """
         from bodyimage.robot import markers
+
+        robot.require_kengoro("The marker layout")
 
         ids = dict(markers.HAND_MARKER_IDS)
         sizes = {markers.OBJECT_MARKER_ID: markers.HUB_MARKER_SIZE}
