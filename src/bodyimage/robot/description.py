@@ -169,13 +169,15 @@ def load_description(path: str | Path) -> RobotDescription:
     except FileNotFoundError:
         raise InvalidInputError(f"{where} not found ({DOC} describes the format).") from None
     except IsADirectoryError:
-        raise InvalidInputError(f"{where} is a folder, not a robot description.") from None
+        raise InvalidInputError(f"{where} is a folder, not a robot description ({DOC}).") from None
     except OSError as exc:
-        raise InvalidInputError(f"{where} cannot be read: {exc.strerror or exc}.") from None
+        raise InvalidInputError(f"{where} cannot be read: {exc.strerror or exc} ({DOC}).") from None
     try:
         data = tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
-        raise InvalidInputError(f"{where} is not TOML: not UTF-8 text ({exc.reason}).") from None
+        raise InvalidInputError(
+            f"{where} is not TOML: not UTF-8 text, {exc.reason} ({DOC})."
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         raise InvalidInputError(f"{where} is not TOML: {exc} ({DOC}).") from None
     return _Parser(path).description(data)

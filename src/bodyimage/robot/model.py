@@ -268,9 +268,10 @@ class RobotModel:
         for j in range(m.njnt):
             # Hinges only: every qpos entry is then an angle and qpos index == dof index.
             if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
-                raise ModelError(
-                    f"Joint {self.joint_names[j]!r} is not a hinge; the nominal model must "
-                    "keep qpos and qvel aligned."
+                raise self._fail(
+                    "model",
+                    f"joint {self.joint_names[j]!r} of {where} is not a hinge; the nominal model "
+                    "must keep qpos and qvel aligned",
                 )
         entries = [(f"arms.{a.side}.joints", "joint", a.joints, self.joint_names) for a in d.arms]
         entries += [
