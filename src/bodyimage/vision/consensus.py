@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.model import SIDES
 from bodyimage.transforms import rotation_angle
 from bodyimage.vision.estimator import Estimate, HandEstimate, JointAngleEstimator, Observation
 
@@ -76,12 +75,14 @@ class FrameConsensus:
     def estimate(
         self,
         grab: Callable[[int], np.ndarray],
-        sides: tuple[str, ...] = SIDES,
+        sides: tuple[str, ...] | None = None,
         relative_to: str = "object",
     ) -> tuple[Estimate, list[Observation]]:
         """Take frames with ``grab(k)`` (k = 0, 1, ...) until every arm seen has two agreeing
-        poses or ``max_frames`` were taken; return the estimate and every frame's poses."""
+        poses or ``max_frames`` were taken; return the estimate and every frame's poses
+        (``sides``: default every arm of the robot)."""
         cfg = self.config
+        sides = self.estimator.robot.arms if sides is None else tuple(sides)
         seen: list[Observation] = []
         pairs: dict[str, tuple[int, int] | None] = {}
         while len(seen) < cfg.max_frames:
