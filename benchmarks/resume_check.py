@@ -34,7 +34,7 @@ def learn_command(args, output: Path, resume: bool) -> list[str]:
     cmd += ["--postures", str(args.postures), "--per-round", str(args.per_round), "-o", str(output)]
     # A pretraining cache of its own: the body image's provenance (the pretraining report, with
     # its timings) comes from the cache entry, which another program could rewrite meanwhile.
-    cmd += ["--cache", str(args.work / "cache")]
+    cmd += ["--cache", str(args.cache)]
     return cmd + (["--resume"] if resume else [])
 
 
@@ -114,11 +114,19 @@ def main() -> None:
     parser.add_argument("--per-round", type=int, default=50)
     parser.add_argument("--trials", type=int, default=5)
     parser.add_argument("--work", type=Path, default=Path("/tmp/bodyimage_resume_check"))
+    parser.add_argument(
+        "--cache", type=Path, default=None, help="Pretraining cache (default: in --work)."
+    )
     args = parser.parse_args()
     import shutil
 
     shutil.rmtree(args.work, ignore_errors=True)
     args.work.mkdir(parents=True)
+    args.cache = args.cache or args.work / "cache"
+    # Pretrain first, so that the reference's time (from which the kill moments are drawn) is
+    # the run's own and not the pretraining's.
+    warm = argparse.Namespace(**{**vars(args), "postures": 1, "per_round": 1})
+    run_to_end(warm, args.work / "warm_up", resume=False)
     reference = args.work / "reference"
     ref_s = run_to_end(args, reference, resume=False)
     want = files_of(reference)
@@ -129,6 +137,10 @@ def main() -> None:
         out = args.work / f"trial{k}"
         after = None if k == 0 else float(rng.uniform(0.03, 0.97) * ref_s)
         trial = kill_at(args, out, after)
+        while trial["finished_before_kill"]:  # too late a moment (a faster run): draw again
+            shutil.rmtree(out)
+            after = float(rng.uniform(0.03, 0.5) * ref_s)
+            trial = kill_at(args, out, after)
         link = out / "checkpoint"
         trial["checkpoint_at_kill"] = os.readlink(link) if link.is_symlink() else None
         trial["resume_s"] = run_to_end(args, out, resume=True)
