@@ -15,6 +15,7 @@ from bodyimage.cli import app
 from bodyimage.formats import validate
 from bodyimage.posture.target import fk_targets
 from bodyimage.robot.model import RobotModel
+from cli_helpers import failed
 from robot_files import OTHER_TOML, kengoro_copy, other_copy
 
 runner = CliRunner()
@@ -26,17 +27,6 @@ REACHED = 0.99
 @pytest.fixture(scope="module")
 def other() -> RobotModel:
     return RobotModel.from_file(OTHER_TOML)
-
-
-def failed(result, *expected: str) -> str:
-    """The one error line of a failed command, checked to contain ``expected``."""
-    assert result.exit_code == 2, (result.exit_code, result.output)
-    assert "Traceback" not in result.output
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, result.stderr
-    for text in expected:
-        assert text in lines[0], lines[0]
-    return lines[0]
 
 
 @pytest.mark.parametrize("where", ["before", "after"])
