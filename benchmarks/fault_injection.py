@@ -117,7 +117,7 @@ def main() -> None:
                 }
             if mode == "outliers":
                 row[mode]["meets_floors"] = {"no_worse_than_clean_plus_1mm": hand <= clean + 1.0}
-            if mode == "corrupted" or mode == "outliers":
+            if mode in ("corrupted", "outliers"):
                 checks += list(row[mode]["meets_floors"].values())
             print(
                 f"seed {seed} {mode:24s} hand {hand:5.1f} mm (clean {clean:5.1f}); harmful "

@@ -51,12 +51,7 @@ from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.trace import TRACE_FILE, Trace
 from bodyimage.transforms import rotation_about
-from bodyimage.vision.consensus import (
-    FRAME_INTERVAL,
-    UNREPEATED,
-    ConsensusConfig,
-    FrameConsensus,
-)
+from bodyimage.vision.consensus import FRAME_INTERVAL, ConsensusConfig, FrameConsensus
 from bodyimage.vision.estimator import ESTIMATION_SOLVERS, JointAngleEstimator, MarkerLayout
 
 #: Files of a learning checkpoint (``bodyimage.checkpoint``; the body image's own two files too).
@@ -356,18 +351,18 @@ class _RunState:
 
 def _outcomes(est, valid: dict[str, bool]) -> dict[str, str | None]:
     """Per arm, why its sample was not used (``experiments.frame_faults.OUTCOMES``; None: it
-    was)."""
+    was). An arm without agreeing frames either had a pose in some frame (no agreement) or in
+    none (not in view, which the ledger skips)."""
     out: dict[str, str | None] = {}
-    for side in est.hands:
-        hand = est.hands[side]
+    for side, hand in est.hands.items():
         if valid[f"{side}_arm"]:
             out[side] = None
         elif hand.joints is not None:
             out[side] = "screening"
-        elif UNREPEATED in (hand.reason or ""):
-            out[side] = "no_agreement"
-        else:
+        elif side in est.frames:
             out[side] = "estimate"
+        else:
+            out[side] = "no_agreement"
     return out
 
 
@@ -609,7 +604,8 @@ class LearningRun:
     def _look(self, plant: Plant, consensus: FrameConsensus, corruptor: FrameCorruptor):
         """The estimate of the posture the robot holds, from frames ``FRAME_INTERVAL`` apart
         (the robot holds its commands meanwhile): the estimate, each frame's hand poses, and
-        per frame its fault (None: clean) and the clean image (for the metrics only)."""
+        per frame its fault (None: clean) and, for a corrupted one, the clean image (for the
+        metrics only)."""
         cfg = self.config
         faults: list = []
 
@@ -618,7 +614,7 @@ class LearningRun:
                 plant.step(FRAME_INTERVAL)
             clean = plant.camera_image(cfg.width, cfg.height)
             image, fault = corruptor(clean)
-            faults.append((fault, clean))
+            faults.append((fault, None if fault is None else clean))
             return image
 
         est, frames = consensus.estimate(grab, relative_to=cfg.relative_to)

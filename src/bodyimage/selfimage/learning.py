@@ -490,8 +490,8 @@ def _train_stacked(
         if step == 0 or step == n_steps - 1:
             losses.append(per_group.detach().numpy().copy())
     if memory is not None:
+        state = [opt.state[p] for p in params]
         for k, (plan, (ni, nh, no)) in enumerate(zip(plans, shapes, strict=True)):
-            state = [opt.state[p] for p in params]
             memory[plan.group] = adam_state(
                 float(state[0]["step"]),
                 *(

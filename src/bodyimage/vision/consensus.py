@@ -30,8 +30,6 @@ from bodyimage.vision.estimator import Estimate, HandEstimate, JointAngleEstimat
 
 #: Time between two frames of the head camera, s (30 fps).
 FRAME_INTERVAL = 1.0 / 30.0
-#: The words of the reason of an arm whose pose no two frames agreed on.
-UNREPEATED = "pose did not repeat"
 
 
 @dataclass(frozen=True)
@@ -100,7 +98,7 @@ class FrameConsensus:
                 out.hands[side] = self._unrepeated(seen, side)
                 continue
             out.hands[side] = self.estimator.solve(seen[pair[0]].hands[side])
-            if out.hands[side].joints is not None:
+            if seen[pair[0]].hands[side].pose is not None:
                 out.frames[side] = pair
         return out, seen
 
@@ -125,7 +123,7 @@ class FrameConsensus:
         if not _seen_in(seen, side):
             return HandEstimate(side, None, None, None, first.reason)
         reason = (
-            f"the {side} hand's {UNREPEATED} in {len(seen)} frames (a faulty frame: "
+            f"the {side} hand's pose did not repeat in {len(seen)} frames (a faulty frame: "
             "vision.consensus)"
         )
         return HandEstimate(side, first.object_relative, first.camera_relative, None, reason)

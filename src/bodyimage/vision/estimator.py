@@ -115,8 +115,9 @@ class Estimate:
     Attributes:
         hands: per side, the estimate or why there is none.
         detections: the (first) image's marker detections.
-        frames: per side, the indices of the frames whose hand poses agreed and were used (empty
-            for a single image).
+        frames: per side, the indices of the frames whose hand poses agreed, the estimate's
+            pose taken from the first (an arm without agreeing frames is missing; empty for a
+            single image).
         frames_taken: images looked at.
     """
 
