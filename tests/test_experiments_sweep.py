@@ -202,17 +202,36 @@ def test_sweep_command_refuses_bad_input_and_lists_conditions(tmp_path):
         assert message in result.output
 
 
-def test_a_real_quick_sweep_end_to_end(tmp_path, request):
-    out = tmp_path / "sweep"
-    args = ["sweep", "--seeds", "1", "--quick", "--amplitude-deg", "5", "--workers", "2"]
-    result = CliRunner().invoke(app, [*args, "-o", str(out), "--cache", str(cache_dir(request))])
-    assert result.exit_code == 0, result.output
-    assert "paper, severity 1: " in result.output
-    cells = {p.stem: json.loads(p.read_text()) for p in (out / "cells").iterdir()}
-    assert set(cells) == {"geometric_severity1_seed1", "paper_severity1_seed1"}
+def _cells(folder: Path) -> dict[str, dict]:
+    """Every cell's record without its time."""
+    cells = {p.stem: json.loads(p.read_text()) for p in (folder / "cells").iterdir()}
+    for cell in cells.values():
+        cell.pop("elapsed_s")
+    return cells
+
+
+def test_a_real_tiny_sweep_gives_the_same_cells_on_both_backends(tmp_path, request):
+    args = ["sweep", "--seeds", "1-2", "-c", "paper", "-c", "length-only", "--quick"]
+    args += ["--amplitude-deg", "5", "--cache", str(cache_dir(request))]
+    local = CliRunner().invoke(app, [*args, "--workers", "2", "-o", str(tmp_path / "local")])
+    assert local.exit_code == 0, local.output
+    assert "paper, severity 1: " in local.output
+    # No address: the command starts a local Ray and stops it again.
+    ray_run = CliRunner().invoke(app, [*args, "--backend", "ray", "-o", str(tmp_path / "ray")])
+    assert ray_run.exit_code == 0, ray_run.output
+    cells = _cells(tmp_path / "local")
+    assert set(cells) == {
+        f"{what}_severity1_seed{seed}"
+        for what in ("geometric", "paper", "length-only")
+        for seed in (1, 2)
+    }
     assert all(c["status"] == "ok" for c in cells.values()), cells
+    assert _cells(tmp_path / "ray") == cells
     learned = cells["paper_severity1_seed1"]
     assert learned["learned"]["hand_error_mm"] > 0 and learned["geometric"]["hand_error_mm"] > 0
     assert learned["steering"]["peak_grip_force_N"] > 0
-    row = pq.read_table(out / "table.parquet").to_pylist()[0]
-    assert row["calibration_error_deg_rms"] > 0 and row["before_wheel_max_deg"] is not None
+    assert cells["length-only_severity1_seed1"]["learned"] != learned["learned"]
+    rows = pq.read_table(tmp_path / "local" / "table.parquet").to_pylist()
+    assert len(rows) == 4
+    assert all(r["calibration_error_deg_rms"] > 0 for r in rows)
+    assert all(r["before_wheel_max_deg"] is not None for r in rows)

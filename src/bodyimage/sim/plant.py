@@ -66,6 +66,11 @@ REFRESH_STEPS = 4
 SERVO_INTEGRAL_TIME = 0.2  # s
 SERVO_REFRESHES = 4  # the integral updates every 4th refresh (32 ms; it acts over 0.2 s)
 SERVO_INTEGRAL_LIMIT = 0.05  # rad of target offset: at most 0.5 N m more (anti-windup)
+#: Multisamples of the head camera's renderer (the model's ``offsamples`` is 4): none. A camera
+#: integrates light over each pixel, which multisampling imitates, but the markers' corners are
+#: found to a fraction of a pixel either way (docs/architecture.md, "Rendering the head camera"),
+#: and a frame costs half as much.
+SENSOR_OFFSAMPLES = 0
 
 
 @dataclass(frozen=True)
@@ -181,7 +186,7 @@ class Plant:
         self._grips: Grips | None = Grips(m, check_steps=REFRESH_STEPS)
         self._sensor_rng = np.random.default_rng([self.seed, 100])
         self._geometric = GeometricMuscleModel(self.robot)
-        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._renderers: dict[tuple[int, int, int | None], mujoco.Renderer] = {}
         self._place(self.robot.keyframe("initial"))
 
     # ------------------------------------------------------------------ properties
@@ -408,19 +413,30 @@ class Plant:
         )
 
     def camera_image(self, width: int = 640, height: int = 480) -> np.ndarray:
-        """RGB image (height, width, 3), uint8, from the head camera as it really is mounted."""
-        return self._render(self.robot.head_camera, width, height)
+        """RGB image (height, width, 3), uint8, from the head camera as it really is mounted.
+
+        Rendered without multisample anti-aliasing (:data:`SENSOR_OFFSAMPLES`): it halves the
+        cost of a frame and the hand poses measured from it are as accurate (docs/architecture.md,
+        "Rendering the head camera")."""
+        return self._render(self.robot.head_camera, width, height, SENSOR_OFFSAMPLES)
 
     def observer_image(self, width: int = 640, height: int = 480) -> np.ndarray:
         """RGB image from the scene's ``outside`` camera: an observer's view for videos and
-        reports, not a sensor of the robot."""
-        return self._render("outside", width, height)
+        reports, not a sensor of the robot (the model's own anti-aliasing)."""
+        return self._render("outside", width, height, None)
 
-    def _render(self, camera: str, width: int, height: int) -> np.ndarray:
-        key = (int(width), int(height))
+    def _render(self, camera: str, width: int, height: int, samples: int | None) -> np.ndarray:
+        key = (int(width), int(height), samples)
         r = self._renderers.get(key)
         if r is None:
-            r = mujoco.Renderer(self._model, height=key[1], width=key[0])
+            quality = self._model.vis.quality
+            kept = int(quality.offsamples)
+            if samples is not None:  # the renderer's framebuffer is sized when it is made
+                quality.offsamples = samples
+            try:
+                r = mujoco.Renderer(self._model, height=key[1], width=key[0])
+            finally:
+                quality.offsamples = kept
             self._renderers[key] = r
         r.update_scene(self._data, camera=camera)
         for flag in (
