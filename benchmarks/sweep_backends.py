@@ -44,8 +44,8 @@ def cell_digest(folder: Path, task: str) -> dict:
 
 def main() -> None:
     from bodyimage.experiments.sweep import SweepSettings, parse_seeds, run_sweep, tasks_of
-    from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
     from bodyimage.robot.model import RobotModel
+    from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0-19")
@@ -73,8 +73,8 @@ def main() -> None:
             settings, folder, workers=args.workers, backend=backend, cache_dir=CACHE,
             progress=lambda s, b=backend: print(
                 f"{b}: {s.done + s.kept}/{s.total} done, {s.failed} failed, "
-                f"{time.perf_counter() - t0:.0f} s", flush=True
-            ) if s.running == 0 or s.done or s.failed else None,
+                f"{s.running} running, {s.elapsed_s:.0f} s", flush=True
+            ),
         )  # fmt: skip
         wall = time.perf_counter() - t0
         failed = [r["task"] for r in records if r["status"] != "ok"]
