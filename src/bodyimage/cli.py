@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import re
+from contextlib import contextmanager
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -119,12 +121,19 @@ def _kengoro():
     return RobotModel()
 
 
+def robot_path(ctx: typer.Context | None, path: Path | None = None) -> Path | None:
+    """The robot description a command was given (its ``--robot``, else the group's), None for
+    Kengoro."""
+    if path is None and ctx is not None:
+        path = ctx.find_root().meta.get(ROBOT_KEY)
+    return path
+
+
 def load_robot(ctx: typer.Context | None, path: Path | None = None):
     """The robot a command works on: its ``--robot`` FILE, else the one given before the
     command (``bodyimage --robot FILE ...``), else Kengoro. One instance, handed to everything
     the command runs."""
-    if path is None and ctx is not None:
-        path = ctx.find_root().meta.get(ROBOT_KEY)
+    path = robot_path(ctx, path)
     if path is None:
         return _kengoro()
     from bodyimage.robot.model import RobotModel
@@ -369,27 +378,22 @@ def model_render(
         say(f"wrote {path}")
 
 
-def _read_ik_targets(path: Path, arms: tuple[str, ...]) -> list:
-    """Parse a TARGETS.json file for a robot with ``arms``; errors name the target index and
-    field."""
-    from bodyimage.exceptions import InvalidInputError
-    from bodyimage.formats import validate
-    from bodyimage.io import read_json
-    from bodyimage.posture.target import HandTarget
-
-    payload = read_json(path, "targets file")
-    if not isinstance(payload, dict) or not isinstance(payload.get("targets"), list):
-        raise InvalidInputError(f"{path}: expected an object with a 'targets' list.")
-    targets = [HandTarget.from_dict(t, i, arms) for i, t in enumerate(payload["targets"])]
-    validate(payload, "ik_targets", str(path))
-    return targets
-
-
 @app.command("ik")
 def ik_command(
     ctx: typer.Context,
-    input_path: Path = typer.Option(..., "--input", help="TARGETS.json (body frame, metres)."),
-    output: Path = typer.Option(..., "--output", "-o", help="RESULT.json to write."),
+    input_path: Path = typer.Option(
+        ...,
+        "--input",
+        help="TARGETS.json, or TARGETS.jsonl (one target a line; - reads standard input). Body "
+        "frame, metres.",
+    ),
+    output: Path = typer.Option(
+        ...,
+        "--output",
+        "-o",
+        help="RESULT.json, or RESULT.jsonl (a header line, then one result a line; - writes "
+        "standard output).",
+    ),
     no_scapula: bool = typer.Option(False, "--no-scapula", help="Stop after the fixed-scapula IK."),
     rhythm_ratio: float | None = typer.Option(
         None, "--rhythm-ratio", help="Rhythm ratio A (default: the robot description's)."
@@ -400,48 +404,102 @@ def ik_command(
         help="Always apply the full rhythm, even where it leaves the target out of reach "
         "(default: apply the largest share that reaches it, reported as rhythm_scale).",
     ),
+    workers: int = typer.Option(
+        1, "--workers", min=1, help="Processes solving targets (results keep the input's order)."
+    ),
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """Hand-pose IK with the scapulohumeral rhythm for each target in a JSON file.
+    """Hand-pose IK with the scapulohumeral rhythm for each target of a file.
 
-    Input and output formats: docs/formats.md (schemas ik_targets, ik_result).
+    Results are written as they are solved, in constant memory (JSON Lines input), and the output
+    file appears whole at the end. Formats: docs/formats.md (schemas ik_target, ik_targets,
+    ik_result).
     """
-    import time
-
-    from bodyimage.formats import FORMAT_VERSION
-    from bodyimage.io import atomic_write_json, check_output_file
-    from bodyimage.posture.results import result_record
+    from bodyimage.io import check_output_file
+    from bodyimage.posture import files
     from bodyimage.posture.rhythm import RhythmIK
 
-    check_output_file(output, input_path)
+    to_stdout = str(output) == files.STDIO
+    if not to_stdout:
+        check_output_file(output, *([] if str(input_path) == files.STDIO else [input_path]))
     robot = load_robot(ctx, robot_file)
-    targets = _read_ik_targets(input_path, robot.arms)
-    rhythm = RhythmIK(_hand_ik(robot), ratio=rhythm_ratio, reach_limited=not strict_rhythm)
-    results = []
-    for index, target in enumerate(targets):
-        t0 = time.perf_counter()
-        res = rhythm.solve(target, scapula=not no_scapula)
-        results.append(result_record(rhythm, index, target, res, time.perf_counter() - t0))
-    atomic_write_json(
-        output,
-        {
-            "format_version": FORMAT_VERSION,
-            "rhythm_ratio": rhythm.ratio,
-            "scapula": not no_scapula,
-            "strict_rhythm": strict_rhythm,
-            "results": results,
-        },
+    path = robot_path(ctx, robot_file)
+    spec = files.SolverSpec(
+        None if path is None else str(Path(path).resolve()),
+        rhythm_ratio,
+        reach_limited=not strict_rhythm,
+        scapula=not no_scapula,
     )
-    n_ok = sum(r["converged"] for r in results)
-    n_limited = sum(r["rhythm_scale"] < 1.0 for r in results)
-    limited = f" ({n_limited} with the rhythm limited to reach)" if n_limited else ""
-    say(f"{n_ok}/{len(results)} targets converged{limited}; wrote {output}")
-    for r in results:
-        if not r["converged"]:
-            say(
+    rhythm = RhythmIK(_hand_ik(robot), ratio=rhythm_ratio, reach_limited=not strict_rhythm)
+    targets = files.read_targets(input_path, robot.arms)
+    tally = IKTally()
+    # With the results on standard output, everything said goes to standard error.
+    talk = Console(stderr=True, highlight=False) if to_stdout else console
+    with _ik_progress(talk) as advance, files.open_output(output) as stream:
+        records = files.solve_all(targets, spec, rhythm, workers)
+        files.write_results(
+            stream,
+            files.result_header(rhythm.ratio, spec),
+            records,
+            lines=files.is_lines(output),
+            on_record=lambda r: (tally.add(r), advance()),
+        )
+    where = "standard output" if to_stdout else str(output)
+    for line in tally.lines(where):
+        talk.print(line, markup=False, highlight=False, soft_wrap=True)
+
+
+@dataclass
+class IKTally:
+    """What ``ik`` says at the end: counts, and the first failures (memory stays bounded)."""
+
+    shown: int = 20
+    total: int = 0
+    converged: int = 0
+    limited: int = 0
+    failures: list[str] = field(default_factory=list)
+    more_failures: int = 0
+
+    def add(self, r: dict) -> None:
+        self.total += 1
+        self.converged += bool(r["converged"])
+        self.limited += r["rhythm_scale"] < 1.0
+        if r["converged"]:
+            return
+        if len(self.failures) < self.shown:
+            self.failures.append(
                 f"target {r['index']} ({r['arm']} arm): {r['failure'].replace('_', ' ')}, "
                 f"hand {r['position_error_mm']:.1f} mm from the target"
             )
+        else:
+            self.more_failures += 1
+
+    def lines(self, where: str) -> list[str]:
+        limited = f" ({self.limited} with the rhythm limited to reach)" if self.limited else ""
+        out = [f"{self.converged}/{self.total} targets converged{limited}; wrote {where}"]
+        out += self.failures
+        if self.more_failures:
+            out.append(f"... and {self.more_failures} more target(s) not reached (see `failure`)")
+        return out
+
+
+@contextmanager
+def _ik_progress(talk: Console):
+    """A progress line while targets are solved (on a terminal only; the count is not known
+    ahead for streamed input)."""
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    bars = Progress(
+        SpinnerColumn(),
+        TextColumn("{task.completed} targets solved"),
+        TimeElapsedColumn(),
+        console=talk,
+        transient=True,
+        disable=not talk.is_terminal,
+    )
+    with bars:
+        task = bars.add_task("ik", total=None)
+        yield lambda: bars.advance(task)
 
 
 @lru_cache(maxsize=1)

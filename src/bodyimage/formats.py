@@ -20,6 +20,7 @@ FORMAT_VERSION = 1
 
 #: The schemas: name -> file in ``bodyimage/schemas``.
 SCHEMAS = {
+    "ik_target": "ik_target.schema.json",
     "ik_targets": "ik_targets.schema.json",
     "ik_result": "ik_result.schema.json",
     "steer_metrics": "steer_metrics.schema.json",

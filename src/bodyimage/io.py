@@ -56,7 +56,8 @@ def atomic_write_bytes(path: Path, payload: bytes) -> Path:
     return path
 
 
-def _json_default(obj: Any) -> Any:
+def json_default(obj: Any) -> Any:
+    """``json.dumps``' ``default``: NumPy arrays and scalars as lists and numbers, paths as text."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):
@@ -68,7 +69,7 @@ def _json_default(obj: Any) -> Any:
 
 def json_bytes(obj: Any) -> bytes:
     """``obj`` as indented JSON (NumPy values converted), UTF-8, with a final newline."""
-    return (json.dumps(obj, indent=2, default=_json_default, allow_nan=False) + "\n").encode()
+    return (json.dumps(obj, indent=2, default=json_default, allow_nan=False) + "\n").encode()
 
 
 def atomic_write_json(path: Path, obj: Any) -> Path:

@@ -1,0 +1,320 @@
+"""The ``ik`` command's files: hand targets in, one result per target out, in constant memory.
+
+Two formats each way (docs/formats.md, "ik"):
+
+- JSON, one document: ``{"targets": [...]}`` in (schema ``ik_targets``), ``{"format_version",
+  "rhythm_ratio", "scapula", "strict_rhythm", "results": [...]}`` out (schema ``ik_result``);
+- JSON Lines (a name ending ``.jsonl``, or ``-`` for standard input or output): one target a line
+  in (schema ``ik_target``); out, a header line with the four settings, then one result a line.
+
+Targets are read one at a time from JSON Lines (a JSON document is parsed whole) and each result is
+written as soon as it is solved, so memory does not grow with the number of targets. A file result
+goes through a temporary file beside it, renamed over it at the end: a run that fails leaves an
+existing output as it was. With ``workers`` > 1, chunks of targets are solved on worker
+processes, a bounded number at a time, and written in the input's order; every result is the one
+a single process gives (each solve starts from the solver's initial posture).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import secrets
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import IO, Any
+
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.formats import FORMAT_VERSION, validate
+from bodyimage.io import fsync_dir, json_default, read_json
+from bodyimage.posture.target import HandTarget
+
+#: The name that means standard input (``--input``) or standard output (``--output``).
+STDIO = "-"
+#: File name endings read and written as JSON Lines.
+LINE_SUFFIXES = (".jsonl", ".ndjson")
+#: Targets a worker solves per chunk, and chunks in flight per worker (bounds the memory).
+CHUNK = 64
+IN_FLIGHT_PER_WORKER = 4
+
+
+def is_lines(path: str | Path) -> bool:
+    """Whether ``path`` is read or written as JSON Lines (``-`` or a ``.jsonl`` name)."""
+    return str(path) == STDIO or Path(path).suffix.lower() in LINE_SUFFIXES
+
+
+# ---------------------------------------------------------------------- reading targets
+
+
+def read_targets(path: str | Path, arms: tuple[str, ...]) -> Iterator[HandTarget]:
+    """The targets of ``path`` in order: a JSON document is read and checked whole, here; JSON
+    Lines are opened here and read one line at a time as the iterator is used.
+
+    Errors name the file and the target (its index, and for JSON Lines its line)."""
+    if not is_lines(path):
+        return iter(_document_targets(Path(path), arms))
+    return _line_targets(path, _open_input(path), arms)
+
+
+def _document_targets(path: Path, arms: tuple[str, ...]) -> list[HandTarget]:
+    payload = read_json(path, "targets file")
+    if not isinstance(payload, dict) or not isinstance(payload.get("targets"), list):
+        raise InvalidInputError(f"{path}: expected an object with a 'targets' list.")
+    targets = [HandTarget.from_dict(t, i, arms) for i, t in enumerate(payload["targets"])]
+    validate(payload, "ik_targets", str(path))
+    return targets
+
+
+def _line_targets(path: str | Path, stream: IO[str], arms: tuple[str, ...]) -> Iterator[HandTarget]:
+    name = _name(path)
+    index = 0
+    try:
+        for line_no, obj in _json_lines(name, stream):
+            validate(obj, "ik_target", f"{name} line {line_no}")
+            yield HandTarget.from_dict(obj, index, arms)
+            index += 1
+    finally:
+        if str(path) != STDIO:
+            stream.close()
+    if index == 0:
+        raise InvalidInputError(f"{name} has no targets (one JSON object a line).")
+
+
+def _name(path: str | Path) -> str:
+    return "standard input" if str(path) == STDIO else str(path)
+
+
+def _json_lines(name: str, stream: IO[str]) -> Iterator[tuple[int, Any]]:
+    """(line number from 1, parsed object) of every line of ``stream`` that is not blank."""
+    line_no = 0
+    while True:
+        try:
+            line = stream.readline()
+        except UnicodeDecodeError as exc:
+            raise InvalidInputError(
+                f"{name} line {line_no + 1} is not UTF-8 text ({exc.reason})."
+            ) from exc
+        except OSError as exc:
+            raise InvalidInputError(f"cannot read {name}: {exc.strerror}.") from exc
+        if not line:
+            return
+        line_no += 1
+        if not line.strip():
+            continue
+        try:
+            yield line_no, json.loads(line)
+        except (json.JSONDecodeError, RecursionError) as exc:
+            raise InvalidInputError(f"{name} line {line_no} is not valid JSON: {exc}.") from exc
+
+
+def _open_input(path: str | Path) -> IO[str]:
+    """Standard input for ``-``, else the file opened for reading (errors name it)."""
+    if str(path) == STDIO:  # UTF-8 whatever the locale says
+        buffer = getattr(sys.stdin, "buffer", None)
+        return sys.stdin if buffer is None else io.TextIOWrapper(buffer, encoding="utf-8")
+    path = Path(path)
+    if "\x00" in str(path):
+        raise InvalidInputError("a path must not contain a NUL character.")
+    try:
+        return open(path, encoding="utf-8")  # noqa: SIM115 - the reader closes it
+    except FileNotFoundError as exc:
+        raise InvalidInputError(f"targets file {path} not found.") from exc
+    except IsADirectoryError as exc:
+        raise InvalidInputError(f"targets file {path} is a folder, not a file.") from exc
+    except OSError as exc:
+        raise InvalidInputError(f"cannot read targets file {path}: {exc.strerror}.") from exc
+
+
+# ---------------------------------------------------------------------- solving
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """What builds the same rhythm IK in another process.
+
+    Attributes:
+        robot_file: the robot description (TOML), None for Kengoro.
+        ratio: rhythm ratio A, None for the description's.
+        reach_limited: apply only the share of the rhythm that keeps the target in reach.
+        scapula: run the rhythm's steps 3 and 4 (False: the fixed-scapula IK only).
+    """
+
+    robot_file: str | None
+    ratio: float | None
+    reach_limited: bool
+    scapula: bool
+
+    def build(self, robot=None):
+        """The solver (``robot``: an already loaded robot of this spec, else loaded here)."""
+        from bodyimage.posture.ik import HandIK
+        from bodyimage.posture.rhythm import RhythmIK
+        from bodyimage.robot.model import RobotModel
+
+        if robot is None:
+            robot = (
+                RobotModel() if self.robot_file is None else RobotModel.from_file(self.robot_file)
+            )
+        return RhythmIK(HandIK(robot), ratio=self.ratio, reach_limited=self.reach_limited)
+
+
+def solve_record(rhythm, spec: SolverSpec, index: int, target: HandTarget) -> dict[str, Any]:
+    """Solve one target; its record of the ``ik`` output (schema ``ik_result``)."""
+    from bodyimage.posture.results import result_record
+
+    t0 = time.perf_counter()
+    result = rhythm.solve(target, scapula=spec.scapula)
+    return result_record(rhythm, index, target, result, time.perf_counter() - t0)
+
+
+def solve_all(
+    targets: Iterable[HandTarget], spec: SolverSpec, rhythm=None, workers: int = 1
+) -> Iterator[dict[str, Any]]:
+    """The record of every target, in order, as each is solved.
+
+    Args:
+        targets: hand targets (read lazily: at most a few chunks are held at a time).
+        spec: the solver.
+        rhythm: the solver of this process (``spec.build()``), used when ``workers`` is 1.
+        workers: processes; more than 1 solves chunks of :data:`CHUNK` targets in parallel.
+    """
+    if workers < 1:
+        raise InvalidInputError(f"workers must be >= 1; got {workers}.")
+    if workers == 1:
+        rhythm = rhythm if rhythm is not None else spec.build()
+        for index, target in enumerate(targets):
+            yield solve_record(rhythm, spec, index, target)
+        return
+    yield from _solve_parallel(targets, spec, workers)
+
+
+def _solve_parallel(
+    targets: Iterable[HandTarget], spec: SolverSpec, workers: int
+) -> Iterator[dict[str, Any]]:
+    # Spawned workers (no fork of a process that may hold GL or torch state); each builds its
+    # solver once. Chunks are submitted while fewer than workers × IN_FLIGHT_PER_WORKER are out,
+    # and their results are given back in submission order.
+    pool = ProcessPoolExecutor(
+        workers, mp_context=get_context("spawn"), initializer=_init_worker, initargs=(spec,)
+    )
+    try:
+        pending: list[Future] = []
+        chunk: list[tuple[int, HandTarget]] = []
+        limit = workers * IN_FLIGHT_PER_WORKER
+        for index, target in enumerate(targets):
+            chunk.append((index, target))
+            if len(chunk) == CHUNK:
+                pending.append(pool.submit(_solve_chunk, chunk))
+                chunk = []
+                while len(pending) >= limit:
+                    yield from pending.pop(0).result()
+        if chunk:
+            pending.append(pool.submit(_solve_chunk, chunk))
+        while pending:
+            yield from pending.pop(0).result()
+    finally:  # also when the reader or the writer failed: nothing more is solved
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+_WORKER: tuple[Any, SolverSpec] | None = None
+
+
+def _init_worker(spec: SolverSpec) -> None:
+    global _WORKER
+    _WORKER = (spec.build(), spec)
+
+
+def _solve_chunk(chunk: list[tuple[int, HandTarget]]) -> list[dict[str, Any]]:
+    assert _WORKER is not None, "the worker's solver is built by its initializer"
+    rhythm, spec = _WORKER
+    return [solve_record(rhythm, spec, index, target) for index, target in chunk]
+
+
+# ---------------------------------------------------------------------- writing results
+
+
+@contextmanager
+def open_output(path: str | Path) -> Iterator[IO[str]]:
+    """A text stream for ``path``: standard output for ``-``; else a temporary file in the same
+    folder, fsynced and renamed over ``path`` when the block ends without an error, removed when
+    it raises (an existing ``path`` stays as it was). Mode 0666 & ~umask, as ``open`` gives."""
+    if str(path) == STDIO:
+        yield sys.stdout
+        sys.stdout.flush()
+        return
+    path = Path(path)
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as stream:
+            yield stream
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    fsync_dir(path.parent)
+
+
+def write_results(
+    stream: IO[str],
+    header: dict[str, Any],
+    records: Iterable[dict[str, Any]],
+    lines: bool,
+    on_record: Callable[[dict[str, Any]], None] | None = None,
+) -> int:
+    """Write ``header`` and every record to ``stream`` as they come; return how many.
+
+    Args:
+        stream: where to write.
+        header: the output's settings (``format_version``, ``rhythm_ratio``, ...).
+        records: result records, in order.
+        lines: JSON Lines (a header line, then one record a line) instead of one JSON document.
+        on_record: called with each record once it is written (progress, counts).
+    """
+    count = 0
+    if lines:
+        stream.write(_dumps(header) + "\n")
+        for record in records:
+            stream.write(_dumps(record) + "\n")
+            count += 1
+            if on_record is not None:
+                on_record(record)
+        return count
+    stream.write("{\n")
+    for key, value in header.items():
+        stream.write(f"  {json.dumps(key)}: {_dumps(value)},\n")
+    stream.write('  "results": [')
+    for record in records:
+        text = json.dumps(record, indent=2, default=json_default, allow_nan=False)
+        stream.write(("\n" if count == 0 else ",\n") + _indent(text, "    "))
+        count += 1
+        if on_record is not None:
+            on_record(record)
+    stream.write("\n  ]\n}\n" if count else "]\n}\n")
+    return count
+
+
+def result_header(rhythm_ratio: float, spec: SolverSpec) -> dict[str, Any]:
+    """The settings every ``ik`` output starts with."""
+    return {
+        "format_version": FORMAT_VERSION,
+        "rhythm_ratio": rhythm_ratio,
+        "scapula": spec.scapula,
+        "strict_rhythm": not spec.reach_limited,
+    }
+
+
+def _dumps(obj: Any) -> str:
+    return json.dumps(obj, separators=(", ", ": "), default=json_default, allow_nan=False)
+
+
+def _indent(text: str, prefix: str) -> str:
+    return "\n".join(prefix + line for line in text.splitlines())
