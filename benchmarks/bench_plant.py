@@ -35,8 +35,7 @@ def main() -> None:
         t0 = time.perf_counter()
         plant.step(SIM_SECONDS)
         plant_times.append(time.perf_counter() - t0)
-        model = copy.copy(plant._model)
-        data = copy.copy(plant._data)
+        model, data = (copy.copy(x) for x in plant.physics)
         t0 = time.perf_counter()
         for _ in range(steps):
             mujoco.mj_step(model, data)

@@ -69,7 +69,7 @@ def settled_plant():
 
 
 def test_humeral_head_moves_a_few_mm_under_the_muscles_pull(settled_plant):
-    m, d = settled_plant._model, settled_plant._data
+    m, d = settled_plant.physics
     for side in SIDES:
         shift = [
             d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]]
@@ -81,20 +81,18 @@ def test_humeral_head_moves_a_few_mm_under_the_muscles_pull(settled_plant):
 
 def test_guides_sit_on_the_path_and_give_with_the_tension(settled_plant):
     plant = settled_plant
-    guides, m, d = plant._guides, plant._model, plant._data
-    adr, num = d.ten_wrapadr[guides._t], d.ten_wrapnum[guides._t]
-    k = np.where(guides._from_start, adr + guides._offset, adr + num - 1 - guides._offset)
-    points = d.wrap_xpos.reshape(-1, 3)[k]
-    np.testing.assert_allclose(points, d.site_xpos[guides._site[guides._g]], atol=1e-12)
+    guides, (m, d) = plant.guides, plant.physics
+    points, sites = guides.path_points()
+    np.testing.assert_allclose(points, d.site_xpos[sites], atol=1e-12)
     assert np.all(np.linalg.norm(guides.shift, axis=1) <= GUIDE_STOP + 1e-12)
     moved = np.linalg.norm(guides.shift, axis=1)
     assert np.median(moved) > 0.1e-3  # loaded at ~40 N, the guides have given
-    np.testing.assert_allclose(m.site_pos[guides._site], guides.built + guides.shift)
+    np.testing.assert_allclose(m.site_pos[guides.sites], guides.built + guides.shift)
     # More tension, more give: the deltoid guides under 150 N against 40 N.
     names = plant.muscle_names
     deltoid = [i for i, n in enumerate(names) if n.startswith("left_deltoid")]
     site_ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{names[i]}_via") for i in deltoid]
-    rows = [int(np.flatnonzero(guides._site == s)[0]) for s in site_ids]
+    rows = [int(np.flatnonzero(guides.sites == s)[0]) for s in site_ids]
     before = np.linalg.norm(guides.shift[rows], axis=1).copy()
     tensions = np.full(len(names), 40.0)
     tensions[deltoid] = 150.0
@@ -103,4 +101,4 @@ def test_guides_sit_on_the_path_and_give_with_the_tension(settled_plant):
     after = np.linalg.norm(guides.shift[rows], axis=1)
     assert np.all(after > before + 0.2e-3), (before, after)
     guides.reset()
-    np.testing.assert_allclose(m.site_pos[guides._site], guides.built)
+    np.testing.assert_allclose(m.site_pos[guides.sites], guides.built)

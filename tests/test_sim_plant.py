@@ -255,5 +255,5 @@ def test_plants_step_without_mujoco_warnings(seed, wheel, severity):
     plant = Plant(seed, wheel=wheel, severity=severity)
     plant.initial_posture()
     plant.step(1.0)
-    warnings = {int(i): int(w.number) for i, w in enumerate(plant._data.warning) if w.number}
+    warnings = {int(i): int(w.number) for i, w in enumerate(plant.physics[1].warning) if w.number}
     assert not warnings, warnings

@@ -149,7 +149,7 @@ class Scene:
 
 def test_only_the_hand_pads_and_the_rim_collide():
     plant = Plant(0, wheel="mounted")
-    m = plant._model
+    m = plant.physics[0]
     names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) or "" for i in range(m.ngeom)]
     ct, ca = m.geom_contype, m.geom_conaffinity
     pairs = (ct[:, None] & ca[None, :]) | (ct[None, :] & ca[:, None])
@@ -292,7 +292,7 @@ def test_hands_grip_after_the_initial_posture(gripping):
 
 def _pull_hand(plant: Plant, side: str, force: float) -> None:
     """Apply ``force`` (N) at ``side``'s grip site along its hand's opening direction."""
-    m, d = plant._model, plant._data
+    m, d = plant.physics
     body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{side}_hand")
     site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand_grip")
     f = force * (d.site_xmat[site].reshape(3, 3) @ hand_model.opening_direction(side))
@@ -326,7 +326,7 @@ def test_a_plant_hand_pulled_off_the_rim_is_lost_and_stays_lost(factor, comes_of
         assert not oracle.grip_state()["left"]["gripping"]
     else:
         assert oracle.hand_rim_distance("left") < 0.01
-    assert all(w.number == 0 for w in plant._data.warning)
+    assert all(w.number == 0 for w in plant.physics[1].warning)
 
 
 # ---------------------------------------------------------------------- the wheel
@@ -335,7 +335,7 @@ def test_a_plant_hand_pulled_off_the_rim_is_lost_and_stays_lost(factor, comes_of
 def test_wheel_turns_with_the_documented_resistance():
     plant = Plant(0, wheel="mounted")
     oracle = Oracle(plant)
-    m, d = plant._model, plant._data
+    m, d = plant.physics
     wheel = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "steering_wheel")
     axis = d.xmat[wheel].reshape(3, 3)[:, 2]
     # The wheel alone: without the initial posture the arms hang limp on the rim, so the hands'
@@ -366,7 +366,7 @@ def test_wheel_pose_matches_the_geometry():
     assert np.linalg.norm(pos - (centre + wrot[:, 2] * 0.022)) < 5e-4
     assert np.allclose(rot[:, 2], wrot[:, 2], atol=1e-3)
     # The rim's centre line runs through the nominal grip points.
-    assert wheel_model.rim_radius(plant._model) == pytest.approx(g.radius, abs=1e-9)
+    assert wheel_model.rim_radius(plant.physics[0]) == pytest.approx(g.radius, abs=1e-9)
 
 
 def test_removed_wheel_has_a_stand_at_the_centre_of_rotation():
@@ -383,7 +383,7 @@ def test_removed_wheel_has_a_stand_at_the_centre_of_rotation():
 def test_after_the_initial_posture_the_removed_wheel_is_gone_and_the_stand_is_up():
     plant = Plant(0, wheel="removed")
     plant.initial_posture()
-    m, d = plant._model, plant._data
+    m, d = plant.physics
     wheel = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "steering_wheel")
     on_wheel = m.geom_bodyid == wheel
     assert on_wheel.any()

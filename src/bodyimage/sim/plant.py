@@ -215,6 +215,12 @@ class Plant:
         return self._model, self._data
 
     @property
+    def guides(self) -> CompliantGuides | None:
+        """The wire guides that give under load (None on a robot without them; simulator side
+        only)."""
+        return self._guides
+
+    @property
     def nominal_addresses(self) -> tuple[np.ndarray, np.ndarray]:
         """(qpos, dof) addresses in :attr:`physics` of the nominal joints, in the nominal
         model's qpos order (simulator side only)."""

@@ -124,12 +124,26 @@ class CompliantGuides:
         self.shift[:] = 0.0
         self.model.site_pos[self._site] = self.built
 
+    @property
+    def sites(self) -> np.ndarray:
+        """Site ids of the guides, in the order of :attr:`shift` and :attr:`built`."""
+        return self._site.copy()
+
+    def path_points(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where each tendon's path passes its guides: (points (P, 3) in the world, m; the site
+        id of each point's guide (P,)), one row per (tendon, guide) pair, as last computed."""
+        return self.data.wrap_xpos.reshape(-1, 3)[self._path_index()], self._site[self._g]
+
+    def _path_index(self) -> np.ndarray:
+        d = self.data
+        adr, num = d.ten_wrapadr[self._t], d.ten_wrapnum[self._t]
+        return np.where(self._from_start, adr + self._offset, adr + num - 1 - self._offset)
+
     def update(self) -> None:
         """Move each guide a share of the way to its equilibrium under the present pull."""
         d = self.data
         tension = np.maximum(-self._force[self._t], 0.0)
-        adr, num = d.ten_wrapadr[self._t], d.ten_wrapnum[self._t]
-        k = np.where(self._from_start, adr + self._offset, adr + num - 1 - self._offset)
+        k = self._path_index()
         points = d.wrap_xpos.reshape(-1, 3)  # the path points, flat (MuJoCo stores 2 a row)
         p = points[k]
         u_in, u_out = points[k - 1] - p, points[k + 1] - p

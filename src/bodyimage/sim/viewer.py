@@ -42,10 +42,11 @@ class PlantViewer:
         if not display_available():
             raise BodyImageError("No display: the viewer needs a screen (DISPLAY is not set).")
         self.plant, self.speed, self.paused = plant, float(speed), False
+        model, data = plant.physics
         self._handle = mujoco.viewer.launch_passive(
-            plant._model, plant._data, key_callback=self._key, show_left_ui=False
+            model, data, key_callback=self._key, show_left_ui=False
         )
-        camera = mujoco.mj_name2id(plant._model, mujoco.mjtObj.mjOBJ_CAMERA, "outside")
+        camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "outside")
         if camera >= 0:  # start from the scene's observer camera (the video's view)
             with self._handle.lock():
                 self._handle.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
