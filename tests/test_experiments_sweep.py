@@ -119,6 +119,14 @@ def fake_task(task: Task, settings: SweepSettings, folder: Path, cache) -> dict:
             extra = 1.0 if task.condition == "camera-relative" else 0.0
             rec["geometric"] = {"hand_error_mm": 15.0 + task.seed, "joint_error_deg": 2.0}
             rec["learned"] = {"hand_error_mm": 5.0 + task.seed + extra, "joint_error_deg": 2.1}
+            # The learning run's metrics, where the table reads the joint error's split.
+            split = {
+                "geometric": {"arm_joint_error_moving_hand_deg_rms": 1.6 + 0.1 * task.seed},
+                "final": {"arm_joint_error_moving_hand_deg_rms": 0.7 + 0.1 * task.seed},
+            }
+            for part in split.values():
+                part["arm_joint_error_null_space_deg_rms"] = 3.0
+            atomic_write_json(folder / "learning" / task.name / "metrics.json", split)
     atomic_write_json(folder / "cells" / f"{task.name}.json", rec)
     return rec
 
@@ -147,13 +155,20 @@ def test_sweep_runs_in_parallel_records_failures_and_resumes(tmp_path):
     assert paper["learned_hand_error_mm"]["median"] == pytest.approx(6.5)
     camera = summary["conditions"]["camera-relative"]["1"]
     assert camera["robots"] == 3 and camera["failed"] == 1
+    # What learning did, robot by robot: the hand error fell by 10 mm on each.
+    effect = paper["learning_effect"]
+    assert effect["hand_error_mm"]["pairs"] == 4
+    assert effect["hand_error_mm"]["median_difference"] == pytest.approx(-10.0)
+    assert effect["joint_error_moving_hand_deg"]["median_difference"] == pytest.approx(-0.9)
+    assert effect["joint_error_null_space_deg"]["median_difference"] == pytest.approx(0.0)
+    assert paper["learned_joint_error_moving_hand_deg"]["median"] == pytest.approx(0.85)
     pair = summary["paired"]["camera-relative - paper"]["1"]["learned_hand_error_mm"]
     assert pair["pairs"] == 3 and pair["median_difference"] == pytest.approx(1.0)
     table = pq.read_table(tmp_path / "table.parquet").to_pylist()
     assert len(table) == 8 and {r["condition"] for r in table} == {"paper", "camera-relative"}
     assert (tmp_path / "table.csv").read_text().splitlines()[0].startswith('"condition"')
     page = (tmp_path / "report.html").read_text()
-    assert "Wilcoxon" in page and "lost_share.png" in page
+    assert "Wilcoxon" in page and "lost_share.png" in page and "What learning changed" in page
     assert (tmp_path / "lost_share.png").stat().st_size > 1000
     # Resume: only the failed task runs again; the kept ones are not touched.
     before = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "cells").iterdir()}

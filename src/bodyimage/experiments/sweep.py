@@ -411,8 +411,39 @@ def _run_ray(todo, settings, folder, cache, address, runner, state, finished, re
 # ---------------------------------------------------------------------- the table
 
 
-def table_rows(records: Sequence[dict], settings: SweepSettings) -> list[dict[str, Any]]:
-    """One row per condition × robot: the geometric steering beside the learned one (flat)."""
+#: The learning run's split of the arm joint error (its metrics.json, ``geometric`` and
+#: ``final``): what moves the hand and what lies in the shoulder complex's null space.
+_SPLIT = {
+    "joint_error_moving_hand_deg": "arm_joint_error_moving_hand_deg_rms",
+    "joint_error_null_space_deg": "arm_joint_error_null_space_deg_rms",
+}
+
+
+def _joint_error_split(folder: Path | None, task: Task) -> dict[str, float | None]:
+    """``{geometric,learned}_joint_error_{moving_hand,null_space}_deg`` of a learned task, from
+    the metrics.json its learning run wrote in the sweep folder (None where it is absent)."""
+    out: dict[str, float | None] = {
+        f"{prefix}_{key}": None for prefix in ("geometric", "learned") for key in _SPLIT
+    }
+    path = None if folder is None else folder / "learning" / task.name / "metrics.json"
+    if path is None or not path.is_file():
+        return out
+    try:
+        metrics = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return out
+    for prefix, part in (("geometric", "geometric"), ("learned", "final")):
+        for key, source in _SPLIT.items():
+            out[f"{prefix}_{key}"] = (metrics.get(part) or {}).get(source)
+    return out
+
+
+def table_rows(
+    records: Sequence[dict], settings: SweepSettings, folder: str | Path | None = None
+) -> list[dict[str, Any]]:
+    """One row per condition × robot: the geometric steering beside the learned one (flat);
+    with the sweep's ``folder``, also the joint error split of each learning run."""
+    folder = None if folder is None else Path(folder)
     by_name = {r["task"]: r for r in records}
     rows = []
     for task in tasks_of(settings):
@@ -431,6 +462,7 @@ def table_rows(records: Sequence[dict], settings: SweepSettings) -> list[dict[st
         for prefix, part in (("geometric", rec.get("geometric")), ("learned", rec.get("learned"))):
             for key in ("hand_error_mm", "joint_error_deg"):
                 row[f"{prefix}_{key}"] = None if part is None else part[key]
+        row.update(_joint_error_split(folder, task))
         for prefix, run in (("before", geo.get("steering")), ("after", rec.get("steering"))):
             for key in _STEER_KEYS:
                 row[f"{prefix}_{key}"] = None if run is None else run[key]
@@ -476,7 +508,8 @@ def write_table(rows: list[dict[str, Any]], folder: Path) -> tuple[Path, Path]:
 
 def summarise(rows: list[dict[str, Any]], settings: SweepSettings) -> dict[str, Any]:
     """Per condition and severity: shares of robots that lose the wheel (Wilson 95 %), medians
-    of hand and joint error (bootstrap 95 %), and paired differences against ``paper``."""
+    of hand and joint error (bootstrap 95 %), what learning changed on each robot (paired,
+    learned − geometric), and paired differences against ``paper``."""
     from bodyimage.experiments.statistics import (
         bootstrap_median_interval,
         paired_difference,
@@ -523,6 +556,18 @@ def summarise(rows: list[dict[str, Any]], settings: SweepSettings) -> dict[str, 
                 "learned_joint_error_deg": median([r["learned_joint_error_deg"] for r in ok]),
                 "after_tracking_rms_deg": median([r["after_tracking_rms_deg"] for r in ok]),
                 "calibration_error_deg_rms": median([r["calibration_error_deg_rms"] for r in ok]),
+                **{
+                    f"{prefix}_{key}": median([r.get(f"{prefix}_{key}") for r in ok])
+                    for prefix in ("geometric", "learned")
+                    for key in _SPLIT
+                },
+                # What learning did on each robot: learned − geometric (negative: it helped).
+                "learning_effect": {
+                    key: paired_difference(
+                        [r[f"geometric_{key}"] for r in ok], [r[f"learned_{key}"] for r in ok]
+                    )
+                    for key in ("hand_error_mm", "joint_error_deg", *_SPLIT)
+                },
             }
         out["conditions"][cond] = per_sev
     out["paired"] = _paired(rows, settings, paired_difference)
@@ -576,7 +621,7 @@ def write_outputs(folder: str | Path, settings: SweepSettings, records: Sequence
     from bodyimage.report.sweep import plot_hand_errors, plot_lost_shares, write_sweep_page
 
     folder = Path(folder)
-    rows = table_rows(records, settings)
+    rows = table_rows(records, settings, folder)
     write_table(rows, folder)
     summary = summarise(rows, settings)
     atomic_write_json(folder / "summary.json", summary)

@@ -168,24 +168,20 @@ def write_sweep_page(
         "</table><p class='note'>Shares with Wilson 95 % intervals; medians with percentile-"
         "bootstrap 95 % intervals. A hand lost during the initial posture is not counted.</p>"
     )
-    if summary.get("paired"):
+    effects = {
+        cond: {sev: v["learning_effect"] for sev, v in per_sev.items() if "learning_effect" in v}
+        for cond, per_sev in summary["conditions"].items()
+    }
+    if any(effects.values()):
+        parts.append("<h2>What learning changed, robot by robot (learned − geometric)</h2>")
+        parts.append(_paired_table("condition", effects))
         parts.append(
-            "<h2>Paired against the reference, on the same robots</h2><table><tr>"
-            "<th>comparison</th><th>severity</th><th>quantity</th><th>pairs</th>"
-            "<th>median difference (95 %)</th><th>Wilcoxon p</th></tr>"
+            "<p class='note'>Joint error split into what moves the hand and what lies in the "
+            "shoulder complex's null space (postures that leave the hand where it is).</p>"
         )
-        for name, per_sev in summary["paired"].items():
-            for sev, quantities in per_sev.items():
-                for q, d in quantities.items():
-                    diff = (
-                        "–"
-                        if d["median_difference"] is None
-                        else (f"{d['median_difference']:+.2f} ({d['low']:+.2f}…{d['high']:+.2f})")
-                    )
-                    p = "–" if d["p_value"] is None else f"{d['p_value']:.3g}"
-                    cells = [name, sev, q, d["pairs"], diff, p]
-                    parts.append("<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in cells) + "</tr>")
-        parts.append("</table>")
+    if summary.get("paired"):
+        parts.append("<h2>Paired against the reference, on the same robots</h2>")
+        parts.append(_paired_table("comparison", summary["paired"]))
     for fig in figures:
         parts.append(f"<p><img src='{e(fig)}' alt='{e(fig)}'></p>")
     parts.append(
@@ -193,3 +189,25 @@ def write_sweep_page(
         " · <a href='summary.json'>summary.json</a></p>"
     )
     return atomic_write_bytes(folder / "report.html", "\n".join(parts).encode())
+
+
+def _paired_table(what: str, paired: dict) -> str:
+    """An HTML table of paired differences: ``{name: {severity: {quantity: difference}}}``."""
+    e = html.escape
+    rows = [
+        f"<table><tr><th>{e(what)}</th><th>severity</th><th>quantity</th><th>pairs</th>"
+        "<th>median difference (95 %)</th><th>Wilcoxon p</th></tr>"
+    ]
+    for name, per_sev in paired.items():
+        for sev, quantities in per_sev.items():
+            for q, d in quantities.items():
+                diff = (
+                    "–"
+                    if d["median_difference"] is None
+                    else f"{d['median_difference']:+.2f} ({d['low']:+.2f}…{d['high']:+.2f})"
+                )
+                p = "–" if d["p_value"] is None else f"{d['p_value']:.3g}"
+                cells = [name, sev, q, d["pairs"], diff, p]
+                rows.append("<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in cells) + "</tr>")
+    rows.append("</table>")
+    return "".join(rows)
