@@ -47,11 +47,3 @@ def write_result(name: str, result: dict) -> Path:
 
     result = {"benchmark": name, "machine": machine(), **result}
     return atomic_write_json(RESULTS / f"{name}.json", result)
-
-
-def calibration_error_rms_deg(steering_metrics: dict) -> tuple[float, float]:
-    """``experiments.steering.calibration_error_rms_deg``, imported late: the benchmarks pin
-    their threads before torch is first imported."""
-    from bodyimage.experiments.steering import calibration_error_rms_deg as rms
-
-    return rms(steering_metrics)

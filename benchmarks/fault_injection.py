@@ -72,7 +72,7 @@ def one(args: tuple[int, str, float]) -> dict:
     out = RESULTS / "fault_injection" / f"seed{seed}_{mode}"
     kind = WithOutliers if mode == "outliers" else LearningRun
     # An outlier run cannot resume its injection count; it always starts afresh.
-    return kind(seed, out, config, cache_dir=CACHE).run(resume=mode != "outliers")
+    return kind(seed, out, config, cache_dir=CACHE).run(resume=mode != "outliers").to_json()
 
 
 def main() -> None:

@@ -21,7 +21,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from common import RESULTS, calibration_error_rms_deg, write_result
+from common import RESULTS, write_result
 
 CACHE = RESULTS / "cache"
 
@@ -36,21 +36,21 @@ def steer_geometric(args: tuple[float, int]) -> dict:
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
     image = pretrain(RobotModel(), PretrainConfig(), CACHE)[0]
-    m, _ = run_steering(seed, image, SteeringConfig(amplitude_deg=10.0, severity=severity))
+    r, _ = run_steering(seed, image, SteeringConfig(amplitude_deg=10.0, severity=severity))
     # A hand lost before the protocol's start (t < 0: during the initial posture) is not the
     # paper's observation, whose robot held the wheel until the start.
-    lost_in_setup = m["grip_lost"] and m["grip_lost_at_s"] < 0
+    lost = r.grip_lost
     return {
         "severity": severity,
         "seed": seed,
-        "grip_lost": m["grip_lost"] and not lost_in_setup,
-        "grip_lost_in_setup": bool(lost_in_setup),
-        "grip_lost_at_s": m["grip_lost_at_s"],
-        "grip_lost_side": m["grip_lost_side"],
-        "grip_peak_force_N": max(m["grip_peak_force_N"].values()),
-        "grip_peak_opening_pull_N": max(m["grip_peak_opening_pull_N"].values()),
-        "wheel_angle_deg": [m["wheel_angle_min_deg"], m["wheel_angle_max_deg"]],
-        "calibration_error_deg_rms": calibration_error_rms_deg(m)[0],
+        "grip_lost": r.lost_during_protocol,
+        "grip_lost_in_setup": lost is not None and lost.in_setup,
+        "grip_lost_at_s": None if lost is None else lost.at_s,
+        "grip_lost_side": None if lost is None else lost.side,
+        "grip_peak_force_N": r.peak_grip_force,
+        "grip_peak_opening_pull_N": r.peak_opening_pull,
+        "wheel_angle_deg": [r.wheel_angle_min_deg, r.wheel_angle_max_deg],
+        "calibration_error_deg_rms": r.calibration_error_rms_deg()[0],
     }
 
 

@@ -30,7 +30,7 @@ def one(args: tuple[int, str]) -> dict:
         relative_to="camera" if mode == "camera" else "object",
         servo_calibration=mode != "object-no-servo",
     )
-    return LearningRun(seed, out, config, cache_dir=CACHE).run(resume=True)
+    return LearningRun(seed, out, config, cache_dir=CACHE).run(resume=True).to_json()
 
 
 def main() -> None:

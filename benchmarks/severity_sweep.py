@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from common import RESULTS, calibration_error_rms_deg, write_result
+from common import RESULTS, write_result
 
 CACHE = RESULTS / "cache"
 
@@ -79,16 +79,16 @@ def run_cell(args: tuple[str, float, int, int]) -> dict:
         ).run()
         learned = BodyImage.load(folder, robot)
         after, _ = run_steering(seed, learned, steering, str(folder))
-        calib_rms, calib_max = calibration_error_rms_deg(before)
+        calib_rms, calib_max = before.calibration_error_rms_deg(robot)
         out.update(
             calibration_error_deg_rms=calib_rms,
             calibration_error_deg_max=calib_max,
-            geometric_hand_error_mm=learning["geometric"]["hand_error_mm_median"],
-            geometric_joint_error_deg=learning["geometric"]["joint_error_deg_rms"],
-            learned_hand_error_mm=learning["final"]["hand_error_mm_median"],
-            learned_joint_error_deg=learning["final"]["joint_error_deg_rms"],
-            before=_steer_summary(before),
-            after=_steer_summary(after),
+            geometric_hand_error_mm=learning.geometric.hand_error_mm_median,
+            geometric_joint_error_deg=learning.geometric.joint_error_deg_rms,
+            learned_hand_error_mm=learning.final.hand_error_mm_median,
+            learned_joint_error_deg=learning.final.joint_error_deg_rms,
+            before=_steer_summary(before.to_json()),
+            after=_steer_summary(after.to_json()),
             error=None,
         )
     except Exception as exc:  # noqa: BLE001 - a failed cell is recorded, the sweep goes on

@@ -34,10 +34,10 @@ def one(args: tuple[int, str, float]) -> dict:
     else:
         image = BodyImage.load(RESULTS / "learning" / f"seed{seed}_object", robot)
     out = RESULTS / "steering" / f"seed{seed}_{which}_{amplitude:g}deg"
-    metrics, _ = steer_and_record(
+    result, _ = steer_and_record(
         seed, image, which, SteeringConfig(amplitude_deg=amplitude), out, None
     )
-    return metrics
+    return result.to_json()  # as its metrics.json, for the table
 
 
 def main() -> None:

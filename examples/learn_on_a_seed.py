@@ -34,9 +34,9 @@ if os.environ.get("BODYIMAGE_TINY") == "1":
         width=640,
         height=480,
     )
-metrics = LearningRun(args.seed, args.output, config, cache_dir=default_cache_dir()).run()
-before, after = metrics["geometric"], metrics["final"]
+result = LearningRun(args.seed, args.output, config, cache_dir=default_cache_dir()).run()
+before, after = result.geometric, result.final
 print(
-    f"seed {args.seed}: hand error {before['hand_error_mm_median']:.1f} mm -> "
-    f"{after['hand_error_mm_median']:.1f} mm (median) after {config.postures} postures"
+    f"seed {args.seed}: hand error {before.hand_error_mm_median:.1f} mm -> "
+    f"{after.hand_error_mm_median:.1f} mm (median) after {config.postures} postures"
 )

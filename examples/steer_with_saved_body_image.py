@@ -27,8 +27,8 @@ config = SteeringConfig(amplitude_deg=args.amplitude_deg)
 if os.environ.get("BODYIMAGE_TINY") == "1":
     config = replace(config, ramp_s=0.3, hold_s=0.1, width=640, height=480)
 image = BodyImage.load(Path(args.body_image), RobotModel())
-metrics, _ = steer_and_record(args.seed, image, args.body_image, config, Path(args.output), None)
+result, _ = steer_and_record(args.seed, image, args.body_image, config, Path(args.output), None)
 print(
-    f"hand came off: {metrics['grip_lost']}; wheel {metrics['wheel_angle_min_deg']:+.1f} to "
-    f"{metrics['wheel_angle_max_deg']:+.1f} deg; trace in {Path(args.output) / metrics['trace']}"
+    f"hand came off: {result.grip_lost is not None}; wheel {result.wheel_angle_min_deg:+.1f} to "
+    f"{result.wheel_angle_max_deg:+.1f} deg; trace in {Path(args.output) / result.trace}"
 )

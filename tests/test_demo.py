@@ -8,6 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from bodyimage.cli import app
+from bodyimage.experiments.results import DemoResult
 from bodyimage.formats import validate
 from bodyimage.trace import read_trace, vector
 from browser import CHECK_MEDIA, run_in_page
@@ -89,6 +90,11 @@ def test_quick_demo_end_to_end(demo):
     assert metrics["after"]["body_image_learned_on"]["severity"] == 1.0
     assert metrics["before"]["calibration_error_deg"] == metrics["after"]["calibration_error_deg"]
     assert metrics["learning"]["rounds"]
+    # The typed result reads the saved document back whole, and each run's file is its part.
+    result = DemoResult.from_json(metrics)
+    assert result.to_json() == metrics
+    assert json.loads((out / "before" / "metrics.json").read_text()) == metrics["before"]
+    assert result.after.trace == "trace.csv" and result.learning.final is not None
     for png in ("before/wheel_angle.png", "after/wheel_angle.png", "learning/learning_curve.png"):
         img = cv2.imread(str(out / png))
         assert img is not None and img.std() > 5, png

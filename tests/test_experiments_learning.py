@@ -61,8 +61,8 @@ def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, requ
         LearningRun(0, out, TINY, cache_dir=cache, progress=stop_after_three).run()
     state = json.loads((out / "checkpoint" / "learning_state.json").read_text())
     assert state["counters"]["postures_seen"] == 2  # the first round was checkpointed
-    metrics = LearningRun(0, out, TINY, cache_dir=cache).run(resume=True)
-    assert [r["postures_seen"] for r in metrics["rounds"]] == [2, 4]
+    result = LearningRun(0, out, TINY, cache_dir=cache).run(resume=True)
+    assert [r["postures_seen"] for r in result.rounds] == [2, 4]
     for name in (
         "body_image.pt",
         "body_image.json",
@@ -72,7 +72,7 @@ def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, requ
     ):
         assert (out / name).is_file(), name
     saved = json.loads((out / "metrics.json").read_text())
-    assert saved == json.loads(json.dumps(metrics))
+    assert saved == result.to_json()
     validate(saved, "learn_metrics")
     # The trace survived the stop: one row per posture, in order, with the documented columns.
     trace = read_trace(out / saved["trace"])
@@ -136,8 +136,7 @@ def test_without_usable_estimates_it_warns_then_stops_and_trains_nothing(
 
 def test_corrupted_frames_are_counted_and_the_harmful_ones_kept_out(tmp_path, request):
     config = replace(TINY, corrupt_frames=0.6)
-    metrics = LearningRun(2, tmp_path / "faulty", config, cache_dir=cache_dir(request)).run()
-    frames = metrics["frames"]
+    frames = LearningRun(2, tmp_path / "faulty", config, cache_dir=cache_dir(request)).run().frames
     assert frames["corrupted"] > 0 and frames["clean"] > 0
     assert sum(k["corrupted"] for k in frames["by_kind"].values()) == frames["corrupted"]
     assert frames["harmful_rejected"] == frames["harmful"]  # none of them became teacher data
@@ -150,8 +149,8 @@ def test_a_length_only_run_learns_a_body_image_that_ignores_tension(tmp_path, re
 
     out = tmp_path / "length_only"
     config = replace(TINY, tension_input=False)
-    metrics = LearningRun(1, out, config, cache_dir=cache_dir(request)).run()
-    assert metrics["final"]["hand_error_mm_median"] > 0
+    result = LearningRun(1, out, config, cache_dir=cache_dir(request)).run()
+    assert result.final.hand_error_mm_median > 0
     image = BodyImage.load(out, RobotModel())
     assert image.info["inputs"] == "length"
     assert not any(net.uses_tension for net in image.networks.values())

@@ -660,14 +660,14 @@ def learn_command(
             warn=lambda message: say(f"warning: {message}"),
             robot=robot,
         )
-        metrics = run.run(resume=resume)
-    geo, fin = metrics["geometric"], metrics["final"]
+        result = run.run(resume=resume)
+    geo, fin = result.geometric, result.final
     say(
-        f"hand error (median): geometric {geo['hand_error_mm_median']:.1f} mm -> learned "
-        f"{fin['hand_error_mm_median']:.1f} mm; joint error (RMS): "
-        f"{geo['joint_error_deg_rms']:.2f} -> {fin['joint_error_deg_rms']:.2f} deg"
+        f"hand error (median): geometric {geo.hand_error_mm_median:.1f} mm -> learned "
+        f"{fin.hand_error_mm_median:.1f} mm; joint error (RMS): "
+        f"{geo.joint_error_deg_rms:.2f} -> {fin.joint_error_deg_rms:.2f} deg"
     )
-    fr = metrics["frames"]
+    fr = result.frames
     if corrupt_frames:
         say(
             f"corrupted frames: {fr['corrupted']} arm-frames, {fr['harmful']} harmful "
@@ -717,7 +717,7 @@ def steer_command(
     check_output_dir(output)
     bars, update = progress_bars()
     with bars:
-        metrics, _ = steer_and_record(
+        result, _ = steer_and_record(
             seed,
             image,
             body_image,
@@ -727,17 +727,17 @@ def steer_command(
             lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
         )
     lost = (
-        f"{metrics['grip_lost_side']} hand came off at {metrics['grip_lost_at_s']:.2f} s"
-        if metrics["grip_lost"]
+        f"{result.grip_lost.side} hand came off at {result.grip_lost.at_s:.2f} s"
+        if result.grip_lost is not None
         else "no hand came off"
     )
     say(
-        f"{lost}; wheel {metrics['wheel_angle_min_deg']:+.1f} .. "
-        f"{metrics['wheel_angle_max_deg']:+.1f} deg; tracking RMS "
+        f"{lost}; wheel {result.wheel_angle_min_deg:+.1f} .. "
+        f"{result.wheel_angle_max_deg:+.1f} deg; tracking RMS "
         + (
             "n/a (no time with both hands on)"
-            if metrics["tracking_rms_deg"] is None
-            else f"{metrics['tracking_rms_deg']:.2f} deg"
+            if result.tracking_rms_deg is None
+            else f"{result.tracking_rms_deg:.2f} deg"
         )
     )
     say(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
@@ -778,7 +778,7 @@ def view_command(
     image = load_body_image(body_image, robot, cache)
     say("space: pause / resume; close the window to stop")
     try:
-        metrics, _ = run_steering(seed, image, config, body_image, show)
+        result, _ = run_steering(seed, image, config, body_image, show)
     except ViewerClosed:
         say("viewer closed")
         return
@@ -786,9 +786,9 @@ def view_command(
         for v in viewer:
             v.close()
     say(
-        f"wheel {metrics['wheel_angle_min_deg']:+.1f} .. "
-        f"{metrics['wheel_angle_max_deg']:+.1f} deg; "
-        f"a hand came off: {'yes' if metrics['grip_lost'] else 'no'}"
+        f"wheel {result.wheel_angle_min_deg:+.1f} .. "
+        f"{result.wheel_angle_max_deg:+.1f} deg; "
+        f"a hand came off: {'yes' if result.grip_lost is not None else 'no'}"
     )
 
 
@@ -812,7 +812,7 @@ def demo_command(
     check_output_dir(output)
     bars, update = progress_bars()
     with bars:
-        metrics = run_demo(
+        result = run_demo(
             seed,
             output,
             quick,
@@ -821,10 +821,11 @@ def demo_command(
             severity=severity,
             robot=robot,
         )
-    b, a = metrics["before"], metrics["after"]
+    b, a = result.before, result.after
     say(
-        f"geometric: grip lost {b['grip_lost']}; learned: grip lost {a['grip_lost']}, "
-        f"wheel {a['wheel_angle_min_deg']:+.1f} .. {a['wheel_angle_max_deg']:+.1f} deg"
+        f"geometric: grip lost {b.grip_lost is not None}; learned: grip lost "
+        f"{a.grip_lost is not None}, "
+        f"wheel {a.wheel_angle_min_deg:+.1f} .. {a.wheel_angle_max_deg:+.1f} deg"
     )
     say(f"report: {output / 'report.html'}")
 

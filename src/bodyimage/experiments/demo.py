@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from bodyimage.experiments.learning import LearningConfig, LearningRun
+from bodyimage.experiments.results import DemoResult, SteeringResult
 from bodyimage.experiments.steering import SteeringConfig, SteeringTrace, run_steering
-from bodyimage.formats import FORMAT_VERSION
 from bodyimage.io import atomic_write_json, relative_path
 from bodyimage.posture.ik import HandIK
 from bodyimage.posture.rhythm import RhythmIK
@@ -65,7 +65,7 @@ def steer_and_record(
     folder: Path,
     video: VideoRecorder | None,
     progress: Callable[[int, int, str], None] | None = None,
-) -> tuple[dict, SteeringTrace]:
+) -> tuple[SteeringResult, SteeringTrace]:
     """One steering run: metrics.json, trace.csv and wheel_angle.png in ``folder``, frames into
     ``video``. ``name`` is ``geometric`` or the body image's folder (recorded relative to
     ``folder``)."""
@@ -85,12 +85,12 @@ def steer_and_record(
     folder = Path(folder)
     if name != "geometric":
         name = relative_path(Path(name), folder)
-    metrics, trace = run_steering(seed, image, config, name, callback, progress)
-    metrics["trace"] = TRACE_FILE
+    result, trace = run_steering(seed, image, config, name, callback, progress)
+    result = result.with_trace(TRACE_FILE)
     folder.mkdir(parents=True, exist_ok=True)
     trace.table.write(folder / TRACE_FILE)
-    atomic_write_json(folder / "metrics.json", metrics)
-    lost = [(metrics["grip_lost_side"], metrics["grip_lost_at_s"])] if metrics["grip_lost"] else []
+    atomic_write_json(folder / "metrics.json", result.to_json())
+    lost = result.grip_lost
     plot_wheel_angle(
         trace.camera_time_s,
         _at(trace, trace.target_deg),
@@ -99,24 +99,9 @@ def steer_and_record(
         folder / "wheel_angle.png",
         title=f"Steering, seed {seed}, {'geometric' if name == 'geometric' else 'learned'} "
         "body image",
-        grip_lost=lost,
+        grip_lost=[] if lost is None else [(lost.side, lost.at_s)],
     )
-    return metrics, trace
-
-
-def _run_in_words(m: dict) -> str:
-    """One steering run in words: whether (when, which) hand came off, the wheel, the grip load."""
-    when = m["grip_lost_at_s"]
-    lost = (
-        "no hand came off"
-        if not m["grip_lost"]
-        else f"the {m['grip_lost_side']} hand came off "
-        + (f"at {when:.2f} s" if when >= 0 else f"{-when:.2f} s before the start")
-    )
-    return (
-        f"{lost}, wheel {m['wheel_angle_min_deg']:+.1f} to {m['wheel_angle_max_deg']:+.1f} deg, "
-        f"peak grip force {max(m['grip_peak_force_N'].values()):.0f} N"
-    )
+    return result, trace
 
 
 def _at(trace: SteeringTrace, series: list[float]) -> list[float]:
@@ -132,8 +117,8 @@ def run_demo(
     progress: Progress | None = None,
     severity: float = DEFAULT_SEVERITY,
     robot: RobotModel | None = None,
-) -> dict:
-    """Run the whole demo; returns ``{"before", "learning", "after"}`` (also metrics.json).
+) -> DemoResult:
+    """Run the whole demo; returns its result (also metrics.json).
     ``robot``: the nominal robot (default Kengoro, the only one the plant is built for)."""
     learning_cfg, steering_cfg = demo_configs(quick, severity)  # checks the settings first
     robot = (robot if robot is not None else RobotModel()).require_kengoro("The demo")
@@ -176,25 +161,20 @@ def run_demo(
             video,
             lambda d, n, m: say("steering, learned body image", d, n, m),
         )
-    metrics = {
-        "format_version": FORMAT_VERSION,
-        "before": before,
-        "learning": learning,
-        "after": after,
-    }
-    atomic_write_json(out / "metrics.json", metrics)
+    result = DemoResult(before, learning, after)
+    atomic_write_json(out / "metrics.json", result.to_json())
     summary = (
-        f"Seed {seed}, severity {severity:g}. Geometric body image: {_run_in_words(before)}. "
+        f"Seed {seed}, severity {severity:g}. Geometric body image: {before.in_words()}. "
         f"Learned body image ({learning_cfg.postures} postures, hand error "
-        f"{learning['geometric']['hand_error_mm_median']:.1f} -> "
-        f"{learning['final']['hand_error_mm_median']:.1f} mm): {_run_in_words(after)}. "
+        f"{learning.geometric.hand_error_mm_median:.1f} -> "
+        f"{learning.final.hand_error_mm_median:.1f} mm): {after.in_words()}. "
         f"Target ±{steering_cfg.amplitude_deg:g} deg."
     )
     write_report(
         out / "report.html",
         f"bodyimage demo, seed {seed}" + (" (quick)" if quick else ""),
         summary,
-        {"geometric body image": before, "learned body image": after},
+        {"geometric body image": before.to_json(), "learned body image": after.to_json()},
         {
             "Wheel angle with the geometric body image": "before/wheel_angle.png",
             "Wheel angle with the learned body image": "after/wheel_angle.png",
@@ -209,11 +189,11 @@ def run_demo(
         tables={
             "Learning (evaluation targets the learning never sees)": (
                 {
-                    "before learning (geometric)": learning["geometric"],
-                    "after learning": learning["final"],
+                    "before learning (geometric)": learning.geometric.to_json(),
+                    "after learning": learning.final.to_json(),
                 },
                 LEARNING_CURVE_NOTE,
             )
         },
     )
-    return metrics
+    return result

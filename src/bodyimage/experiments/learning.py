@@ -33,6 +33,7 @@ from bodyimage.exceptions import BodyImageError, InvalidInputError, UnknownNameE
 from bodyimage.experiments.frame_faults import FrameLedger
 from bodyimage.experiments.posture_error import JointErrorSplit
 from bodyimage.experiments.recording import TraceRecorder
+from bodyimage.experiments.results import LearningResult
 from bodyimage.formats import FORMAT_VERSION
 from bodyimage.io import atomic_write_json, json_bytes, write_new_file
 from bodyimage.posture.ik import HandIK
@@ -649,8 +650,9 @@ class LearningRun:
         run.trace.write(self.output / TRACE_FILE)
         atomic_write_json(self.output / "metrics.json", run.metrics)
 
-    def run(self, resume: bool = False) -> dict:
-        """Pretrain, evaluate the geometric body image, learn in rounds; return the metrics.
+    def run(self, resume: bool = False) -> LearningResult:
+        """Pretrain, evaluate the geometric body image, learn in rounds; return the result (its
+        ``to_json`` is metrics.json).
 
         A checkpoint is committed after every round; with ``resume`` the run continues from the
         last one exactly as it would have gone on without the interruption.
@@ -767,4 +769,4 @@ class LearningRun:
 
         self._write_outputs(run)
         plot_learning_curve(metrics, self.output / "learning_curve.png")
-        return metrics
+        return LearningResult.from_json(metrics)

@@ -21,9 +21,8 @@ from bodyimage.control.slack import SlackGuard
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.experiments.learning import PostureSolver
 from bodyimage.experiments.recording import TraceRecorder
-from bodyimage.formats import FORMAT_VERSION
+from bodyimage.experiments.results import GripLoss, SteeringResult
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
@@ -157,8 +156,8 @@ def run_steering(
     body_image_name: str = "geometric",
     frame_callback: Callable[[Plant], None] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
-) -> tuple[dict, SteeringTrace]:
-    """Run the protocol on seed ``seed`` with ``body_image``; return (metrics, trace).
+) -> tuple[SteeringResult, SteeringTrace]:
+    """Run the protocol on seed ``seed`` with ``body_image``; return (result, trace).
 
     Args:
         seed: which simulated robot.
@@ -264,58 +263,41 @@ def run_steering(
         for m, tr in zip(trace.measured_deg, trace.true_at_camera_deg, strict=True)
         if m is not None
     ]
-    metrics = {
-        "format_version": FORMAT_VERSION,
-        "seed": seed,
-        "severity": config.severity,
-        "body_image": body_image_name,
+    result = SteeringResult(
+        seed=seed,
+        severity=config.severity,
+        body_image=body_image_name,
         # Which robot the body image was learned on (None: the geometric model).
-        "body_image_learned_on": body_image.info.get("learned_on"),
-        "calibration_error_deg": {
+        body_image_learned_on=body_image.info.get("learned_on"),
+        calibration_error_deg={
             k: float(np.degrees(v)) for k, v in oracle.calibration_error().items()
         },
-        "amplitude_deg": config.amplitude_deg,
-        "cycles": config.cycles,
-        "grip_lost": bool(lost),
-        "grip_lost_at_s": None if not lost else float(lost[0][1] - t0),
-        "grip_lost_side": None if not lost else lost[0][0],
-        "wheel_angle_max_deg": float(np.max(trace.true_deg)),
-        "wheel_angle_min_deg": float(np.min(trace.true_deg)),
-        "tracking_rms_deg": float(np.sqrt(np.mean(err[grip_mask] ** 2)))
-        if grip_mask.any()
-        else None,
-        "marker_wheel_angle_rms_error_deg": float(np.sqrt(np.mean(np.square(marker_err))))
+        amplitude_deg=config.amplitude_deg,
+        cycles=config.cycles,
+        grip_lost=None if not lost else GripLoss(lost[0][0], float(lost[0][1] - t0)),
+        wheel_angle_max_deg=float(np.max(trace.true_deg)),
+        wheel_angle_min_deg=float(np.min(trace.true_deg)),
+        tracking_rms_deg=float(np.sqrt(np.mean(err[grip_mask] ** 2))) if grip_mask.any() else None,
+        marker_wheel_angle_rms_error_deg=float(np.sqrt(np.mean(np.square(marker_err))))
         if marker_err
         else None,
-        "hand_rim_distance_mm": {
+        hand_rim_distance_mm={
             s: {"mean": float(np.mean(rim[s])), "max": float(np.max(rim[s]))}
             if rim[s]
             else {"mean": None, "max": None}
             for s in sides
         },
-        "tension_min_N": tensions_min,
-        "tension_max_N": tensions_max,
-        "tension_saturated": saturated,
-        "grip_peak_force_N": peak_force,
+        tension_min_N=tensions_min,
+        tension_max_N=tensions_max,
+        tension_saturated=saturated,
+        grip_peak_force_N=peak_force,
         # Against the finger's squeeze (sim.hand.FINGER_SQUEEZE, 25 N), which a larger pull
         # overcomes: how close each hand came to being pulled open.
-        "grip_peak_opening_pull_N": peak_pull,
-        "grip_from_vision": {s: grips_at_zero[s] is not None for s in sides},
-    }
+        grip_peak_opening_pull_N=peak_pull,
+        grip_from_vision={s: grips_at_zero[s] is not None for s in sides},
+    )
     trace.time_s = [t - t0 for t in trace.time_s]
     trace.camera_time_s = [t - t0 for t in trace.camera_time_s]
     for row in trace.table.rows:
         row["time_s"] -= t0
-    return metrics, trace
-
-
-def calibration_error_rms_deg(
-    metrics: dict, robot: RobotModel | None = None
-) -> tuple[float, float]:
-    """RMS and largest calibration error (deg) over the muscle-driven joints of a steering run's
-    ``metrics`` (the servo joints are held by their servos, not calibrated; ``robot`` names
-    them, default Kengoro)."""
-    robot = robot if robot is not None else RobotModel()
-    servo = set(robot.servo_joint_names)
-    errors = [v for k, v in metrics["calibration_error_deg"].items() if k not in servo]
-    return float(np.sqrt(np.mean(np.square(errors)))), float(np.max(np.abs(errors)))
+    return result, trace

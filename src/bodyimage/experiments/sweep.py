@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
+from bodyimage.experiments.results import SteeringResult
 from bodyimage.io import atomic_write_json
 from bodyimage.sim.deform import check_severity
 
@@ -166,23 +167,23 @@ def tasks_of(settings: SweepSettings) -> list[Task]:
 # ---------------------------------------------------------------------- one task
 
 
-def _steer_row(m: dict) -> dict[str, Any]:
-    """What a sweep keeps of a steering run's metrics."""
-    lost = bool(m["grip_lost"])
+def _steer_row(r: SteeringResult) -> dict[str, Any]:
+    """What a sweep keeps of a steering run."""
+    lost = r.grip_lost
     return {
         # A hand lost before the protocol's start (during the initial posture, which no body
         # image takes part in) is counted apart.
-        "lost": lost and m["grip_lost_at_s"] >= 0,
-        "lost_in_setup": lost and m["grip_lost_at_s"] < 0,
-        "lost_at_s": m["grip_lost_at_s"],
-        "lost_side": m["grip_lost_side"],
-        "wheel_min_deg": m["wheel_angle_min_deg"],
-        "wheel_max_deg": m["wheel_angle_max_deg"],
-        "tracking_rms_deg": m["tracking_rms_deg"],
-        "peak_grip_force_N": max(m["grip_peak_force_N"].values()),
-        "peak_opening_pull_N": max(m["grip_peak_opening_pull_N"].values()),
-        "tension_min_N": m["tension_min_N"],
-        "tension_max_N": m["tension_max_N"],
+        "lost": r.lost_during_protocol,
+        "lost_in_setup": lost is not None and lost.in_setup,
+        "lost_at_s": None if lost is None else lost.at_s,
+        "lost_side": None if lost is None else lost.side,
+        "wheel_min_deg": r.wheel_angle_min_deg,
+        "wheel_max_deg": r.wheel_angle_max_deg,
+        "tracking_rms_deg": r.tracking_rms_deg,
+        "peak_grip_force_N": r.peak_grip_force,
+        "peak_opening_pull_N": r.peak_opening_pull,
+        "tension_min_N": r.tension_min_N,
+        "tension_max_N": r.tension_max_N,
     }
 
 
@@ -208,7 +209,7 @@ def run_task(task: Task, settings: SweepSettings, folder: Path, cache_dir: Path 
 
     torch.set_num_threads(1)
     from bodyimage.experiments.learning import LearningRun
-    from bodyimage.experiments.steering import calibration_error_rms_deg, run_steering
+    from bodyimage.experiments.steering import run_steering
     from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.body_image import BodyImage
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
@@ -220,9 +221,9 @@ def run_task(task: Task, settings: SweepSettings, folder: Path, cache_dir: Path 
         robot = RobotModel()
         if task.condition is None:
             image = pretrain(robot, PretrainConfig.for_robot(robot), cache_dir)[0]
-            metrics, _ = run_steering(task.seed, image, steering_cfg)
-            record["calibration_error_deg_rms"] = calibration_error_rms_deg(metrics, robot)[0]
-            record["steering"] = _steer_row(metrics)
+            result, _ = run_steering(task.seed, image, steering_cfg)
+            record["calibration_error_deg_rms"] = result.calibration_error_rms_deg(robot)[0]
+            record["steering"] = _steer_row(result)
         else:
             out = folder / "learning" / task.name
             if out.exists():  # an interrupted task: start it again from nothing
@@ -231,16 +232,13 @@ def run_task(task: Task, settings: SweepSettings, folder: Path, cache_dir: Path 
                 task.seed, out, learning_cfg, cache_dir=cache_dir, robot=robot
             ).run()
             image = BodyImage.load(out, robot)
-            metrics, _ = run_steering(task.seed, image, steering_cfg, str(out.relative_to(folder)))
-            record["geometric"] = {
-                "hand_error_mm": learned["geometric"]["hand_error_mm_median"],
-                "joint_error_deg": learned["geometric"]["joint_error_deg_rms"],
-            }
-            record["learned"] = {
-                "hand_error_mm": learned["final"]["hand_error_mm_median"],
-                "joint_error_deg": learned["final"]["joint_error_deg_rms"],
-            }
-            record["steering"] = _steer_row(metrics)
+            result, _ = run_steering(task.seed, image, steering_cfg, str(out.relative_to(folder)))
+            for name, evaluation in (("geometric", learned.geometric), ("learned", learned.final)):
+                record[name] = {
+                    "hand_error_mm": evaluation.hand_error_mm_median,
+                    "joint_error_deg": evaluation.joint_error_deg_rms,
+                }
+            record["steering"] = _steer_row(result)
         record["status"] = "ok"
         record["error"] = None
     except Exception as exc:  # noqa: BLE001 - a failed task is recorded; the sweep goes on
