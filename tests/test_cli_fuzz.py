@@ -177,17 +177,34 @@ targets_files = st.one_of(
 )
 
 
+#: Targets as JSON Lines: one target (or any JSON value, or broken text) a line.
+target_lines = st.one_of(
+    st.lists(st.one_of(_target(), _json_value()), max_size=3).map(
+        lambda lines: b"".join(_encode(t) + b"\n" for t in lines)
+    ),
+    st.binary(max_size=40),
+)
+
+
+def _count_targets(content: bytes, name: str) -> int:
+    """How many targets a successfully read input held."""
+    if name.endswith(".jsonl"):
+        return sum(1 for line in content.decode().splitlines() if line.strip())
+    return len(json.loads(content)["targets"])
+
+
 @st.composite
 def ik_cases(draw):
     argv = ["ik"]
-    content = draw(targets_files)
+    lines = draw(st.integers(0, 3)) == 0
+    content = draw(target_lines if lines else targets_files)
     flags = draw(st.sets(st.sampled_from(["--no-scapula", "--strict-rhythm"])))
     argv += sorted(flags)
     if draw(st.booleans()):
         argv += ["--rhythm-ratio", draw(values)]
     output = draw(st.one_of(st.sampled_from(PATHS), st.just("result.json")))
     if draw(st.integers(0, 9)):
-        argv += ["--input", "input.json"]
+        argv += ["--input", "input.jsonl" if lines else "input.json"]
     if draw(st.integers(0, 9)):
         argv += ["--output", output]
     return content, argv
@@ -231,18 +248,18 @@ def test_ik_with_random_and_hostile_input(sandbox):
         ran += 1
         content, argv = case
         _reset(sandbox)
-        (sandbox / "input.json").write_bytes(content)
-        before = {p: p.read_bytes() for p in (sandbox / "existing.json", sandbox / "input.json")}
+        name = argv[argv.index("--input") + 1] if "--input" in argv else "input.json"
+        (sandbox / name).write_bytes(content)
+        before = {p: p.read_bytes() for p in (sandbox / "existing.json", sandbox / name)}
         output = Path(argv[argv.index("--output") + 1]) if "--output" in argv else None
         result_before = _read(output) if output is not None else None
         result = runner.invoke(app, argv)
         _invariants(result, sandbox)
         if "--input" in argv:
-            assert (sandbox / "input.json").read_bytes() == content  # never overwritten
+            assert (sandbox / name).read_bytes() == content  # never overwritten
         if result.exit_code == 0:
             written = json.loads(output.read_text())
-            targets = json.loads(content)["targets"]
-            assert len(written["results"]) == len(targets)
+            assert len(written["results"]) == _count_targets(content, name)
             for r in written["results"]:
                 assert math.isfinite(r["position_error_m"])
         else:

@@ -405,7 +405,11 @@ def ik_command(
         "(default: apply the largest share that reaches it, reported as rhythm_scale).",
     ),
     workers: int = typer.Option(
-        1, "--workers", min=1, help="Processes solving targets (results keep the input's order)."
+        1,
+        "--workers",
+        min=1,
+        max=256,
+        help="Processes solving targets (results keep the input's order).",
     ),
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
