@@ -40,7 +40,7 @@ class FakePlant:
         from bodyimage.robot.model import RobotModel, default_scene_path
 
         self.time = 0.0
-        self._model, self._data = RobotModel(default_scene_path()).model, None
+        self.physics = (RobotModel(default_scene_path()).model, None)
 
 
 class FakeHandle:
