@@ -56,6 +56,26 @@ def test_the_command_picks_egl_only_on_linux_without_a_display(environ, platform
     assert offscreen_backend(environ, platform) == backend
 
 
+def test_the_command_renders_without_a_display_or_a_backend_chosen(tmp_path):
+    """MuJoCo picks its GL backend when it is first imported: the command must choose one before
+    anything imports mujoco (importing bodyimage.cli does not)."""
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")
+    }
+    code = "import sys, bodyimage.cli; print('mujoco' in sys.modules)"
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env
+    )
+    assert done.returncode == 0 and done.stdout.strip() == "False", (done.stdout, done.stderr)
+    if sys.platform != "linux":
+        return
+    args = ["model", "render", "-o", str(tmp_path), "--width", "64", "--height", "48"]
+    command = [sys.executable, "-m", "bodyimage", *args]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "initial_head_camera.png").stat().st_size > 100
+
+
 def test_the_command_sets_egl_when_unset_without_a_display():
     env = {
         k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")

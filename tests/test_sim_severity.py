@@ -6,13 +6,8 @@ import numpy as np
 import pytest
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.sim.deform import (
-    DEFAULT_SEVERITY,
-    NECK_STIFFNESS,
-    SPINE_STIFFNESS,
-    build_plant_spec,
-    check_severity,
-)
+from bodyimage.sim.deform import NECK_STIFFNESS, SPINE_STIFFNESS, build_plant_spec
+from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 
 
 @pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf"), 5.01, 100.0, "high"])

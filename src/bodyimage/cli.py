@@ -179,7 +179,7 @@ def main_options(
 
 def severity_option():
     """The ``--severity`` option of the commands that build a simulated robot."""
-    from bodyimage.sim.deform import DEFAULT_SEVERITY, MAX_SEVERITY
+    from bodyimage.sim.severity import DEFAULT_SEVERITY, MAX_SEVERITY
 
     return typer.Option(
         DEFAULT_SEVERITY,
@@ -809,7 +809,7 @@ def demo_command(
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
     from bodyimage.experiments.demo import run_demo
     from bodyimage.io import check_output_dir
-    from bodyimage.sim.deform import check_severity
+    from bodyimage.sim.severity import check_severity
 
     robot = plant_robot(ctx, robot_file, "demo")
     check_severity(severity)

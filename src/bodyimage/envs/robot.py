@@ -29,9 +29,9 @@ import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.model import RobotModel
-from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
+from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 
 #: Robot seeds a reset draws from.
 ROBOT_SEEDS = 10_000

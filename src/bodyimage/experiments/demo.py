@@ -27,7 +27,7 @@ from bodyimage.report.video import VideoRecorder
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
-from bodyimage.sim.deform import DEFAULT_SEVERITY
+from bodyimage.sim.severity import DEFAULT_SEVERITY
 from bodyimage.trace import TRACE_FILE
 
 VIDEO_SIZE = (640, 480)

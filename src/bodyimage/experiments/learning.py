@@ -47,9 +47,9 @@ from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
 from bodyimage.sim.camera_faults import FrameCorruptor, check_share
-from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
+from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 from bodyimage.trace import TRACE_FILE, Trace
 from bodyimage.transforms import rotation_about
 from bodyimage.vision.consensus import FRAME_INTERVAL, ConsensusConfig, FrameConsensus

@@ -25,9 +25,9 @@ from bodyimage.experiments.results import GripLoss, SteeringResult
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
-from bodyimage.sim.deform import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
+from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 from bodyimage.trace import Trace
 from bodyimage.transforms import invert, transform
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout

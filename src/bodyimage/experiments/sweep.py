@@ -30,7 +30,7 @@ from typing import Any
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.experiments.results import SteeringResult
 from bodyimage.io import atomic_write_json
-from bodyimage.sim.deform import check_severity
+from bodyimage.sim.severity import check_severity
 
 SCHEMA = "bodyimage.sweep/1"
 BACKENDS = ("local", "ray")

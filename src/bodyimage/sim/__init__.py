@@ -6,7 +6,20 @@ Import :class:`Plant` for commands and sensors. Ground truth lives in :mod:`body
 and is for tests and experiment metrics only.
 """
 
-from bodyimage.sim.deform import DeformationReport, build_plant_spec
-from bodyimage.sim.plant import MuscleSensors, Plant
+from importlib import import_module
 
 __all__ = ["DeformationReport", "MuscleSensors", "Plant", "build_plant_spec"]
+#: Where each name lives. They load on first use, so that ``bodyimage.sim.severity`` can be read
+#: without importing MuJoCo (the command line picks its GL backend first).
+_HOME = {
+    "DeformationReport": "bodyimage.sim.deform",
+    "build_plant_spec": "bodyimage.sim.deform",
+    "MuscleSensors": "bodyimage.sim.plant",
+    "Plant": "bodyimage.sim.plant",
+}
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        return getattr(import_module(_HOME[name]), name)
+    raise AttributeError(f"module 'bodyimage.sim' has no attribute {name!r}")

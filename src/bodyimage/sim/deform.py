@@ -50,6 +50,7 @@ from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
 from bodyimage.sim.joint_play import add_joint_play
 from bodyimage.sim.markers import add_marker
 from bodyimage.sim.routes import GuideParams, draw_guides, guide_sites
+from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.wheel import WHEEL_MODES, add_wheel
 from bodyimage.transforms import quaternion
 
@@ -57,16 +58,8 @@ from bodyimage.transforms import quaternion
 # Magnitudes. Each is a one-sigma (or nominal) value with its reasoning, at severity 1.
 # ------------------------------------------------------------------------------------------
 
-#: The default severity. Every magnitude below is a physical estimate for a Kengoro-class robot
-#: and is what severity 1 means; the severity scales them together (docs/architecture.md,
-#: 'Severity'). The scale was meant to be identified from the paper's one observation of the
-#: real robot (with its geometric body image Kengoro's hand came off the wheel soon after the
-#: start of the ±10° protocol; benchmarks/identify_severity.py). It is NOT identified: on this
-#: robot no plausible severity reproduces that observation on most robots (README, "The paper's
-#: experiment"), so the default stays at the physical estimates.
-DEFAULT_SEVERITY = 1.0
-#: Beyond this the magnitudes stop being a robot anyone would build (via points off by 2.5 cm).
-MAX_SEVERITY = 5.0
+#: The severity's default and limit, and its check, live in ``sim/severity.py`` (a module the
+#: command line reads without importing MuJoCo).
 
 # 1. Via points. Bone parts are machined/printed to ~0.5 mm, pulley and wire-guide mounts add
 # ~1 mm, and a wire leaves a 5 mm pulley at a posture-dependent tangent point rather than at its
@@ -721,23 +714,6 @@ def _set_spine_reference(spec: mujoco.MjSpec, robot: RobotModel, report: Deforma
         ref = float(d.qfrc_bias[dof] / k)  # −k (0 − ref) = gravity load at q = 0
         spec.joint(name).springref = float(np.degrees(ref))  # degrees in the spec
         report.compliance[name]["springref"] = ref
-
-
-def check_severity(severity: float) -> float:
-    """``severity`` as a float, or a clear error if it is not in 0..MAX_SEVERITY."""
-    try:
-        value = float(severity)
-    except (TypeError, ValueError):
-        raise InvalidInputError(
-            f"Severity must be a number between 0 (the ideal robot) and {MAX_SEVERITY:g}; got "
-            f"{severity!r}."
-        ) from None
-    if not np.isfinite(value) or value < 0.0 or value > MAX_SEVERITY:
-        raise InvalidInputError(
-            f"Severity must be between 0 (the ideal robot) and {MAX_SEVERITY:g}; got {severity!r}. "
-            f"{DEFAULT_SEVERITY:g} is the default robot (docs/architecture.md, 'Severity')."
-        )
-    return value
 
 
 def build_plant_spec(
