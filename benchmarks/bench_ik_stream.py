@@ -4,7 +4,8 @@ Each run is the command itself in a child process (`python -m bodyimage ik`), ti
 to exit, its peak resident memory read from the kernel (the largest of the command's processes:
 ``ru_maxrss`` of the children). Runs: JSON Lines in and out with ``--workers 1`` and ``2``, and
 today's one-document JSON in and out with one worker as the baseline (up to 10^5 targets: it
-holds every target and result, about 14 kB each). Targets are 10^4 reachable FK targets, half
+holds every target and result, about 14 kB each); 10^6 targets with two workers only (one worker
+would take ten minutes more to show the same rate). Targets are 10^4 reachable FK targets, half
 with an orientation, repeated to the size (each target is solved from the initial posture, so a
 repeat costs what a new one does).
 
@@ -26,8 +27,9 @@ from pathlib import Path
 from common import write_result
 
 UNIQUE = 10_000
-#: Largest size run with the one-document JSON baseline.
+#: Largest size run with the one-document JSON baseline, and with one worker.
 DOCUMENT_MAX = 100_000
+SINGLE_MAX = 100_000
 
 
 def target_pool() -> list[dict]:
@@ -89,7 +91,9 @@ def main() -> None:
     try:
         for n in args.sizes:
             lines, document = write_inputs(folder, pool, n)
-            cases = [("jsonl", lines, 1), ("jsonl", lines, 2)]
+            cases = [("jsonl", lines, 2)]
+            if n <= SINGLE_MAX:
+                cases.insert(0, ("jsonl", lines, 1))
             if document is not None:
                 cases.insert(0, ("json", document, 1))
             for fmt, inp, workers in cases:

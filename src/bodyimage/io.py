@@ -11,7 +11,7 @@ import json
 import os
 import secrets
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -83,6 +83,24 @@ def _no_nul(path: Path) -> Path:
     return Path(path)
 
 
+def reading_error(exc: OSError, what: str, path: Path) -> InvalidInputError:
+    """The error to raise when ``path`` (a ``what``, e.g. "targets file") cannot be read."""
+    if isinstance(exc, FileNotFoundError):
+        return InvalidInputError(f"{what} {path} not found.")
+    if isinstance(exc, IsADirectoryError):
+        return InvalidInputError(f"{what} {path} is a folder, not a file.")
+    return InvalidInputError(f"cannot read {what} {path}: {exc.strerror}.")
+
+
+def open_text(path: Path, what: str) -> IO[str]:
+    """``path`` opened for reading as UTF-8 text; errors name it as a ``what``."""
+    path = _no_nul(Path(path))
+    try:
+        return open(path, encoding="utf-8")  # noqa: SIM115 - the caller closes it
+    except OSError as exc:
+        raise reading_error(exc, what, path) from exc
+
+
 def read_json(path: Path, what: str) -> Any:
     """Parse the JSON file ``path``; an unreadable or malformed file raises an error naming it.
 
@@ -93,12 +111,8 @@ def read_json(path: Path, what: str) -> Any:
     path = _no_nul(path)
     try:
         return json.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError as exc:
-        raise InvalidInputError(f"{what} {path} not found.") from exc
-    except IsADirectoryError as exc:
-        raise InvalidInputError(f"{what} {path} is a folder, not a file.") from exc
     except OSError as exc:
-        raise InvalidInputError(f"cannot read {what} {path}: {exc.strerror}.") from exc
+        raise reading_error(exc, what, path) from exc
     except UnicodeDecodeError as exc:
         raise InvalidInputError(f"{what} {path} is not UTF-8 text ({exc.reason}).") from exc
     except (json.JSONDecodeError, RecursionError) as exc:

@@ -10,7 +10,7 @@ in degrees and lengths in mm where the field's name says so; times in s.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -133,32 +133,17 @@ class SteeringResult:
         return replace(self, trace=trace)
 
     def to_json(self) -> dict[str, Any]:
-        """The run's metrics.json (schema ``steer_metrics``)."""
-        lost = self.grip_lost
-        out: dict[str, Any] = {
-            "format_version": FORMAT_VERSION,
-            "seed": self.seed,
-            "severity": self.severity,
-            "body_image": self.body_image,
-            "body_image_learned_on": _plain(self.body_image_learned_on),
-            "calibration_error_deg": dict(self.calibration_error_deg),
-            "amplitude_deg": self.amplitude_deg,
-            "cycles": self.cycles,
-            "grip_lost": lost is not None,
-            "grip_lost_at_s": None if lost is None else lost.at_s,
-            "grip_lost_side": None if lost is None else lost.side,
-            "wheel_angle_max_deg": self.wheel_angle_max_deg,
-            "wheel_angle_min_deg": self.wheel_angle_min_deg,
-            "tracking_rms_deg": self.tracking_rms_deg,
-            "marker_wheel_angle_rms_error_deg": self.marker_wheel_angle_rms_error_deg,
-            "hand_rim_distance_mm": _plain(self.hand_rim_distance_mm),
-            "tension_min_N": self.tension_min_N,
-            "tension_max_N": self.tension_max_N,
-            "tension_saturated": self.tension_saturated,
-            "grip_peak_force_N": dict(self.grip_peak_force_N),
-            "grip_peak_opening_pull_N": dict(self.grip_peak_opening_pull_N),
-            "grip_from_vision": dict(self.grip_from_vision),
-        }
+        """The run's metrics.json (schema ``steer_metrics``): each field under its own name, in
+        order, ``grip_lost`` as three keys, ``trace`` last and only when there is one."""
+        out: dict[str, Any] = {"format_version": FORMAT_VERSION}
+        for name in _STEERING_FIELDS:
+            if name == "grip_lost":
+                lost = self.grip_lost
+                out["grip_lost"] = lost is not None
+                out["grip_lost_at_s"] = None if lost is None else lost.at_s
+                out["grip_lost_side"] = None if lost is None else lost.side
+            elif name != "trace":
+                out[name] = _plain(getattr(self, name))
         if self.trace is not None:
             out["trace"] = self.trace
         return out
@@ -169,28 +154,12 @@ class SteeringResult:
         lost = None
         if doc["grip_lost"]:
             lost = GripLoss(doc["grip_lost_side"], float(doc["grip_lost_at_s"]))
-        return cls(
-            seed=doc["seed"],
-            severity=doc["severity"],
-            body_image=doc["body_image"],
-            body_image_learned_on=doc["body_image_learned_on"],
-            calibration_error_deg=dict(doc["calibration_error_deg"]),
-            amplitude_deg=doc["amplitude_deg"],
-            cycles=doc["cycles"],
-            grip_lost=lost,
-            wheel_angle_max_deg=doc["wheel_angle_max_deg"],
-            wheel_angle_min_deg=doc["wheel_angle_min_deg"],
-            tracking_rms_deg=doc["tracking_rms_deg"],
-            marker_wheel_angle_rms_error_deg=doc["marker_wheel_angle_rms_error_deg"],
-            hand_rim_distance_mm=_plain(doc["hand_rim_distance_mm"]),
-            tension_min_N=doc["tension_min_N"],
-            tension_max_N=doc["tension_max_N"],
-            tension_saturated=doc["tension_saturated"],
-            grip_peak_force_N=dict(doc["grip_peak_force_N"]),
-            grip_peak_opening_pull_N=dict(doc["grip_peak_opening_pull_N"]),
-            grip_from_vision=dict(doc["grip_from_vision"]),
-            trace=doc.get("trace"),
-        )
+        plain = {n: _plain(doc[n]) for n in _STEERING_FIELDS if n not in ("grip_lost", "trace")}
+        return cls(**plain, grip_lost=lost, trace=doc.get("trace"))
+
+
+#: The fields of a steering result, in the order of its metrics.json.
+_STEERING_FIELDS = tuple(f.name for f in fields(SteeringResult))
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ from typing import IO, Any
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.formats import FORMAT_VERSION, validate
-from bodyimage.io import fsync_dir, json_default, read_json
+from bodyimage.io import fsync_dir, json_default, open_text, read_json
 from bodyimage.posture.target import HandTarget
 
 #: The name that means standard input (``--input``) or standard output (``--output``).
@@ -119,17 +119,7 @@ def _open_input(path: str | Path) -> IO[str]:
     if str(path) == STDIO:  # UTF-8 whatever the locale says
         buffer = getattr(sys.stdin, "buffer", None)
         return sys.stdin if buffer is None else io.TextIOWrapper(buffer, encoding="utf-8")
-    path = Path(path)
-    if "\x00" in str(path):
-        raise InvalidInputError("a path must not contain a NUL character.")
-    try:
-        return open(path, encoding="utf-8")  # noqa: SIM115 - the reader closes it
-    except FileNotFoundError as exc:
-        raise InvalidInputError(f"targets file {path} not found.") from exc
-    except IsADirectoryError as exc:
-        raise InvalidInputError(f"targets file {path} is a folder, not a file.") from exc
-    except OSError as exc:
-        raise InvalidInputError(f"cannot read targets file {path}: {exc.strerror}.") from exc
+    return open_text(Path(path), "targets file")
 
 
 # ---------------------------------------------------------------------- solving
