@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 from bodyimage.cli import app
 from bodyimage.formats import validate
 from bodyimage.posture import files
+from bodyimage.posture.ik import HandIK
 from bodyimage.posture.target import fk_targets
 from bodyimage.robot.model import RobotModel
 from cli_helpers import failed
@@ -121,7 +122,7 @@ def test_memory_does_not_grow_with_the_number_of_targets(tmp_path, entries):
     """Streaming: the peak of Python allocations while solving 40 or 400 targets is the same
     (the solver, one record), where holding the results would grow tenfold."""
     spec = files.SolverSpec(None, None, reach_limited=True, scapula=True)
-    rhythm = spec.build(RobotModel())
+    rhythm = spec.build(HandIK(RobotModel()))
     peaks = []
     for n in (40, 400):
         path = write_lines(tmp_path / f"t{n}.jsonl", (entries[:12] * 40)[:n])

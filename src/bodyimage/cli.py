@@ -421,7 +421,6 @@ def ik_command(
     """
     from bodyimage.io import check_output_file
     from bodyimage.posture import files
-    from bodyimage.posture.rhythm import RhythmIK
 
     to_stdout = str(output) == files.STDIO
     if not to_stdout:
@@ -434,7 +433,7 @@ def ik_command(
         reach_limited=not strict_rhythm,
         scapula=not no_scapula,
     )
-    rhythm = RhythmIK(_hand_ik(robot), ratio=rhythm_ratio, reach_limited=not strict_rhythm)
+    rhythm = spec.build(_hand_ik(robot))  # the cached hand IK (fuzzing runs ik in-process)
     targets = files.read_targets(input_path, robot.arms)
     tally = IKTally()
     # With the results on standard output, everything said goes to standard error.

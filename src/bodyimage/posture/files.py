@@ -141,17 +141,19 @@ class SolverSpec:
     reach_limited: bool
     scapula: bool
 
-    def build(self, robot=None):
-        """The solver (``robot``: an already loaded robot of this spec, else loaded here)."""
+    def build(self, hand_ik=None):
+        """The solver (``hand_ik``: an already built ``HandIK`` of this spec's robot, else one
+        is built here from ``robot_file``)."""
         from bodyimage.posture.ik import HandIK
         from bodyimage.posture.rhythm import RhythmIK
         from bodyimage.robot.model import RobotModel
 
-        if robot is None:
+        if hand_ik is None:
             robot = (
                 RobotModel() if self.robot_file is None else RobotModel.from_file(self.robot_file)
             )
-        return RhythmIK(HandIK(robot), ratio=self.ratio, reach_limited=self.reach_limited)
+            hand_ik = HandIK(robot)
+        return RhythmIK(hand_ik, ratio=self.ratio, reach_limited=self.reach_limited)
 
 
 def solve_record(rhythm, spec: SolverSpec, index: int, target: HandTarget) -> dict[str, Any]:
