@@ -93,3 +93,11 @@ def test_files_honour_the_umask(tmp_path):
         os.umask(old)
     assert stat.S_IMODE(path.stat().st_mode) == 0o600
     assert [p.name for p in tmp_path.iterdir() if p.name.endswith(".tmp")] == []
+
+
+def test_a_line_break_in_what_the_user_gave_stays_one_line_of_error(tmp_path):
+    for brk in ("\r", "\n", "\u2028"):
+        res = CliRunner().invoke(
+            app, ["steer", "--body-image", f"a{brk}b", "-o", str(tmp_path / "out")]
+        )
+        failed(res, "not found")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import re
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -30,6 +29,12 @@ _CLI_CONTROL = (typer.Exit, typer.Abort, _CLICK["ClickException"])
 _USAGE_ERROR = _CLICK["UsageError"]
 
 
+def one_line(text: str) -> str:
+    """``text`` on one line: every line break (``\\n``, ``\\r``, and the others Python splits
+    lines at) and the blanks around it become one space."""
+    return " ".join(part.strip() for part in text.strip().splitlines() if part.strip())
+
+
 def describe_error(exc: BaseException) -> str:
     """One line for a user: what was wrong and, for a file, which path (docs/architecture.md,
     "Files and failures")."""
@@ -45,7 +50,7 @@ def describe_error(exc: BaseException) -> str:
         text = (
             f"unexpected {type(exc).__name__}: {exc} (`bodyimage --debug ...` shows the traceback)"
         )
-    return re.sub(r"\s*\n\s*", " ", text.strip())
+    return one_line(text)
 
 
 def _usage_failure(exc) -> None:
@@ -191,7 +196,7 @@ def severity_option():
 
 def fail(message: str) -> None:
     """Print an error (one line, on stderr, as plain text) and exit with status 2."""
-    line = re.sub(r"\s*\n\s*", " ", str(message).strip())
+    line = one_line(str(message))
     typer.echo(f"error: {line}", err=True)
     raise typer.Exit(code=2)
 
