@@ -31,12 +31,12 @@ def test_observations_are_sensed_quantities_and_the_task_command():
     assert task == ["wheel_angle_target_rad", "protocol_time_s"]
     assert not any("true" in n for n in names)
     # The observation is the plant's reading, nothing else.
-    np.testing.assert_allclose(obs[:34], env._sensors.lengths)
-    np.testing.assert_allclose(obs[34:68], env._sensors.tensions)
+    np.testing.assert_allclose(obs[:34], env.sensors.lengths)
+    np.testing.assert_allclose(obs[34:68], env.sensors.tensions)
     action = np.zeros(40, np.float32)
     action[34] = 1.0  # left forearm yaw: +servo_range about keyframe initial
     obs, *_ = env.step(action)
-    assert obs[68] == pytest.approx(env._servo_initial[0] + env.servo_range_rad)
+    assert obs[68] == pytest.approx(env.servo_initial_rad[0] + env.servo_range_rad)
     assert obs[-1] == pytest.approx(env.control_dt)
     env.close()
 

@@ -126,3 +126,58 @@ def test_every_import_form_is_caught(source, package):
 
 def test_other_imports_pass():
     assert not reads_oracle(imported_modules("from bodyimage.sim import Plant", ("bodyimage",)))
+
+
+def _class_privates(path: Path) -> set[str]:
+    """The private attributes (``self._x``) and private methods the classes of one file define."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ClassDef):
+            for sub in ast.walk(node):
+                if (
+                    isinstance(sub, ast.Attribute)
+                    and isinstance(sub.value, ast.Name)
+                    and sub.value.id == "self"
+                    and sub.attr.startswith("_")
+                    and not sub.attr.startswith("__")
+                ):
+                    names.add(sub.attr)
+                if (
+                    isinstance(sub, ast.FunctionDef | ast.AsyncFunctionDef)
+                    and sub.name.startswith("_")
+                    and not sub.name.startswith("__")
+                ):
+                    names.add(sub.name)
+    return names
+
+
+def _called(call: ast.Call) -> str:
+    return call.func.id if isinstance(call.func, ast.Name) else ""
+
+
+def test_no_private_attribute_of_another_modules_class_is_read():
+    """Issue 13's floor: a class's private state is read only by its own module (the package,
+    the tests, the benchmarks and the examples alike). A name that the reading file's own classes
+    also define is let through (the check cannot tell the objects apart)."""
+    package = Path(bodyimage.__file__).resolve().parent
+    root = package.parents[1]
+    defined = {path: _class_privates(path) for path in package.rglob("*.py")}
+    elsewhere = set().union(*defined.values())
+    files = [
+        *package.rglob("*.py"),
+        *(root / "tests").glob("*.py"),
+        *(root / "benchmarks").glob("*.py"),
+        *(root / "examples").glob("*.py"),
+    ]
+    bad = []
+    for path in files:
+        own = defined.get(path) or _class_privates(path)
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (
+                isinstance(node, ast.Attribute)
+                and node.attr in elsewhere - own
+                and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))
+                and not (isinstance(node.value, ast.Call) and _called(node.value) == "super")
+            ):
+                bad.append(f"{path.relative_to(root)}:{node.lineno} .{node.attr}")
+    assert not bad, bad

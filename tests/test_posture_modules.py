@@ -1,5 +1,6 @@
-"""posture/ without a cycle: its modules import one way, and nothing reads a private attribute
-of a posture class from outside the class (issue 13, part 3)."""
+"""posture/ without a cycle: its modules import one way (issue 13, part 3). That nothing reads a
+private attribute of a posture class from outside its module is checked for every class in
+test_layers.py."""
 
 from __future__ import annotations
 
@@ -50,42 +51,3 @@ def test_posture_modules_import_one_way():
 
     for m in sorted(modules):
         visit(m, ())
-
-
-def _private_attributes() -> set[str]:
-    """Names of the private attributes (``self._x``) and methods the posture classes define."""
-    names = set()
-    for path in POSTURE.glob("*.py"):
-        for node in ast.walk(_tree(path)):
-            if isinstance(node, ast.ClassDef):
-                for sub in ast.walk(node):
-                    if (
-                        isinstance(sub, ast.Attribute)
-                        and isinstance(sub.value, ast.Name)
-                        and sub.value.id == "self"
-                        and sub.attr.startswith("_")
-                        and not sub.attr.startswith("__")
-                    ):
-                        names.add(sub.attr)
-                    if isinstance(sub, ast.FunctionDef) and sub.name.startswith("_"):
-                        names.add(sub.name)
-    return names - {"__init__", "__post_init__", "__len__"}
-
-
-def test_no_private_posture_attribute_read_from_outside():
-    private = _private_attributes()
-    files = [
-        *PACKAGE.rglob("*.py"),
-        *(ROOT / "tests").glob("*.py"),
-        *(ROOT / "benchmarks").glob("*.py"),
-    ]
-    bad = []
-    for path in files:
-        for node in ast.walk(_tree(path)):
-            if (
-                isinstance(node, ast.Attribute)
-                and node.attr in private
-                and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))
-            ):
-                bad.append(f"{path.relative_to(ROOT)}:{node.lineno} .{node.attr}")
-    assert not bad, bad

@@ -48,17 +48,17 @@ def test_a_restored_plant_continues_bit_for_bit(mounted):
 
 def test_state_added_later_is_carried_or_the_snapshot_refused(mounted):
     """Nothing lists what to save: a new attribute of a unit is found by itself."""
-    mounted._units.new_state = np.arange(3.0)
+    mounted.muscle_units.new_state = np.arange(3.0)
     try:
         snap = mounted.snapshot()
         copy = placed("mounted")
         with pytest.raises(InvalidInputError, match="plant._units.new_state only in the snapshot"):
             copy.restore(snap)
-        copy._units.new_state = np.zeros(3)
+        copy.muscle_units.new_state = np.zeros(3)
         copy.restore(snap)
-        assert np.array_equal(copy._units.new_state, np.arange(3.0))
+        assert np.array_equal(copy.muscle_units.new_state, np.arange(3.0))
     finally:
-        del mounted._units.new_state
+        del mounted.muscle_units.new_state
 
 
 def test_a_snapshot_of_another_kind_of_plant_is_refused(mounted):

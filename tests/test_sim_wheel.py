@@ -263,7 +263,7 @@ def test_take_hold_closes_on_a_rim_a_few_mm_off_the_grip_site(tube_offset, withi
     scene = Scene("free", tube_offset=tube_offset)
     assert not scene.state.gripping
     scene.grips.take_hold(scene.data, SIDE)
-    assert (SIDE in scene.grips._seating) is soft
+    assert scene.grips.seating(SIDE) is soft
     scene.step(0.5)
     assert scene.state.gripping and scene.state.contacts >= 3
     assert scene.state.distance < within
@@ -284,7 +284,7 @@ def test_hands_grip_after_the_initial_posture(gripping):
     state = oracle.grip_state()
     for side in ("left", "right"):
         assert state[side]["gripping"] and state[side]["lost_at_s"] is None
-        assert gripping._grips.state[side].contacts >= 2
+        assert gripping.grips.state[side].contacts >= 2
         # The load the arm puts on the rim, well within what the grip holds.
         assert state[side]["force_N"] < 0.7 * MU * 2 * hand_model.FINGER_SQUEEZE
         assert oracle.hand_rim_distance(side) < 0.01

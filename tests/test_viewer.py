@@ -85,7 +85,7 @@ def test_viewer_paces_to_real_time_and_stops_when_closed(fake_viewer):
     assert time.monotonic() - start >= 0.24
     assert fake_viewer.syncs == 5
     assert fake_viewer.cam.fixedcamid >= 0  # starts from the scene's outside camera
-    view._key(32)
+    view.key_callback(32)  # space
     assert view.paused
     fake_viewer.running = False
     with pytest.raises(ViewerClosed):

@@ -83,7 +83,8 @@ class RobotEnv(gym.Env):
         )
         self.servo_joints = list(self.robot.servo_joint_names)
         n_m, n_s = len(self.robot.muscle_names), len(self.servo_joints)
-        self._servo_initial = self.robot.keyframe("initial")[
+        #: The servo joints' angles in the initial keyframe, rad (servo actions are relative).
+        self.servo_initial_rad = self.robot.keyframe("initial")[
             self.robot.qpos_index(self.servo_joints)
         ]
         self.observation_names = (
@@ -103,6 +104,8 @@ class RobotEnv(gym.Env):
         self.plant: Plant | None = None
         self.oracle: Oracle | None = None
         self.robot_seed: int | None = None
+        #: The plant's last sensor reading (what the observation holds), None before reset().
+        self.sensors = None
 
     # ------------------------------------------------------------------ the task's part
     def task_observation_names(self) -> tuple[str, ...]:
@@ -136,9 +139,9 @@ class RobotEnv(gym.Env):
         )
         self.plant.initial_posture()
         self.oracle = Oracle(self.plant)
-        self._sensors = self.plant.sensors()
-        self._hold_lengths = self._sensors.lengths.copy()
-        self._servos = self._servo_initial.copy()
+        self.sensors = self.plant.sensors()
+        self._hold_lengths = self.sensors.lengths.copy()
+        self._servos = self.servo_initial_rad.copy()
         self.plant.command_servos(self._servos)
         self.steps = 0
         self.task_reset()
@@ -153,7 +156,7 @@ class RobotEnv(gym.Env):
                 f"Action must have shape {self.action_space.shape}; got {a.shape}."
             )
         n = self._n_muscles
-        self._servos = self._servo_initial + a[n:] * self.servo_range_rad
+        self._servos = self.servo_initial_rad + a[n:] * self.servo_range_rad
         self.plant.command_lengths(self._hold_lengths + a[:n] * self.length_range_m)
         self.plant.command_servos(self._servos)
         self.steps += 1
@@ -162,7 +165,7 @@ class RobotEnv(gym.Env):
             self.plant.step(self.control_dt)
         except InvalidInputError:  # diverged: the episode ends with the last observation
             return self._last_obs, -1.0, True, False, {"diverged": True}
-        self._sensors = self.plant.sensors()
+        self.sensors = self.plant.sensors()
         reward, terminated, info = self.task_reward()
         return self._observation(), float(reward), bool(terminated), truncated, info
 
@@ -178,7 +181,7 @@ class RobotEnv(gym.Env):
 
     # ------------------------------------------------------------------ helpers
     def _observation(self):
-        s = self._sensors
+        s = self.sensors
         vec = np.concatenate([s.lengths, s.tensions, self._servos, self.task_observation()])
         obs = vec.astype(np.float64)
         if self.camera:

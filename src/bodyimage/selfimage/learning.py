@@ -34,7 +34,7 @@ from bodyimage.exceptions import InvalidInputError
 from bodyimage.io import atomic_write_bytes
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
-from bodyimage.selfimage.network import DTYPE
+from bodyimage.selfimage.network import DTYPE, one_hidden_layer
 from bodyimage.selfimage.pretrain import PretrainConfig, training_samples
 from bodyimage.selfimage.samples import GroupSamples
 
@@ -475,7 +475,7 @@ def _train_stacked(
         opt.load_state_dict(state)
     losses = []
     for step in range(n_steps):
-        out = torch.baddbmm(b2, torch.tanh(torch.baddbmm(b1, z[step], w1)), w2)
+        out = one_hidden_layer(z[step], w1, b1, w2, b2)
         diff = (out * scale + centre - y[step]) * mask
         if huber_delta is None:
             err = diff**2

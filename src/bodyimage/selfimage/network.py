@@ -21,6 +21,26 @@ from bodyimage.selfimage.samples import GroupSamples
 DTYPE = torch.float64
 
 
+def one_hidden_layer(
+    z: torch.Tensor, w1: torch.Tensor, b1: torch.Tensor, w2: torch.Tensor, b2: torch.Tensor
+) -> torch.Tensor:
+    """The body image's map in normalised units, y = tanh(z W1 + b1) W2 + b2.
+
+    The one definition of the network, used per group and stacked:
+
+    - one group: z (..., n_in), W1 (n_in, hidden), b1 (hidden,), W2 (hidden, n_out), b2 (n_out,);
+    - G groups trained together (``selfimage.learning``): z (G, N, n_in), W1 (G, n_in, hidden),
+      b1 (G, 1, hidden), W2 (G, hidden, n_out), b2 (G, 1, n_out), zero-padded to the largest
+      group.
+
+    :class:`NumpyGroupNetwork` evaluates the same map in NumPy with the normalisation folded in.
+    """
+    if w1.dim() == 3:
+        return torch.baddbmm(b2, torch.tanh(torch.baddbmm(b1, z, w1)), w2)
+    linear = torch.nn.functional.linear  # what torch.nn.Linear computes, bit for bit
+    return linear(torch.tanh(linear(z, w1.T, b1)), w2.T, b2)
+
+
 @dataclass(frozen=True)
 class Normalisation:
     """Affine normalisation of one group network.
@@ -149,7 +169,9 @@ class GroupNetwork(torch.nn.Module):
 
     def forward_normalised(self, z: torch.Tensor) -> torch.Tensor:
         """Normalised output y from normalised input z."""
-        return self.output(torch.tanh(self.hidden(z)))
+        return one_hidden_layer(
+            z, self.hidden.weight.T, self.hidden.bias, self.output.weight.T, self.output.bias
+        )
 
     def forward(self, lengths: torch.Tensor, tensions: torch.Tensor) -> torch.Tensor:
         """Joint angles (rad), shape (..., n_joints), from lengths (m) and tensions (N)."""
@@ -170,7 +192,8 @@ class GroupNetwork(torch.nn.Module):
 
 @dataclass(frozen=True)
 class NumpyGroupNetwork:
-    """θ = W2 tanh(W1 [l, t] + b1) + b2 with normalisation folded in; fast single evaluations.
+    """θ = W2 tanh(W1 [l, t] + b1) + b2: :func:`one_hidden_layer` with the normalisation folded
+    into the weights, in NumPy, for fast single evaluations in control.
 
     Attributes:
         w1: (hidden, 2 n_muscles); b1: (hidden,); w2: (n_joints, hidden); b2: (n_joints,).

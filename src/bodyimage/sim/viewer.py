@@ -44,7 +44,7 @@ class PlantViewer:
         self.plant, self.speed, self.paused = plant, float(speed), False
         model, data = plant.physics
         self._handle = mujoco.viewer.launch_passive(
-            model, data, key_callback=self._key, show_left_ui=False
+            model, data, key_callback=self.key_callback, show_left_ui=False
         )
         camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "outside")
         if camera >= 0:  # start from the scene's observer camera (the video's view)
@@ -53,7 +53,8 @@ class PlantViewer:
                 self._handle.cam.fixedcamid = camera
         self._wall0, self._sim0 = time.monotonic(), plant.time
 
-    def _key(self, keycode: int) -> None:
+    def key_callback(self, keycode: int) -> None:
+        """The viewer's key handler (GLFW key codes): space pauses and resumes."""
         if keycode == 32:  # space
             self.paused = not self.paused
 

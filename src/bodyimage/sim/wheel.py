@@ -365,6 +365,11 @@ class Grips:
             side: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{side}_hand") for side in SIDES
         }
 
+    def seating(self, side: str) -> bool:
+        """Whether the hand of ``side`` is still being seated softly (its fingers closing on a
+        rim that started inside a pad)."""
+        return side in self._seating
+
     def reset(self, data: mujoco.MjData) -> None:
         """No history; both hands in pre-grasp, their fingers curled around the rim and clear of
         it (``hand.FINGER_PREGRASP``): how a person places the hands on the rim. Kinematics only
