@@ -7,6 +7,10 @@ image's files, byte for byte. The pretraining cache is filled before either is t
 
 Run: python benchmarks/sweep_backends.py [--seeds 0-19] [-c paper ...] [--workers 2]
      [--backends local ray] [--keep]
+     python benchmarks/sweep_backends.py --compare FOLDER_A FOLDER_B
+The second form runs nothing: it compares the tasks two existing sweep folders share (e.g. a
+``bodyimage sweep`` on the pool and the same with ``--backend ray``) and writes
+benchmarks/results/sweep_compare.json.
 Writes benchmarks/results/sweep_backends.json (wall time and cells per minute per backend, Ray's
 overhead against the process pool, the cells that differ) and keeps each backend's sweep folder
 in benchmarks/results/sweep_backends/<backend>/. Without --keep an existing folder is started
@@ -30,16 +34,44 @@ CACHE = RESULTS / "cache"
 
 def cell_digest(folder: Path, task: str) -> dict:
     """What must be equal between backends: the cell's record without its time, and the hash
-    of every file the learned task wrote (none for a geometric task)."""
+    of every file the learned task wrote (none for a geometric task; the body image's metadata
+    without the pretraining's wall-clock seconds, which a cache filled by another run holds)."""
     record = json.loads((folder / "cells" / f"{task}.json").read_text())
     record.pop("elapsed_s", None)
     files = {}
     learned = folder / "learning" / task
     for name in ("body_image.pt", "body_image.json", "teacher_data.npz"):
         path = learned / name
-        if path.exists():
-            files[name] = hashlib.sha256(path.read_bytes()).hexdigest()
+        if not path.exists():
+            continue
+        payload = path.read_bytes()
+        if name.endswith(".json"):  # the pretraining's wall-clock seconds are not a result
+            payload = json.dumps(_without_times(json.loads(payload)), sort_keys=True).encode()
+        files[name] = hashlib.sha256(payload).hexdigest()
     return {"record": record, "files": files}
+
+
+def _without_times(node):
+    """``node`` without the wall-clock times it records (keys ``seconds``, ``elapsed_s``)."""
+    if isinstance(node, dict):
+        return {k: _without_times(v) for k, v in node.items() if k not in ("seconds", "elapsed_s")}
+    if isinstance(node, list):
+        return [_without_times(v) for v in node]
+    return node
+
+
+def compare(a: Path, b: Path) -> dict:
+    """The tasks that two sweep folders both finished, compared as :func:`cell_digest` does."""
+    names = [
+        p.stem for p in sorted((a / "cells").glob("*.json")) if (b / "cells" / p.name).exists()
+    ]
+    differ = [t for t in names if cell_digest(a, t) != cell_digest(b, t)]
+    return {
+        "folders": [str(a), str(b)],
+        "shared_cells": len(names),
+        "identical_cells": len(names) - len(differ),
+        "differing_cells": differ,
+    }
 
 
 def main() -> None:
@@ -54,7 +86,13 @@ def main() -> None:
     ap.add_argument("--backends", nargs="+", default=["local", "ray"])
     ap.add_argument("--quick", action="store_true", help="the demo's reduced settings (trials)")
     ap.add_argument("--keep", action="store_true", help="keep finished cells (no timing)")
+    ap.add_argument("--compare", nargs=2, type=Path, metavar="FOLDER", help="compare two sweeps")
     args = ap.parse_args()
+    if args.compare:
+        result = compare(*args.compare)
+        print(json.dumps(result, indent=1))
+        write_result("sweep_compare", result)
+        return
     settings = SweepSettings(
         seeds=parse_seeds(args.seeds),
         conditions=tuple(args.conditions or ["paper"]),

@@ -1,4 +1,4 @@
-"""RobotModel: the names of DESIGN.md, keyframes, limits, groups and errors."""
+"""RobotModel: the names of docs/architecture.md, keyframes, limits, groups and errors."""
 
 import mujoco
 import numpy as np

@@ -2,8 +2,8 @@
 
 The forearm and wrist are servo-driven and not learned by the group networks (paper §IV-B).
 Their encoders track the commands to a few hundredths of a degree, yet the joint angles that
-vision estimates for them differ from the commands systematically, by up to ~1° in wrist pitch
-(measured on seed 2). The likely cause: the rhythm IK of the estimate (the same IK as posture
+vision estimates for them differ from the commands systematically (about a degree in wrist
+pitch on some robots). The likely cause: the rhythm IK of the estimate (the same IK as posture
 generation) has no free scapula pitch, so it explains at the wrist the part of the hand
 orientation that the real shoulder complex gets wrong. That part of the difference between
 target and reached hand pose never reaches the group networks. ``ServoCalibration`` feeds it
