@@ -149,6 +149,71 @@ def hand_targets(
     return out
 
 
+@dataclass
+class _Tally:
+    """What the protocol measures as it runs (the simulator's truth, for the metrics only)."""
+
+    sides: tuple[str, ...]
+    rim_mm: dict[str, list[float]] = field(default_factory=dict)  # hand to rim, while gripping
+    peak_force: dict[str, float] = field(default_factory=dict)  # grip force (N)
+    peak_pull: dict[str, float] = field(default_factory=dict)  # along the opening direction (N)
+    tensions_min: float = np.inf
+    tensions_max: float = -np.inf
+    saturated: bool = False
+    both_gripping: list[bool] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.rim_mm = {s: [] for s in self.sides}
+        self.peak_force = dict.fromkeys(self.sides, 0.0)
+        self.peak_pull = dict.fromkeys(self.sides, 0.0)
+
+    def add(self, t: float, sensors, grips: dict, oracle: Oracle) -> None:
+        """One control tick at protocol time ``t`` (s)."""
+        if t > 1.0:  # the first second: the slack guard takes up what the start left slack
+            self.tensions_min = min(self.tensions_min, float(sensors.tensions.min()))
+        self.tensions_max = max(self.tensions_max, float(sensors.tensions.max()))
+        self.saturated |= bool(sensors.saturated.any())
+        self.both_gripping.append(all(grips[s]["gripping"] for s in self.sides))
+        for s in self.sides:
+            if grips[s]["gripping"]:
+                self.rim_mm[s].append(1000.0 * oracle.hand_rim_distance(s))
+                self.peak_force[s] = max(self.peak_force[s], float(grips[s]["force_N"]))
+                self.peak_pull[s] = max(self.peak_pull[s], float(grips[s]["opening_pull_N"]))
+
+
+@dataclass
+class _Rig:
+    """The robot at the wheel after the initial posture, and what its software has seen."""
+
+    plant: Plant
+    oracle: Oracle
+    estimator: JointAngleEstimator
+    meter: WheelAngleMeter
+    grips_at_zero: dict[str, np.ndarray | None]
+
+    @classmethod
+    def set_up(cls, seed: int, robot, config: SteeringConfig, posture: PostureSolver) -> _Rig:
+        """Initial posture on the mounted wheel; the first frame sets the wheel's zero and
+        where each hand grips."""
+        plant = Plant(seed, severity=config.severity, wheel="mounted", robot=robot)
+        plant.initial_posture()
+        layout = MarkerLayout.nominal(robot)
+        estimator = JointAngleEstimator(robot, layout, config.width, config.height, posture.rhythm)
+        meter = WheelAngleMeter(
+            layout.object_marker_id,
+            (invert(estimator.camera_in_body_nominal) @ layout.object_in_body)[:3, :3],
+        )
+        first = estimator.estimate(plant.camera_image(config.width, config.height))
+        meter.set_zero(first.detections)
+        grips = grip_poses(first, wheel=WheelGeometry(), sides=robot.arms)
+        return cls(plant, Oracle(plant), estimator, meter, grips)
+
+    def wheel_angle(self, config: SteeringConfig) -> float | None:
+        """The wheel angle from the hub marker in a new frame, rad (None: not seen)."""
+        det = self.estimator.detector.detect(self.plant.camera_image(config.width, config.height))
+        return self.meter.angle(det)
+
+
 def run_steering(
     seed: int,
     body_image: BodyImage,
@@ -173,26 +238,11 @@ def run_steering(
     wheel = WheelGeometry()
     posture = PostureSolver(robot)
     controller = BodyImageController(body_image, robot)
-    plant = Plant(seed, severity=config.severity, wheel="mounted", robot=robot)
-    plant.initial_posture()
-    oracle = Oracle(plant)
-    layout = MarkerLayout.nominal(robot)
-    estimator = JointAngleEstimator(robot, layout, config.width, config.height, posture.rhythm)
-    meter = WheelAngleMeter(
-        layout.object_marker_id,
-        (invert(estimator.camera_in_body_nominal) @ layout.object_in_body)[:3, :3],
-    )
-    first = estimator.estimate(plant.camera_image(config.width, config.height))
-    meter.set_zero(first.detections)
-    grips_at_zero = grip_poses(first, wheel, sides)
-    trace = SteeringTrace()
+    rig = _Rig.set_up(seed, robot, config, posture)
+    plant, oracle = rig.plant, rig.oracle
+    trace, tally = SteeringTrace(), _Tally(sides)
     ticks = int(round(config.duration / config.control_dt))
     cam_every = max(1, int(round(config.camera_dt / config.control_dt)))
-    rim = {s: [] for s in sides}
-    peak_force = dict.fromkeys(sides, 0.0)  # grip force during the protocol (N)
-    peak_pull = dict.fromkeys(sides, 0.0)  # pull along the hand's opening direction (N)
-    tensions_min, tensions_max, saturated = np.inf, -np.inf, False
-    both_gripping: list[bool] = []
     theta_prev = robot.keyframe("initial")
     correction, limit = 0.0, np.radians(config.max_correction_deg)
     guard = SlackGuard(len(robot.muscle_names))
@@ -201,8 +251,7 @@ def run_steering(
     for k in range(ticks):
         t = k * config.control_dt
         phi = target_angle(t, config)
-        pair = hand_targets(wheel, grips_at_zero, phi + correction)
-        theta = posture.solve(pair)
+        theta = posture.solve(hand_targets(wheel, rig.grips_at_zero, phi + correction))
         theta = theta_prev if theta is None else theta
         theta_prev = theta
         cmd = controller.command(theta)
@@ -211,25 +260,14 @@ def run_steering(
         plant.command_servos(cmd.servo_angles)
         plant.step(config.control_dt)
         sensors = plant.sensors()
-        if t > 1.0:  # the first second: the slack guard takes up what the start left slack
-            tensions_min = min(tensions_min, float(sensors.tensions.min()))
-        tensions_max = max(tensions_max, float(sensors.tensions.max()))
-        saturated |= bool(sensors.saturated.any())
         grips = oracle.grip_state()
-        gripping = all(grips[s]["gripping"] for s in sides)
-        both_gripping.append(gripping)
-        for s in sides:
-            if grips[s]["gripping"]:
-                rim[s].append(1000.0 * oracle.hand_rim_distance(s))
-                peak_force[s] = max(peak_force[s], float(grips[s]["force_N"]))
-                peak_pull[s] = max(peak_pull[s], float(grips[s]["opening_pull_N"]))
+        tally.add(t, sensors, grips, oracle)
         trace.time_s.append(plant.time)
         trace.target_deg.append(float(np.degrees(phi)))
         trace.true_deg.append(float(np.degrees(oracle.wheel_angle())))
         measured = None
         if k % cam_every == 0:
-            det = estimator.detector.detect(plant.camera_image(config.width, config.height))
-            measured = meter.angle(det)
+            measured = rig.wheel_angle(config)
             if measured is not None and config.angle_gain > 0:
                 dt = cam_every * config.control_dt
                 correction += config.angle_gain * (phi - measured) * dt
@@ -253,24 +291,46 @@ def run_steering(
             progress(k + 1, ticks, f"target {np.degrees(phi):+.1f} deg")
     grips = oracle.grip_state()
     plant.close()
+    t0 = trace.time_s[0] - config.control_dt
+    result = _result(seed, body_image, body_image_name, config, rig, tally, trace, grips, t0)
+    trace.time_s = [t - t0 for t in trace.time_s]
+    trace.camera_time_s = [t - t0 for t in trace.camera_time_s]
+    for row in trace.table.rows:
+        row["time_s"] -= t0
+    return result, trace
+
+
+def _result(
+    seed: int,
+    body_image: BodyImage,
+    body_image_name: str,
+    config: SteeringConfig,
+    rig: _Rig,
+    tally: _Tally,
+    trace: SteeringTrace,
+    grips: dict,
+    t0: float,
+) -> SteeringResult:
+    """The run's metrics from what it measured; times from the protocol's start ``t0`` (s)."""
+    sides = tally.sides
     lost = [(s, grips[s]["lost_at_s"]) for s in sides if grips[s]["lost_at_s"] is not None]
     lost.sort(key=lambda x: x[1])
-    t0 = trace.time_s[0] - config.control_dt
-    grip_mask = np.array(both_gripping)
+    grip_mask = np.array(tally.both_gripping)
     err = np.array(trace.true_deg) - np.array(trace.target_deg)
     marker_err = [
         m - tr
         for m, tr in zip(trace.measured_deg, trace.true_at_camera_deg, strict=True)
         if m is not None
     ]
-    result = SteeringResult(
+    rim = tally.rim_mm
+    return SteeringResult(
         seed=seed,
         severity=config.severity,
         body_image=body_image_name,
         # Which robot the body image was learned on (None: the geometric model).
         body_image_learned_on=body_image.info.get("learned_on"),
         calibration_error_deg={
-            k: float(np.degrees(v)) for k, v in oracle.calibration_error().items()
+            k: float(np.degrees(v)) for k, v in rig.oracle.calibration_error().items()
         },
         amplitude_deg=config.amplitude_deg,
         cycles=config.cycles,
@@ -287,17 +347,12 @@ def run_steering(
             else {"mean": None, "max": None}
             for s in sides
         },
-        tension_min_N=tensions_min,
-        tension_max_N=tensions_max,
-        tension_saturated=saturated,
-        grip_peak_force_N=peak_force,
+        tension_min_N=tally.tensions_min,
+        tension_max_N=tally.tensions_max,
+        tension_saturated=tally.saturated,
+        grip_peak_force_N=tally.peak_force,
         # Against the finger's squeeze (sim.hand.FINGER_SQUEEZE, 25 N), which a larger pull
         # overcomes: how close each hand came to being pulled open.
-        grip_peak_opening_pull_N=peak_pull,
-        grip_from_vision={s: grips_at_zero[s] is not None for s in sides},
+        grip_peak_opening_pull_N=tally.peak_pull,
+        grip_from_vision={s: rig.grips_at_zero[s] is not None for s in sides},
     )
-    trace.time_s = [t - t0 for t in trace.time_s]
-    trace.camera_time_s = [t - t0 for t in trace.camera_time_s]
-    for row in trace.table.rows:
-        row["time_s"] -= t0
-    return result, trace
