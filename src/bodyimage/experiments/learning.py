@@ -350,6 +350,21 @@ class _RunState:
     ledger: FrameLedger
 
 
+@dataclass
+class _Tools:
+    """The robot's software during a learning run: vision, control, screening, calibration,
+    and the recorder and oracle of the metrics."""
+
+    estimator: JointAngleEstimator
+    consensus: FrameConsensus
+    corruptor: FrameCorruptor
+    controller: BodyImageController
+    servo: ServoCalibration
+    screen: TeacherScreen
+    record: TraceRecorder
+    oracle: Oracle
+
+
 def _outcomes(est, valid: dict[str, bool]) -> dict[str, str | None]:
     """Per arm, why its sample was not used (``experiments.frame_faults.OUTCOMES``; None: it
     was). An arm without agreeing frames either had a pose in some frame (no agreement) or in
@@ -664,7 +679,36 @@ class LearningRun:
         run = self._resume(eval_targets, eval_thetas) if resume else None
         if run is None:
             run = self._start(geometric, eval_targets, eval_thetas)
-        image, teacher, plant, counters = run.image, run.teacher, run.plant, run.counters
+        tools = self._tools(run)
+        counters = run.counters
+        last_update = len(run.teacher)
+        while counters["postures_seen"] < cfg.postures:
+            seen = counters["postures_seen"]
+            round_index = len(run.metrics["rounds"])
+            n_round = min(cfg.postures_per_round, cfg.postures - seen)
+            done = 0
+            while done < n_round:
+                theta = self.posture.solve(task_targets(run.rng, 1, cfg, sides=self.robot.arms)[0])
+                if theta is None:
+                    continue
+                self._learn_posture(run, tools, theta, seen + done, round_index)
+                done += 1
+                if (seen + done) % cfg.update_every == 0 or done == n_round:
+                    self._update(run, np.arange(len(run.teacher)) >= last_update)
+                    last_update = len(run.teacher)
+                self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
+            counters["postures_seen"] = seen + n_round
+            self._close_round(run, tools, eval_targets, eval_thetas)
+        run.plant.close()
+        from bodyimage.report.plots import plot_learning_curve
+
+        self._write_outputs(run)
+        plot_learning_curve(run.metrics, self.output / "learning_curve.png")
+        return LearningResult.from_json(run.metrics)
+
+    def _tools(self, run: _RunState) -> _Tools:
+        """What the robot's software uses during the run, on the run's body image and state."""
+        cfg = self.config
         estimator = JointAngleEstimator(
             self.robot,
             MarkerLayout.nominal(self.robot),
@@ -673,100 +717,103 @@ class LearningRun:
             posture=self.posture.rhythm,
             solver=cfg.estimator_ik,
         )
-        consensus = FrameConsensus(estimator, cfg.consensus())
-        corruptor = FrameCorruptor(cfg.corrupt_frames, run.faults)
-        controller = BodyImageController(image, self.robot)
-        servo = ServoCalibration(image, counts=run.servo["counts"], history=run.servo["history"])
-        screen = TeacherScreen(image, self.robot, state=run.screen)
-        record = TraceRecorder(self.robot, None)
-        oracle = Oracle(plant)
-        last_update = len(teacher)
-        metrics = run.metrics
-        while counters["postures_seen"] < cfg.postures:
-            seen = counters["postures_seen"]
-            round_index = len(metrics["rounds"])
-            n_round = min(cfg.postures_per_round, cfg.postures - seen)
-            done = 0
-            while done < n_round:
-                pair = task_targets(run.rng, 1, cfg, sides=self.robot.arms)[0]
-                theta = self.posture.solve(pair)
-                if theta is None:
-                    continue
-                cmd = self._move(plant, controller, theta)
-                sensors = plant.sensors()
-                est, frames, faults = self._look(plant, consensus, corruptor)
-                q_est = self.robot.keyframe("initial")
-                valid, usable = {}, {}
-                for side in self.robot.arms:
-                    hand = est.hands[side]
-                    if hand.joints is not None:
-                        q_est = self.robot.as_qpos(hand.joints, q_est)
-                    ok = hand.joints is not None
-                    if ok and cfg.screening:
-                        reason = screen.check(side, q_est, theta, sensors.lengths, sensors.tensions)
-                        ok = reason is None
-                    elif not ok:
-                        screen.check(side, None, theta, sensors.lengths, sensors.tensions)
-                    if ok and cfg.servo_calibration:
-                        servo.observe(side, q_est, theta)
-                    usable[side] = ok
-                    for group in self.robot.groups.values():
-                        if group.side == side:
-                            valid[group.name] = ok
-                teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
-                truth = [
-                    (f, None if f is None else estimator.observe(c, relative_to=cfg.relative_to))
-                    for f, c in faults
-                ]
-                run.ledger.record(truth, frames, est.frames, _outcomes(est, valid))
-                estimate = q_est.copy()
-                for side in self.robot.arms:
-                    if not usable[side]:
-                        estimate[self._arm[side]] = np.nan
-                row = {
-                    "time_s": plant.time,  # a resumed plant goes on with its own clock
-                    "posture": seen + done,
-                    "round": round_index,
-                }
-                run.trace.append(
-                    record.row(row, cmd.lengths, cmd.servo_angles, sensors, theta, oracle, estimate)
-                )
-                self._count_unusable(run, any(usable.values()), screen)
-                done += 1
-                if (seen + done) % cfg.update_every == 0 or done == n_round:
-                    new = np.arange(len(teacher)) >= last_update
-                    lr = self.update_config.lr / (1.0 + counters["updates"] / LR_DECAY_UPDATES)
-                    report = update(
-                        image,
-                        teacher,
-                        run.replay,
-                        replace(self.update_config, lr=lr),
-                        new=new,
-                        optimizer_state=run.adam,
-                    )
-                    if report.new_samples:  # the schedule advances only when something trained
-                        counters["updates"] += 1
-                    last_update = len(teacher)
-                self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
-            counters["postures_seen"] = seen + n_round
-            row = {
-                "postures_seen": counters["postures_seen"],
-                "accepted": int(teacher.valid.all(axis=1).sum()),
-                "rejected_arms": dict(screen.rejected),
-            }
-            row.update(self.evaluate(plant, image, eval_targets, eval_thetas))
-            metrics["rounds"].append(row)
-            metrics["final"] = {k: row[k] for k in EVALUATION_KEYS}
-            metrics["trace"] = TRACE_FILE
-            metrics["teacher_screening"] = screen.summary()
-            metrics["frames"] = run.ledger.summary()
-            run.servo = {"counts": dict(servo.counts), "history": servo.history}
-            run.screen = screen.state()
-            self._checkpoint(run)
-            self._write_outputs(run)
-        plant.close()
-        from bodyimage.report.plots import plot_learning_curve
+        return _Tools(
+            estimator=estimator,
+            consensus=FrameConsensus(estimator, cfg.consensus()),
+            corruptor=FrameCorruptor(cfg.corrupt_frames, run.faults),
+            controller=BodyImageController(run.image, self.robot),
+            servo=ServoCalibration(
+                run.image, counts=run.servo["counts"], history=run.servo["history"]
+            ),
+            screen=TeacherScreen(run.image, self.robot, state=run.screen),
+            record=TraceRecorder(self.robot, None),
+            oracle=Oracle(run.plant),
+        )
 
+    def _learn_posture(
+        self, run: _RunState, tools: _Tools, theta: np.ndarray, posture: int, round_index: int
+    ) -> None:
+        """Move to θ*, estimate the posture from the head camera, screen each arm's estimate
+        and keep it as teacher data; one row of the trace and of the frame ledger."""
+        cfg, plant = self.config, run.plant
+        cmd = self._move(plant, tools.controller, theta)
+        sensors = plant.sensors()
+        est, frames, faults = self._look(plant, tools.consensus, tools.corruptor)
+        q_est = self.robot.keyframe("initial")
+        valid, usable = {}, {}
+        for side in self.robot.arms:
+            hand = est.hands[side]
+            if hand.joints is not None:
+                q_est = self.robot.as_qpos(hand.joints, q_est)
+            usable[side] = self._screen(tools, side, hand.joints is not None, q_est, theta, sensors)
+            for group in self.robot.groups.values():
+                if group.side == side:
+                    valid[group.name] = usable[side]
+        run.teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
+        truth = [
+            (f, None if f is None else tools.estimator.observe(c, relative_to=cfg.relative_to))
+            for f, c in faults
+        ]
+        run.ledger.record(truth, frames, est.frames, _outcomes(est, valid))
+        estimate = q_est.copy()
+        for side in self.robot.arms:
+            if not usable[side]:
+                estimate[self._arm[side]] = np.nan
+        row = {
+            "time_s": plant.time,  # a resumed plant goes on with its own clock
+            "posture": posture,
+            "round": round_index,
+        }
+        run.trace.append(
+            tools.record.row(
+                row, cmd.lengths, cmd.servo_angles, sensors, theta, tools.oracle, estimate
+            )
+        )
+        self._count_unusable(run, any(usable.values()), tools.screen)
+
+    def _screen(self, tools: _Tools, side: str, estimated: bool, q_est, theta, sensors) -> bool:
+        """Whether one arm's estimate is used (screened when there is one; the servo offsets
+        learn from the ones that are)."""
+        cfg = self.config
+        ok = estimated
+        if ok and cfg.screening:
+            ok = tools.screen.check(side, q_est, theta, sensors.lengths, sensors.tensions) is None
+        elif not ok:
+            tools.screen.check(side, None, theta, sensors.lengths, sensors.tensions)
+        if ok and cfg.servo_calibration:
+            tools.servo.observe(side, q_est, theta)
+        return ok
+
+    def _update(self, run: _RunState, new: np.ndarray) -> None:
+        """One online update of the body image on the teacher samples ``new`` (a mask)."""
+        counters = run.counters
+        lr = self.update_config.lr / (1.0 + counters["updates"] / LR_DECAY_UPDATES)
+        report = update(
+            run.image,
+            run.teacher,
+            run.replay,
+            replace(self.update_config, lr=lr),
+            new=new,
+            optimizer_state=run.adam,
+        )
+        if report.new_samples:  # the schedule advances only when something trained
+            counters["updates"] += 1
+
+    def _close_round(self, run: _RunState, tools: _Tools, eval_targets, eval_thetas) -> None:
+        """Evaluate (a row of the learning curve), then commit a checkpoint and the outputs."""
+        screen, metrics = tools.screen, run.metrics
+        row = {
+            "postures_seen": run.counters["postures_seen"],
+            "accepted": int(run.teacher.valid.all(axis=1).sum()),
+            "rejected_arms": dict(screen.rejected),
+        }
+        row.update(self.evaluate(run.plant, run.image, eval_targets, eval_thetas))
+        metrics["rounds"].append(row)
+        metrics["final"] = {k: row[k] for k in EVALUATION_KEYS}
+        metrics["trace"] = TRACE_FILE
+        metrics["teacher_screening"] = screen.summary()
+        metrics["frames"] = run.ledger.summary()
+        run.servo = {"counts": dict(tools.servo.counts), "history": tools.servo.history}
+        run.screen = screen.state()
+        self._checkpoint(run)
         self._write_outputs(run)
-        plot_learning_curve(metrics, self.output / "learning_curve.png")
-        return LearningResult.from_json(metrics)
