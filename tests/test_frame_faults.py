@@ -1,6 +1,8 @@
 """Faulty camera frames (sim.camera_faults), the frame consensus that keeps them out of the
 teacher data (vision.consensus) and the bookkeeping of a fault-injection run."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,7 @@ from bodyimage.robot.model import RobotModel
 from bodyimage.sim.camera_faults import FAULT_KINDS, FrameCorruptor, check_share
 from bodyimage.sim.plant import Plant
 from bodyimage.vision.consensus import ConsensusConfig, FrameConsensus
-from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
+from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout, Observation
 
 W, H = 960, 720
 
@@ -87,6 +89,49 @@ def test_a_shifted_frame_is_outvoted_by_the_next_clean_one(scene):
     est, _ = FrameConsensus(estimator).estimate(lambda k: frames[k])
     assert est.frames_taken == 3 and est.frames["left"] == (1, 2)
     assert est.hands["left"].joints == estimator.estimate(image).hands["left"].joints
+
+
+class Scripted:
+    """The scene's estimator, its k-th frame giving scripted hand poses (grab(k) returns k)."""
+
+    def __init__(self, estimator: JointAngleEstimator, image: np.ndarray, poses: list[dict]):
+        self.robot, self.inner, self.poses = estimator.robot, estimator, poses
+        self.base = estimator.observe(image)
+
+    def observe(self, k: int, sides, relative_to: str = "object") -> Observation:
+        return Observation({s: replace(self.base.hands[s], pose=self.poses[k][s]) for s in sides})
+
+    def solve(self, hand):
+        return self.inner.solve(hand)
+
+
+def test_frames_taken_for_the_other_arm_confirm_an_arm_that_already_agreed(scene):
+    """The left hand agrees at once; the right one only in frames 2 and 3. The left hand's frames
+    2 and 3 agree with its estimate: they confirm it (not rejected); the right hand's first two
+    frames disagree and are rejected."""
+    estimator, image = scene
+    base = estimator.observe(image)
+    left, right = base.hands["left"].pose, base.hands["right"].pose
+
+    def moved(pose: np.ndarray, dx: float) -> np.ndarray:
+        out = pose.copy()
+        out[0, 3] += dx
+        return out
+
+    poses = [
+        {"left": left, "right": moved(right, 0.005)},
+        {"left": left, "right": moved(right, -0.005)},
+        {"left": left, "right": right},
+        {"left": left, "right": right},
+    ]
+    est, seen = FrameConsensus(Scripted(estimator, image, poses)).estimate(lambda k: k)
+    assert est.frames_taken == 4
+    assert est.frames == {"left": (0, 1, 2, 3), "right": (2, 3)}
+    ledger = FrameLedger()
+    ledger.record([(None, None)] * 4, seen, est.frames, {"left": None, "right": None})
+    s = ledger.summary()
+    assert s["clean"] == 8 and s["clean_rejected"] == 2
+    assert s["clean_rejected_by"]["no_agreement"] == 2
 
 
 def test_frames_that_never_agree_give_no_estimate_and_say_why(scene):

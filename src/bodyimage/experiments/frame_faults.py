@@ -31,8 +31,9 @@ class FrameLedger:
     """Counts per arm-frame (one frame, one arm whose pose some frame of the posture gave).
 
     ``counts`` keys: ``clean`` (clean frames that gave the arm's hand pose), ``clean_rejected``
-    (of those, the ones whose pose did not end in a teacher sample), ``clean_without_pose``
-    (clean frames in which vision's own checks found no pose: an ambiguous or unseen marker, no
+    (of those, the ones whose pose did not end in a teacher sample; a frame that agrees with the
+    pose of a used sample counts as used: ``Estimate.frames``), ``clean_without_pose`` (clean
+    frames in which vision's own checks found no pose: an ambiguous or unseen marker, no
     estimate to reject); ``corrupted``, ``corrupted_rejected``, ``harmful``,
     ``harmful_rejected``; ``by_kind`` per fault kind the same three corrupted counts;
     ``clean_rejected_by``: the clean frames rejected, per :data:`OUTCOMES`.

@@ -6,8 +6,9 @@ frame gives markers that are sharp, unambiguous and reproject well, and a hand p
 pose relative to the object does not change from one frame to the next; a frame that is off
 disagrees with the others. :class:`FrameConsensus` takes frames from the camera one at a time
 (at least ``min_frames``, at most ``max_frames``) and, per arm, uses the hand pose of the first
-two frames that agree to ``position_tolerance`` and ``rotation_tolerance``; an arm with no
-agreeing pair has no estimate ("did not repeat").
+two frames that agree to ``position_tolerance`` and ``rotation_tolerance`` (a later frame,
+taken while the other arm's frames did not yet agree, confirms it if it agrees with that pose);
+an arm with no agreeing pair has no estimate ("did not repeat").
 
 Tolerances: the pose of a resting hand repeats to 0.1–0.6 mm and ~0.2° between clean frames, and
 sensor noise or motion blur move it by ≤ 1.2 mm (measured on seeds 0 and 1 with
@@ -98,23 +99,31 @@ class FrameConsensus:
                 out.hands[side] = self._unrepeated(seen, side)
                 continue
             out.hands[side] = self.estimator.solve(seen[pair[0]].hands[side])
-            if seen[pair[0]].hands[side].pose is not None:
-                out.frames[side] = pair
+            used = seen[pair[0]].hands[side].pose
+            if used is not None:  # the pair, and any later frame that confirms it
+                out.frames[side] = tuple(
+                    k
+                    for k, o in enumerate(seen)
+                    if k in pair
+                    or (o.hands[side].pose is not None and self.agree(used, o.hands[side].pose))
+                )
         return out, seen
+
+    def agree(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Whether two hand poses (4×4) agree to the tolerances."""
+        cfg = self.config
+        return bool(
+            np.linalg.norm(a[:3, 3] - b[:3, 3]) <= cfg.position_tolerance
+            and rotation_angle(a[:3, :3], b[:3, :3]) <= cfg.rotation_tolerance
+        )
 
     def _agreeing(self, seen: list[Observation], side: str) -> tuple[int, int] | None:
         """The first pair of frames (i < j) whose poses of ``side`` agree, or None."""
-        cfg = self.config
         poses = [o.hands[side].pose for o in seen]
         for j in range(1, len(poses)):
             for i in range(j):
                 a, b = poses[i], poses[j]
-                if a is None or b is None:
-                    continue
-                if (
-                    np.linalg.norm(a[:3, 3] - b[:3, 3]) <= cfg.position_tolerance
-                    and rotation_angle(a[:3, :3], b[:3, :3]) <= cfg.rotation_tolerance
-                ):
+                if a is not None and b is not None and self.agree(a, b):
                     return i, j
         return None
 

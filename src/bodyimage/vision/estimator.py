@@ -115,9 +115,10 @@ class Estimate:
     Attributes:
         hands: per side, the estimate or why there is none.
         detections: the (first) image's marker detections.
-        frames: per side, the indices of the frames whose hand poses agreed, the estimate's
-            pose taken from the first (an arm without agreeing frames is missing; empty for a
-            single image).
+        frames: per side, the indices of the frames whose hand poses agreed: the first
+            agreeing pair, whose first frame gives the estimate's pose, and every other frame
+            taken that agrees with that pose (one taken for the other arm); an arm without
+            agreeing frames is missing; empty for a single image.
         frames_taken: images looked at.
     """
 
