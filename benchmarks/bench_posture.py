@@ -1,4 +1,4 @@
-"""Speed and solve rate of posture generation, against mink on the same targets.
+"""Speed and solve rate of posture generation, against mink and ikpy on the same targets.
 
 Targets: forward kinematics of random configurations of each arm (scapula at keyframe
 ``initial``, the other joints uniform in the middle 80% of their ranges), position and
@@ -15,9 +15,18 @@ Measured, one target at a time (median of per-target wall times):
 - ``batch``: the same solves through the vectorised ``solve_many`` (total time / targets);
 - ``mink``: mink (FrameTask + PostureTask toward ``initial``, ConfigurationLimit, scapula and the
   other arm frozen) iterated until the hand is within the acceptance tolerance, the same
-  tolerance that ``plain_same_tolerance`` uses with HandIK.
+  tolerance that ``plain_same_tolerance`` uses with HandIK;
+- ``ikpy``: ikpy's ``Chain.inverse_kinematics`` (position and full orientation,
+  ``orientation_mode="all"``, its default least-squares optimizer and tolerances) on a chain
+  generated from the MJCF (benchmarks/ikpy_chain.py: body frame to hand site, scapula held at
+  ``initial``, one revolute link per other arm joint, bounds from the joint ranges), checked
+  against MuJoCo's forward kinematics (``fk_check``: largest position and rotation differences
+  over random configurations); starts from ``initial``; accepted by the same tolerance as the
+  others. ``plain_speedup_vs_ikpy`` is ikpy's median over the plain solve's median on the same
+  targets (the issue's floor: at least 100).
 
-Run: ``python benchmarks/bench_posture.py [--targets N]``; writes benchmarks/results/posture.json.
+Run: ``python benchmarks/bench_posture.py [--targets N] [--mink-targets N] [--ikpy-targets N]``;
+writes benchmarks/results/posture.json.
 """
 
 from __future__ import annotations
@@ -35,9 +44,11 @@ from bodyimage.io import atomic_write_json
 from bodyimage.posture import HandIK, HandTarget, RhythmIK
 from bodyimage.posture.target import fk_targets
 from bodyimage.robot.model import RobotModel
+from ikpy_chain import arm_chain, fk_agreement
 
 POS_TOL = 1e-4  # m: the acceptance tolerance of the issue (0.1 mm)
 ORI_TOL = float(np.radians(0.1))  # rad (0.1°)
+IKPY_FK_CHECKS = 200  # random configurations per arm, chain against MuJoCo's FK
 OUT = Path(__file__).parent / "results" / "posture.json"
 
 
@@ -110,10 +121,36 @@ def mink_solver(robot: RobotModel, orientation_cost: float, max_iterations: int)
     return solve
 
 
+def ikpy_solver(robot: RobotModel):
+    """ikpy on each arm's chain from the MJCF, from keyframe ``initial``; returns the solver and
+    the chains' FK check against MuJoCo (largest errors over both arms)."""
+    ref = robot.keyframe("initial")
+    chains = {side: arm_chain(robot, side) for side in robot.arms}
+    checks = [fk_agreement(robot.model, c, IKPY_FK_CHECKS, seed=1) for c in chains.values()]
+    fk_check = {
+        "configurations_per_arm": IKPY_FK_CHECKS,
+        "max_position_error_m": max(p for p, _ in checks),
+        "max_rotation_error_rad": max(r for _, r in checks),
+    }
+
+    def solve(t: HandTarget):
+        arm = chains[t.side]
+        vector = arm.chain.inverse_kinematics(
+            t.position,
+            target_orientation=t.rotation,
+            orientation_mode="all",
+            initial_position=arm.chain_vector(ref),
+        )
+        return arm.qpos(vector, ref)
+
+    return solve, fk_check
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--targets", type=int, default=400, help="number of targets")
     parser.add_argument("--mink-targets", type=int, default=100, help="targets solved by mink")
+    parser.add_argument("--ikpy-targets", type=int, default=100, help="targets solved by ikpy")
     parser.add_argument("--seed", type=int, default=7)
     args = parser.parse_args()
 
@@ -148,9 +185,16 @@ def main() -> None:
     mink_t, mink_r = timed(mink_solve, sub)
     n = len(sub)
 
+    ik_sub = targets[: args.ikpy_targets]
+    ikpy_solve, ikpy_fk = ikpy_solver(robot)
+    ikpy_solve(ik_sub[0])
+    ikpy_t, ikpy_r = timed(ikpy_solve, ik_sub)
+    n_ikpy = len(ik_sub)
+
     results = {
         "targets": len(targets),
         "mink_targets": n,
+        "ikpy_targets": n_ikpy,
         "acceptance_tolerance": {"position_m": POS_TOL, "orientation_rad": ORI_TOL},
         "hand_ik_tolerance": {
             "position_m": ik.position_tolerance,
@@ -189,6 +233,11 @@ def main() -> None:
             "median_iterations": float(np.median([it for _, it in mink_r])),
             "solver": "daqp",
         },
+        "ikpy": {
+            **summary(ikpy_t, [hand_ok(robot, q, t) for q, t in zip(ikpy_r, ik_sub, strict=True)]),
+            "optimizer": "least_squares (ikpy's default options)",
+            "fk_check": ikpy_fk,
+        },
         "batch": {
             "plain_ms_per_target": batch_plain_s / len(targets) * 1e3,
             "plain_solve_rate": float(
@@ -209,6 +258,7 @@ def main() -> None:
         "plain_on_mink_targets_median_ms": float(np.median(plain_t[:n]) * 1e3),
         "plain_same_tolerance_on_mink_targets_median_ms": float(np.median(loose_t[:n]) * 1e3),
         "four_step_on_mink_targets_median_ms": float(np.median(four_t[:n]) * 1e3),
+        "plain_on_ikpy_targets_median_ms": float(np.median(plain_t[:n_ikpy]) * 1e3),
     }
     mink_ms = results["mink"]["median_ms"]
     results["speedup_vs_mink"] = {
@@ -217,17 +267,27 @@ def main() -> None:
         "four_step": mink_ms / results["four_step_on_mink_targets_median_ms"],
         "plain_batch_amortised": mink_ms / results["batch"]["plain_ms_per_target"],
     }
-    results["floors"] = {"four_step_median_ms": 1.0, "speedup_vs_mink": 10.0, "solve_rate": 0.995}
+    results["plain_speedup_vs_ikpy"] = (
+        results["ikpy"]["median_ms"] / results["plain_on_ikpy_targets_median_ms"]
+    )
+    results["floors"] = {
+        "four_step_median_ms": 1.0,
+        "speedup_vs_mink": 10.0,
+        "solve_rate": 0.995,
+        "plain_speedup_vs_ikpy": 100.0,
+    }
     results["meets_floors"] = {
         "four_step_median_ms": results["four_step"]["median_ms"] <= 1.0,
         "four_step_solve_rate": results["four_step"]["solve_rate"] >= 0.995,
         "speedup_plain": results["speedup_vs_mink"]["plain"] >= 10.0,
         "speedup_plain_same_tolerance": results["speedup_vs_mink"]["plain_same_tolerance"] >= 10.0,
+        "plain_at_least_100x_ikpy": results["plain_speedup_vs_ikpy"] >= 100.0,
     }
     results["environment"] = {
         "python": platform.python_version(),
         "mujoco": mujoco.__version__,
         "mink": metadata.version("mink"),
+        "ikpy": metadata.version("ikpy"),
         "numpy": np.__version__,
         "cpus": __import__("os").cpu_count(),
     }
@@ -237,8 +297,10 @@ def main() -> None:
     print(f"plain: {results['plain']}")
     print(f"plain (same tolerance as mink): {results['plain_same_tolerance']}")
     print(f"mink: {results['mink']}")
+    print(f"ikpy: {results['ikpy']}")
     print(f"batch (amortised per target): {results['batch']}")
     print(f"speed-up vs mink: {results['speedup_vs_mink']}")
+    print(f"plain speed-up vs ikpy: {results['plain_speedup_vs_ikpy']:.1f}")
     print(f"meets floors: {results['meets_floors']}")
     print(f"wrote {OUT.name}")
 

@@ -30,7 +30,7 @@ from ikpy.utils.geometry import rotation_matrix_to_rpy
 from bodyimage.exceptions import ModelError
 from bodyimage.robot.model import RobotModel
 
-_JOINT_TYPES = {int(v): v.name for v in mujoco.mjtJoint}
+_JOINT_KINDS = {0: "a free joint", 1: "a ball joint", 2: "a slide joint", 3: "a hinge"}
 
 
 def _transform(pos: np.ndarray, quat: np.ndarray | None = None) -> np.ndarray:
@@ -84,7 +84,7 @@ class ArmChain:
         return out
 
     def qpos(self, vector: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
-        """A full qpos: ``base`` (default: the held qpos) with the chain's joints from ``vector``."""
+        """A full qpos: ``base`` (default: the held qpos), the chain's joints from ``vector``."""
         q = np.array(self.hold_qpos if base is None else base, dtype=float)
         q[self.qpos_index] = np.asarray(vector)[1 : 1 + len(self.joints)]
         return q
@@ -143,7 +143,7 @@ def build_chain(
         for j in range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body]):
             jname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint {j}"
             if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
-                kind = _JOINT_TYPES.get(int(model.jnt_type[j]), str(model.jnt_type[j]))
+                kind = _JOINT_KINDS.get(int(model.jnt_type[j]), f"of type {model.jnt_type[j]}")
                 raise ModelError(
                     f"ikpy chain: joint {jname!r} between {base_body!r} and {hand_site!r} is "
                     f"{kind}, not a hinge; the chain has revolute links only"

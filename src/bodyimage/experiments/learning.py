@@ -426,13 +426,15 @@ class LearningRun:
         self._split = JointErrorSplit(self.robot)
 
     # ------------------------------------------------------------------ robot interaction
-    def _new_plant(self) -> Plant:
+    def new_plant(self) -> Plant:
+        """The run's robot, freshly built and placed by the initial-posture procedure."""
         plant = Plant(self.seed, severity=self.config.severity, wheel="removed", robot=self.robot)
         plant.initial_posture()
         return plant
 
-    def _move(self, plant: Plant, controller: BodyImageController, theta: np.ndarray):
-        """Move to θ*; returns the last muscle command."""
+    def move(self, plant: Plant, controller: BodyImageController, theta: np.ndarray):
+        """Move to θ* as the run does (its settling and refinements); returns the last muscle
+        command."""
         cfg = self.config
         return move_to(plant, controller, theta, cfg.settle_s, cfg.refinements, cfg.refine_s)
 
@@ -444,7 +446,7 @@ class LearningRun:
         oracle = Oracle(plant)
         hand, joint, moving, null = [], [], [], []
         for pair, theta in zip(targets, thetas, strict=True):
-            self._move(plant, controller, theta)
+            self.move(plant, controller, theta)
             for side, target in pair.items():
                 pos, _ = oracle.hand_pose(side)
                 hand.append(1000.0 * float(np.linalg.norm(pos - target.position)))
@@ -477,7 +479,9 @@ class LearningRun:
             "pretrain": json.loads(json.dumps(asdict(self.pretrain_config), default=str)),
         }
 
-    def _evaluation_set(self) -> tuple[list, list]:
+    def evaluation_set(self) -> tuple[list, list]:
+        """The evaluation postures of this seed: (hand-target pairs, their θ* by the rhythm IK),
+        the same in every run of the seed."""
         cfg = self.config
         rng_eval = np.random.default_rng([self.seed, 61])
         targets, thetas = [], []
@@ -498,7 +502,7 @@ class LearningRun:
             "severity": cfg.severity,
             "relative_to": cfg.relative_to,
         }
-        plant = self._new_plant()
+        plant = self.new_plant()
         self.progress(0, cfg.postures, "evaluating the geometric body image")
         metrics = {
             "format_version": FORMAT_VERSION,
@@ -527,7 +531,7 @@ class LearningRun:
             screen={},
             rng=np.random.default_rng([self.seed, 17]),
             replay=Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed),
-            plant=self._new_plant(),
+            plant=self.new_plant(),
             trace=Trace(),
             faults=np.random.default_rng([self.seed, 29]),
             ledger=FrameLedger(),
@@ -592,7 +596,7 @@ class LearningRun:
                 )
             replay = Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed)
             replay.set_state(_npz_arrays(files[REPLAY_FILE]))
-            plant = self._new_plant()
+            plant = self.new_plant()
             plant.restore(_npz_arrays(files[PLANT_FILE]))
             trace = Trace.read(where / TRACE_FILE) if TRACE_FILE in files else Trace()
         except BodyImageError as exc:
@@ -675,7 +679,7 @@ class LearningRun:
         cfg = self.config
         self.output.mkdir(parents=True, exist_ok=True)
         geometric, _ = pretrain(self.robot, self.pretrain_config, self.cache_dir)
-        eval_targets, eval_thetas = self._evaluation_set()
+        eval_targets, eval_thetas = self.evaluation_set()
         run = self._resume(eval_targets, eval_thetas) if resume else None
         if run is None:
             run = self._start(geometric, eval_targets, eval_thetas)
@@ -736,7 +740,7 @@ class LearningRun:
         """Move to θ*, estimate the posture from the head camera, screen each arm's estimate
         and keep it as teacher data; one row of the trace and of the frame ledger."""
         cfg, plant = self.config, run.plant
-        cmd = self._move(plant, tools.controller, theta)
+        cmd = self.move(plant, tools.controller, theta)
         sensors = plant.sensors()
         est, frames, faults = self._look(plant, tools.consensus, tools.corruptor)
         q_est = self.robot.keyframe("initial")

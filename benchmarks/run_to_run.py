@@ -1,0 +1,143 @@
+"""Why two learning runs of one robot end apart: the robot, or the learning?
+
+Reads two finished learning runs of the same seed (folders of ``bodyimage learn`` or of
+``benchmarks/fault_injection.py``, e.g. its ``clean`` and ``corrupted`` runs) and measures:
+
+- ``fresh_plant``: each run's final body image on the same freshly built robot (the seed's
+  evaluation postures): hand error per arm, median mm, and the mean hand offset (mm, body frame);
+- ``teacher_fit``: each body image against each run's teacher data (its last ``--last`` samples
+  per group): mean and RMS of prediction − teacher, deg, per group. An image that fits its own
+  run's teacher data but not the other's says the two runs' teacher data disagree;
+- ``robot_relation``: one fixed body image (the first run's) against the simulator's true joint
+  angles on each run's postures (from the trace): mean prediction − truth per joint, deg, in
+  windows of ``--window`` postures. The image is the same function in both columns, so a
+  difference between the runs is a difference of the robot: the same lengths and tensions
+  meaning other joint angles (the wires' creep and hysteresis, the guides' give), which depend
+  on the postures the run visited and in what order.
+
+Truth is read from the traces for this analysis only.
+
+Run: python benchmarks/run_to_run.py RUN_A RUN_B [--seed S] [--last 100] [--window 60]
+Writes benchmarks/results/run_to_run.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from common import RESULTS, write_result
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def read_trace(folder: Path) -> dict[str, np.ndarray]:
+    """The run's trace.csv as columns (NaN for empty cells)."""
+    with open(folder / "trace.csv", newline="", encoding="utf-8") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    data = np.array([[float(x) if x else np.nan for x in r] for r in body])
+    return {name: data[:, i] for i, name in enumerate(header)}
+
+
+def columns(trace: dict, prefix: str, names) -> np.ndarray:
+    return np.stack([trace[f"{prefix}.{n}"] for n in names], axis=1)
+
+
+def fresh_plant(run, image, robot, targets, thetas) -> dict:
+    """Hand error per arm on a freshly built robot (truth, for this analysis)."""
+    from bodyimage.control.controller import BodyImageController
+    from bodyimage.sim.oracle import Oracle
+
+    plant = run.new_plant()
+    controller, oracle = BodyImageController(image, robot), Oracle(plant)
+    offsets: dict[str, list] = {s: [] for s in robot.arms}
+    for pair, theta in zip(targets, thetas, strict=True):
+        run.move(plant, controller, theta)
+        for side, target in pair.items():
+            offsets[side].append(1000.0 * (oracle.hand_pose(side)[0] - target.position))
+    plant.close()
+    return {
+        side: {
+            "hand_error_mm_median": float(np.median(np.linalg.norm(v, axis=1))),
+            "mean_offset_mm": np.mean(v, axis=0).round(2).tolist(),
+        }
+        for side, v in offsets.items()
+    }
+
+
+def main() -> None:
+    from bodyimage.experiments.learning import LearningRun
+    from bodyimage.robot.model import RobotModel
+    from bodyimage.selfimage.body_image import BodyImage
+    from bodyimage.selfimage.learning import TeacherData
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs=2, type=Path)
+    ap.add_argument("--seed", type=int, default=None, help="default: the runs' metrics.json")
+    ap.add_argument("--last", type=int, default=100)
+    ap.add_argument("--window", type=int, default=60)
+    args = ap.parse_args()
+    robot = RobotModel()
+    seeds = {json.loads((r / "metrics.json").read_text())["seed"] for r in args.runs}
+    if args.seed is None and len(seeds) != 1:
+        raise SystemExit(f"The runs are of different seeds ({sorted(seeds)}).")
+    seed = args.seed if args.seed is not None else seeds.pop()
+    names = [r.name for r in args.runs]
+    images = {n: BodyImage.load(r, robot) for n, r in zip(names, args.runs, strict=True)}
+    teachers = {
+        n: TeacherData.load(r / "teacher_data.npz", robot)
+        for n, r in zip(names, args.runs, strict=True)
+    }
+    traces = {n: read_trace(r) for n, r in zip(names, args.runs, strict=True)}
+    run = LearningRun(seed, args.runs[0], cache_dir=RESULTS / "cache")
+    targets, thetas = run.evaluation_set()
+
+    result: dict = {"seed": seed, "runs": [str(r) for r in args.runs], "fresh_plant": {}}
+    for n, image in images.items():
+        result["fresh_plant"][n] = fresh_plant(run, image, robot, targets, thetas)
+        print(n, "fresh plant", result["fresh_plant"][n], flush=True)
+
+    fit: dict = {}
+    for g in robot.groups:
+        for n, image in images.items():
+            for m, teacher in teachers.items():
+                s, _ = teacher.group_samples(robot, g)
+                e = np.degrees(
+                    image.group_angles(g, s.lengths[-args.last :], s.tensions[-args.last :])
+                    - s.angles[-args.last :]
+                )
+                fit[f"{g}: image {n} on teacher {m}"] = {
+                    "mean_deg": e.mean(axis=0).round(3).tolist(),
+                    "rms_deg": float(np.sqrt(np.mean(e**2))),
+                }
+    result["teacher_fit"] = fit
+
+    reference = images[names[0]]
+    relation: dict = {"image": names[0], "window_postures": args.window, "groups": {}}
+    for g, group in robot.groups.items():
+        mi = robot.muscle_index(group.muscles)
+        per_run = {}
+        for n, tr in traces.items():
+            lengths = columns(tr, "length_measured_m", robot.muscle_names)[:, mi]
+            tensions = columns(tr, "tension_N", robot.muscle_names)[:, mi]
+            truth = columns(tr, "joint_true_rad", group.joints)
+            e = np.degrees(reference.group_angles(g, lengths, tensions) - truth)
+            per_run[n] = [
+                e[i : i + args.window].mean(axis=0).round(2).tolist()
+                for i in range(0, len(e), args.window)
+            ]
+        relation["groups"][g] = {"joints": list(group.joints), **per_run}
+    result["robot_relation"] = relation
+    for g, v in relation["groups"].items():
+        print(g, {n: v[n][-1] for n in names}, flush=True)
+    print(f"wrote {write_result('run_to_run', result)}")
+
+
+if __name__ == "__main__":
+    main()
