@@ -8,7 +8,12 @@ Modes, each a 300-posture learning run (the default settings) per seed:
 - ``corrupted-single-frame``: the same faults with one frame per estimate (no consensus,
   ``vision.consensus``): what the consensus buys;
 - ``outliers``: six estimates of the left arm replaced by gross outliers after the vision step
-  (+29° shoulder pitch or +17° wrist pitch, as in the issue that asked for the screening).
+  (+29° shoulder pitch or +17° wrist pitch, as in the issue that asked for the screening);
+- ``clean-every-30``: the clean run evaluated every 30 postures instead of 25: no fault, the
+  same method and targets; only the robot's history differs (an evaluation moves the arms
+  through the evaluation postures, and the wires creep with what they carried). How far it
+  lands from ``clean`` is how far a change that does not touch learning moves one run of one
+  robot: the yardstick of the per-seed floor.
 
 Reported per seed: the final hand error against the clean run's, the share of harmful corrupted
 arm-frames (a hand pose moved by > 3 mm) that were rejected and the share of clean arm-frames
@@ -29,7 +34,7 @@ from concurrent.futures import ProcessPoolExecutor
 from common import RESULTS, write_result
 
 CACHE = RESULTS / "cache"
-MODES = ("clean", "corrupted", "corrupted-single-frame", "outliers")
+MODES = ("clean", "corrupted", "corrupted-single-frame", "outliers", "clean-every-30")
 #: Postures whose left-arm estimate becomes an outlier (after the thresholds have settled).
 OUTLIER_POSTURES = (40, 43, 46, 49, 52, 55)
 FLOOR_HAND_RATIO = 1.2
@@ -68,6 +73,7 @@ def one(args: tuple[int, str, float]) -> dict:
     config = LearningConfig(
         corrupt_frames=share if mode.startswith("corrupted") else 0.0,
         min_frames=1 if mode == "corrupted-single-frame" else LearningConfig.min_frames,
+        postures_per_round=30 if mode == "clean-every-30" else LearningConfig.postures_per_round,
     )
     out = RESULTS / "fault_injection" / f"seed{seed}_{mode}"
     kind = WithOutliers if mode == "outliers" else LearningRun
