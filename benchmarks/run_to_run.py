@@ -15,16 +15,24 @@ Reads two finished learning runs of the same seed (folders of ``bodyimage learn`
   meaning other joint angles (the wires' creep and hysteresis, the guides' give), which depend
   on the postures the run visited and in what order.
 
-Truth is read from the traces for this analysis only.
+- ``same_commands``: the robot itself. Each run's robot as its checkpoint left it (the plant's
+  complete state: wire creep, hysteresis, guides, servos) and a freshly built one are sent the
+  same muscle-length and servo commands (the first run's body image at each evaluation
+  posture, one command each, no refinement, held 2 s); the true joint angles and hand positions
+  they end in are compared. A difference here is the robot's memory of its history alone.
+
+Truth is read from the traces and the simulator for this analysis only.
 
 Run: python benchmarks/run_to_run.py RUN_A RUN_B [--seed S] [--last 100] [--window 60]
-Writes benchmarks/results/run_to_run.json.
+     [--name run_to_run]
+Writes benchmarks/results/<name>.json.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import os
 from pathlib import Path
@@ -71,6 +79,57 @@ def fresh_plant(run, image, robot, targets, thetas) -> dict:
     }
 
 
+def settle_under(plant, commands, robot, oracle) -> tuple[np.ndarray, np.ndarray]:
+    """Hold each (lengths, servo angles) command for 2 s; the true learned-joint angles (rad)
+    and hand positions (m) it ends in, one row per command (hands: both arms in order)."""
+    joints, hands = [], []
+    learned = robot.qpos_index(robot.learned_joint_names)
+    for lengths, servos in commands:
+        plant.command_servos(servos)
+        plant.command_lengths(lengths)
+        plant.step(2.0)
+        joints.append(oracle.qpos_nominal_order()[learned])
+        hands.append(np.concatenate([oracle.hand_pose(s)[0] for s in robot.arms]))
+    return np.array(joints), np.array(hands)
+
+
+def same_commands(run, runs: dict[str, Path], image, robot, thetas) -> dict:
+    """The runs' robots (from their checkpoints) and a fresh one under identical commands."""
+    from bodyimage.checkpoint import read_checkpoint
+    from bodyimage.control.controller import BodyImageController
+    from bodyimage.experiments.learning import PLANT_FILE
+    from bodyimage.sim.oracle import Oracle
+
+    controller = BodyImageController(image, robot)
+    commands = []
+    for theta in thetas:
+        cmd = controller.command(theta)
+        commands.append((cmd.lengths, cmd.servo_angles))
+    ends = {}
+    for name, folder in {**runs, "fresh": None}.items():
+        plant = run.new_plant()
+        if folder is not None:
+            _, files = read_checkpoint(folder)
+            with np.load(io.BytesIO(files[PLANT_FILE])) as z:
+                plant.restore({k: z[k] for k in z.files})
+        ends[name] = settle_under(plant, commands, robot, Oracle(plant))
+        plant.close()
+    out = {}
+    names = list(ends)
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            dj = np.degrees(ends[a][0] - ends[b][0])
+            gap = (ends[a][1] - ends[b][1]).reshape(len(thetas), -1, 3)
+            dh = 1000.0 * np.linalg.norm(gap, axis=2)
+            out[f"{a} vs {b}"] = {
+                "joint_difference_deg_rms": float(np.sqrt(np.mean(dj**2))),
+                "joint_difference_deg_max": float(np.abs(dj).max()),
+                "hand_difference_mm_median": float(np.median(dh)),
+                "hand_difference_mm_max": float(dh.max()),
+            }
+    return out
+
+
 def main() -> None:
     from bodyimage.experiments.learning import LearningRun
     from bodyimage.robot.model import RobotModel
@@ -82,6 +141,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=None, help="default: the runs' metrics.json")
     ap.add_argument("--last", type=int, default=100)
     ap.add_argument("--window", type=int, default=60)
+    ap.add_argument("--name", default="run_to_run", help="result file name (no .json)")
     args = ap.parse_args()
     robot = RobotModel()
     seeds = {json.loads((r / "metrics.json").read_text())["seed"] for r in args.runs}
@@ -136,7 +196,11 @@ def main() -> None:
     result["robot_relation"] = relation
     for g, v in relation["groups"].items():
         print(g, {n: v[n][-1] for n in names}, flush=True)
-    print(f"wrote {write_result('run_to_run', result)}")
+    runs = dict(zip(names, args.runs, strict=True))
+    result["same_commands"] = same_commands(run, runs, reference, robot, thetas)
+    for pair, v in result["same_commands"].items():
+        print(pair, {k: round(x, 2) for k, x in v.items()}, flush=True)
+    print(f"wrote {write_result(args.name, result)}")
 
 
 if __name__ == "__main__":
