@@ -42,7 +42,7 @@ from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
-from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, update
+from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport, update
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
@@ -396,6 +396,8 @@ class LearningRun:
         progress: called with (postures done, postures in all, message).
         warn: called with a warning for the user (default: ``warnings.warn``).
         robot: the nominal robot (default: Kengoro, the plant's robot).
+        after_update: called with the body image and the update's report after every network
+            update (e.g. to record the weights as they evolve); it must not change the image.
     """
 
     def __init__(
@@ -409,8 +411,10 @@ class LearningRun:
         progress: Callable[[int, int, str], None] | None = None,
         warn: Callable[[str], None] | None = None,
         robot: RobotModel | None = None,
+        after_update: Callable[[BodyImage, UpdateReport], None] | None = None,
     ):
         self.robot = (robot if robot is not None else RobotModel()).require_kengoro("Learning")
+        self.after_update = after_update
         self.seed = int(seed)
         self.warn = warn or (lambda message: warnings.warn(message, stacklevel=2))
         self.output = Path(output)
@@ -802,6 +806,8 @@ class LearningRun:
         )
         if report.new_samples:  # the schedule advances only when something trained
             counters["updates"] += 1
+        if self.after_update is not None:
+            self.after_update(run.image, report)
 
     def _close_round(self, run: _RunState, tools: _Tools, eval_targets, eval_thetas) -> None:
         """Evaluate (a row of the learning curve), then commit a checkpoint and the outputs."""
