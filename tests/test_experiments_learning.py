@@ -149,8 +149,16 @@ def test_a_length_only_run_learns_a_body_image_that_ignores_tension(tmp_path, re
 
     out = tmp_path / "length_only"
     config = replace(TINY, tension_input=False)
-    result = LearningRun(1, out, config, cache_dir=cache_dir(request)).run()
+    seen = []  # after_update: the weights after every update, as they evolve
+    result = LearningRun(
+        1, out, config, cache_dir=cache_dir(request),
+        after_update=lambda image, report: seen.append((image.state_dict(), report)),
+    ).run()  # fmt: skip
     assert result.final.hand_error_mm_median > 0
     image = BodyImage.load(out, RobotModel())
     assert image.info["inputs"] == "length"
     assert not any(net.uses_tension for net in image.networks.values())
+    assert len(seen) == config.postures // config.update_every
+    last = seen[-1][0]
+    assert all(np.array_equal(v.numpy(), last[k].numpy()) for k, v in image.state_dict().items())
+    assert any(report.new_samples for _, report in seen)
