@@ -9,8 +9,14 @@ tensions; writes
 benchmarks/results/chatter_probe.json. An arm whose frames never agree in a learning run
 (``frames.clean_rejected_by.no_agreement`` in metrics.json) can be looked at this way.
 
+With ``--count N`` it instead runs N postures and counts those at which a scapula or shoulder
+roll joint moves faster than 50°/s when the frames are taken. ``--integrator`` builds the plant
+with another MuJoCo integrator than its own (semi-implicit Euler), to tell a numerical vibration
+from a physical one.
+
 Run: python benchmarks/chatter_probe.py [--seed 4] [--posture 27]
      [--joints right_scapula_roll right_shoulder_roll] [--steps 200]
+     [--count N] [--integrator euler|implicitfast|implicit|rk4]
 """
 
 from __future__ import annotations
@@ -29,6 +35,28 @@ class Reached(Exception):
     """The run reached the posture to probe."""
 
 
+#: Joints whose speed ``--count`` watches.
+WATCHED = ("left_scapula_roll", "right_scapula_roll", "left_shoulder_roll", "right_shoulder_roll")
+FAST_DEG_S = 50.0
+
+
+def use_integrator(name: str) -> None:
+    """Build every plant of this process with MuJoCo's integrator ``name``."""
+    import mujoco
+
+    import bodyimage.sim.plant as plant_module
+
+    integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{name.upper()}")
+    build = plant_module.build_plant_spec
+
+    def build_with(*args, **kwargs):
+        spec, report = build(*args, **kwargs)
+        spec.option.integrator = integrator
+        return spec, report
+
+    plant_module.build_plant_spec = build_with
+
+
 def main() -> None:
     import torch
 
@@ -39,8 +67,15 @@ def main() -> None:
     ap.add_argument("--posture", type=int, default=27)
     ap.add_argument("--joints", nargs="+", default=["right_scapula_roll", "right_shoulder_roll"])
     ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--count", type=int, default=None, help="postures to count fast joints in")
+    ap.add_argument("--integrator", default=None, help="default: the plant's own")
     args = ap.parse_args()
     torch.set_num_threads(1)
+    if args.integrator:
+        use_integrator(args.integrator)
+    if args.count:
+        count(args)
+        return
     record: dict = {}
 
     class Probe(LearningRun):
@@ -63,7 +98,7 @@ def main() -> None:
             self.looks += 1
             return super()._look(plant, consensus, corruptor)
 
-    out = RESULTS / "chatter_probe_run"
+    out = RESULTS / f"chatter_probe_run_seed{args.seed}_{args.integrator or 'own'}"
     try:
         Probe(args.seed, out, LearningConfig(), cache_dir=RESULTS / "cache").run()
     except Reached:
@@ -88,6 +123,41 @@ def main() -> None:
         print(name, {k: round(v, 2) for k, v in result["joints"][name].items()})
     result["tensions_N"] = np.round(record["tensions"], 1).tolist()
     print(f"wrote {write_result('chatter_probe', result)}")
+
+
+def count(args) -> None:
+    """The postures of a run at which a watched joint is fast when the frames are taken."""
+    from bodyimage.experiments.learning import LearningConfig, LearningRun
+
+    fast: list[tuple[int, float]] = []
+
+    class Count(LearningRun):
+        looks = 0
+
+        def _look(self, plant, consensus, corruptor):
+            model, data = plant.physics
+            dofs = [model.joint(name).dofadr[0] for name in WATCHED]
+            speed = float(np.degrees(np.abs(data.qvel[dofs])).max())
+            if speed > FAST_DEG_S:
+                fast.append((self.looks, round(speed, 1)))
+            self.looks += 1
+            return super()._look(plant, consensus, corruptor)
+
+    out = RESULTS / f"chatter_probe_run_seed{args.seed}_{args.integrator or 'own'}"
+    config = LearningConfig(postures=args.count)
+    result = Count(args.seed, out, config, cache_dir=RESULTS / "cache").run()
+    summary = {
+        "seed": args.seed,
+        "integrator": args.integrator or "the plant's own",
+        "postures": args.count,
+        "fast_postures": len(fast),
+        "fast_threshold_deg_s": FAST_DEG_S,
+        "fast": fast,
+        "clean_frames_without_agreement": result.frames["clean_rejected_by"]["no_agreement"],
+        "hand_error_mm_median": result.final.hand_error_mm_median,
+    }
+    print({k: v for k, v in summary.items() if k != "fast"})
+    print(f"wrote {write_result(f'chatter_count_seed{args.seed}', summary)}")
 
 
 if __name__ == "__main__":
