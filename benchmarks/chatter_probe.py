@@ -157,7 +157,8 @@ def count(args) -> None:
         "hand_error_mm_median": result.final.hand_error_mm_median,
     }
     print({k: v for k, v in summary.items() if k != "fast"})
-    print(f"wrote {write_result(f'chatter_count_seed{args.seed}', summary)}")
+    name = f"chatter_count_seed{args.seed}_{args.integrator or 'own'}"
+    print(f"wrote {write_result(name, summary)}")
 
 
 if __name__ == "__main__":
