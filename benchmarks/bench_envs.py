@@ -4,11 +4,14 @@ Random actions from a seeded action space, episodes restarted when they end; the
 simulated time over the wall-clock time of the steps (resets, which build a robot and run its
 initial posture, are timed apart). For comparison across machine loads, the plant alone holding
 its commands is timed in the same run (``plant_holding_real_time_factor``; README: 39.5x on an
-idle core). One core. Writes benchmarks/results/bench_envs.json.
+idle core). One core. Writes benchmarks/results/bench_envs.json
+(``--integrator NAME``: the plants built with another MuJoCo integrator, as
+``benchmarks/chatter_probe.py`` does; then bench_envs_<name>.json).
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import time
 
@@ -58,6 +61,13 @@ def rollout(env_id: str, steps: int) -> dict:
 
 
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--integrator", default=None, help="default: the plant's own")
+    args = ap.parse_args()
+    if args.integrator:
+        from chatter_probe import use_integrator
+
+        use_integrator(args.integrator)
     pin_one_core()
     steps = int(os.environ.get("BENCH_ENV_STEPS", "1000"))
     results = {
@@ -70,7 +80,8 @@ def main() -> None:
             f"{r['reset_s_mean']:.2f} s; the plant alone {r['plant_holding_real_time_factor']:.1f}x"
         )
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    path = write_result("bench_envs", {"load_average_1min": load, "environments": results})
+    name = "bench_envs" if not args.integrator else f"bench_envs_{args.integrator}"
+    path = write_result(name, {"load_average_1min": load, "environments": results})
     print(f"wrote {path}")
 
 
