@@ -29,25 +29,23 @@ from ikpy.utils.geometry import rotation_matrix_to_rpy
 
 from bodyimage.exceptions import ModelError
 from bodyimage.robot.model import RobotModel
+from bodyimage.transforms import rotation_about, transform
 
 _JOINT_KINDS = {0: "a free joint", 1: "a ball joint", 2: "a slide joint", 3: "a hinge"}
 
 
 def _transform(pos: np.ndarray, quat: np.ndarray | None = None) -> np.ndarray:
     """4x4 homogeneous transform of a translation and a MuJoCo quaternion ``[w, x, y, z]``."""
-    out = np.eye(4)
-    if quat is not None:
-        mat = np.zeros(9)
-        mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
-        out[:3, :3] = mat.reshape(3, 3)
-    out[:3, 3] = pos
-    return out
+    if quat is None:
+        return transform(np.eye(3), pos)
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.asarray(quat, dtype=float))
+    return transform(mat.reshape(3, 3), pos)
 
 
 def _hinge(axis: np.ndarray, angle: float) -> np.ndarray:
-    quat = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(quat, np.asarray(axis, dtype=float), float(angle))
-    return _transform(np.zeros(3), quat)
+    """The rotation of a hinge about its unit ``axis`` by ``angle`` (rad), as a 4x4 transform."""
+    return transform(rotation_about(np.asarray(axis, dtype=float), float(angle)), np.zeros(3))
 
 
 def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:

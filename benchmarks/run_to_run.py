@@ -31,7 +31,6 @@ Writes benchmarks/results/<name>.json.
 from __future__ import annotations
 
 import argparse
-import csv
 import io
 import json
 import os
@@ -42,15 +41,6 @@ import numpy as np
 from common import RESULTS, write_result
 
 os.environ.setdefault("MUJOCO_GL", "egl")
-
-
-def read_trace(folder: Path) -> dict[str, np.ndarray]:
-    """The run's trace.csv as columns (NaN for empty cells)."""
-    with open(folder / "trace.csv", newline="", encoding="utf-8") as f:
-        rows = list(csv.reader(f))
-    header, body = rows[0], rows[1:]
-    data = np.array([[float(x) if x else np.nan for x in r] for r in body])
-    return {name: data[:, i] for i, name in enumerate(header)}
 
 
 def columns(trace: dict, prefix: str, names) -> np.ndarray:
@@ -135,6 +125,7 @@ def main() -> None:
     from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.body_image import BodyImage
     from bodyimage.selfimage.learning import TeacherData
+    from bodyimage.trace import TRACE_FILE, read_trace
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs=2, type=Path)
@@ -154,7 +145,7 @@ def main() -> None:
         n: TeacherData.load(r / "teacher_data.npz", robot)
         for n, r in zip(names, args.runs, strict=True)
     }
-    traces = {n: read_trace(r) for n, r in zip(names, args.runs, strict=True)}
+    traces = {n: read_trace(r / TRACE_FILE) for n, r in zip(names, args.runs, strict=True)}
     run = LearningRun(seed, args.runs[0], cache_dir=RESULTS / "cache")
     targets, thetas = run.evaluation_set()
 

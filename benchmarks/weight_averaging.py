@@ -63,12 +63,9 @@ def averaged(folder, robot, k: int):
     snapshots = torch.load(folder / "snapshots.pt")
     image = BodyImage.load(folder, robot)  # its servo offsets and normalisation
     for group, net in image.networks.items():
-        state = {}
-        for name, value in net.state_dict().items():
-            key = f"{group}.{name}"
-            if name in dict(net.named_parameters()):
-                value = torch.stack([s[key] for s in snapshots[-k:]]).mean(dim=0)
-            state[name] = value
+        state = net.state_dict()  # the buffers (normalisation) as they are
+        for name, _ in net.named_parameters():
+            state[name] = torch.stack([s[f"{group}.{name}"] for s in snapshots[-k:]]).mean(dim=0)
         net.load_state_dict(state)
     image.mark_changed()
     return image
