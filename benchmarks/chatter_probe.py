@@ -11,8 +11,8 @@ benchmarks/results/chatter_probe.json. An arm whose frames never agree in a lear
 
 With ``--count N`` it instead runs N postures and counts those at which a scapula or shoulder
 roll joint moves faster than 50°/s when the frames are taken. ``--integrator`` builds the plant
-with another MuJoCo integrator than its own (semi-implicit Euler), to tell a numerical vibration
-from a physical one.
+with another MuJoCo integrator than its own (implicitfast), to tell a numerical vibration
+from a physical one (semi-implicit Euler, ``euler``, vibrates).
 
 Run: python benchmarks/chatter_probe.py [--seed 4] [--posture 27]
      [--joints right_scapula_roll right_shoulder_roll] [--steps 200]

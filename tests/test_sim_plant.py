@@ -78,15 +78,17 @@ def test_constant_commands_hold_the_posture_as_the_wires_creep(wheel, most):
     oracle = Oracle(plant)
     plant.initial_posture()
     q = [oracle.qpos_nominal_order()]
-    for _ in range(10):
+    for _ in range(20):
         plant.step(1.0)
         q.append(oracle.qpos_nominal_order())
         assert np.all(np.isfinite(q[-1]))
         assert np.all(np.isfinite(plant.sensors().tensions))
     q = np.degrees(np.array(q))
-    drift = np.abs(q[-1] - q[0]).max()
+    drift = np.abs(q[10] - q[0]).max()
     assert drift <= most, f"posture drifted {drift:.3f} deg in 10 s"
-    first, last = np.abs(q[3] - q[0]).max(), np.abs(q[10] - q[7]).max()
+    # Second to second the drift wanders by ~0.01 deg (dry friction, the servos' integral
+    # action), so the decay is judged over 20 s: the first 3 s against the last 3 s.
+    first, last = np.abs(q[3] - q[0]).max(), np.abs(q[20] - q[17]).max()
     assert last < 0.7 * first, f"drift does not decay: {first:.3f} then {last:.3f} deg in 3 s"
 
 

@@ -780,11 +780,13 @@ def build_plant_spec(
     _add_hand_markers(spec, _rng(seed, "marker"), ideal, report, severity)
     _set_spine_reference(spec, robot, report)
     add_wheel(spec, wheel, torso_pos, torso_rot)
-    # Integrator: semi-implicit Euler, which still treats joint damping implicitly. The nominal
-    # model's implicitfast would also linearise the 34 muscle units' velocity terms at every step
-    # (a 3x costlier advance) for damping that is explicit-stable here by two orders of
-    # magnitude (c R^2 dt / I <= 0.03 for every joint).
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    # Integrator: implicitfast, which integrates the muscle units' velocity terms (the wires'
+    # damping, on the tendon velocities) implicitly along with the joints' damping. Semi-implicit
+    # Euler treats only joint damping implicitly; with it, under strong co-contraction (the
+    # stiffening wires at ~300 N) an arm's scapula and shoulder roll counter-rotated at ~160 Hz,
+    # the stability limit 1 / (pi dt) of a 2 ms step: a numerical vibration, not the robot's
+    # (``benchmarks/chatter_probe.py --count 100 --integrator euler``). It costs ~5 us a step.
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     if ideal:
         # The ideal robot's nearly inextensible wires need a 1 ms step to stay stable.
         spec.option.timestep = IDEAL_TIMESTEP
