@@ -50,9 +50,53 @@ def test_screen_rejects_the_outliers_of_issue_12(robot, request):
     assert [r for w, r in outcomes if w] and all(r is not None for w, r in outcomes if w)
     assert sum(r is not None for w, r in outcomes if not w) <= 1
     assert screen.rejected["vision"] == 0
-    assert screen.rejected["body_image"] + screen.rejected["command"] >= 6
+    assert screen.rejected["body_image_and_command"] >= 6
     assert screen.check("left", None, q0, lengths, tensions) == "vision"
     summary = screen.summary()
     assert summary["rejected"]["vision"] == 1 and summary["accepted"] == screen.accepted
     resumed = TeacherScreen(image, robot, state=screen.state())
     assert resumed.state() == screen.state()
+
+
+def test_an_estimate_that_disagrees_with_one_reference_only_is_used(robot, request):
+    """Where the body image is still wrong, an estimate that agrees with the command is the
+    correction learning needs; one that agrees with what the robot senses, away from a command
+    it missed, is right too. Only disagreeing with both rejects."""
+    image = pretrained(robot, cache_dir(request))
+    muscles = GeometricMuscleModel(robot)
+    screen = TeacherScreen(image, robot)
+    rng = np.random.default_rng(2)
+    q0 = robot.keyframe("initial")
+    arm = robot.qpos_index(robot.arm_joints("right"))
+    shoulder = robot.qpos_index("right_shoulder_pitch")
+    off = np.radians(15.0)
+    outcomes = {}
+    for k in range(30):
+        theta = q0.copy()
+        theta[arm] += rng.normal(0.0, np.radians(3.0), len(arm))
+        lengths = muscles.lengths(theta)
+        tensions = np.full(len(lengths), 40.0)
+        believed = image.joint_angles_qpos(lengths, tensions, base=theta)
+        estimate = believed.copy()
+        estimate[arm] += rng.normal(0.0, np.radians(0.5), len(arm))
+        command = theta.copy()
+        case = {20: "image_off", 23: "command_missed", 26: "both"}.get(k)
+        if case == "image_off":  # the robot is where it was told; the image thinks otherwise
+            estimate[shoulder] = command[shoulder] = believed[shoulder] + off
+        elif case == "command_missed":  # the robot, and what it senses, fell short of θ*
+            command[shoulder] += off
+        elif case == "both":
+            estimate[shoulder] += off
+        result = screen.check("right", estimate, command, lengths, tensions)
+        if case:
+            outcomes[case] = result
+    assert outcomes == {
+        "image_off": None,
+        "command_missed": None,
+        "both": "body_image_and_command",
+    }
+    assert screen.disagreed_with_one["body_image"] >= 1
+    assert screen.disagreed_with_one["command"] >= 1
+    assert screen.summary()["disagreed_with_one"] == screen.disagreed_with_one
+    resumed = TeacherScreen(image, robot, state=screen.state())
+    assert resumed.disagreed_with_one == screen.disagreed_with_one

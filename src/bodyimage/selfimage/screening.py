@@ -4,10 +4,22 @@ Vision's own checks (a marker seen, a plausible pose, a converged IK) do not cat
 that is consistently wrong: a shifted image or a mis-detected marker gives a hand pose that
 passes them all. Before a sample is used, each arm's estimated joint angles θ̂ are compared
 
-- with the body image's prediction from the measured muscle lengths and tensions (the learned
-  joints): what the robot believes its posture is, from its own sensors, and
-- with the commanded posture θ* (all arm joints, the servo joints too: they track their
-  commands to hundredths of a degree).
+- with what the robot believes its posture is: the body image's prediction from the measured
+  muscle lengths and tensions for the learned joints, the servo commands for the servo joints
+  (they track them to hundredths of a degree), and
+- with the commanded posture θ* (all arm joints).
+
+An estimate is rejected only when it disagrees with both. Each reference can be wrong by
+itself where the estimate is right: the body image is off where it has not learned yet (the very
+postures it must learn: an estimate that agrees with the command there is the correction learning
+exists for), and the robot misses its command where the body image is off or a muscle saturates
+(an estimate that agrees with what the robot senses is then right). A wrong estimate, a
+mis-detected marker or a frame that slipped through, disagrees with both. Accepted estimates that
+disagreed with one reference are counted per reference (``disagreed_with_one``). (Rejecting on
+either check alone, in 300 clean postures of robot 0 the screening threw away 22 estimates whose
+hands were as accurate as the accepted ones, 2.4–4.1 mm from the true hand against 3.3 mm median,
+13 of them within 20 postures where the body image had not learned the left arm yet:
+``benchmarks/screening_probe.py``.)
 
 The residual of each check is the largest absolute difference over the arm's joints (rad). It
 is compared with a threshold that adapts to the running residuals, robustly: the median plus
@@ -27,8 +39,10 @@ import numpy as np
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 
-#: Reasons a sample is rejected, in the order they are checked.
-REASONS = ("vision", "body_image", "command")
+#: The screening's references, in the order they are checked.
+CHECKS = ("body_image", "command")
+#: Reasons a sample is rejected: no estimate, or one that disagrees with both references.
+REASONS = ("vision", "body_image_and_command")
 #: MAD to standard deviation for Gaussian data.
 MAD_SCALE = 1.4826
 
@@ -71,19 +85,16 @@ class TeacherScreen:
     def __init__(self, body_image: BodyImage, robot: RobotModel, state: dict | None = None):
         self.body_image = body_image
         self.robot = robot
-        self._learned = {
-            side: robot.qpos_index(
-                [j for g in robot.groups.values() if g.side == side for j in g.joints]
-            )
-            for side in robot.arms
-        }
         self._arm = {side: robot.qpos_index(robot.arm_joints(side)) for side in robot.arms}
         state = state or {}
         self.thresholds = {
             check: RobustThreshold(values=list(state.get("residuals", {}).get(check, [])))
-            for check in ("body_image", "command")
+            for check in CHECKS
         }
         self.rejected = {r: int(state.get("rejected", {}).get(r, 0)) for r in REASONS}
+        self.disagreed_with_one = {
+            c: int(state.get("disagreed_with_one", {}).get(c, 0)) for c in CHECKS
+        }
         self.accepted = int(state.get("accepted", 0))
 
     def check(
@@ -104,20 +115,22 @@ class TeacherScreen:
         """
         if estimate is None:
             return self._reject("vision")
-        predicted = self.body_image.joint_angles_qpos(lengths, tensions)
-        li, ai = self._learned[side], self._arm[side]
+        believed = self.body_image.joint_angles_qpos(lengths, tensions, base=commanded)
+        ai = self._arm[side]
         residuals = {
-            "body_image": float(np.max(np.abs(estimate[li] - predicted[li]))),
+            "body_image": float(np.max(np.abs(estimate[ai] - believed[ai]))),
             "command": float(np.max(np.abs(estimate[ai] - commanded[ai]))),
         }
-        reason = None
+        disagrees = []
         for check, residual in residuals.items():
             limit = self.thresholds[check].limit()
             self.thresholds[check].add(residual)
-            if reason is None and not residual <= limit:
-                reason = check
-        if reason is not None:
-            return self._reject(reason)
+            if not residual <= limit:
+                disagrees.append(check)
+        if len(disagrees) == len(CHECKS):
+            return self._reject("body_image_and_command")
+        for check in disagrees:
+            self.disagreed_with_one[check] += 1
         self.accepted += 1
         return None
 
@@ -130,6 +143,7 @@ class TeacherScreen:
         return {
             "accepted": self.accepted,
             "rejected": dict(self.rejected),
+            "disagreed_with_one": dict(self.disagreed_with_one),
             "residuals": {c: list(t.values) for c, t in self.thresholds.items()},
         }
 
@@ -138,5 +152,6 @@ class TeacherScreen:
         return {
             "accepted": self.accepted,
             "rejected": dict(self.rejected),
+            "disagreed_with_one": dict(self.disagreed_with_one),
             "threshold_deg": {c: float(np.degrees(t.limit())) for c, t in self.thresholds.items()},
         }
