@@ -23,26 +23,33 @@ def test_threshold_follows_the_residuals_robustly():
     assert len(t.values) == 50
 
 
-def test_screen_rejects_the_outliers_of_issue_12(robot, request):
-    """Six estimates with +29° shoulder pitch or +17° wrist pitch among clean ones."""
-    image = pretrained(robot, cache_dir(request))
+def _clean_estimates(robot, image, seed: int, count: int):
+    """``count`` commanded postures of the right arm near the initial one, each with its muscle
+    lengths and tensions and an estimate as the robot believes it plus the estimate's noise."""
     muscles = GeometricMuscleModel(robot)
-    screen = TeacherScreen(image, robot)
-    rng = np.random.default_rng(1)
+    rng = np.random.default_rng(seed)
     q0 = robot.keyframe("initial")
     arm = robot.qpos_index(robot.arm_joints("right"))
-    shoulder, wrist = (
-        robot.qpos_index("right_shoulder_pitch"),
-        robot.qpos_index("right_wrist_pitch"),
-    )
-    outcomes = []
-    for k in range(40):
+    for _ in range(count):
         theta = q0.copy()
         theta[arm] += rng.normal(0.0, np.radians(3.0), len(arm))
         lengths = muscles.lengths(theta)
         tensions = np.full(len(lengths), 40.0)
         estimate = image.joint_angles_qpos(lengths, tensions, base=theta)  # as the robot believes
         estimate[arm] += rng.normal(0.0, np.radians(0.5), len(arm))  # the estimate's noise
+        yield theta, lengths, tensions, estimate
+
+
+def test_screen_rejects_the_outliers_of_issue_12(robot, request):
+    """Six estimates with +29° shoulder pitch or +17° wrist pitch among clean ones."""
+    image = pretrained(robot, cache_dir(request))
+    screen = TeacherScreen(image, robot)
+    shoulder, wrist = (
+        robot.qpos_index("right_shoulder_pitch"),
+        robot.qpos_index("right_wrist_pitch"),
+    )
+    outcomes = []
+    for k, (theta, lengths, tensions, estimate) in enumerate(_clean_estimates(robot, image, 1, 40)):
         wrong = k >= 20 and k % 3 == 0  # six outliers, after the thresholds have settled
         if wrong:
             estimate[shoulder if k % 2 else wrist] += np.radians(29.0 if k % 2 else 17.0)
@@ -51,7 +58,7 @@ def test_screen_rejects_the_outliers_of_issue_12(robot, request):
     assert sum(r is not None for w, r in outcomes if not w) <= 1
     assert screen.rejected["vision"] == 0
     assert screen.rejected["body_image_and_command"] >= 6
-    assert screen.check("left", None, q0, lengths, tensions) == "vision"
+    assert screen.check("left", None, robot.keyframe("initial"), lengths, tensions) == "vision"
     summary = screen.summary()
     assert summary["rejected"]["vision"] == 1 and summary["accepted"] == screen.accepted
     resumed = TeacherScreen(image, robot, state=screen.state())
@@ -63,26 +70,15 @@ def test_an_estimate_that_disagrees_with_one_reference_only_is_used(robot, reque
     correction learning needs; one that agrees with what the robot senses, away from a command
     it missed, is right too. Only disagreeing with both rejects."""
     image = pretrained(robot, cache_dir(request))
-    muscles = GeometricMuscleModel(robot)
     screen = TeacherScreen(image, robot)
-    rng = np.random.default_rng(2)
-    q0 = robot.keyframe("initial")
-    arm = robot.qpos_index(robot.arm_joints("right"))
     shoulder = robot.qpos_index("right_shoulder_pitch")
     off = np.radians(15.0)
     outcomes = {}
-    for k in range(30):
-        theta = q0.copy()
-        theta[arm] += rng.normal(0.0, np.radians(3.0), len(arm))
-        lengths = muscles.lengths(theta)
-        tensions = np.full(len(lengths), 40.0)
-        believed = image.joint_angles_qpos(lengths, tensions, base=theta)
-        estimate = believed.copy()
-        estimate[arm] += rng.normal(0.0, np.radians(0.5), len(arm))
+    for k, (theta, lengths, tensions, estimate) in enumerate(_clean_estimates(robot, image, 2, 30)):
         command = theta.copy()
         case = {20: "image_off", 23: "command_missed", 26: "both"}.get(k)
         if case == "image_off":  # the robot is where it was told; the image thinks otherwise
-            estimate[shoulder] = command[shoulder] = believed[shoulder] + off
+            command[shoulder] = estimate[shoulder] = estimate[shoulder] + off
         elif case == "command_missed":  # the robot, and what it senses, fell short of θ*
             command[shoulder] += off
         elif case == "both":
