@@ -92,6 +92,24 @@ def test_constant_commands_hold_the_posture_as_the_wires_creep(wheel, most):
     assert last < 0.7 * first, f"drift does not decay: {first:.3f} then {last:.3f} deg in 3 s"
 
 
+def test_a_co_contracted_robot_holds_still():
+    """Every muscle commanded 4 mm shorter than where it settled (tensions ~170 N median, up to
+    the 300 N limit): no joint moves faster than 5°/s once it has settled. With semi-implicit
+    Euler at the same 2 ms step, which integrates the wires' damping explicitly, robot 4's
+    scapula and shoulder roll oscillated at ~160 Hz, ~300°/s RMS, a numerical vibration."""
+    plant = Plant(4, wheel="removed")
+    oracle = Oracle(plant)
+    plant.initial_posture()
+    plant.command_lengths(plant.sensors().lengths - 0.004)
+    plant.step(1.5)
+    assert np.median(plant.sensors().tensions) > 120.0  # co-contracted indeed
+    peak = 0.0
+    for _ in range(50):
+        plant.step(0.008)
+        peak = max(peak, float(np.degrees(np.abs(oracle.joint_velocities_nominal_order())).max()))
+    assert peak < 5.0, f"a joint moves at {peak:.0f} deg/s under constant commands"
+
+
 def test_calibration_makes_measured_equal_geometric_lengths(muscles):
     plant = Plant(1, wheel="removed")
     plant.initial_posture()
