@@ -3,10 +3,9 @@
 Random actions from a seeded action space, episodes restarted when they end; the factor is
 simulated time over the wall-clock time of the steps (resets, which build a robot and run its
 initial posture, are timed apart). For comparison across machine loads, the plant alone holding
-its commands is timed in the same run (``plant_holding_real_time_factor``; README: 39.5x on an
-idle core). One core. Writes benchmarks/results/bench_envs.json
-(``--integrator NAME``: the plants built with another MuJoCo integrator, as
-``benchmarks/chatter_probe.py`` does; then bench_envs_<name>.json).
+its commands is timed in the same run (``plant_holding_real_time_factor``). One core. Writes
+benchmarks/results/bench_envs.json (``--integrator NAME``: the plants built with another MuJoCo
+integrator, as ``benchmarks/chatter_probe.py`` does; then bench_envs_<name>.json).
 """
 
 from __future__ import annotations
