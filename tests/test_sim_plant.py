@@ -95,8 +95,9 @@ def test_constant_commands_hold_the_posture_as_the_wires_creep(wheel, most):
 def test_a_co_contracted_robot_holds_still():
     """Every muscle commanded 4 mm shorter than where it settled (tensions ~170 N median, up to
     the 300 N limit): no joint moves faster than 5°/s once it has settled. With semi-implicit
-    Euler at the same 2 ms step, which integrates the wires' damping explicitly, robot 4's
-    scapula and shoulder roll oscillated at ~160 Hz, ~300°/s RMS, a numerical vibration."""
+    Euler at the same 2 ms step, which integrates the wires' damping explicitly, this test saw
+    392°/s: a numerical vibration (the scapula and shoulder roll, at the step's stability limit,
+    ~160 Hz, in ``benchmarks/chatter_probe.py``)."""
     plant = Plant(4, wheel="removed")
     oracle = Oracle(plant)
     plant.initial_posture()
