@@ -10,7 +10,11 @@ Measured (torch single-threaded, median of per-call wall times):
   (``experiments.learning.ONLINE_UPDATE``: 30 Adam steps per group, every 3 postures, so 3 new
   teacher samples per group on top of earlier ones, with geometric replay, Adam's state
   carried over), over the 100
-  updates of a 300-posture run (warm: the first, cold call is reported apart).
+  updates of a 300-posture run (warm: the first, cold call is reported apart);
+- ``update_baseline_autograd``: the same updates on the same data with the training step as
+  autograd and ``torch.optim.Adam`` computed it before issue 16 (tests/
+  selfimage_learning_reference.py), update by update beside the other, and whether the two
+  runs' networks end identical (``update_identical_to_autograd``).
 Also the pretraining held-out RMS error on the geometric model (task region and ranges).
 
 Run: ``python benchmarks/bench_selfimage.py [--targets N] [--cache DIR]``; writes
@@ -21,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -36,14 +41,19 @@ from bodyimage.selfimage import (
     Replay,
     TeacherData,
     evaluate_geometric,
+    learning,
     pretrain,
     pretraining_domain,
     update,
 )
 
+sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
+from selfimage_learning_reference import train_stacked as reference  # noqa: E402
+
 OUT = Path(__file__).parent / "results" / "selfimage.json"
 CONTROL_FLOOR_MS = 2.0
 UPDATE_FLOOR_MS = 50.0
+UPDATE_FLOOR_MS_FAST = 10.0  # issue 16: with results identical to the autograd update
 
 
 def task_postures(robot: RobotModel, n: int, seed: int, std: float = 0.15) -> np.ndarray:
@@ -105,26 +115,40 @@ def main() -> None:
         ik_ms = [timed(ik, pair) for pair in targets]
         full_ms = [timed(step, pair) for pair in targets]
 
-    # Online learning as the loop runs it (synthetic teacher data: geometric lengths + 3 mm).
+    # Online learning as the loop runs it (synthetic teacher data: geometric lengths + 3 mm),
+    # and beside it, on the same data, the update as autograd and torch.optim.Adam computed it
+    # (tests/selfimage_learning_reference.py), update by update, so both see the same machine.
     from bodyimage.experiments.learning import ONLINE_UPDATE, LearningConfig
 
     per_update = LearningConfig().update_every
     geo = GeometricMuscleModel(robot)
-    replay = Replay.from_pretraining(robot)
-    teacher = TeacherData.for_robot(robot)
     rng = np.random.default_rng(2)
-    upd, cold = [], None
-    learned = image.copy()
-    adam_state: dict = {}  # carried from update to update, as in the loop
+    runs = {
+        name: {"image": image.copy(), "replay": Replay.from_pretraining(robot),
+               "teacher": TeacherData.for_robot(robot), "adam": {}, "ms": [], "train": train}
+        for name, train in (("update", learning._train_stacked), ("autograd", reference))
+    }  # fmt: skip
+    cold = None
     for r in range(LearningConfig().postures // per_update):
         q = task_postures(robot, per_update, seed=100 + r)
         t = rng.uniform(20.0, 250.0, (per_update, robot.model.ntendon))
-        teacher.append(geo.lengths(q) + 0.003, t, q, round_=r)
-        ms = timed(update, learned, teacher, replay, ONLINE_UPDATE, optimizer_state=adam_state)
-        if cold is None:
-            cold = ms
-        else:
-            upd.append(ms)
+        for run in runs.values():
+            run["teacher"].append(geo.lengths(q) + 0.003, t, q, round_=r)
+            learning._train_stacked = run["train"]
+            ms = timed(update, run["image"], run["teacher"], run["replay"], ONLINE_UPDATE,
+                       optimizer_state=run["adam"])  # fmt: skip
+            if r == 0 and run["train"] is not reference:
+                cold = ms
+            elif r > 0:
+                run["ms"].append(ms)
+    learning._train_stacked = runs["update"]["train"]
+    upd = runs["update"]["ms"]
+    identical = all(
+        torch.equal(a, b)
+        for g in robot.groups
+        for a, b in zip(runs["update"]["image"].networks[g].parameters(),
+                        runs["autograd"]["image"].networks[g].parameters(), strict=True)
+    )  # fmt: skip
 
     def stats(values):
         if values is None:
@@ -140,11 +164,15 @@ def main() -> None:
         "ik_note": ik_note,
         "update": {**stats(upd), "cold_first_ms": cold, "new_samples": per_update,
                    "adam_steps_per_group": ONLINE_UPDATE.max_steps,
-                   "teacher_samples_at_end": len(teacher)},
-        "floors": {"control_step_ms": CONTROL_FLOOR_MS, "update_ms": UPDATE_FLOOR_MS},
+                   "teacher_samples_at_end": len(runs["update"]["teacher"])},
+        "update_baseline_autograd": stats(runs["autograd"]["ms"]),
+        "update_identical_to_autograd": identical,
+        "floors": {"control_step_ms": CONTROL_FLOOR_MS, "update_ms": UPDATE_FLOOR_MS,
+                   "update_ms_issue_16": UPDATE_FLOOR_MS_FAST},
         "meets_floors": {
             "control_step": float(np.median(full_ms if full_ms else control)) <= CONTROL_FLOOR_MS,
             "update": float(np.median(upd)) <= UPDATE_FLOOR_MS,
+            "update_issue_16": float(np.median(upd)) <= UPDATE_FLOOR_MS_FAST and identical,
         },
         "pretraining": {
             "seconds": pretrain_s,
@@ -158,6 +186,8 @@ def main() -> None:
     for key in ("control_step", "ik_both_arms", "control_step_with_ik"):
         print(key, result[key])
     print("update", result["update"])
+    print("update, autograd baseline", result["update_baseline_autograd"])
+    print("identical to the autograd update:", identical)
     print("pretraining RMS deg", {k: v["all"] for k, v in accuracy.items()})
 
 

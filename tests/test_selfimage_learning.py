@@ -1,5 +1,7 @@
 """Online learning: teacher data save/resume, and the update step on a deformed mapping."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -197,3 +199,44 @@ def test_a_group_left_out_of_an_update_keeps_its_adam_state(image, robot):
     teacher.append(lengths, tensions, q, round_=2)
     update(mixed, teacher, None, config, optimizer_state=memory)
     assert {memory[g]["step"] for g in robot.groups} == {15.0, 10.0}
+
+
+@pytest.mark.parametrize("huber", [True, False])
+def test_the_written_out_backward_is_autograds_bit_for_bit(image, robot, monkeypatch, huber):
+    """The update's hand-written backward and its direct fused Adam step give the weights, the
+    losses and Adam's state of ``loss.backward()`` with ``torch.optim.Adam(fused=True)``
+    (selfimage_learning_reference.py) exactly, over updates that carry Adam's state, with
+    geometric replay, teacher replay, and a group left out of one update."""
+    import selfimage_learning_reference as reference
+    from bodyimage.experiments.learning import ONLINE_UPDATE
+    from bodyimage.selfimage import learning
+
+    plant = _Deformed(robot)
+    config = ONLINE_UPDATE if huber else dataclasses.replace(ONLINE_UPDATE, huber_delta=None)
+    runs = {}
+    for name, train in (("fast", learning._train_stacked), ("autograd", reference.train_stacked)):
+        monkeypatch.setattr(learning, "_train_stacked", train)
+        learned, memory, reports = image.copy(), {}, []
+        teacher = TeacherData.for_robot(robot)
+        replay = Replay.from_pretraining(robot)
+        for r in range(4):
+            lengths, tensions, q = plant.task(3, seed=50 + r)
+            valid = {g: r != 2 or g.startswith("left") for g in robot.groups}
+            teacher.append(lengths, tensions, q, valid=valid, round_=r)
+            reports.append(update(learned, teacher, replay, config, optimizer_state=memory))
+        runs[name] = (learned, memory, reports)
+    (fast, fast_memory, fast_reports), (slow, slow_memory, slow_reports) = runs.values()
+    for group in robot.groups:
+        for a, b in zip(
+            fast.networks[group].parameters(), slow.networks[group].parameters(), strict=True
+        ):
+            assert torch.equal(a, b), group
+        assert fast_memory[group]["step"] == slow_memory[group]["step"]
+        for moment in ("exp_avg", "exp_avg_sq"):
+            for a, b in zip(fast_memory[group][moment], slow_memory[group][moment], strict=True):
+                assert torch.equal(a, b), (group, moment)
+    for a, b in zip(fast_reports, slow_reports, strict=True):
+        assert a.rms_before_deg == b.rms_before_deg and a.rms_after_deg == b.rms_after_deg
+    assert (
+        fast.networks["left_arm"].hidden.weight.ne(image.networks["left_arm"].hidden.weight).any()
+    )

@@ -34,7 +34,7 @@ from bodyimage.exceptions import InvalidInputError
 from bodyimage.io import atomic_write_bytes
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
-from bodyimage.selfimage.network import DTYPE, one_hidden_layer
+from bodyimage.selfimage.network import DTYPE, hidden_and_output
 from bodyimage.selfimage.pretrain import PretrainConfig, training_samples
 from bodyimage.selfimage.samples import GroupSamples
 
@@ -44,6 +44,10 @@ TEACHER_FORMAT = "bodyimage.teacher_data.v1"
 #: float64 networks: each update rounds the weights by a relative 6e-8, far below the 1e-3 rad
 #: the teacher data resolve; 20 % faster here than float64.
 TRAIN_DTYPE = torch.float32
+
+#: Adam's constants (torch's defaults), with the learning rate of :class:`UpdateConfig`.
+ADAM_BETAS = (0.9, 0.999)
+ADAM_EPS = 1e-8
 
 
 class TeacherData:
@@ -234,10 +238,14 @@ class Replay:
     def __init__(
         self, geometric: dict[str, GroupSamples], exclusion_radius: float = 0.1, seed: int = 0
     ):
-        self.geometric = geometric
+        # Row-contiguous copies: every update gathers mini-batches of rows from them.
+        self.geometric = {
+            g: GroupSamples(*(np.ascontiguousarray(a) for a in (s.lengths, s.tensions, s.angles)))
+            for g, s in geometric.items()
+        }
         self.exclusion_radius = exclusion_radius
         self.rng = np.random.default_rng(seed)
-        self._trees = {g: cKDTree(s.angles) for g, s in geometric.items()}
+        self._trees = {g: cKDTree(s.angles) for g, s in self.geometric.items()}
         self._allowed = {g: np.ones(len(s), dtype=bool) for g, s in geometric.items()}
         self._seen: dict[str, set[int]] = {g: set() for g in geometric}
 
@@ -406,7 +414,7 @@ def _draw_batches(
         len(fresh),
         n_steps,
         *(
-            np.concatenate([getattr(src, key)[idx] for src, idx, _ in sources], axis=1)
+            np.concatenate([np.take(getattr(src, key), idx, axis=0) for src, idx, _ in sources], 1)
             for key in ("lengths", "tensions", "angles")
         ),
         np.concatenate([np.full(idx.shape, w) for _, idx, w in sources], axis=1),
@@ -457,45 +465,37 @@ def _train_stacked(
             w2[k, :nh, :no] = net.output.weight.T
             b2[k, 0, :no] = net.output.bias
     params = [w1, b1, w2, b2]
-    for p in params:
-        p.requires_grad_(True)
-    opt = torch.optim.Adam(params, lr=lr, fused=True)
     saved = [memory.get(p.group) for p in plans] if memory is not None else []
+    moments = {m: [torch.zeros_like(p) for p in params] for m in ("exp_avg", "exp_avg_sq")}
     if any(saved):
-        state = opt.state_dict()
-        for i, param in enumerate(params):
-            moments = {}
-            for moment in ("exp_avg", "exp_avg_sq"):
-                stacked = torch.zeros_like(param)
+        for m, stacked in moments.items():
+            for i, param in enumerate(stacked):
                 for k, ((ni, nh, no), group) in enumerate(zip(shapes, saved, strict=True)):
-                    stacked[k][_block(i, ni, nh, no)] = group[moment][i]
-                moments[moment] = stacked
-            step = torch.tensor(float(saved[0]["step"]), dtype=torch.float32)
-            state["state"][i] = {"step": step, **moments}
-        opt.load_state_dict(state)
+                    param[k][_block(i, ni, nh, no)] = group[m][i]
+    step_count = float(saved[0]["step"]) if any(saved) else 0.0
+    steps = [torch.tensor(step_count, dtype=torch.float32) for _ in params]
     losses = []
-    for step in range(n_steps):
-        out = one_hidden_layer(z[step], w1, b1, w2, b2)
-        diff = (out * scale + centre - y[step]) * mask
-        if huber_delta is None:
-            err = diff**2
-        else:  # 2 × torch's Huber: e² inside ±delta, as the squared error
-            err = 2.0 * torch.nn.functional.huber_loss(
-                diff, torch.zeros_like(diff), reduction="none", delta=huber_delta
-            )
-        per_group = (w[step] * err).sum(dim=(1, 2))
-        opt.zero_grad()
-        per_group.sum().backward()
-        opt.step()
-        if step == 0 or step == n_steps - 1:
-            losses.append(per_group.detach().numpy().copy())
+    with torch.no_grad():
+        for step in range(n_steps):
+            grads, per_group = _loss_gradients(
+                z[step], y[step], w[step], params, scale, centre, mask, huber_delta,
+                loss=step == 0 or step == n_steps - 1,
+            )  # fmt: skip
+            if per_group is not None:
+                losses.append(per_group.numpy().copy())
+            # What torch.optim.Adam(fused=True).step() runs, without its bookkeeping.
+            torch._foreach_add_(steps, 1)
+            torch._fused_adam_(
+                params, grads, moments["exp_avg"], moments["exp_avg_sq"], [], steps,
+                amsgrad=False, lr=lr, beta1=ADAM_BETAS[0], beta2=ADAM_BETAS[1],
+                weight_decay=0.0, eps=ADAM_EPS, maximize=False, grad_scale=None, found_inf=None,
+            )  # fmt: skip
     if memory is not None:
-        state = [opt.state[p] for p in params]
         for k, (plan, (ni, nh, no)) in enumerate(zip(plans, shapes, strict=True)):
             memory[plan.group] = adam_state(
-                float(state[0]["step"]),
+                float(steps[0]),
                 *(
-                    [st[m][k][_block(i, ni, nh, no)].detach().clone() for i, st in enumerate(state)]
+                    [st[k][_block(i, ni, nh, no)].clone() for i, st in enumerate(moments[m])]
                     for m in ("exp_avg", "exp_avg_sq")
                 ),
             )
@@ -506,6 +506,59 @@ def _train_stacked(
             net.output.weight.copy_(w2[k, :nh, :no].T)
             net.output.bias.copy_(b2[k, 0, :no])
     return losses[0], losses[-1]
+
+
+def _loss_gradients(
+    z: torch.Tensor,
+    y: torch.Tensor,
+    w: torch.Tensor,
+    params: list[torch.Tensor],
+    scale: torch.Tensor,
+    centre: torch.Tensor,
+    mask: torch.Tensor,
+    huber_delta: float | None,
+    loss: bool,
+) -> tuple[list[torch.Tensor], torch.Tensor | None]:
+    """Gradients of the stacked loss Σ_groups Σ w · err(θ̂ − θ) for the parameters (w1, b1, w2,
+    b2), and with ``loss`` the loss of each group (G,).
+
+    The backward pass written out: the kernels, in the order, that autograd runs for
+    ``loss.backward()`` on this loss (``tests/selfimage_learning_reference.py`` is that
+    version), so the gradients are the same bit for bit, without a graph built and walked.
+    One sample's loss weight ``w`` (G, B, 1) and the error ``diff`` give ∂loss/∂diff =
+    ``w · 2 diff`` (squared error) or Huber's derivative of ``2 · huber``.
+    """
+    w1, b1, w2, b2 = params
+    h, out = hidden_and_output(z, w1, b1, w2, b2)
+    diff = (out * scale + centre - y) * mask
+    if huber_delta is None:
+        d_diff = w * (2.0 * diff)
+    else:
+        none = 0  # torch's reduction enum: no reduction
+        # The weights broadcast to the error's shape first, as autograd hands them over: the
+        # kernel rounds differently for a broadcast operand.
+        d_diff = torch.ops.aten.huber_loss_backward(
+            w.expand_as(diff) * 2.0, diff, torch.zeros_like(diff), none, huber_delta
+        )
+    d_out = d_diff * mask * scale
+    d_h = d_out.bmm(w2.transpose(1, 2))
+    d_pre = torch.ops.aten.tanh_backward(d_h, h)
+    grads = [
+        z.transpose(1, 2).bmm(d_pre),
+        d_pre.sum_to_size(b1.shape),
+        h.transpose(1, 2).bmm(d_out),
+        d_out.sum_to_size(b2.shape),
+    ]
+    per_group = None
+    if loss:
+        if huber_delta is None:
+            err = diff**2
+        else:  # 2 × torch's Huber: e² inside ±delta, as the squared error
+            err = 2.0 * torch.nn.functional.huber_loss(
+                diff, torch.zeros_like(diff), reduction="none", delta=huber_delta
+            )
+        per_group = (w * err).sum(dim=(1, 2))
+    return grads, per_group
 
 
 def adam_state(step: float, exp_avg: list, exp_avg_sq: list) -> dict:

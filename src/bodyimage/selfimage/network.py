@@ -35,10 +35,19 @@ def one_hidden_layer(
 
     :class:`NumpyGroupNetwork` evaluates the same map in NumPy with the normalisation folded in.
     """
+    return hidden_and_output(z, w1, b1, w2, b2)[1]
+
+
+def hidden_and_output(
+    z: torch.Tensor, w1: torch.Tensor, b1: torch.Tensor, w2: torch.Tensor, b2: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """:func:`one_hidden_layer`'s hidden activations tanh(z W1 + b1) and its output y."""
     if w1.dim() == 3:
-        return torch.baddbmm(b2, torch.tanh(torch.baddbmm(b1, z, w1)), w2)
+        h = torch.tanh(torch.baddbmm(b1, z, w1))
+        return h, torch.baddbmm(b2, h, w2)
     linear = torch.nn.functional.linear  # what torch.nn.Linear computes, bit for bit
-    return linear(torch.tanh(linear(z, w1.T, b1)), w2.T, b2)
+    h = torch.tanh(linear(z, w1.T, b1))
+    return h, linear(h, w2.T, b2)
 
 
 @dataclass(frozen=True)
