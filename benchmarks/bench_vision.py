@@ -1,6 +1,8 @@
 """Benchmark: head-camera render time and marker detection + pose time per frame.
 
-Floors (issue 5) at 640x480: <= 50 ms render, <= 5 ms detection plus pose. Also measured at the
+Floors (issue 5) at 640x480: <= 50 ms render, <= 5 ms detection plus pose; issue 16: <= 2 ms
+detection plus pose with the same results. Detection is timed with tracking (the detector's
+default) and, on the same frames, searching the whole image (the baseline). Also measured at the
 resolution the experiments use (960x720). Writes benchmarks/results/vision.json; with --accuracy
 it also runs the accuracy experiment over seeds 0-4 (>= 200 hand samples) into
 benchmarks/results/vision_accuracy.json.
@@ -20,11 +22,16 @@ from common import pin_one_core, write_result  # noqa: E402
 
 
 def time_resolution(plant, robot, width: int, height: int, frames: int = 60) -> dict:
+    """Render and detection times per frame; detection both with tracking (the default: only
+    windows around the last frame's markers) and searching the whole image every time, on the
+    same frames, with whether the two found the same corners and poses bit for bit."""
+    from bodyimage.vision.detection import MarkerDetector
     from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 
     est = JointAngleEstimator(robot, MarkerLayout.nominal(robot), width, height)
+    whole = MarkerDetector(est.intrinsics, est.layout.sizes, track=False)
     plant.camera_image(width, height)  # the renderer is created once and reused
-    render, detect, seen = [], [], []
+    render, detect, detect_whole, seen, same = [], [], [], [], []
     for _ in range(frames):
         plant.step(0.02)
         t0 = time.perf_counter()
@@ -32,16 +39,32 @@ def time_resolution(plant, robot, width: int, height: int, frames: int = 60) -> 
         t1 = time.perf_counter()
         det = est.detector.detect(img)
         t2 = time.perf_counter()
+        ref = whole.detect(img)
+        t3 = time.perf_counter()
         render.append(t1 - t0)
         detect.append(t2 - t1)
+        detect_whole.append(t3 - t2)
         seen.append(len(det.observations))
+        same.append(_same(det, ref))
     return {
         "width": width,
         "height": height,
         "render_ms_median": 1000 * float(np.median(render)),
         "detection_and_pose_ms_median": 1000 * float(np.median(detect)),
+        "detection_and_pose_whole_image_ms_median": 1000 * float(np.median(detect_whole)),
+        "searches": dict(est.detector.searches),
+        "tracked_identical_to_whole_image": all(same),
         "markers_posed_mean": float(np.mean(seen)),
     }
+
+
+def _same(a, b) -> bool:
+    """Whether two detections of one image found the same markers with identical poses."""
+    return set(a.observations) == set(b.observations) and all(
+        np.array_equal(a.observations[m].corners, b.observations[m].corners)
+        and np.array_equal(a.observations[m].transform(), b.observations[m].transform())
+        for m in a.observations
+    )
 
 
 def main() -> dict:
@@ -57,15 +80,23 @@ def main() -> dict:
     base = rows[0]
     result = {
         "frames": rows,
-        "floors_640x480": {"render_ms": 50, "detection_and_pose_ms": 5},
+        "floors_640x480": {
+            "render_ms": 50,
+            "detection_and_pose_ms": 5,
+            "detection_and_pose_ms_issue_16": 2,
+        },
         "meets_floors": base["render_ms_median"] <= 50
         and base["detection_and_pose_ms_median"] <= 5,
+        "meets_issue_16_floor": base["detection_and_pose_ms_median"] <= 2
+        and base["tracked_identical_to_whole_image"],
     }
     print(write_result("vision", result))
     for r in rows:
         print(
             f"{r['width']}x{r['height']}: render {r['render_ms_median']:.1f} ms, "
-            f"detect+pose {r['detection_and_pose_ms_median']:.2f} ms"
+            f"detect+pose {r['detection_and_pose_ms_median']:.2f} ms tracked "
+            f"({r['searches']}), {r['detection_and_pose_whole_image_ms_median']:.2f} ms whole "
+            f"image; identical: {r['tracked_identical_to_whole_image']}"
         )
     if "--accuracy" in sys.argv:
         from bodyimage.experiments.vision_accuracy import run

@@ -154,3 +154,35 @@ def test_a_one_channel_image_is_grey(detector):
         MarkerDetector(np.eye(2), {1: 0.05})
     with pytest.raises(InvalidInputError, match="non-positive size"):
         MarkerDetector(K, {1: 0.0})
+
+
+def _three_markers(shift_px):
+    """The object marker (id 0) and two hand markers, each ``shift_px[k]`` px (x) off its place."""
+    img = None
+    places = ((0, 0.07, -0.09, 0.0), (1, 0.045, 0.0, 0.05), (2, 0.045, 0.1, -0.03))
+    for (mid, size, x, y), dx in zip(places, shift_px, strict=True):
+        t = np.array([x + dx * 0.45 / K[0, 0], y, 0.45])
+        img = draw_marker(rot_y(0.45) @ FACING, t, marker_id=mid, size=size, canvas=img)
+    return img
+
+
+def test_tracking_finds_what_the_whole_image_search_finds_bit_for_bit():
+    """Searching only windows around the last frame's markers gives the same corners and poses
+    as searching the whole image, and falls back to the whole image when a marker jumped out
+    of its window."""
+    tracked = MarkerDetector(K, {0: 0.07, 1: 0.045, 2: 0.045})
+    whole = MarkerDetector(K, {0: 0.07, 1: 0.045, 2: 0.045}, track=False)
+    frames = [(0, 0, 0), (1.5, -2, 3), (3, -4, 6), (3, 60, 6), (4.5, 61, 8)]
+    for shift in frames:
+        img = _three_markers(shift)
+        a, b = tracked.detect(img), whole.detect(img)
+        assert set(a.observations) == set(b.observations) == {0, 1, 2}, shift
+        for mid, obs in b.observations.items():
+            got = a.observations[mid]
+            assert np.array_equal(got.corners, obs.corners), (shift, mid)
+            assert np.array_equal(got.rotation, obs.rotation)
+            assert np.array_equal(got.translation, obs.translation)
+    # Frame 1 and the 60 px jump of marker 1 searched the whole image; the other three only
+    # the windows.
+    assert tracked.searches == {"windows": 3, "whole": 2}
+    assert whole.searches == {"windows": 0, "whole": len(frames)}

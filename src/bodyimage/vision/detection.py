@@ -11,6 +11,7 @@ best solution reprojects badly (blur, noise, partial occlusion).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -23,6 +24,16 @@ from bodyimage.transforms import rotation_angle
 
 #: Smallest image side the detector takes, px: an ArUco marker needs a few pixels per cell.
 MIN_IMAGE_SIDE = 8
+
+#: Fixed part of a tracked marker's search window beyond its last bounding box, px (on top of
+#: a quarter of its side): the adaptive threshold's 15 px neighbourhood, the detector's 3 px
+#: border and a few pixels of motion.
+WINDOW_MARGIN_PX = 16
+
+#: Half-length of the first corner-refinement pass's edge profiles, and the largest corner
+#: shift it accepts, px.
+REFINE_REACH_PX = 8.0
+REFINE_SHIFT_PX = 8.0
 
 
 @dataclass(frozen=True)
@@ -103,6 +114,8 @@ class MarkerDetector:
         marker_sizes: printed side length (m) of every marker id to estimate.
         dictionary: OpenCV predefined ArUco dictionary id.
         limits: acceptance thresholds.
+        track: search the next image only in windows around where the last image showed every
+            marker of ``marker_sizes`` (see :meth:`detect`); False: always the whole image.
     """
 
     def __init__(
@@ -111,6 +124,7 @@ class MarkerDetector:
         marker_sizes: Mapping[int, float],
         dictionary: int = DICTIONARY_ID,
         limits: DetectionLimits | None = None,
+        track: bool = True,
     ):
         k = np.asarray(intrinsics, dtype=float)
         if k.shape != (3, 3):
@@ -137,6 +151,9 @@ class MarkerDetector:
         self._detector = cv2.aruco.ArucoDetector(
             cv2.aruco.getPredefinedDictionary(dictionary), params
         )
+        self.track = bool(track)
+        self._last: dict[int, np.ndarray] = {}  # corners (4, 2) px of the last image's markers
+        self.searches = {"windows": 0, "whole": 0}  # images searched each way (speed reports)
 
     def detect(
         self, image: np.ndarray, priors: Mapping[int, np.ndarray] | None = None
@@ -148,6 +165,14 @@ class MarkerDetector:
             priors: optional expected camera ← marker rotation per marker id, used only to
                 resolve the planar-pose ambiguity (it must be within 45° of one solution and at
                 least twice as far from the other).
+
+        Where to search: when the last image showed every known marker (and ``track``), only a
+        window around each of them (:func:`search_window`) is searched, for that marker; if one
+        is not found in its window, the whole image is searched instead. A marker found in its
+        window has the corners the whole-image search finds, bit for bit (the window's margin
+        covers the detector's thresholding and edges, and the corner refinement reads the same
+        pixels), so tracking changes the time, not the result; the one exception is a second,
+        false copy of a marker outside its window, which only the whole-image search sees.
         """
         img = np.asarray(image)
         if img.ndim == 3 and img.shape[2] == 1:
@@ -163,13 +188,16 @@ class MarkerDetector:
                 f"{MIN_IMAGE_SIDE} px on a side; got dtype {img.dtype}, shape {np.shape(image)}."
             )
         grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
-        corners, ids, _ = self._detector.detectMarkers(grey)
+        seen = self._search_windows(grey) if self.track else None
+        if seen is None:
+            seen = self._search(grey)
+            self.searches["whole"] += 1
+        else:
+            self.searches["windows"] += 1
         out = Detections()
-        if ids is None:
+        self._last = {mid: found[0] for mid, found in seen.items() if mid in self.marker_sizes}
+        if not seen:
             return out
-        seen: dict[int, list[np.ndarray]] = {}
-        for c, i in zip(corners, ids.ravel(), strict=True):
-            seen.setdefault(int(i), []).append(c.reshape(4, 2).astype(float))
         wanted = []
         for mid, found in seen.items():
             if mid not in self.marker_sizes:
@@ -178,16 +206,7 @@ class MarkerDetector:
                 out.rejected[mid] = f"marker {mid} seen {len(found)} times (a false detection)"
                 continue
             wanted.append(mid)
-        grey32 = grey.astype(np.float32)
-        # Two passes: the detector's corners can be a pixel or two off; the first pass with long
-        # profiles finds the edges, the second with short ones fits them precisely.
-        coarse = refine_corners_many(
-            grey32, [seen[mid][0] for mid in wanted], max_reach=8.0, max_shift=8.0
-        )
-        refined = [None] * len(wanted)
-        ok = [k for k, cc in enumerate(coarse) if cc is not None]
-        for k, fine in zip(ok, refine_corners_many(grey32, [coarse[k] for k in ok]), strict=True):
-            refined[k] = fine
+        refined = self._refine(grey, [seen[mid][0] for mid in wanted])
         for mid, corners_px in zip(wanted, refined, strict=True):
             if corners_px is None:
                 out.rejected[mid] = f"marker {mid}: its edges could not be located (blur, noise)"
@@ -198,6 +217,53 @@ class MarkerDetector:
             else:
                 out.observations[mid] = result
         return out
+
+    def _search(self, grey: np.ndarray) -> dict[int, list[np.ndarray]]:
+        """Every marker the ArUco detector finds in ``grey``: id → its corners (4, 2) in px,
+        one entry per time it was found."""
+        corners, ids, _ = self._detector.detectMarkers(grey)
+        seen: dict[int, list[np.ndarray]] = {}
+        if ids is not None:
+            for c, i in zip(corners, ids.ravel(), strict=True):
+                seen.setdefault(int(i), []).append(c.reshape(4, 2).astype(float))
+        return seen
+
+    def _search_windows(self, grey: np.ndarray) -> dict[int, list[np.ndarray]] | None:
+        """The markers found in the windows around the last image's markers; None when the
+        whole image must be searched (a known marker was missing last time or now)."""
+        if set(self._last) != set(self.marker_sizes):
+            return None
+        seen = {}
+        for mid, last in self._last.items():
+            x0, y0, x1, y1 = search_window(last, grey.shape)
+            found = self._search(grey[y0:y1, x0:x1]).get(mid)
+            if found is None:
+                return None
+            seen[mid] = [c + np.array([x0, y0], dtype=float) for c in found]
+        return seen
+
+    @staticmethod
+    def _refine(grey: np.ndarray, corners: list[np.ndarray]) -> list[np.ndarray | None]:
+        """Sub-pixel corners of the markers (:func:`refine_corners_many`, two passes), from the
+        image region the refinement reads, converted to float once."""
+        if not corners:
+            return []
+        # The second pass starts up to the first pass's shift away and reaches less far; one
+        # more pixel for bilinear interpolation and one for rounding.
+        pad = REFINE_SHIFT_PX + REFINE_REACH_PX + 2
+        x0, y0, x1, y1 = _bounds(np.concatenate(corners), pad, grey.shape)
+        region = grey[y0:y1, x0:x1].astype(np.float32)
+        # Two passes: the detector's corners can be a pixel or two off; the first pass with long
+        # profiles finds the edges, the second with short ones fits them precisely.
+        coarse = refine_corners_many(
+            region, corners, max_reach=REFINE_REACH_PX, max_shift=REFINE_SHIFT_PX, origin=(x0, y0)
+        )
+        refined: list[np.ndarray | None] = [None] * len(corners)
+        ok = [k for k, cc in enumerate(coarse) if cc is not None]
+        fine = refine_corners_many(region, [coarse[k] for k in ok], origin=(x0, y0))
+        for k, corners_px in zip(ok, fine, strict=True):
+            refined[k] = corners_px
+        return refined
 
     def _pose(
         self, mid: int, corners: np.ndarray, prior: np.ndarray | None
@@ -239,6 +305,37 @@ class MarkerDetector:
         return MarkerObservation(mid, corners, rot, t, err, ratio, view)
 
 
+def search_window(corners: np.ndarray, shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+    """The image window ``(x0, y0, x1, y1)`` (px, end exclusive, within ``shape``) searched for
+    a marker last seen at ``corners`` (4, 2): its bounding box grown by a quarter of its longest
+    side plus :data:`WINDOW_MARGIN_PX`, for the marker's motion between frames and the
+    detector's neighbourhood."""
+    edges = corners - corners[[1, 2, 3, 0]]
+    side = float(np.sqrt((edges * edges).sum(axis=1).max()))
+    return _bounds(corners, 0.25 * side + WINDOW_MARGIN_PX, shape)
+
+
+def _bounds(points: np.ndarray, pad: float, shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+    """Integer box (x0, y0, x1, y1) around ``points`` (N, 2) px, ``pad`` px wider on every side,
+    clipped to an image of ``shape`` (H, W, ...)."""
+    lo = np.floor(points.min(axis=0) - pad).astype(int)
+    hi = np.ceil(points.max(axis=0) + pad).astype(int) + 1
+    height, width = shape[:2]
+    return max(lo[0], 0), max(lo[1], 0), min(hi[0], width), min(hi[1], height)
+
+
+#: Positions along an edge profile, in units of its half-length.
+_PROFILE_STEPS = np.linspace(-1.0, 1.0, 21)
+
+
+@functools.cache
+def _edge_positions(samples: int) -> np.ndarray:
+    """Where the profiles cross an edge, as fractions of the edge from its first corner."""
+    positions = np.linspace(0.12, 0.88, samples)
+    positions.flags.writeable = False
+    return positions
+
+
 def refine_corners(grey: np.ndarray, corners: np.ndarray) -> np.ndarray | None:
     """Sub-pixel corners of one marker; see :func:`refine_corners_many`."""
     return refine_corners_many(grey, [corners])[0]
@@ -250,6 +347,7 @@ def refine_corners_many(
     samples: int = 24,
     max_reach: float = 4.0,
     max_shift: float = 3.0,
+    origin: tuple[int, int] = (0, 0),
 ) -> list[np.ndarray | None]:
     """Sub-pixel corners from lines fitted to each marker's four outer edges.
 
@@ -266,6 +364,8 @@ def refine_corners_many(
         max_reach: half-length of each profile, px (also capped at 0.7 of a marker cell, so a
             profile stays inside the black border).
         max_shift: largest accepted corner change, px.
+        origin: the image pixel (x, y) of ``grey``'s first pixel when ``grey`` is a region of
+            the image the corners are in: the profiles are sampled at the same image points.
     """
     if not corners:
         return []
@@ -273,27 +373,38 @@ def refine_corners_many(
     m = len(c)
     nxt, prv = [1, 2, 3, 0], [3, 0, 1, 2]
     a, b = c, c[:, nxt]  # edge i runs from corner i to corner i+1
-    side = np.linalg.norm(b - a, axis=2).mean(axis=1)  # (M,)
+    ab = b - a
+    length = np.linalg.norm(ab, axis=2)  # (M, 4)
+    side = length.mean(axis=1)  # (M,)
     reach = np.clip(side / 6.0 * 0.7, 1.0, max_reach)  # stay inside the one-cell black border
-    steps = np.linspace(-1.0, 1.0, 21)
-    d = (b - a) / np.linalg.norm(b - a, axis=2, keepdims=True)
+    steps = _PROFILE_STEPS
+    d = ab / length[..., None]
     n = np.stack([-d[..., 1], d[..., 0]], axis=2)
     outward = np.sign(np.einsum("mij,mij->mi", n, a - c.mean(axis=1, keepdims=True)))
     n = n * outward[..., None]  # outward normal: dark inside, bright outside
-    ts = np.linspace(0.12, 0.88, samples)
-    base = a[:, :, None, :] + ts[None, None, :, None] * (b - a)[:, :, None, :]  # (M,4,S,2)
+    ts = _edge_positions(samples)
+    base = a[:, :, None, :] + ts[None, None, :, None] * ab[:, :, None, :]  # (M,4,S,2)
     off = steps[None, :] * reach[:, None]  # (M, K) offsets in px
-    pts = base[..., None, :] + off[:, None, None, :, None] * n[:, :, None, None, :]
-    flat = pts.reshape(-1, len(steps), 2).astype(np.float32)
+    # Profile points base + off · n, (M·4·S, K) per image axis, in float32 for cv2.remap.
+    off_n = off[:, None, :, None] * n[:, :, None, :]  # (M, 4, K, 2)
+    maps = [
+        (base[..., axis][..., None] + off_n[..., axis][:, :, None, :])
+        .reshape(-1, len(steps))
+        .astype(np.float32)
+        for axis in (0, 1)
+    ]
+    if origin != (0, 0):  # exact in float32: an integer off a coordinate below 2^24
+        maps[0] -= np.float32(origin[0])
+        maps[1] -= np.float32(origin[1])
     g = grey if grey.dtype == np.float32 else grey.astype(np.float32)
-    prof = cv2.remap(g, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR).astype(float)
-    lo, hi = prof.min(axis=1), prof.max(axis=1)
+    prof = cv2.remap(g, maps[0], maps[1], cv2.INTER_LINEAR)  # float32; exact in float64
+    lo, hi = prof.min(axis=1).astype(float), prof.max(axis=1).astype(float)
     half = 0.5 * (lo + hi)
     j = np.argmax(prof >= half[:, None], axis=1)  # first sample at or above half
     good = ((hi - lo) > 30.0) & (j > 0)
     jj = np.maximum(j, 1)
     rows = np.arange(len(prof))
-    f0, f1 = prof[rows, jj - 1], prof[rows, jj]
+    f0, f1 = prof[rows, jj - 1].astype(float), prof[rows, jj].astype(float)
     frac = (half - f0) / np.maximum(f1 - f0, 1e-9)
     u_unit = steps[jj - 1] + frac * (steps[jj] - steps[jj - 1])
     u = u_unit.reshape(m, 4, samples) * reach[:, None, None]
@@ -316,8 +427,7 @@ def refine_corners_many(
         np.abs(det) < 1e-6, np.nan, det
     )
     out = p1 + s1[..., None] * d1
-    result: list[np.ndarray | None] = []
-    for k in range(m):
-        bad = (count[k] < 6).any() or not np.all(np.isfinite(out[k]))
-        result.append(None if bad or np.abs(out[k] - c[k]).max() > max_shift else out[k])
-    return result
+    bad = (count < 6).any(axis=1) | ~np.isfinite(out).all(axis=(1, 2))
+    with np.errstate(invalid="ignore"):  # a NaN corner is bad already
+        bad |= np.abs(out - c).max(axis=(1, 2)) > max_shift
+    return [None if bad[k] else out[k] for k in range(m)]
