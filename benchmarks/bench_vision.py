@@ -24,38 +24,52 @@ from common import pin_one_core, write_result  # noqa: E402
 def time_resolution(plant, robot, width: int, height: int, frames: int = 60) -> dict:
     """Render and detection times per frame; detection both with tracking (the default: only
     windows around the last frame's markers) and searching the whole image every time, on the
-    same frames, with whether the two found the same corners and poses bit for bit."""
+    same frames, with whether the two found the same corners and poses bit for bit.
+
+    The two take turns at running first after the render: the first detection after a render
+    runs on caches the renderer has flushed (the loop's case, ``..._ms_median``), the second on
+    warm ones (``..._warm_ms_median``).
+    """
     from bodyimage.vision.detection import MarkerDetector
     from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 
     est = JointAngleEstimator(robot, MarkerLayout.nominal(robot), width, height)
-    whole = MarkerDetector(est.intrinsics, est.layout.sizes, track=False)
+    detectors = {
+        "tracked": est.detector,
+        "whole": MarkerDetector(est.intrinsics, est.layout.sizes, track=False),
+    }
     plant.camera_image(width, height)  # the renderer is created once and reused
-    render, detect, detect_whole, seen, same = [], [], [], [], []
-    for _ in range(frames):
+    render, seen, same = [], [], []
+    times = {(name, when): [] for name in detectors for when in ("cold", "warm")}
+    for k in range(frames):
         plant.step(0.02)
         t0 = time.perf_counter()
         img = plant.camera_image(width, height)
-        t1 = time.perf_counter()
-        det = est.detector.detect(img)
-        t2 = time.perf_counter()
-        ref = whole.detect(img)
-        t3 = time.perf_counter()
-        render.append(t1 - t0)
-        detect.append(t2 - t1)
-        detect_whole.append(t3 - t2)
-        seen.append(len(det.observations))
-        same.append(_same(det, ref))
+        render.append(time.perf_counter() - t0)
+        order = ("tracked", "whole") if k % 2 == 0 else ("whole", "tracked")
+        found = {}
+        for name, when in zip(order, ("cold", "warm"), strict=True):
+            t0 = time.perf_counter()
+            found[name] = detectors[name].detect(img)
+            times[name, when].append(time.perf_counter() - t0)
+        seen.append(len(found["tracked"].observations))
+        same.append(_same(found["tracked"], found["whole"]))
+
+    def ms(name, when):
+        return 1000 * float(np.median(times[name, when]))
+
     return {
         "width": width,
         "height": height,
         "render_ms_median": 1000 * float(np.median(render)),
-        "detection_and_pose_ms_median": 1000 * float(np.median(detect)),
-        "detection_and_pose_whole_image_ms_median": 1000 * float(np.median(detect_whole)),
-        "searches": dict(est.detector.searches),
+        "detection_and_pose_ms_median": ms("tracked", "cold"),
+        "detection_and_pose_warm_ms_median": ms("tracked", "warm"),
+        "detection_and_pose_whole_image_ms_median": ms("whole", "cold"),
+        "detection_and_pose_whole_image_warm_ms_median": ms("whole", "warm"),
+        "searches": dict(detectors["tracked"].searches),
         "tracked_identical_to_whole_image": all(same),
         "markers_posed_mean": float(np.mean(seen)),
-    }
+    }  # fmt: skip
 
 
 def _same(a, b) -> bool:
@@ -94,9 +108,11 @@ def main() -> dict:
     for r in rows:
         print(
             f"{r['width']}x{r['height']}: render {r['render_ms_median']:.1f} ms, "
-            f"detect+pose {r['detection_and_pose_ms_median']:.2f} ms tracked "
-            f"({r['searches']}), {r['detection_and_pose_whole_image_ms_median']:.2f} ms whole "
-            f"image; identical: {r['tracked_identical_to_whole_image']}"
+            f"detect+pose tracked {r['detection_and_pose_ms_median']:.2f} ms (warm "
+            f"{r['detection_and_pose_warm_ms_median']:.2f}; {r['searches']}), whole image "
+            f"{r['detection_and_pose_whole_image_ms_median']:.2f} ms (warm "
+            f"{r['detection_and_pose_whole_image_warm_ms_median']:.2f}); identical: "
+            f"{r['tracked_identical_to_whole_image']}"
         )
     if "--accuracy" in sys.argv:
         from bodyimage.experiments.vision_accuracy import run

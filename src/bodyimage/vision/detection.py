@@ -12,6 +12,7 @@ best solution reprojects badly (blur, noise, partial occlusion).
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -251,7 +252,7 @@ class MarkerDetector:
         # The second pass starts up to the first pass's shift away and reaches less far; one
         # more pixel for bilinear interpolation and one for rounding.
         pad = REFINE_SHIFT_PX + REFINE_REACH_PX + 2
-        x0, y0, x1, y1 = _bounds(np.concatenate(corners), pad, grey.shape)
+        x0, y0, x1, y1 = _bounds(np.concatenate(corners).tolist(), pad, grey.shape)
         region = grey[y0:y1, x0:x1].astype(np.float32)
         # Two passes: the detector's corners can be a pixel or two off; the first pass with long
         # profiles finds the edges, the second with short ones fits them precisely.
@@ -310,18 +311,22 @@ def search_window(corners: np.ndarray, shape: tuple[int, ...]) -> tuple[int, int
     a marker last seen at ``corners`` (4, 2): its bounding box grown by a quarter of its longest
     side plus :data:`WINDOW_MARGIN_PX`, for the marker's motion between frames and the
     detector's neighbourhood."""
-    edges = corners - corners[[1, 2, 3, 0]]
-    side = float(np.sqrt((edges * edges).sum(axis=1).max()))
-    return _bounds(corners, 0.25 * side + WINDOW_MARGIN_PX, shape)
+    pts = corners.tolist()  # four points: plain floats are cheaper than NumPy here
+    side = max(math.dist(pts[k], pts[k - 1]) for k in range(4))
+    return _bounds(pts, 0.25 * side + WINDOW_MARGIN_PX, shape)
 
 
-def _bounds(points: np.ndarray, pad: float, shape: tuple[int, ...]) -> tuple[int, int, int, int]:
-    """Integer box (x0, y0, x1, y1) around ``points`` (N, 2) px, ``pad`` px wider on every side,
-    clipped to an image of ``shape`` (H, W, ...)."""
-    lo = np.floor(points.min(axis=0) - pad).astype(int)
-    hi = np.ceil(points.max(axis=0) + pad).astype(int) + 1
+def _bounds(points: list, pad: float, shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+    """Integer box (x0, y0, x1, y1) around ``points`` ((x, y) pairs, px), ``pad`` px wider on
+    every side, clipped to an image of ``shape`` (H, W, ...)."""
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
     height, width = shape[:2]
-    return max(lo[0], 0), max(lo[1], 0), min(hi[0], width), min(hi[1], height)
+    return (
+        max(math.floor(min(xs) - pad), 0),
+        max(math.floor(min(ys) - pad), 0),
+        min(math.ceil(max(xs) + pad) + 1, width),
+        min(math.ceil(max(ys) + pad) + 1, height),
+    )
 
 
 #: Positions along an edge profile, in units of its half-length.
