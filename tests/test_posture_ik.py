@@ -266,3 +266,40 @@ def test_reach_test_is_exact(robot, ik, pose_targets):
     assert not far.converged and far.restarts == 0
     ep, _ = hand_errors(robot, far.qpos, HandTarget("left", out))
     assert ep == pytest.approx(far.position_error, abs=1e-9) and ep > 0.5e-3
+
+
+def test_the_compiled_iteration_is_the_python_one_bit_for_bit(robot, pose_targets, monkeypatch):
+    """The compiled damped-least-squares attempt gives the postures, errors and iteration
+    counts of the Python loop it replaced (posture_dls_reference.py), on pose and
+    position-only targets of both arms, with the scapula free and frozen, the four-step rhythm
+    procedure (its reach limit's bisection included), without the posture term, and for an
+    unreachable target (every fallback start)."""
+    import posture_dls_reference as reference
+    from bodyimage.posture import RhythmIK, schedule
+
+    targets, _ = pose_targets
+    targets = targets[:60] + [HandTarget(t.side, t.position) for t in targets[60:80]]
+    unreachable = HandTarget("left", np.array([0.9, 0.6, 0.2]))
+    task_only = HandIK(robot, posture_gain=0.0)
+
+    def solve_all():
+        ik = HandIK(robot)
+        rhythm = RhythmIK(ik)
+        out = []
+        for t in targets:
+            for result in (
+                ik.solve(t),
+                ik.solve(t, frozen=scapula(t.side)),
+                rhythm.solve(t).final,
+                task_only.solve(t),
+            ):
+                out.append(
+                    (result.qpos.tobytes(), result.iterations, result.position_error)
+                    + (result.orientation_error, result.converged, result.restarts)
+                )
+        out.append(ik.solve(unreachable).qpos.tobytes())
+        return out
+
+    compiled = solve_all()
+    monkeypatch.setattr(schedule, "attempt", reference.attempt)
+    assert solve_all() == compiled

@@ -22,6 +22,7 @@ class MaskPlan:
         frozen: the arm joints that do not (bool, arm order).
         all_free: whether every arm joint moves.
         frozen_runs: dof ranges ``[a, b)`` of the arm's frozen joints.
+        frozen_array: the same as an (runs, 2) integer array (for the compiled iteration).
         lo_free: lower bounds (rad) of the free joints, −inf at every other dof (nv,).
         hi_free: upper bounds (rad) of the free joints, +inf at every other dof (nv,).
     """
@@ -30,6 +31,7 @@ class MaskPlan:
     frozen: np.ndarray
     all_free: bool
     frozen_runs: tuple[tuple[int, int], ...]
+    frozen_array: np.ndarray
     lo_free: np.ndarray
     hi_free: np.ndarray
 
@@ -181,6 +183,7 @@ class ArmChain:
             frozen=~free,
             all_free=bool(free.all()),
             frozen_runs=tuple((a, b) for a, b in runs),
+            frozen_array=np.array(runs, dtype=np.int64).reshape(-1, 2),
             lo_free=lo_free,
             hi_free=hi_free,
         )

@@ -22,7 +22,8 @@ budget; every constant is in :class:`bodyimage.posture.config.IKConfig`.
 
 The step has two implementations of the same formula, each bit-for-bit what the solver has
 always computed: :func:`attempt` for one target, in place on preallocated buffers with MuJoCo's
-small-matrix routines and a Cholesky factorisation (the hot path), and
+small-matrix routines and a Cholesky factorisation (the hot path: compiled with Numba, calling
+MuJoCo's C functions directly, :mod:`bodyimage.posture.native`), and
 :func:`attempt_batch` for many targets at once, the linear algebra in NumPy across the batch
 (row-weighted Jacobian, LU solve). Rounding differs between the two, so the same target can stop
 one iteration apart (a step of at most ``posture_tolerance``).
@@ -34,13 +35,15 @@ import math
 from typing import NamedTuple
 
 import mujoco
+import numba
 import numpy as np
 
 try:  # the clip ufunc itself, without np.clip's Python wrapper (a hot path)
-    from numpy._core.umath import clip as clip_ufunc  # numpy >= 2
+    from numpy._core.umath import clip as clip_ufunc  # noqa: F401  (numpy >= 2; the schedule)
 except ImportError:  # numpy 1.26
-    from numpy.core.umath import clip as clip_ufunc
+    from numpy.core.umath import clip as clip_ufunc  # noqa: F401  (the schedule's seeds)
 
+from bodyimage.posture import native
 from bodyimage.posture.chain import ArmChain, MaskPlan
 from bodyimage.posture.config import IKConfig
 
@@ -145,61 +148,82 @@ def attempt(
         plan: the free-joint mask's arrays.
         gain: posture gain (0: the task alone).
 
-    The iteration works on the full joint vector (``data.qpos``, one dof per joint) so that every
-    array MuJoCo and NumPy touch is contiguous. Why one long function: this loop is the solver's
-    hot path; the error and the step are written inline on locals hoisted once per attempt,
-    because calling them as functions that read the workspace's attributes made every solve
-    measurably slower (``benchmarks/bench_posture.py``). Only the rare joint-limit saturation
-    (:func:`_saturate`) is a call.
+    The iteration is compiled (:func:`_attempt_kernel`, Numba) and calls MuJoCo's C functions
+    directly (:mod:`bodyimage.posture.native`): the same operations, in the same order, as the
+    Python loop it replaced (``tests/posture_dls_reference.py``), bit for bit, without a
+    Python call per operation.
     """
-    model, data, chain = ws.model, ws.data, ws.chain
-    kinematics, com_pos, jac_site = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_jacSite
-    # NumPy ufuncs with a positional output and MuJoCo's own small-matrix products (np.dot goes
-    # through a Python dispatcher): the cheapest calls for small arrays.
-    sub, add, norm = np.subtract, np.add, mujoco.mju_norm
-    mat_vec, mat_t_vec = mujoco.mju_mulMatVec, mujoco.mju_mulMatTVec
-    w2 = cfg.orientation_weight**2
-    tp2, to2 = cfg.position_tolerance**2, cfg.orientation_tolerance**2
-    post_tol, max_step, max_it = cfg.posture_tolerance, cfg.max_step, cfg.max_iterations
-    lam_e, lam_min = cfg.damping, cfg.min_damping
-    stall_limit, progress = cfg.stall_limit, cfg.stall_improvement
-    e, e_p, e_r, jm, z, dq, qn, clipped = (
-        ws.e, ws.e_p, ws.e_r, ws.jac_rows, ws.z, ws.dq, ws.qn, ws.clipped
+    chain, data = ws.chain, ws.data
+    sl = chain.qslice
+    out_q = np.empty(len(chain))
+    body_quat = ws.body_quat if ws.body_quat is not None else ws.quat
+    ok, it, ep2, er2 = _attempt_kernel(
+        ws.model._address, data._address, data.qpos, sl.start, sl.stop,
+        np.asarray(seed, dtype=float), np.asarray(ref, dtype=float), plan.free,
+        ws.xpos, ws.xmat, body_quat, ws.body_quat is not None, ws.pos_t, ws.quat_t, ws.has_ori,
+        ws.e, ws.jac, ws.rows, ws.z, ws.dq, ws.qn, ws.clipped, ws.ref_full, ws.ref_w, ws.dq_fix,
+        ws.e_eff, ws.mm, ws.damp_flat, ws.y, ws.tmp, ws.quat, ws.rvec, plan.frozen_array,
+        plan.lo_free, plan.hi_free, chain.site, cfg.orientation_weight**2,
+        cfg.position_tolerance**2, cfg.orientation_tolerance**2, cfg.posture_tolerance,
+        cfg.max_step, cfg.max_iterations, cfg.damping, cfg.min_damping, cfg.stall_limit,
+        cfg.stall_improvement, float(gain), out_q,
     )  # fmt: skip
-    mm, mm_flat, damp_flat, y, tmp = ws.mm, ws.mm_flat, ws.damp_flat, ws.y, ws.tmp
-    xpos, xmat, rot, quat, quat_t, rvec = ws.xpos, ws.xmat, ws.xmat33, ws.quat, ws.quat_t, ws.rvec
-    pos_t, ref_full, has_ori, body_quat = ws.pos_t, ws.ref_full, ws.has_ori, ws.body_quat
-    cur_quat = quat if body_quat is None else body_quat
-    frozen_runs, lo_free, hi_free = plan.frozen_runs, plan.lo_free, plan.hi_free
-    sid, jacp, jacr = chain.site, ws.jacp, ws.jacr
-    use_z = gain > 0.0
+    has_ori = ws.has_ori
+    return AttemptOutcome(bool(ok), out_q, int(it), math.sqrt(ep2), _sqrt(er2, has_ori))
 
-    q = data.qpos  # writing q moves the model; only the free joints ever change
-    ws.q[:] = seed
+
+def _sqrt(value: float, has: bool) -> float | None:
+    return math.sqrt(value) if has else None
+
+
+@numba.njit(cache=True, nogil=True)
+def _attempt_kernel(
+    m_ptr, d_ptr, q, a0, a1, seed, ref, free, xpos, xmat, body_quat, use_body_quat, pos_t,
+    quat_t, has_ori, e, jac, m, z, dq, qn, clipped, ref_full, ref_w, dq_fix, e_eff, mm,
+    damp_flat, y, tmp, quat, rvec, frozen_runs, lo_free, hi_free, site, w2, tp2, to2, post_tol,
+    max_step, max_it, lam_e, lam_min, stall_limit, progress, gain, out_q,
+):  # fmt: skip
+    """The iteration of :func:`attempt` on the workspace's arrays (module docstring's step).
+
+    ``q`` is ``data.qpos`` (writing it moves the model; only the free joints ever change),
+    ``jac`` the (6, nv) Jacobian buffer of which the first ``m`` rows are the task's. Writes the
+    result (the converged posture, else the best one met) into ``out_q`` and returns
+    ``(ok, iterations, position error², orientation error²)`` of it.
+    """
+    nv = q.shape[0]
+    use_z = gain > 0.0
+    cur_quat = body_quat if use_body_quat else quat
+    jm = jac[:m]
+    jacp, jacr = jac[:3], jac[3:]
+    e_r = e[3:]
+    for k in range(a1 - a0):
+        q[a0 + k] = seed[k]
     # Reference: the arm's free joints are pulled toward ``ref``; every other joint has its own
     # value as reference, so that its posture term z = gain (ref - q) is exactly zero.
-    np.copyto(ref_full, q)
-    np.copyto(ref_full[chain.qslice], ref, where=plan.free)
+    ref_full[:] = q
+    for k in range(a1 - a0):
+        if free[k]:
+            ref_full[a0 + k] = ref[k]
     best_q = q.copy()
-    best_score = best_ep2 = best_er2 = math.inf
+    best_score = best_ep2 = best_er2 = np.inf
     ep2 = er2 = 0.0
-    last_peak = math.inf  # size of the previous step (rad)
+    last_peak = np.inf  # size of the previous step (rad)
     stall = it = 0
     ok = False
     while it < max_it:
         it += 1
         # The task error: position, then orientation (site frame, rotated to the world).
-        kinematics(model, data)
-        sub(pos_t, xpos, e_p)
+        native.mj_kinematics(m_ptr, d_ptr)
+        for i in range(3):
+            e[i] = pos_t[i] - xpos[i]
         if has_ori:
-            if body_quat is None:
-                mujoco.mju_mat2Quat(quat, xmat)
-            mujoco.mju_subQuat(rvec, quat_t, cur_quat)
-            mat_vec(e_r, rot, rvec)
-            ex, ey, ez, rx, ry, rz = e.tolist()
+            if not use_body_quat:
+                native.mju_mat2Quat(quat.ctypes.data, xmat.ctypes.data)
+            native.mju_subQuat(rvec.ctypes.data, quat_t.ctypes.data, cur_quat.ctypes.data)
+            native.mju_mulMatVec(e_r.ctypes.data, xmat.ctypes.data, rvec.ctypes.data, 3, 3)
+            rx, ry, rz = e[3], e[4], e[5]
             er2 = rx * rx + ry * ry + rz * rz
-        else:
-            ex, ey, ez = e.tolist()
+        ex, ey, ez = e[0], e[1], e[2]
         ep2 = ex * ex + ey * ey + ez * ez
         score = ep2 + w2 * er2
         task_ok = ep2 <= tp2 and er2 <= to2
@@ -215,107 +239,124 @@ def attempt(
         if stall > stall_limit and not task_ok:
             break
         # The damped step (module docstring).
-        com_pos(model, data)  # mj_jacSite needs the dof axes and subtree centres
-        jac_site(model, data, jacp, jacr, sid)
-        for a, b in frozen_runs:  # frozen joints: no Jacobian column
-            jm[:, a:b] = 0.0
-        mujoco.mju_mulMatMatT(mm, jm, jm)
+        native.mj_comPos(m_ptr, d_ptr)  # mj_jacSite needs the dof axes and subtree centres
+        native.mj_jacSite(m_ptr, d_ptr, jacp.ctypes.data, jacr.ctypes.data, site)
+        for r in range(frozen_runs.shape[0]):  # frozen joints: no Jacobian column
+            for col in range(frozen_runs[r, 0], frozen_runs[r, 1]):
+                for row in range(m):
+                    jm[row, col] = 0.0
+        native.mju_mulMatMatT(mm.ctypes.data, jm.ctypes.data, jm.ctypes.data, m, nv, m)
         lam = lam_e * score + lam_min
-        mujoco.mju_addToScl(mm_flat, damp_flat, lam)
-        mujoco.mju_cholFactor(mm, 0.0)
+        native.mju_addToScl(mm.ctypes.data, damp_flat.ctypes.data, lam, m * m)
+        native.mju_cholFactor(mm.ctypes.data, m, 0.0)
         if use_z:
-            sub(ref_full, q, z)
+            for i in range(nv):
+                z[i] = ref_full[i] - q[i]
             if gain != 1.0:
-                mujoco.mju_scl(z, z, gain)
-            mat_vec(tmp, jm, z)
-            sub(e, tmp, tmp)
-            mujoco.mju_cholSolve(y, mm, tmp)
-            mat_t_vec(dq, jm, y)
-            add(dq, z, dq)
+                native.mju_scl(z.ctypes.data, z.ctypes.data, gain, nv)
+            native.mju_mulMatVec(tmp.ctypes.data, jm.ctypes.data, z.ctypes.data, m, nv)
+            for i in range(m):
+                tmp[i] = e[i] - tmp[i]
+            native.mju_cholSolve(y.ctypes.data, mm.ctypes.data, tmp.ctypes.data, m)
+            native.mju_mulMatTVec(dq.ctypes.data, jm.ctypes.data, y.ctypes.data, m, nv)
+            for i in range(nv):
+                dq[i] = dq[i] + z[i]
         else:
-            mujoco.mju_cholSolve(y, mm, e)
-            mat_t_vec(dq, jm, y)
+            native.mju_cholSolve(y.ctypes.data, mm.ctypes.data, e.ctypes.data, m)
+            native.mju_mulMatTVec(dq.ctypes.data, jm.ctypes.data, y.ctypes.data, m, nv)
         # Joint limits: q + dq equals its clip to the ranges exactly when it stays inside.
-        add(q, dq, qn)
-        clip_ufunc(qn, lo_free, hi_free, out=clipped)
-        if qn.tobytes() != clipped.tobytes():
-            _saturate(ws, q, plan, gain, lam)
-        peak = norm(dq)
+        for i in range(nv):
+            qn[i] = q[i] + dq[i]
+        if not _clip_is_identity(qn, lo_free, hi_free, clipped):
+            _saturate(
+                q, a0, a1, jm, m, e, z, dq, qn, clipped, ref_full, ref_w, dq_fix, e_eff, mm,
+                damp_flat, y, tmp, lo_free, hi_free, gain, lam,
+            )  # fmt: skip
+        peak = native.mju_norm(dq.ctypes.data, nv)
         if task_ok and peak <= post_tol:
             ok = True
             break
         if peak > max_step:
-            mujoco.mju_addToScl(q, dq, max_step / peak)
+            native.mju_addToScl(q.ctypes.data, dq.ctypes.data, max_step / peak, nv)
             peak = max_step
         else:
-            add(q, dq, q)
+            for i in range(nv):
+                q[i] = q[i] + dq[i]
         last_peak = peak
-    sl = chain.qslice
     if ok:
-        return AttemptOutcome(True, q[sl].copy(), it, math.sqrt(ep2), _sqrt(er2, has_ori))
-    return AttemptOutcome(False, best_q[sl], it, math.sqrt(best_ep2), _sqrt(best_er2, has_ori))
+        out_q[:] = q[a0:a1]
+        return True, it, ep2, er2
+    out_q[:] = best_q[a0:a1]
+    return False, it, best_ep2, best_er2
 
 
-def _sqrt(value: float, has: bool) -> float | None:
-    return math.sqrt(value) if has else None
+@numba.njit(cache=True, nogil=True)
+def _clip_is_identity(x, lo, hi, out) -> bool:
+    """``out`` = NumPy's ``clip(x, lo, hi)``; whether it equals ``x`` bit for bit."""
+    same = True
+    for i in range(x.shape[0]):
+        v = x[i]
+        if not np.isnan(v):  # NumPy's clip: max with lo, then min with hi; NaN stays
+            v = v if v > lo[i] else lo[i]
+            if not np.isnan(v):
+                v = v if v < hi[i] else hi[i]
+        out[i] = v
+        if v != x[i] or np.signbit(v) != np.signbit(x[i]) or np.isnan(v):
+            same = False
+    return same
 
 
-def _saturate(ws: Workspace, q: np.ndarray, plan: MaskPlan, gain: float, lam: float) -> None:
-    """Re-solve the step ``ws.dq`` with the joints that would leave their range clamped.
+@numba.njit(cache=True, nogil=True)
+def _saturate(
+    q, a0, a1, jm, m, e, z, dq, qn, clipped, ref_full, ref_w, dq_fix, e_eff, mm, damp_flat, y,
+    tmp, lo_free, hi_free, gain, lam,
+):  # fmt: skip
+    """Re-solve the step ``dq`` with the joints that would leave their range clamped.
 
-    On entry ``ws.jac_rows`` holds the Jacobian of the step (frozen columns zero), ``ws.qn``
-    holds ``q + dq`` and ``ws.clipped`` its clip to the free joints' ranges. A clamped joint
-    moves exactly to its bound; the others take the damped step with the posture term toward
-    ``ws.ref_full`` for the task error that remains. Clamping is repeated until no free joint
-    leaves its range. Overwrites ``ws.jac_rows``.
+    On entry ``jm`` holds the Jacobian of the step (frozen columns zero), ``qn`` holds
+    ``q + dq`` and ``clipped`` its clip to the free joints' ranges. A clamped joint moves exactly
+    to its bound; the others take the damped step with the posture term toward ``ref_full`` for
+    the task error that remains. Clamping is repeated until no free joint leaves its range.
+    Overwrites ``jm``.
     """
-    sub, add_to = mujoco.mju_sub, mujoco.mju_addTo
-    dq, qn, clipped = ws.dq, ws.qn, ws.clipped
-    jm, z, mm, y, tmp, e = ws.jac_rows, ws.z, ws.mm, ws.y, ws.tmp, ws.e
+    nv = q.shape[0]
     jfull = jm.copy()
-    ref_w, dq_fix, e_eff = ws.ref_w, ws.dq_fix, ws.e_eff
-    np.copyto(ref_w, ws.ref_full)
-    dq_fix.fill(0.0)
-    sl = ws.chain.qslice
-    first = sl.start
-    clamped: set[int] = set()
-    for _ in range(len(ws.chain)):
-        q_l = q[sl].tolist()
-        out = [
-            (i, c)
-            for i, a, c in zip(
-                range(first, sl.stop), qn[sl].tolist(), clipped[sl].tolist(), strict=True
-            )
-            if a != c and i not in clamped
-        ]
-        if not out:
+    ref_w[:] = ref_full
+    dq_fix[:] = 0.0
+    clamped = np.zeros(nv, dtype=np.bool_)
+    for _ in range(a1 - a0):
+        leaving = False
+        for i in range(a0, a1):
+            if qn[i] != clipped[i] and not clamped[i]:
+                leaving = True
+                dq_fix[i] = clipped[i] - q[i]
+                clamped[i] = True
+                for row in range(m):
+                    jm[row, i] = 0.0
+                ref_w[i] = q[i]  # no posture term on a clamped joint
+        if not leaving:
             break
-        for i, c in out:
-            dq_fix[i] = c - q_l[i - first]
-            clamped.add(i)
-            jm[:, i] = 0.0
-            ref_w[i] = q_l[i - first]  # no posture term on a clamped joint
-        mujoco.mju_mulMatVec(e_eff, jfull, dq_fix)
-        sub(e_eff, e, e_eff)
-        mujoco.mju_mulMatMatT(mm, jm, jm)
-        mujoco.mju_addToScl(ws.mm_flat, ws.damp_flat, lam)
-        mujoco.mju_cholFactor(mm, 0.0)
+        native.mju_mulMatVec(e_eff.ctypes.data, jfull.ctypes.data, dq_fix.ctypes.data, m, nv)
+        native.mju_sub(e_eff.ctypes.data, e.ctypes.data, e_eff.ctypes.data, m)
+        native.mju_mulMatMatT(mm.ctypes.data, jm.ctypes.data, jm.ctypes.data, m, nv, m)
+        native.mju_addToScl(mm.ctypes.data, damp_flat.ctypes.data, lam, m * m)
+        native.mju_cholFactor(mm.ctypes.data, m, 0.0)
         if gain > 0.0:
-            sub(z, ref_w, q)
+            native.mju_sub(z.ctypes.data, ref_w.ctypes.data, q.ctypes.data, nv)
             if gain != 1.0:
-                mujoco.mju_scl(z, z, gain)
-            mujoco.mju_mulMatVec(tmp, jm, z)
-            sub(tmp, e_eff, tmp)
-            mujoco.mju_cholSolve(y, mm, tmp)
-            mujoco.mju_mulMatTVec(dq, jm, y)
-            add_to(dq, z)
+                native.mju_scl(z.ctypes.data, z.ctypes.data, gain, nv)
+            native.mju_mulMatVec(tmp.ctypes.data, jm.ctypes.data, z.ctypes.data, m, nv)
+            native.mju_sub(tmp.ctypes.data, e_eff.ctypes.data, tmp.ctypes.data, m)
+            native.mju_cholSolve(y.ctypes.data, mm.ctypes.data, tmp.ctypes.data, m)
+            native.mju_mulMatTVec(dq.ctypes.data, jm.ctypes.data, y.ctypes.data, m, nv)
+            native.mju_addTo(dq.ctypes.data, z.ctypes.data, nv)
         else:
-            mujoco.mju_cholSolve(y, mm, e_eff)
-            mujoco.mju_mulMatTVec(dq, jm, y)
-        add_to(dq, dq_fix)
-        mujoco.mju_add(qn, q, dq)
-        clip_ufunc(qn, plan.lo_free, plan.hi_free, out=clipped)
-    sub(dq, clipped, q)
+            native.mju_cholSolve(y.ctypes.data, mm.ctypes.data, e_eff.ctypes.data, m)
+            native.mju_mulMatTVec(dq.ctypes.data, jm.ctypes.data, y.ctypes.data, m, nv)
+        native.mju_addTo(dq.ctypes.data, dq_fix.ctypes.data, nv)
+        native.mju_add(qn.ctypes.data, q.ctypes.data, dq.ctypes.data, nv)
+        _clip_is_identity(qn, lo_free, hi_free, clipped)
+    native.mju_sub(dq.ctypes.data, clipped.ctypes.data, q.ctypes.data, nv)
 
 
 # --------------------------------------------------------------------------- many targets
