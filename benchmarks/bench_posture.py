@@ -7,7 +7,9 @@ orientation, body frame. Every solve starts from keyframe ``initial``.
 Measured, one target at a time (median of per-target wall times):
 - ``four_step``: the full scapulohumeral-rhythm procedure (RhythmIK.solve, limited to reach
   where the full rhythm leaves the target out of reach); ``four_step_strict`` the same without
-  the reach limit (the procedure exactly as stated);
+  the reach limit (the procedure exactly as stated); ``four_step_python_iteration`` the same
+  solves with the iteration as the Python loop before it was compiled (the baseline of the same
+  run) and whether they gave the same postures;
 - ``plain``: one HandIK solve with the scapula fixed (step 2 alone), default settings (1 µm,
   and the posture term settled);
 - ``plain_same_tolerance``: the same solve with mink's stopping rule: done as soon as the hand
@@ -33,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import platform
+import sys
 import time
 from importlib import metadata
 from pathlib import Path
@@ -70,6 +73,21 @@ def timed(fn, targets):
         results.append(fn(t))
         times.append(time.perf_counter() - t0)
     return np.array(times), results
+
+
+def timed_with_python_iteration(fn, targets):
+    """:func:`timed` with the IK's iteration as the Python loop before it was compiled
+    (tests/posture_dls_reference.py): the baseline of the same run."""
+    sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
+    import posture_dls_reference
+    from bodyimage.posture import schedule
+
+    compiled = schedule.attempt
+    schedule.attempt = posture_dls_reference.attempt
+    try:
+        return timed(fn, targets)
+    finally:
+        schedule.attempt = compiled
 
 
 def summary(times: np.ndarray, ok: list[bool]) -> dict[str, float]:
@@ -167,6 +185,7 @@ def main() -> None:
     for t in targets[:10]:
         rhythm.solve(t)
     four_t, four_r = timed(rhythm.solve, targets)
+    python_t, python_r = timed_with_python_iteration(rhythm.solve, targets)
     strict_t, strict_r = timed(strict.solve, targets)
     plain_t, plain_r = timed(lambda t: ik.solve(t, frozen=scapula(t.side)), targets)
     loose_t, loose_r = timed(lambda t: ik_loose.solve(t, frozen=scapula(t.side)), targets)
@@ -215,6 +234,15 @@ def main() -> None:
             ),
             "clipped_rate": float(np.mean([bool(r.clipped) for r in four_r])),
             "reach_limited_rate": float(np.mean([r.reach_limited for r in four_r])),
+        },
+        "four_step_python_iteration": {
+            **summary(python_t, [r.converged for r in python_r]),
+            "identical_postures": all(
+                np.array_equal(a.final.qpos, b.final.qpos)
+                for a, b in zip(four_r, python_r, strict=True)
+            ),
+            "note": "the same solves with the iteration as the Python loop before it was "
+            "compiled (tests/posture_dls_reference.py)",
         },
         "four_step_strict": summary(
             strict_t,
@@ -270,13 +298,19 @@ def main() -> None:
     results["plain_speedup_vs_ikpy"] = (
         results["ikpy"]["median_ms"] / results["plain_on_ikpy_targets_median_ms"]
     )
+    results["four_step_speedup_vs_python_iteration"] = (
+        results["four_step_python_iteration"]["median_ms"] / results["four_step"]["median_ms"]
+    )
     results["floors"] = {
+        "four_step_median_ms_issue_16": 0.2,
         "four_step_median_ms": 1.0,
         "speedup_vs_mink": 10.0,
         "solve_rate": 0.995,
         "plain_speedup_vs_ikpy": 100.0,
     }
     results["meets_floors"] = {
+        "four_step_median_ms_issue_16": results["four_step"]["median_ms"] <= 0.2,
+        "four_step_10x_mink": results["speedup_vs_mink"]["four_step"] >= 10.0,
         "four_step_median_ms": results["four_step"]["median_ms"] <= 1.0,
         "four_step_solve_rate": results["four_step"]["solve_rate"] >= 0.995,
         "speedup_plain": results["speedup_vs_mink"]["plain"] >= 10.0,
@@ -293,6 +327,7 @@ def main() -> None:
     }
     atomic_write_json(OUT, results)
     print(f"four-step: {results['four_step']}")
+    print(f"four-step, Python iteration: {results['four_step_python_iteration']}")
     print(f"four-step, strict rhythm: {results['four_step_strict']}")
     print(f"plain: {results['plain']}")
     print(f"plain (same tolerance as mink): {results['plain_same_tolerance']}")

@@ -14,7 +14,18 @@ ROOT = PACKAGE.parents[1]
 POSTURE = PACKAGE / "posture"
 
 #: The solver's modules, lowest first: each imports only modules before it in this order.
-ORDER = ("config", "target", "chain", "native", "dls", "schedule", "batch", "ik", "rhythm", "table1")
+ORDER = (
+    "config",
+    "target",
+    "chain",
+    "native",
+    "dls",
+    "schedule",
+    "batch",
+    "ik",
+    "rhythm",
+    "table1",
+)
 
 
 def _tree(path: Path) -> ast.Module:

@@ -278,3 +278,36 @@ def test_plants_step_without_mujoco_warnings(seed, wheel, severity):
     plant.step(1.0)
     warnings = {int(i): int(w.number) for i, w in enumerate(plant.physics[1].warning) if w.number}
     assert not warnings, warnings
+
+
+def test_the_compiled_refreshes_are_the_numpy_ones_bit_for_bit(monkeypatch):
+    """Two plants of one seed, one refreshing its wire guides and muscle units with the
+    compiled code and one with the NumPy formulations they replaced (sim_refresh_reference.py),
+    end in the same state bit for bit (every array a checkpoint holds, the units' scratch
+    included): holding the wheel, under new length commands (wires saturating at the tension
+    limit) and under tension commands."""
+    import sim_refresh_reference as reference
+    from bodyimage.sim import actuator, routes, snapshot
+
+    def run(guides_update, units_update):
+        monkeypatch.setattr(routes.CompliantGuides, "update", guides_update)
+        monkeypatch.setattr(actuator.MuscleUnits, "update", units_update)
+        plant = Plant(3, wheel="mounted")
+        plant.initial_posture()
+        lengths = plant.sensors().lengths
+        plant.step(0.5)
+        plant.command_lengths(lengths - 0.004)
+        plant.step(0.5)
+        saturated = bool(plant.sensors().saturated.any())
+        plant.command_tensions(np.full(len(lengths), 40.0))
+        plant.step(0.3)
+        state = snapshot.capture(plant)
+        plant.close()
+        return state, saturated
+
+    compiled, saturated = run(routes.CompliantGuides.update, actuator.MuscleUnits.update)
+    numpy_version, _ = run(reference.guides_update, reference.units_update)
+    assert saturated  # the back-driving branch ran
+    assert set(compiled) == set(numpy_version)
+    for key, value in compiled.items():
+        assert np.array_equal(value, numpy_version[key]), key

@@ -43,6 +43,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
@@ -323,79 +324,20 @@ class MuscleUnits:
     # ------------------------------------------------------------------ refresh
     def update(self) -> None:
         """Refresh targets, back-driving, the wire law's linearisation, the creep state and the
-        tendons' friction (in-place NumPy)."""
-        e, k, tmp, rest, length = self._e, self._k, self._tmp, self.rest, self._length
-        creep_on = self._creep_on
-        c = self._c
-        np.subtract(length, rest, out=e)
-        if creep_on:
-            np.add(self.creep[0], self.creep[1], out=c)
-            e -= c  # elastic stretch
-        # Torque limit: at the maximum stretch the unit saturates; beyond it the drum is
-        # back-driven.
-        np.greater_equal(e, self._e_sat, out=self._sat)
-        if np.count_nonzero(self._sat):
-            np.minimum(e, self._e_max, out=e)
-            np.subtract(length, e, out=rest)
-            if creep_on:
-                rest -= c
-            self.saturated_latch |= self._sat
-        target = self._tension_mode_target() if self._any_tension else self.length_target
-        # Motor target, limited so that the lagged motor never exceeds its speed limit.
-        ctrl = self._ctrl
-        np.subtract(rest, self._reach, out=tmp)
-        np.maximum(target, tmp, out=ctrl)
-        np.add(rest, self._reach, out=tmp)
-        np.minimum(ctrl, tmp, out=ctrl)
-        # Linearised law about e0 = max(e, 0); damping only while taut.
-        taut = self._taut
-        np.greater(e, self._zeros, out=taut)
-        np.maximum(e, self._zeros, out=e)
-        np.multiply(self._b, e, out=k)
-        np.multiply(k, e, out=tmp)  # b e0²
-        np.multiply(k, self._twos, out=k)
-        np.add(k, self._a, out=k)  # tangent stiffness a + 2 b e0
-        np.negative(k, out=self._bias1)
-        cdt = self._cdt
-        np.multiply(self._c_over_tau, taut, out=cdt)
-        np.subtract(k, cdt, out=self._gain)
-        np.multiply(cdt, ctrl, out=self._bias0)
-        np.add(self._bias0, tmp, out=self._bias0)
-        np.multiply(self._neg_c, taut, out=self._bias2)
-        if creep_on:
-            # Creep over the coming refresh, toward α e0; then T = k (L − p − c) − b e0², i.e. the
-            # actuator's force (−T) gains k c. (The damping stays on d(L − p)/dt: the creep rate,
-            # α e / τ ≲ 0.3 mm/s right after a step to 300 N, would change it by ≲ 0.1 N.)
-            dc = self._dc
-            np.multiply(self._alpha, e, out=dc)
-            dc -= self.creep
-            dc *= self._beta
-            self.creep += dc
-            np.add(self.creep[0], self.creep[1], out=c)
-            np.multiply(k, c, out=tmp)
-            self._bias0 += tmp
-        if self._capstan_on:
-            np.multiply(self._force, self._neg_loss, out=self._frictionloss)
-            self._frictionloss += self.friction_base
+        tendons' friction.
 
-    def _tension_mode_target(self) -> np.ndarray:
-        """Rest lengths that give each tension-mode unit its target tension at the current path."""
-        tmp, target = self._tmp, self._target
-        a, b, tt = self._a, self._b, self.tension_target
-        np.multiply(b, tt, out=tmp)
-        tmp *= 4.0
-        tmp += a * a
-        np.sqrt(tmp, out=tmp)
-        tmp += a
-        np.divide(2.0 * tt, tmp, out=tmp)
-        np.subtract(self._length, tmp, out=tmp)
-        if self._creep_on:
-            tmp -= self._c
-        # Velocity feed-forward: the tension loop winds as fast as the path moves.
-        tmp += self._velocity * self.params.lag
-        np.copyto(target, self.length_target)
-        np.copyto(target, tmp, where=self._is_tension)
-        return target
+        Compiled (:func:`_refresh_units`): the in-place NumPy formulation it replaced
+        (``tests/sim_refresh_reference.py``), operation by operation, bit for bit, its scratch
+        arrays included."""
+        _refresh_units(
+            self._length, self.rest, self.creep, self._creep_on, self._c, self._e, self._e_sat,
+            self._e_max, self._sat, self.saturated_latch, self._any_tension, self._is_tension,
+            self.tension_target, self.length_target, self._target, self._velocity,
+            self.params.lag, self._tmp, self._reach, self._ctrl, self._taut, self._a, self._b,
+            self._k, self._c_over_tau, self._cdt, self._neg_c, self._gain, self._bias0,
+            self._bias1, self._bias2, self._alpha, self._beta, self._dc, self._capstan_on,
+            self._force, self._neg_loss, self._frictionloss, self.friction_base,
+        )  # fmt: skip
 
     # ------------------------------------------------------------------ sensing
     def measured_lengths(self) -> np.ndarray:
@@ -411,3 +353,98 @@ class MuscleUnits:
         if noise > 0:
             t = t + rng.normal(0.0, noise, self.n)
         return t
+
+
+@numba.njit(cache=True, nogil=True)
+def _np_maximum(a: float, b: float) -> float:
+    """NumPy's ``maximum`` of two floats (NaN propagates; of equal values, the first)."""
+    return a if (a >= b or np.isnan(a)) else b
+
+
+@numba.njit(cache=True, nogil=True)
+def _np_minimum(a: float, b: float) -> float:
+    """NumPy's ``minimum`` of two floats (NaN propagates; of equal values, the first)."""
+    return a if (a <= b or np.isnan(a)) else b
+
+
+@numba.njit(cache=True, nogil=True)
+def _refresh_units(
+    length, rest, creep, creep_on, c, e, e_sat, e_max, sat, latch, any_tension, is_tension,
+    tension_target, length_target, target, velocity, lag, tmp, reach, ctrl, taut, a, b, k,
+    c_over_tau, cdt, neg_c, gain, bias0, bias1, bias2, alpha, beta, dc, capstan_on, force,
+    neg_loss, frictionloss, friction_base,
+):  # fmt: skip
+    """:meth:`MuscleUnits.update` on its arrays (views into MuJoCo's where they are MuJoCo's).
+
+    Element by element in the order of the NumPy passes it replaced; where a pass depends on
+    all elements (back-driving when any unit saturates) the passes stay separate."""
+    n = length.shape[0]
+    any_sat = False
+    for i in range(n):
+        e[i] = length[i] - rest[i]
+        if creep_on:
+            c[i] = creep[0, i] + creep[1, i]
+            e[i] = e[i] - c[i]  # elastic stretch
+        # Torque limit: at the maximum stretch the unit saturates; beyond it the drum is
+        # back-driven.
+        sat[i] = e[i] >= e_sat[i]
+        any_sat = any_sat or sat[i]
+    if any_sat:
+        for i in range(n):
+            e[i] = _np_minimum(e[i], e_max[i])
+            rest[i] = length[i] - e[i]
+            if creep_on:
+                rest[i] = rest[i] - c[i]
+            latch[i] = latch[i] or sat[i]
+    goal = length_target
+    if any_tension:
+        # Rest lengths that give each tension-mode unit its target tension at the current path.
+        for i in range(n):
+            v = b[i] * tension_target[i]
+            v = v * 4.0
+            v = v + a[i] * a[i]
+            v = np.sqrt(v)
+            v = v + a[i]
+            v = (2.0 * tension_target[i]) / v
+            v = length[i] - v
+            if creep_on:
+                v = v - c[i]
+            v = v + velocity[i] * lag[i]  # velocity feed-forward
+            tmp[i] = v
+            target[i] = v if is_tension[i] else length_target[i]
+        goal = target
+    for i in range(n):
+        # Motor target, limited so that the lagged motor never exceeds its speed limit.
+        tmp[i] = rest[i] - reach[i]
+        ctrl[i] = _np_maximum(goal[i], tmp[i])
+        tmp[i] = rest[i] + reach[i]
+        ctrl[i] = _np_minimum(ctrl[i], tmp[i])
+        # Linearised law about e0 = max(e, 0); damping only while taut.
+        taut[i] = 1.0 if e[i] > 0.0 else 0.0
+        e[i] = _np_maximum(e[i], 0.0)
+        k[i] = b[i] * e[i]
+        tmp[i] = k[i] * e[i]  # b e0²
+        k[i] = k[i] * 2.0
+        k[i] = k[i] + a[i]  # tangent stiffness a + 2 b e0
+        bias1[i] = -k[i]
+        cdt[i] = c_over_tau[i] * taut[i]
+        gain[i] = k[i] - cdt[i]
+        bias0[i] = cdt[i] * ctrl[i]
+        bias0[i] = bias0[i] + tmp[i]
+        bias2[i] = neg_c[i] * taut[i]
+    if creep_on:
+        # Creep over the coming refresh, toward α e0; then T = k (L − p − c) − b e0², i.e. the
+        # actuator's force (−T) gains k c.
+        for i in range(n):
+            for r in range(2):
+                dc[r, i] = alpha[r, i] * e[i]
+                dc[r, i] = dc[r, i] - creep[r, i]
+                dc[r, i] = dc[r, i] * beta[r, i]
+                creep[r, i] = creep[r, i] + dc[r, i]
+            c[i] = creep[0, i] + creep[1, i]
+            tmp[i] = k[i] * c[i]
+            bias0[i] = bias0[i] + tmp[i]
+    if capstan_on:
+        for i in range(n):
+            frictionloss[i] = force[i] * neg_loss[i]
+            frictionloss[i] = frictionloss[i] + friction_base[i]

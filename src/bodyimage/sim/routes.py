@@ -27,6 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import mujoco
+import numba
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
@@ -116,7 +117,6 @@ class CompliantGuides:
         self._g = np.array(guides, dtype=int)
         self._from_start = np.array(from_start, dtype=bool)
         self._offset = np.array(offset, dtype=int)
-        self._bins = (3 * self._g[:, None] + np.arange(3)).ravel()  # (guide, axis) of each term
         self.shift = np.zeros((len(ids), 3))  # current shift of each guide, bone frame, m
 
     def reset(self) -> None:
@@ -140,27 +140,60 @@ class CompliantGuides:
         return np.where(self._from_start, adr + self._offset, adr + num - 1 - self._offset)
 
     def update(self) -> None:
-        """Move each guide a share of the way to its equilibrium under the present pull."""
+        """Move each guide a share of the way to its equilibrium under the present pull.
+
+        Compiled (:func:`_move_guides`): the NumPy formulation it replaced
+        (``tests/sim_refresh_reference.py``), operation by operation, bit for bit."""
         d = self.data
-        tension = np.maximum(-self._force[self._t], 0.0)
-        k = self._path_index()
-        points = d.wrap_xpos.reshape(-1, 3)  # the path points, flat (MuJoCo stores 2 a row)
-        p = points[k]
-        u_in, u_out = points[k - 1] - p, points[k + 1] - p
-        # |u| as np.linalg.norm computes it (the same rounding), without its overhead.
-        u_in /= np.maximum(np.sqrt(np.add.reduce(u_in * u_in, axis=1)), 1e-9)[:, None]
-        u_out /= np.maximum(np.sqrt(np.add.reduce(u_out * u_out, axis=1)), 1e-9)[:, None]
-        u_in += u_out
-        u_in *= tension[:, None]
-        # Sums and products in a fixed order (no BLAS: its kernels round by memory alignment, and
-        # a resumed run must continue bit for bit): one bincount over (guide, axis) bins adds
-        # each bin's terms in pair order.
-        n = len(self._site)
-        force = np.bincount(self._bins, u_in.ravel(), minlength=3 * n).reshape(n, 3)
-        rot = d.xmat[self._body].reshape(-1, 3, 3)
-        local = (rot * force[:, :, None]).sum(axis=1)  # Rᵀ F: the bone frame
-        target = local * self._compliance[:, None]
-        norm = np.sqrt(np.add.reduce(target * target, axis=1))[:, None]
-        target *= np.minimum(1.0, self._stop / np.maximum(norm, 1e-12))
-        self.shift += RELAXATION * (target - self.shift)
-        self.model.site_pos[self._site] = self.built + self.shift
+        _move_guides(
+            self._force, self._t, self._from_start, self._offset, d.ten_wrapadr, d.ten_wrapnum,
+            d.wrap_xpos.reshape(-1, 3), self._g, d.xmat, self._body, self._compliance,
+            self._stop, self.shift, self.built, self.model.site_pos, self._site,
+        )  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True)
+def _np_maximum(a: float, b: float) -> float:
+    """NumPy's ``maximum`` of two floats (NaN propagates; of equal values, the first)."""
+    return a if (a >= b or np.isnan(a)) else b
+
+
+@numba.njit(cache=True, nogil=True)
+def _np_minimum(a: float, b: float) -> float:
+    """NumPy's ``minimum`` of two floats (NaN propagates; of equal values, the first)."""
+    return a if (a <= b or np.isnan(a)) else b
+
+
+@numba.njit(cache=True, nogil=True)
+def _move_guides(
+    actuator_force, tendon, from_start, offset, wrapadr, wrapnum, points, guide, xmat, body,
+    compliance, stop, shift, built, site_pos, site,
+):  # fmt: skip
+    """The guides' refresh (module docstring) on MuJoCo's arrays. Sums run in the order
+    NumPy's did: the pairs in order, then x, y, z."""
+    force = np.zeros((site.shape[0], 3))  # each guide's pull, world frame, N
+    for j in range(tendon.shape[0]):
+        t = tendon[j]
+        tension = _np_maximum(-actuator_force[t], 0.0)
+        adr, num = wrapadr[t], wrapnum[t]
+        k = adr + offset[j] if from_start[j] else adr + num - 1 - offset[j]
+        px, py, pz = points[k, 0], points[k, 1], points[k, 2]
+        ax, ay, az = points[k - 1, 0] - px, points[k - 1, 1] - py, points[k - 1, 2] - pz
+        bx, by, bz = points[k + 1, 0] - px, points[k + 1, 1] - py, points[k + 1, 2] - pz
+        na = _np_maximum(np.sqrt((ax * ax + ay * ay) + az * az), 1e-9)
+        nb = _np_maximum(np.sqrt((bx * bx + by * by) + bz * bz), 1e-9)
+        g = guide[j]
+        force[g, 0] += (ax / na + bx / nb) * tension
+        force[g, 1] += (ay / na + by / nb) * tension
+        force[g, 2] += (az / na + bz / nb) * tension
+    for s in range(site.shape[0]):
+        r = xmat[body[s]]
+        f0, f1, f2 = force[s, 0], force[s, 1], force[s, 2]
+        t0 = ((r[0] * f0 + r[3] * f1) + r[6] * f2) * compliance[s]  # Rᵀ F: the bone frame
+        t1 = ((r[1] * f0 + r[4] * f1) + r[7] * f2) * compliance[s]
+        t2 = ((r[2] * f0 + r[5] * f1) + r[8] * f2) * compliance[s]
+        norm = np.sqrt((t0 * t0 + t1 * t1) + t2 * t2)
+        factor = _np_minimum(1.0, stop / _np_maximum(norm, 1e-12))
+        for a, ta in enumerate((t0 * factor, t1 * factor, t2 * factor)):
+            shift[s, a] += RELAXATION * (ta - shift[s, a])
+            site_pos[site[s], a] = built[s, a] + shift[s, a]
