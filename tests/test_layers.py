@@ -31,8 +31,9 @@ def imported_modules(source: str, package: tuple[str, ...]) -> set[str]:
 
 
 #: Layers, lowest first: a module may import its own layer and those below. The top-level
-#: modules (exceptions, io, transforms) are below every layer. ``report`` is a presentation
-#: library (plots, HTML, video) that knows no experiment; the experiments and the CLI use it.
+#: modules (exceptions, io, transforms, compiled) are below every layer. ``report`` is a
+#: presentation library (plots, HTML, video) that knows no experiment; the experiments and the
+#: CLI use it.
 #: ``python -m bodyimage`` (``__main__``) is the top.
 LAYERS = (
     "robot",
@@ -47,7 +48,7 @@ LAYERS = (
     "cli",
     "__main__",
 )
-BASE = ("exceptions", "io", "transforms", "formats", "trace", "checkpoint", "__init__")
+BASE = ("exceptions", "io", "transforms", "formats", "trace", "checkpoint", "compiled", "__init__")
 
 
 def layer_of(parts: tuple[str, ...]) -> int:

@@ -46,6 +46,7 @@ import mujoco
 import numba
 import numpy as np
 
+from bodyimage.compiled import maximum, minimum
 from bodyimage.exceptions import InvalidInputError
 
 #: Tension-control target of the initial-posture procedure: 4 kgf (paper §IV-A), N.
@@ -356,18 +357,6 @@ class MuscleUnits:
 
 
 @numba.njit(cache=True, nogil=True)
-def _np_maximum(a: float, b: float) -> float:
-    """NumPy's ``maximum`` of two floats (NaN propagates; of equal values, the first)."""
-    return a if (a >= b or np.isnan(a)) else b
-
-
-@numba.njit(cache=True, nogil=True)
-def _np_minimum(a: float, b: float) -> float:
-    """NumPy's ``minimum`` of two floats (NaN propagates; of equal values, the first)."""
-    return a if (a <= b or np.isnan(a)) else b
-
-
-@numba.njit(cache=True, nogil=True)
 def _refresh_units(
     length, rest, creep, creep_on, c, e, e_sat, e_max, sat, latch, any_tension, is_tension,
     tension_target, length_target, target, velocity, lag, tmp, reach, ctrl, taut, a, b, k,
@@ -391,7 +380,7 @@ def _refresh_units(
         any_sat = any_sat or sat[i]
     if any_sat:
         for i in range(n):
-            e[i] = _np_minimum(e[i], e_max[i])
+            e[i] = minimum(e[i], e_max[i])
             rest[i] = length[i] - e[i]
             if creep_on:
                 rest[i] = rest[i] - c[i]
@@ -416,12 +405,12 @@ def _refresh_units(
     for i in range(n):
         # Motor target, limited so that the lagged motor never exceeds its speed limit.
         tmp[i] = rest[i] - reach[i]
-        ctrl[i] = _np_maximum(goal[i], tmp[i])
+        ctrl[i] = maximum(goal[i], tmp[i])
         tmp[i] = rest[i] + reach[i]
-        ctrl[i] = _np_minimum(ctrl[i], tmp[i])
+        ctrl[i] = minimum(ctrl[i], tmp[i])
         # Linearised law about e0 = max(e, 0); damping only while taut.
         taut[i] = 1.0 if e[i] > 0.0 else 0.0
-        e[i] = _np_maximum(e[i], 0.0)
+        e[i] = maximum(e[i], 0.0)
         k[i] = b[i] * e[i]
         tmp[i] = k[i] * e[i]  # b e0²
         k[i] = k[i] * 2.0

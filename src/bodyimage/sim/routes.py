@@ -30,6 +30,7 @@ import mujoco
 import numba
 import numpy as np
 
+from bodyimage.compiled import maximum, minimum
 from bodyimage.exceptions import InvalidInputError
 
 GUIDE_STIFFNESS = 3.0e4  # N/m
@@ -153,18 +154,6 @@ class CompliantGuides:
 
 
 @numba.njit(cache=True, nogil=True)
-def _np_maximum(a: float, b: float) -> float:
-    """NumPy's ``maximum`` of two floats (NaN propagates; of equal values, the first)."""
-    return a if (a >= b or np.isnan(a)) else b
-
-
-@numba.njit(cache=True, nogil=True)
-def _np_minimum(a: float, b: float) -> float:
-    """NumPy's ``minimum`` of two floats (NaN propagates; of equal values, the first)."""
-    return a if (a <= b or np.isnan(a)) else b
-
-
-@numba.njit(cache=True, nogil=True)
 def _move_guides(
     actuator_force, tendon, from_start, offset, wrapadr, wrapnum, points, guide, xmat, body,
     compliance, stop, shift, built, site_pos, site,
@@ -174,14 +163,14 @@ def _move_guides(
     force = np.zeros((site.shape[0], 3))  # each guide's pull, world frame, N
     for j in range(tendon.shape[0]):
         t = tendon[j]
-        tension = _np_maximum(-actuator_force[t], 0.0)
+        tension = maximum(-actuator_force[t], 0.0)
         adr, num = wrapadr[t], wrapnum[t]
         k = adr + offset[j] if from_start[j] else adr + num - 1 - offset[j]
         px, py, pz = points[k, 0], points[k, 1], points[k, 2]
         ax, ay, az = points[k - 1, 0] - px, points[k - 1, 1] - py, points[k - 1, 2] - pz
         bx, by, bz = points[k + 1, 0] - px, points[k + 1, 1] - py, points[k + 1, 2] - pz
-        na = _np_maximum(np.sqrt((ax * ax + ay * ay) + az * az), 1e-9)
-        nb = _np_maximum(np.sqrt((bx * bx + by * by) + bz * bz), 1e-9)
+        na = maximum(np.sqrt((ax * ax + ay * ay) + az * az), 1e-9)
+        nb = maximum(np.sqrt((bx * bx + by * by) + bz * bz), 1e-9)
         g = guide[j]
         force[g, 0] += (ax / na + bx / nb) * tension
         force[g, 1] += (ay / na + by / nb) * tension
@@ -193,7 +182,7 @@ def _move_guides(
         t1 = ((r[1] * f0 + r[4] * f1) + r[7] * f2) * compliance[s]
         t2 = ((r[2] * f0 + r[5] * f1) + r[8] * f2) * compliance[s]
         norm = np.sqrt((t0 * t0 + t1 * t1) + t2 * t2)
-        factor = _np_minimum(1.0, stop / _np_maximum(norm, 1e-12))
+        factor = minimum(1.0, stop / maximum(norm, 1e-12))
         for a, ta in enumerate((t0 * factor, t1 * factor, t2 * factor)):
             shift[s, a] += RELAXATION * (ta - shift[s, a])
             site_pos[site[s], a] = built[s, a] + shift[s, a]
