@@ -242,7 +242,10 @@ class HandIK:
             reference: posture the redundancy is pulled toward (default: the solver's).
             vectorized: iterate all targets together (NumPy across the batch); targets that do
                 not converge so are solved again one by one with the fallback starts. False
-                solves every target with :meth:`solve`.
+                solves every target with :meth:`solve`, whose compiled iteration is now the
+                faster of the two (about 0.05 against 0.18 ms a target,
+                ``benchmarks/bench_posture.py``); the results differ by rounding (the same
+                target can stop one iteration apart).
         """
         frozen = tuple(frozen)
         for i, target in enumerate(targets):
