@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import platform
-import sys
 import time
 from importlib import metadata
 from pathlib import Path
@@ -47,6 +46,7 @@ from bodyimage.io import atomic_write_json
 from bodyimage.posture import HandIK, HandTarget, RhythmIK
 from bodyimage.posture.target import fk_targets
 from bodyimage.robot.model import RobotModel
+from common import baseline
 from ikpy_chain import arm_chain, fk_agreement
 
 POS_TOL = 1e-4  # m: the acceptance tolerance of the issue (0.1 mm)
@@ -78,12 +78,10 @@ def timed(fn, targets):
 def timed_with_python_iteration(fn, targets):
     """:func:`timed` with the IK's iteration as the Python loop before it was compiled
     (tests/posture_dls_reference.py): the baseline of the same run."""
-    sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
-    import posture_dls_reference
     from bodyimage.posture import schedule
 
     compiled = schedule.attempt
-    schedule.attempt = posture_dls_reference.attempt
+    schedule.attempt = baseline("posture_dls_reference").attempt
     try:
         return timed(fn, targets)
     finally:

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import platform
-import sys
 import time
 from pathlib import Path
 
@@ -46,9 +45,9 @@ from bodyimage.selfimage import (
     pretraining_domain,
     update,
 )
+from common import baseline  # noqa: E402
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "tests"))
-from selfimage_learning_reference import train_stacked as reference  # noqa: E402
+reference = baseline("selfimage_learning_reference").train_stacked
 
 OUT = Path(__file__).parent / "results" / "selfimage.json"
 CONTROL_FLOOR_MS = 2.0

@@ -16,6 +16,17 @@ from bodyimage.report.render import select_offscreen_gl  # noqa: E402
 select_offscreen_gl()
 
 
+def baseline(module: str):
+    """A hot path's code as it was before it was made fast, kept under tests/ as the reference
+    its bit-for-bit test compares against: the baseline a benchmark times in the same run."""
+    import importlib
+
+    tests = str(Path(__file__).resolve().parents[1] / "tests")
+    if tests not in sys.path:
+        sys.path.insert(0, tests)
+    return importlib.import_module(module)
+
+
 def pin_one_core() -> None:
     """Run on one core: single-threaded BLAS/torch and, where possible, CPU affinity."""
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
