@@ -117,6 +117,32 @@ class BodyImageController:
         jac[self._jac_flat] = d.ten_J[self._jac_src]
         return d.ten_length.copy(), -jac.reshape(m.ntendon, m.nv)
 
+    def closed_loop_aim(
+        self,
+        aim: np.ndarray,
+        theta_star: np.ndarray,
+        lengths: np.ndarray,
+        tensions: np.ndarray,
+    ) -> np.ndarray:
+        """The next posture to command so that the body image's own estimate reaches θ*.
+
+        Under length control the robot does not end where the inverse planned: the measured
+        lengths differ from the commanded ones (the motors' tracking under load and guide
+        friction) and the tensions from the planned ones. The body image, read at the measured
+        lengths (m) and tensions (N), says where the robot now is, θ̂; the aim moves by what is
+        left, ``aim + (θ* − θ̂)`` on the learned joints, clipped to the joint ranges (an
+        integral action on the image's own estimate; no truth involved). Servo joints keep the
+        aim's values. ``aim`` and ``theta_star`` are full qpos, rad.
+        """
+        aim = np.asarray(aim, dtype=float).copy()
+        theta_star = np.asarray(theta_star, dtype=float)
+        nets = self.body_image.numpy_networks()
+        for name, (mi, ji, _) in self._groups.items():
+            estimate = nets[name].angles(lengths[mi], tensions[mi])
+            lo, hi = self._limits[ji, 0], self._limits[ji, 1]
+            aim[ji] = np.clip(aim[ji] + theta_star[ji] - estimate, lo, hi)
+        return aim
+
     def command(
         self,
         theta_star: np.ndarray | dict[str, float],

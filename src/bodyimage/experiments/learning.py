@@ -98,6 +98,9 @@ class LearningConfig:
         settle_s: time the robot gets to reach each commanded posture, s.
         refinements: re-commands at the measured tensions after settling (see :func:`move_to`).
         refine_s: time each refinement gets, s.
+        closed_loop: each refinement also corrects its aim by the body image's own estimate
+            from the measured lengths and tensions (:func:`move_to`); False: the paper's
+            open-loop length command.
         servo_calibration: also learn the servo joints' offsets from the estimates
             (:class:`~bodyimage.selfimage.servo.ServoCalibration`).
         wheel_range_deg: training and evaluation targets lie on the rim turned within ±this.
@@ -129,6 +132,7 @@ class LearningConfig:
     settle_s: float = 1.0
     refinements: int = 2
     refine_s: float = 0.5
+    closed_loop: bool = False
     servo_calibration: bool = True
     wheel_range_deg: float = 30.0
     offset_m: float = 0.025
@@ -202,13 +206,18 @@ def move_to(
     duration: float,
     refinements: int = 0,
     refine_s: float = 0.5,
+    closed_loop: bool = False,
 ):
     """Command θ* through the body image, hold it for ``duration`` (s), then refine.
 
     Each refinement inverts the body image again at the tensions the muscles now carry
     (measured), instead of the planned holding tensions, and holds for ``refine_s``: under
     length control the plant, not the plan, decides the tensions (13 N apart at the median on
-    seed 2), and the network's answer depends on them.
+    seed 2), and the network's answer depends on them. With ``closed_loop`` each refinement also
+    moves its aim by what the body image's own estimate, from the measured lengths and tensions,
+    still lacks of θ* (:meth:`BodyImageController.closed_loop_aim`): the measured lengths are
+    not the commanded ones (on seed 1 the learned image's own estimate stayed 2.9° RMS from θ*
+    in one shoulder joint without it).
 
     No slack guard while learning: its corrections move the robot away from the posture being
     learned (measured on seed 0: 9.5 mm hand error after 100 postures with it, 4.3 mm without).
@@ -218,8 +227,12 @@ def move_to(
     plant.command_servos(cmd.servo_angles)
     plant.command_lengths(cmd.lengths)
     plant.step(duration)
+    aim = theta
     for _ in range(refinements):
-        cmd = controller.command(theta, measured_tensions=plant.sensors().tensions)
+        sensors = plant.sensors()
+        if closed_loop:
+            aim = controller.closed_loop_aim(aim, theta, sensors.lengths, sensors.tensions)
+        cmd = controller.command(aim, measured_tensions=sensors.tensions)
         plant.command_lengths(cmd.lengths)
         plant.step(refine_s)
     return cmd
@@ -440,7 +453,9 @@ class LearningRun:
         """Move to θ* as the run does (its settling and refinements); returns the last muscle
         command."""
         cfg = self.config
-        return move_to(plant, controller, theta, cfg.settle_s, cfg.refinements, cfg.refine_s)
+        return move_to(
+            plant, controller, theta, cfg.settle_s, cfg.refinements, cfg.refine_s, cfg.closed_loop
+        )
 
     def evaluate(self, plant: Plant, image: BodyImage, targets, thetas) -> dict[str, float]:
         """Hand error (median mm) and learned-joint error (RMS deg) on the evaluation set; the

@@ -84,6 +84,12 @@ CONDITIONS: dict[str, Condition] = {
             {"tension_input": False},
         ),
         Condition(
+            "closed-loop",
+            "each posture's refinements (three) close the loop on the body image's own estimate "
+            "from the measured lengths and tensions, in learning and in its evaluation",
+            {"closed_loop": True, "refinements": 3},
+        ),
+        Condition(
             "no-servo-offsets",
             "the forearm and wrist servos' offsets are not learned",
             {"servo_calibration": False},
