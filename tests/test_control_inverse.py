@@ -110,3 +110,28 @@ def test_out_of_range_target_is_rejected(controller, robot):
     q[robot.qpos_index("right_elbow_pitch")] = 0.5
     with pytest.raises(InvalidInputError, match="right_elbow_pitch"):
         controller.command(q)
+
+
+def test_closed_loop_aim_moves_by_what_the_image_says_is_left(controller, robot, image):
+    """The residual is θ* − θ̂ on the learned joints (θ̂: the image at the measured lengths and
+    tensions), 0 on the servo joints; the aim moves by gain × residual within the ranges."""
+    theta = robot.keyframe("initial")
+    cmd = controller.command(theta)
+    learned = robot.qpos_index(robot.learned_joint_names)
+    servo = robot.qpos_index(robot.servo_joint_names)
+    # Lengths 1 mm longer than commanded: the image says the robot is elsewhere.
+    lengths, tensions = cmd.lengths + 1e-3, cmd.tensions
+    seen = image.joint_angles_qpos(lengths, tensions)
+    residual = controller.own_residual(theta, lengths, tensions)
+    assert np.abs(residual[learned] - (theta - seen)[learned]).max() < 1e-12
+    assert np.degrees(np.abs(residual[learned]).max()) > 0.05
+    assert np.array_equal(residual[servo], np.zeros(len(servo)))
+    lim = robot.joint_limits()
+    aim = controller.closed_loop_aim(theta, residual, gain=0.5)
+    assert np.abs(aim - np.clip(theta + 0.5 * residual, lim[:, 0], lim[:, 1])).max() < 1e-12
+    # Where the image already sees θ*, nothing is left.
+    at_command = image.joint_angles_qpos(cmd.lengths, tensions)
+    assert np.abs(controller.own_residual(at_command, cmd.lengths, tensions)).max() < 1e-12
+    # A far-off estimate pushes the aim to the joint limits, not beyond.
+    far = controller.closed_loop_aim(theta, controller.own_residual(lim[:, 1], lengths, tensions))
+    assert np.all(far[learned] <= lim[learned, 1] + 1e-12)

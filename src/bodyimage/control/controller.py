@@ -67,7 +67,7 @@ class BodyImageController:
         robot: RobotModel | None = None,
         limits: TensionLimits | None = None,
         reference: float | np.ndarray | None = None,
-        iterations: int = 5,
+        iterations: int = 20,
     ):
         self.body_image = body_image
         self.robot = robot or body_image.robot
@@ -117,31 +117,33 @@ class BodyImageController:
         jac[self._jac_flat] = d.ten_J[self._jac_src]
         return d.ten_length.copy(), -jac.reshape(m.ntendon, m.nv)
 
-    def closed_loop_aim(
-        self,
-        aim: np.ndarray,
-        theta_star: np.ndarray,
-        lengths: np.ndarray,
-        tensions: np.ndarray,
+    def own_residual(
+        self, theta_star: np.ndarray, lengths: np.ndarray, tensions: np.ndarray
     ) -> np.ndarray:
-        """The next posture to command so that the body image's own estimate reaches θ*.
-
-        Under length control the robot does not end where the inverse planned: the measured
-        lengths differ from the commanded ones (the motors' tracking under load and guide
-        friction) and the tensions from the planned ones. The body image, read at the measured
-        lengths (m) and tensions (N), says where the robot now is, θ̂; the aim moves by what is
-        left, ``aim + (θ* − θ̂)`` on the learned joints, clipped to the joint ranges (an
-        integral action on the image's own estimate; no truth involved). Servo joints keep the
-        aim's values. ``aim`` and ``theta_star`` are full qpos, rad.
-        """
-        aim = np.asarray(aim, dtype=float).copy()
+        """θ* − θ̂ on the learned joints (0 elsewhere), full qpos shape, rad: how far the body
+        image, read at the measured lengths (m) and tensions (N), says the robot still is from
+        θ*. Sensors and the image only; no truth involved."""
         theta_star = np.asarray(theta_star, dtype=float)
+        residual = np.zeros_like(theta_star)
         nets = self.body_image.numpy_networks()
         for name, (mi, ji, _) in self._groups.items():
-            estimate = nets[name].angles(lengths[mi], tensions[mi])
-            lo, hi = self._limits[ji, 0], self._limits[ji, 1]
-            aim[ji] = np.clip(aim[ji] + theta_star[ji] - estimate, lo, hi)
-        return aim
+            residual[ji] = theta_star[ji] - nets[name].angles(lengths[mi], tensions[mi])
+        return residual
+
+    def closed_loop_aim(
+        self, aim: np.ndarray, residual: np.ndarray, gain: float = 1.0
+    ) -> np.ndarray:
+        """The next posture to command so that the body image's own estimate reaches θ*:
+        ``aim + gain × residual`` (:meth:`own_residual`), clipped to the joint ranges.
+
+        Under length control the robot does not end where the inverse planned: after each
+        re-command the tensions move again, and the image's answer moves with them (a learned
+        image depends on the tensions: the wires stretch). Moving the aim by what the image
+        says is left is an integral action on the image's own estimate. Servo joints keep the
+        aim's values (their residual is 0). ``aim`` and ``residual`` are full qpos, rad.
+        """
+        lim = self._limits
+        return np.clip(np.asarray(aim, dtype=float) + gain * residual, lim[:, 0], lim[:, 1])
 
     def command(
         self,

@@ -123,6 +123,8 @@ class LearningConfig:
             frame, unchecked).
         corrupt_frames: share of camera frames corrupted before the software sees them
             (:mod:`bodyimage.sim.camera_faults`; a fault-injection experiment, 0 = off).
+        replay_seed: seed of the replay's draws (None: the robot's seed); another value changes
+            nothing but which replayed samples each update sees (run-to-run experiments).
     """
 
     postures: int = 300
@@ -149,6 +151,7 @@ class LearningConfig:
     min_frames: int = 2
     max_frames: int = 4
     corrupt_frames: float = 0.0
+    replay_seed: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
@@ -215,9 +218,14 @@ def move_to(
     length control the plant, not the plan, decides the tensions (13 N apart at the median on
     seed 2), and the network's answer depends on them. With ``closed_loop`` each refinement also
     moves its aim by what the body image's own estimate, from the measured lengths and tensions,
-    still lacks of θ* (:meth:`BodyImageController.closed_loop_aim`): the measured lengths are
-    not the commanded ones (on seed 1 the learned image's own estimate stayed 2.9° RMS from θ*
-    in one shoulder joint without it).
+    still lacks of θ* (:meth:`BodyImageController.closed_loop_aim`): the tensions move again
+    after each re-command, and a learned image's answer with them (on seed 1 the learned
+    image's own estimate stayed 2.9° RMS from θ* in one shoulder joint without it). The first
+    refinement only re-inverts: what the image says is left after the first command is mostly
+    the planned tensions' error, which re-inverting at the measured ones removes (moving the aim
+    by it too corrects twice). From the second on, the aim moves by what is left; the gain
+    starts at 1 and halves whenever the image's largest residual grew since the last
+    refinement, so a loop through a strongly tension-dependent image does not run away.
 
     No slack guard while learning: its corrections move the robot away from the posture being
     learned (measured on seed 0: 9.5 mm hand error after 100 postures with it, 4.3 mm without).
@@ -227,11 +235,15 @@ def move_to(
     plant.command_servos(cmd.servo_angles)
     plant.command_lengths(cmd.lengths)
     plant.step(duration)
-    aim = theta
-    for _ in range(refinements):
+    aim, gain, last = theta, 1.0, np.inf
+    for k in range(refinements):
         sensors = plant.sensors()
-        if closed_loop:
-            aim = controller.closed_loop_aim(aim, theta, sensors.lengths, sensors.tensions)
+        if closed_loop and k > 0:
+            residual = controller.own_residual(theta, sensors.lengths, sensors.tensions)
+            largest = float(np.abs(residual).max())
+            gain = gain if largest <= last else 0.5 * gain
+            last = largest
+            aim = controller.closed_loop_aim(aim, residual, gain)
         cmd = controller.command(aim, measured_tensions=sensors.tensions)
         plant.command_lengths(cmd.lengths)
         plant.step(refine_s)
@@ -441,6 +453,8 @@ class LearningRun:
         self._learned = self.robot.qpos_index(self.robot.learned_joint_names)
         self._arm = {s: self.robot.qpos_index(self.robot.arm_joints(s)) for s in self.robot.arms}
         self._split = JointErrorSplit(self.robot)
+        replay_seed = self.config.replay_seed
+        self._replay_seed = self.seed if replay_seed is None else int(replay_seed)
 
     # ------------------------------------------------------------------ robot interaction
     def new_plant(self) -> Plant:
@@ -498,6 +512,10 @@ class LearningRun:
             "pretrain": json.loads(json.dumps(asdict(self.pretrain_config), default=str)),
         }
 
+    def _new_replay(self) -> Replay:
+        """The replay of the pretraining samples, as a run starts it."""
+        return Replay.from_pretraining(self.robot, self.pretrain_config, seed=self._replay_seed)
+
     def evaluation_set(self) -> tuple[list, list]:
         """The evaluation postures of this seed: (hand-target pairs, their θ* by the rhythm IK),
         the same in every run of the seed."""
@@ -549,7 +567,7 @@ class LearningRun:
             servo={"counts": {}, "history": {}},
             screen={},
             rng=np.random.default_rng([self.seed, 17]),
-            replay=Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed),
+            replay=self._new_replay(),
             plant=self.new_plant(),
             trace=Trace(),
             faults=np.random.default_rng([self.seed, 29]),
@@ -613,7 +631,7 @@ class LearningRun:
                     f"{OPTIMIZER_FILE} holds the optimizer state of {unknown}, no group of this "
                     "robot (a checkpoint of another version or robot)"
                 )
-            replay = Replay.from_pretraining(self.robot, self.pretrain_config, seed=self.seed)
+            replay = self._new_replay()
             replay.set_state(_npz_arrays(files[REPLAY_FILE]))
             plant = self.new_plant()
             plant.restore(_npz_arrays(files[PLANT_FILE]))
