@@ -135,3 +135,24 @@ def test_closed_loop_aim_moves_by_what_the_image_says_is_left(controller, robot,
     # A far-off estimate pushes the aim to the joint limits, not beyond.
     far = controller.closed_loop_aim(theta, controller.own_residual(lim[:, 1], lengths, tensions))
     assert np.all(far[learned] <= lim[learned, 1] + 1e-12)
+
+
+def test_inverse_reaches_what_the_network_can_produce(image, robot, muscles):
+    """θ* = f(l, t) for lengths 4 mm (RMS) off the geometric prior, 50 postures: the inverse finds
+    lengths that give θ* within 1e-4 rad on (nearly) all. Full Gauss–Newton steps from the prior
+    cycle on a curved network (10 of these 50 missed without the line search)."""
+    net = image.numpy_networks()["right_arm"]
+    g = robot.groups["right_arm"]
+    mi, ji = robot.muscle_index(g.muscles), robot.qpos_index(g.joints)
+    lim = robot.joint_limits()
+    rng = np.random.default_rng(0)
+    missed = 0
+    for _ in range(50):
+        q = np.clip(robot.keyframe("initial") + rng.normal(0, 0.1, robot.model.nq), *lim.T)
+        prior = muscles.lengths(q)[mi]
+        tensions = 40.0 + rng.uniform(0.0, 60.0, len(mi))
+        theta = net.angles(prior + rng.normal(0.0, 0.004, len(mi)), tensions)
+        res = inverse_lengths(net, theta, tensions, prior)
+        assert np.abs(res.error).max() <= np.abs(theta - net.angles(prior, tensions)).max()
+        missed += np.abs(res.error).max() > 1e-4
+    assert missed <= 2, missed
