@@ -143,7 +143,7 @@ def test_inverse_reaches_what_the_network_can_produce(image, robot, muscles):
     cycle on a curved network (10 of these 50 missed without the line search)."""
     net = image.numpy_networks()["right_arm"]
     g = robot.groups["right_arm"]
-    mi, ji = robot.muscle_index(g.muscles), robot.qpos_index(g.joints)
+    mi = robot.muscle_index(g.muscles)
     lim = robot.joint_limits()
     rng = np.random.default_rng(0)
     missed = 0

@@ -31,7 +31,6 @@ from scipy.linalg.lapack import dposv
 
 from bodyimage.selfimage.network import NumpyGroupNetwork
 
-
 #: Halvings of a Gauss–Newton step that does not shrink the largest residual.
 BACKTRACKS = 8
 
