@@ -88,6 +88,17 @@ def test_learning_run_writes_its_outputs_and_resumes_after_a_stop(tmp_path, requ
     assert np.degrees(np.abs(true - target)).max() < 30
     seen = np.isfinite(estimated)
     assert np.degrees(np.abs(estimated - true)[seen]).max() < 30
+    # The teacher's hand error is there for every used estimate, and only for those, in mm.
+    for side in ("left", "right"):
+        teacher_mm = trace[f"teacher_hand_error_true_mm.{side}"]
+        used = np.isfinite(estimated[:, RobotModel().qpos_index(RobotModel().arm_joints(side))[0]])
+        assert np.array_equal(np.isfinite(teacher_mm), used), side
+        assert np.all((teacher_mm[used] > 0.0) & (teacher_mm[used] < 20.0)), teacher_mm
+    values = [trace[f"teacher_hand_error_true_mm.{s}"] for s in ("left", "right")]
+    values = np.concatenate(values)
+    values = values[np.isfinite(values)]
+    assert saved["teacher_hand_error_mm"]["samples"] == len(values) > 0
+    assert saved["teacher_hand_error_mm"]["median"] == pytest.approx(np.median(values), rel=1e-6)
     assert set(saved) >= {"seed", "postures", "rounds", "geometric", "final"}
     for key in ("hand_error_mm_median", "joint_error_deg_rms"):
         assert np.isfinite(saved["geometric"][key]) and np.isfinite(saved["final"][key])

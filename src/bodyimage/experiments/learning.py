@@ -61,6 +61,9 @@ OPTIMIZER_FILE = "optimizer.pt"
 PLANT_FILE = "plant.npz"
 REPLAY_FILE = "replay.npz"
 TEACHER_FILE = "teacher_data.npz"
+#: Trace column (per arm) of the distance between the hand pose the teacher's estimate was
+#: solved for and the true hand, mm: what the teacher's labels are worth at the hand (truth).
+TEACHER_HAND_ERROR = "teacher_hand_error_true_mm"
 #: Online updates decay their learning rate as lr / (1 + updates / LR_DECAY_UPDATES): early
 #: updates move fast, later ones average out the teacher noise instead of chasing it.
 LR_DECAY_UPDATES = 20.0
@@ -405,6 +408,17 @@ def _outcomes(est, valid: dict[str, bool]) -> dict[str, str | None]:
         else:
             out[side] = "no_agreement"
     return out
+
+
+def _teacher_hand_error(trace: Trace, sides: tuple[str, ...]) -> dict[str, float | int | None]:
+    """Median and count of the teacher's hand errors (mm, truth) over the used estimates."""
+    values = [
+        row[f"{TEACHER_HAND_ERROR}.{side}"]
+        for row in trace.rows
+        for side in sides
+        if row.get(f"{TEACHER_HAND_ERROR}.{side}") is not None
+    ]
+    return {"median": float(np.median(values)) if values else None, "samples": len(values)}
 
 
 class LearningRun:
@@ -805,6 +819,10 @@ class LearningRun:
             "posture": posture,
             "round": round_index,
         }
+        for side in self.robot.arms:  # how far the teacher saw the hand from where it is (truth)
+            seen = self.robot.site_pose(q_est, self.robot.hand_site(side))[0]
+            error = 1000.0 * float(np.linalg.norm(seen - tools.oracle.hand_pose(side)[0]))
+            row[f"{TEACHER_HAND_ERROR}.{side}"] = error if usable[side] else None
         run.trace.append(
             tools.record.row(
                 row, cmd.lengths, cmd.servo_angles, sensors, theta, tools.oracle, estimate
@@ -855,6 +873,7 @@ class LearningRun:
         metrics["final"] = {k: row[k] for k in EVALUATION_KEYS}
         metrics["trace"] = TRACE_FILE
         metrics["teacher_screening"] = screen.summary()
+        metrics["teacher_hand_error_mm"] = _teacher_hand_error(run.trace, self.robot.arms)
         metrics["frames"] = run.ledger.summary()
         run.servo = {"counts": dict(tools.servo.counts), "history": tools.servo.history}
         run.screen = screen.state()

@@ -217,6 +217,8 @@ class LearningResult:
         trace: the trace file, relative to metrics.json.
         teacher_screening: accepted and rejected teacher samples per reason, thresholds.
         frames: the camera frames' ledger (clean, corrupted, rejected; docs/formats.md).
+        teacher_hand_error_mm: the teacher's hand error over the used estimates (truth):
+            ``median`` (mm) and ``samples``.
     """
 
     seed: int
@@ -231,6 +233,7 @@ class LearningResult:
     trace: str | None = None
     teacher_screening: Mapping[str, Any] | None = None
     frames: Mapping[str, Any] | None = None
+    teacher_hand_error_mm: Mapping[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """The run's metrics.json (schema ``learn_metrics``)."""
@@ -246,7 +249,7 @@ class LearningResult:
             "final": None if self.final is None else self.final.to_json(),
             "calibration_error_deg": dict(self.calibration_error_deg),
         }
-        for key in ("trace", "teacher_screening", "frames"):
+        for key in ("trace", "teacher_screening", "frames", "teacher_hand_error_mm"):
             value = getattr(self, key)
             if value is not None:
                 out[key] = _plain(value)
@@ -268,6 +271,7 @@ class LearningResult:
             trace=doc.get("trace"),
             teacher_screening=_plain(doc.get("teacher_screening")),
             frames=_plain(doc.get("frames")),
+            teacher_hand_error_mm=_plain(doc.get("teacher_hand_error_mm")),
         )
 
 
