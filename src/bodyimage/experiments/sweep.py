@@ -424,11 +424,13 @@ _SPLIT = {
 
 
 def _joint_error_split(folder: Path | None, task: Task) -> dict[str, float | None]:
-    """``{geometric,learned}_joint_error_{moving_hand,null_space}_deg`` of a learned task, from
-    the metrics.json its learning run wrote in the sweep folder (None where it is absent)."""
+    """``{geometric,learned}_joint_error_{moving_hand,null_space}_deg`` and the teacher's hand
+    error (``teacher_hand_error_mm``, median over its used estimates) of a learned task, from the
+    metrics.json its learning run wrote in the sweep folder (None where it is absent)."""
     out: dict[str, float | None] = {
         f"{prefix}_{key}": None for prefix in ("geometric", "learned") for key in _SPLIT
     }
+    out["teacher_hand_error_mm"] = None
     path = None if folder is None else folder / "learning" / task.name / "metrics.json"
     if path is None or not path.is_file():
         return out
@@ -439,6 +441,7 @@ def _joint_error_split(folder: Path | None, task: Task) -> dict[str, float | Non
     for prefix, part in (("geometric", "geometric"), ("learned", "final")):
         for key, source in _SPLIT.items():
             out[f"{prefix}_{key}"] = (metrics.get(part) or {}).get(source)
+    out["teacher_hand_error_mm"] = (metrics.get("teacher_hand_error_mm") or {}).get("median")
     return out
 
 
@@ -560,6 +563,17 @@ def summarise(rows: list[dict[str, Any]], settings: SweepSettings) -> dict[str, 
                 "learned_joint_error_deg": median([r["learned_joint_error_deg"] for r in ok]),
                 "after_tracking_rms_deg": median([r["after_tracking_rms_deg"] for r in ok]),
                 "calibration_error_deg_rms": median([r["calibration_error_deg_rms"] for r in ok]),
+                # The teacher's own hand error in the same runs (truth), and the learned hand
+                # error over it per robot: how close learning came to what its teacher allows.
+                "teacher_hand_error_mm": median([r.get("teacher_hand_error_mm") for r in ok]),
+                "learned_over_teacher_hand_error": median(
+                    [
+                        r["learned_hand_error_mm"] / r["teacher_hand_error_mm"]
+                        if r.get("teacher_hand_error_mm") and r["learned_hand_error_mm"] is not None
+                        else None
+                        for r in ok
+                    ]
+                ),
                 **{
                     f"{prefix}_{key}": median([r.get(f"{prefix}_{key}") for r in ok])
                     for prefix in ("geometric", "learned")
