@@ -252,7 +252,7 @@ def plot(result: dict, path: Path) -> None:
     ax.set_xticks(x + 0.4 - width / 2, labels, rotation=35, ha="right")
     ax.set_ylabel("hand error on a fresh robot, median (mm)")
     ax.set_title("Error budget of the learned body image")
-    ax.legend()
+    ax.legend(loc="upper center")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
