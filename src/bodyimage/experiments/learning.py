@@ -222,8 +222,9 @@ def move_to(
     seed 2), and the network's answer depends on them. With ``closed_loop`` each refinement also
     moves its aim by what the body image's own estimate, from the measured lengths and tensions,
     still lacks of θ* (:meth:`BodyImageController.closed_loop_aim`): the tensions move again
-    after each re-command, and a learned image's answer with them (on seed 1 the learned
-    image's own estimate stayed 2.9° RMS from θ* in one shoulder joint without it). The first
+    after each re-command, and a learned image's answer with them. (It was written when the
+    inverse's full steps left a learned image 2–3.6° from θ*; with the line search it gains
+    nothing measurable, +0.17 mm on 16 robots, so it is off by default.) The first
     refinement only re-inverts: what the image says is left after the first command is mostly
     the planned tensions' error, which re-inverting at the measured ones removes (moving the aim
     by it too corrects twice). From the second on, the aim moves by what is left; the gain
