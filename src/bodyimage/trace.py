@@ -75,6 +75,12 @@ class Trace:
         return cls(rows)
 
 
+def as_written(value: float) -> float:
+    """``value`` as a trace file keeps it (9 significant digits): a number computed from a trace
+    in memory then equals the one computed from the file a resumed run reads back."""
+    return float(_cell(float(value)))
+
+
 def _cell(value: float | None) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return ""

@@ -50,7 +50,7 @@ from bodyimage.sim.camera_faults import FrameCorruptor, check_share
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
-from bodyimage.trace import TRACE_FILE, Trace
+from bodyimage.trace import TRACE_FILE, Trace, as_written
 from bodyimage.transforms import rotation_about
 from bodyimage.vision.consensus import FRAME_INTERVAL, ConsensusConfig, FrameConsensus
 from bodyimage.vision.estimator import ESTIMATION_SOLVERS, JointAngleEstimator, MarkerLayout
@@ -823,7 +823,8 @@ class LearningRun:
         for side in self.robot.arms:  # how far the teacher saw the hand from where it is (truth)
             seen = self.robot.site_pose(q_est, self.robot.hand_site(side))[0]
             error = 1000.0 * float(np.linalg.norm(seen - tools.oracle.hand_pose(side)[0]))
-            row[f"{TEACHER_HAND_ERROR}.{side}"] = error if usable[side] else None
+            # As the trace file keeps it: metrics.json's median is then the same after a resume.
+            row[f"{TEACHER_HAND_ERROR}.{side}"] = as_written(error) if usable[side] else None
         run.trace.append(
             tools.record.row(
                 row, cmd.lengths, cmd.servo_angles, sensors, theta, tools.oracle, estimate
