@@ -13,7 +13,8 @@ For each seed, on the same evaluation postures (the seed's fixed set) and a fres
 - ``c_teacher_fit``: the same offline fit on the teacher's labels of a ``--teacher-postures``
   run (10x the main one by default): what the teacher allows; and on the main run's labels;
 - ``e_controller``: what the controller leaves: the image's own estimate after each move
-  against θ* (RMS over the learned joints, deg), open loop and with closed-loop refinements;
+  against θ* (RMS over the learned joints, deg), open loop and with the ``closed-loop``
+  condition's refinements;
 - ``f_parts``: what each learned part does at the hand: the learned networks with the servo
   offsets set back to zero, and the geometric networks with the learned offsets.
 
@@ -45,13 +46,24 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 HELD_OUT = 0.2
 
 
+def method(closed_loop: bool) -> dict:
+    """The learning settings of the paper's open-loop moves or of the sweep's ``closed-loop``
+    condition (its refinements)."""
+    from bodyimage.experiments.learning import LearningConfig
+    from bodyimage.experiments.sweep import CONDITIONS
+
+    if closed_loop:
+        return dict(CONDITIONS["closed-loop"].learning)
+    return {"closed_loop": False, "refinements": LearningConfig.refinements}
+
+
 def measure(run, image, closed_loop: bool) -> dict:
     """The image on a fresh robot at the seed's evaluation postures (truth: analysis only)."""
     from bodyimage.control.controller import BodyImageController
 
     robot = run.robot
     cfg = run.config
-    run.config = replace(cfg, closed_loop=closed_loop)
+    run.config = replace(cfg, **method(closed_loop))
     targets, thetas = run.evaluation_set()
     plant = run.new_plant()
     controller = BodyImageController(image, robot)
@@ -151,10 +163,9 @@ def budget_of_seed(seed: int, args, work: Path, progress) -> dict:
 
     robot = RobotModel()
     config = LearningConfig(
-        closed_loop=args.closed_loop,
-        refinements=3 if args.closed_loop else 2,
         eval_postures=args.eval_postures,
         postures_per_round=min(25, args.main),
+        **method(args.closed_loop),
     )
     cache = Path(args.cache).expanduser()
     out: dict = {"seed": seed, "online": {}}

@@ -821,10 +821,13 @@ class LearningRun:
             "round": round_index,
         }
         for side in self.robot.arms:  # how far the teacher saw the hand from where it is (truth)
-            seen = self.robot.site_pose(q_est, self.robot.hand_site(side))[0]
-            error = 1000.0 * float(np.linalg.norm(seen - tools.oracle.hand_pose(side)[0]))
-            # As the trace file keeps it: metrics.json's median is then the same after a resume.
-            row[f"{TEACHER_HAND_ERROR}.{side}"] = as_written(error) if usable[side] else None
+            error = None
+            if usable[side]:
+                seen = self.robot.site_pose(q_est, self.robot.hand_site(side))[0]
+                distance = 1000.0 * float(np.linalg.norm(seen - tools.oracle.hand_pose(side)[0]))
+                # As the trace file keeps it: metrics.json's median is the same after a resume.
+                error = as_written(distance)
+            row[f"{TEACHER_HAND_ERROR}.{side}"] = error
         run.trace.append(
             tools.record.row(
                 row, cmd.lengths, cmd.servo_angles, sensors, theta, tools.oracle, estimate
