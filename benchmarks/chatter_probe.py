@@ -81,7 +81,7 @@ def main() -> None:
     class Probe(LearningRun):
         looks = 0
 
-        def _look(self, plant, consensus, corruptor):
+        def _look(self, plant, consensus, corruptor, anchor=None):
             if self.looks == args.posture:
                 model, data = plant.physics
                 joints = [model.joint(name) for name in args.joints]
@@ -96,7 +96,7 @@ def main() -> None:
                 )  # fmt: skip
                 raise Reached
             self.looks += 1
-            return super()._look(plant, consensus, corruptor)
+            return super()._look(plant, consensus, corruptor, anchor)
 
     out = RESULTS / f"chatter_probe_run_seed{args.seed}_{args.integrator or 'own'}"
     try:
@@ -134,14 +134,14 @@ def count(args) -> None:
     class Count(LearningRun):
         looks = 0
 
-        def _look(self, plant, consensus, corruptor):
+        def _look(self, plant, consensus, corruptor, anchor=None):
             model, data = plant.physics
             dofs = [model.joint(name).dofadr[0] for name in WATCHED]
             speed = float(np.degrees(np.abs(data.qvel[dofs])).max())
             if speed > FAST_DEG_S:
                 fast.append((self.looks, round(speed, 1)))
             self.looks += 1
-            return super()._look(plant, consensus, corruptor)
+            return super()._look(plant, consensus, corruptor, anchor)
 
     out = RESULTS / f"chatter_probe_run_seed{args.seed}_{args.integrator or 'own'}"
     config = LearningConfig(postures=args.count)

@@ -58,8 +58,8 @@ def one(args: tuple[int, str, float]) -> dict:
 
         looks = 0
 
-        def _look(self, plant, consensus, corruptor):
-            est, frames, faults = super()._look(plant, consensus, corruptor)
+        def _look(self, plant, consensus, corruptor, anchor=None):
+            est, frames, faults = super()._look(plant, consensus, corruptor, anchor)
             k, self.looks = self.looks, self.looks + 1
             hand = est.hands["left"]
             if k in OUTLIER_POSTURES and hand.joints is not None:

@@ -97,8 +97,10 @@ def main() -> None:
             "fresh_robot_hand_error_mm": fresh,
             "fresh_robot_ratio": max(fresh) / min(fresh),
         }
-        print(f"seed {seed}: final {[round(x, 2) for x in own]} ratio {max(own) / min(own):.2f}; "
-              f"fresh robot {[round(x, 2) for x in fresh]} ratio {max(fresh) / min(fresh):.2f}")
+        print(
+            f"seed {seed}: final {[round(x, 2) for x in own]} ratio {max(own) / min(own):.2f}; "
+            f"fresh robot {[round(x, 2) for x in fresh]} ratio {max(fresh) / min(fresh):.2f}"
+        )
     ratios = [t["ratio_largest_to_smallest"] for t in table.values()]
     result = {
         "method": args.method,

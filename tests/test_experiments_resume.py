@@ -25,6 +25,7 @@ SMALL = LearningConfig(
     width=640,
     height=480,
     corrupt_frames=0.5,  # the camera-fault stream and its ledger resume too
+    average_window=2,  # and the trained weights beside their average
 )
 
 

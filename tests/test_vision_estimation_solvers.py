@@ -1,10 +1,11 @@
-"""The estimator's IK choices: the paper's rhythm IK and the two ablations of the sweep."""
+"""The estimator's IK choices: the paper's rhythm IK, the two ablations of the sweep and the
+anchored teacher."""
 
 import mujoco
 import numpy as np
 import pytest
 
-from bodyimage.exceptions import UnknownNameError
+from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.experiments.learning import LearningConfig
 from bodyimage.robot.model import RobotModel
 from bodyimage.vision.estimator import (
@@ -46,13 +47,48 @@ def test_every_solver_reaches_the_seen_hand_pose_and_uses_the_scapula_its_own_wa
     scap = robot.qpos_index(["left_scapula_roll", "left_scapula_pitch", "left_scapula_yaw"])
     solved = {}
     for name, est in estimators.items():
-        hand = est.solve(seen)
+        hand = est.solve(seen, anchor=robot.keyframe("initial"))
         assert hand.joints is not None and hand.ik_position_error < 1e-4, (name, hand.reason)
         solved[name] = robot.as_qpos(hand.joints, robot.keyframe("initial"))
     initial = robot.keyframe("initial")
     np.testing.assert_allclose(solved["scapula-fixed"][scap], initial[scap], atol=1e-9)
     assert np.abs(solved["rhythm"][scap] - initial[scap]).max() > np.radians(0.5)
     assert not np.allclose(solved["plain"], solved["rhythm"], atol=1e-3)
+
+
+def test_the_anchored_teacher_moves_the_belief_only_as_far_as_the_seen_hand_needs(setup):
+    """Of the postures that put the hand where vision sees it, the anchored IK returns one near
+    the anchor (the robot's belief): a belief wrong only in the arm's null space comes back
+    nearly unchanged, and nearer than what the rhythm IK makes of the same hand pose."""
+    robot, estimators = setup
+    truth = robot.keyframe("initial").copy()
+    arm = robot.qpos_index(robot.arm_joints("left"))
+    shoulder = robot.qpos_index(["left_shoulder_pitch", "left_shoulder_roll", "left_elbow_pitch"])
+    truth[shoulder] += np.radians([-15.0, 6.0, 10.0])
+    seen = _seen_hand(robot, truth, "left")
+    # A belief off the truth by a scapula error the hand hides (the arm moved along its null
+    # space: the hand pose kept, the scapula 3 deg off), and by 1 deg that shows at the hand.
+    from bodyimage.posture.target import HandTarget
+
+    scap = robot.qpos_index(["left_scapula_roll", "left_scapula_pitch", "left_scapula_yaw"])
+    shifted = truth.copy()
+    shifted[scap] += np.radians([3.0, -3.0, 2.0])
+    pose = seen.pose
+    target = HandTarget.from_pose("left", pose[:3, 3], pose[:3, :3])
+    frozen = [robot.joint_names[i] for i in scap]
+    hidden = estimators["anchored"].posture.ik.solve(target, shifted, frozen=frozen)
+    assert hidden.converged
+    belief = hidden.qpos.copy()
+    belief[shoulder[0]] += np.radians(1.0)
+    hand = estimators["anchored"].solve(seen, anchor=belief)
+    assert hand.joints is not None and hand.ik_position_error < 1e-4, hand.reason
+    anchored = robot.as_qpos(hand.joints, belief)
+    rhythm = robot.as_qpos(estimators["rhythm"].solve(seen).joints, belief)
+    to_belief = np.degrees(np.abs(anchored[arm] - belief[arm]).max())
+    assert to_belief < 1.5  # the 1 deg the hand shows, spread over the arm, not the 3 deg hidden
+    assert np.degrees(np.abs(rhythm[arm] - belief[arm]).max()) > 2 * to_belief
+    with pytest.raises(InvalidInputError, match="anchor"):
+        estimators["anchored"].solve(seen)
 
 
 def test_unknown_solver_is_refused():

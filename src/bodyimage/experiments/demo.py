@@ -31,7 +31,7 @@ from bodyimage.sim.severity import DEFAULT_SEVERITY
 from bodyimage.trace import TRACE_FILE
 
 VIDEO_SIZE = (640, 480)
-#: What the learning curve's two lines mean (README, "What these numbers say").
+#: What the learning curve's two lines mean (docs/experiments.md, "What these numbers say").
 LEARNING_CURVE_NOTE = (
     "The hand error (distance from each hand target to where the hand got, median over "
     "evaluation targets) falls as the body image learns. The joint error (the robot's true "

@@ -41,6 +41,12 @@ from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
+from bodyimage.selfimage.averaging import (
+    average_into,
+    averaging_weight,
+    weights_bytes,
+    with_weights,
+)
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport, update
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
@@ -58,6 +64,8 @@ from bodyimage.vision.estimator import ESTIMATION_SOLVERS, JointAngleEstimator, 
 #: Files of a learning checkpoint (``bodyimage.checkpoint``; the body image's own two files too).
 STATE_FILE = "learning_state.json"
 OPTIMIZER_FILE = "optimizer.pt"
+#: The trained ("fast") weights of a run that averages its weights (``average_window``).
+FAST_WEIGHTS_FILE = "fast_weights.pt"
 PLANT_FILE = "plant.npz"
 REPLAY_FILE = "replay.npz"
 TEACHER_FILE = "teacher_data.npz"
@@ -112,7 +120,9 @@ class LearningConfig:
         relative_to: ``object`` (the paper's estimate) or ``camera`` (the ablation).
         estimator_ik: the IK that turns a seen hand pose into teacher joint angles: ``rhythm``
             (the paper: the same IK as posture generation), ``scapula-fixed`` or ``plain``
-            (ablations; ``vision.estimator.ESTIMATION_SOLVERS``).
+            (ablations), or ``anchored`` (the hand pose solved from, and pulled toward, the
+            body image's prediction from the measured lengths and tensions; servo joints at
+            their commands) (``vision.estimator.ESTIMATION_SOLVERS``).
         width, height: head-camera image size, px.
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
         screening: check every estimate against the body image's prediction and the commanded
@@ -128,6 +138,8 @@ class LearningConfig:
             (:mod:`bodyimage.sim.camera_faults`; a fault-injection experiment, 0 = off).
         replay_seed: seed of the replay's draws (None: the robot's seed); another value changes
             nothing but which replayed samples each update sees (run-to-run experiments).
+        average_window: the robot uses the average of the trained weights over about this many
+            updates (:mod:`bodyimage.selfimage.averaging`); 0: the weights of the last update.
     """
 
     postures: int = 300
@@ -155,6 +167,7 @@ class LearningConfig:
     max_frames: int = 4
     corrupt_frames: float = 0.0
     replay_seed: int | None = None
+    average_window: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
@@ -163,6 +176,10 @@ class LearningConfig:
         if min(self.postures, self.postures_per_round, self.update_every, self.eval_postures) < 1:
             raise InvalidInputError(
                 "postures, postures_per_round, update_every and eval_postures must be ≥ 1."
+            )
+        if self.average_window < 0:
+            raise InvalidInputError(
+                f"average_window must be 0 (off) or a number of updates; got {self.average_window}."
             )
         if self.estimator_ik not in ESTIMATION_SOLVERS:
             raise UnknownNameError("estimation IK", self.estimator_ik, ESTIMATION_SOLVERS)
@@ -361,7 +378,8 @@ class _RunState:
     ``counters``: postures seen, network updates, postures in a row without a usable estimate;
     ``servo``: the servo calibration's counts and history; ``screen``: the screening's state;
     ``trace``: one row per posture (``bodyimage.trace``); ``faults``: the camera-fault stream
-    (its draws happen with every frame, corrupted or not) and ``ledger`` its bookkeeping.
+    (its draws happen with every frame, corrupted or not) and ``ledger`` its bookkeeping;
+    ``fast``: the trained weights when the robot uses their average (``image``), else None.
     """
 
     image: BodyImage
@@ -377,6 +395,7 @@ class _RunState:
     trace: Trace
     faults: np.random.Generator
     ledger: FrameLedger
+    fast: BodyImage | None = None
 
 
 @dataclass
@@ -587,6 +606,7 @@ class LearningRun:
             trace=Trace(),
             faults=np.random.default_rng([self.seed, 29]),
             ledger=FrameLedger(),
+            fast=image.copy() if cfg.average_window else None,
         )
 
     def _checkpoint(self, run: _RunState) -> None:
@@ -606,6 +626,8 @@ class LearningRun:
             PLANT_FILE: _npz_bytes(run.plant.snapshot(), compressed=True),
             REPLAY_FILE: _npz_bytes(run.replay.state()),
         }
+        if run.fast is not None:
+            files[FAST_WEIGHTS_FILE] = weights_bytes(run.fast)
 
         def write(folder: Path) -> None:
             for name, payload in files.items():
@@ -651,6 +673,11 @@ class LearningRun:
             plant = self.new_plant()
             plant.restore(_npz_arrays(files[PLANT_FILE]))
             trace = Trace.read(where / TRACE_FILE) if TRACE_FILE in files else Trace()
+            fast = None
+            if self.config.average_window:
+                if FAST_WEIGHTS_FILE not in files:
+                    raise InvalidInputError(f"checkpoint {where} lacks {FAST_WEIGHTS_FILE}.")
+                fast = with_weights(image, files[FAST_WEIGHTS_FILE])
         except BodyImageError as exc:
             raise InvalidInputError(f"checkpoint {where} cannot be resumed: {exc}") from exc
         rng, faults = np.random.default_rng(), np.random.default_rng()
@@ -671,13 +698,20 @@ class LearningRun:
             trace=trace,
             faults=faults,
             ledger=FrameLedger(state["ledger"]),
+            fast=fast,
         )
 
-    def _look(self, plant: Plant, consensus: FrameConsensus, corruptor: FrameCorruptor):
+    def _look(
+        self,
+        plant: Plant,
+        consensus: FrameConsensus,
+        corruptor: FrameCorruptor,
+        anchor: np.ndarray | None = None,
+    ):
         """The estimate of the posture the robot holds, from frames ``FRAME_INTERVAL`` apart
         (the robot holds its commands meanwhile): the estimate, each frame's hand poses, and
         per frame its fault (None: clean) and, for a corrupted one, the clean image (for the
-        metrics only)."""
+        metrics only). ``anchor``: the robot's belief, for the ``anchored`` estimation IK."""
         cfg = self.config
         faults: list = []
 
@@ -689,7 +723,7 @@ class LearningRun:
             faults.append((fault, None if fault is None else clean))
             return image
 
-        est, frames = consensus.estimate(grab, relative_to=cfg.relative_to)
+        est, frames = consensus.estimate(grab, relative_to=cfg.relative_to, anchor=anchor)
         return est, frames, faults
 
     def _count_unusable(self, run: _RunState, usable: bool, screen: TeacherScreen) -> None:
@@ -794,7 +828,10 @@ class LearningRun:
         cfg, plant = self.config, run.plant
         cmd = self.move(plant, tools.controller, theta)
         sensors = plant.sensors()
-        est, frames, faults = self._look(plant, tools.consensus, tools.corruptor)
+        anchor = None
+        if cfg.estimator_ik == "anchored":  # what the robot believes it holds (no truth)
+            anchor = run.image.joint_angles_qpos(sensors.lengths, sensors.tensions, base=theta)
+        est, frames, faults = self._look(plant, tools.consensus, tools.corruptor, anchor)
         q_est = self.robot.keyframe("initial")
         valid, usable = {}, {}
         for side in self.robot.arms:
@@ -852,8 +889,9 @@ class LearningRun:
         """One online update of the body image on the teacher samples ``new`` (a mask)."""
         counters = run.counters
         lr = self.update_config.lr / (1.0 + counters["updates"] / LR_DECAY_UPDATES)
+        trained = run.image if run.fast is None else run.fast
         report = update(
-            run.image,
+            trained,
             run.teacher,
             run.replay,
             replace(self.update_config, lr=lr),
@@ -862,6 +900,9 @@ class LearningRun:
         )
         if report.new_samples:  # the schedule advances only when something trained
             counters["updates"] += 1
+            if run.fast is not None:
+                weight = averaging_weight(counters["updates"], self.config.average_window)
+                average_into(run.image, run.fast, weight)
         if self.after_update is not None:
             self.after_update(run.image, report)
 

@@ -90,6 +90,19 @@ CONDITIONS: dict[str, Condition] = {
             {"closed_loop": True, "refinements": 3},
         ),
         Condition(
+            "anchored",
+            "the teacher's IK takes, of the postures that put the hand where vision sees it, the "
+            "one nearest the body image's prediction from the measured lengths and tensions, "
+            "instead of the rhythm's scapula",
+            {"estimator_ik": "anchored"},
+        ),
+        Condition(
+            "averaged",
+            "the robot uses the networks' weights averaged over the last ~30 updates (90 "
+            "postures) instead of the last update's",
+            {"average_window": 30},
+        ),
+        Condition(
             "no-servo-offsets",
             "the forearm and wrist servos' offsets are not learned",
             {"servo_calibration": False},

@@ -787,7 +787,7 @@ def build_plant_spec(
     # the stability limit 1 / (pi dt) of a 2 ms step: a numerical vibration, not the robot's
     # (``benchmarks/chatter_probe.py --count 100 --integrator euler``; the plant test
     # ``test_a_co_contracted_robot_holds_still``). It costs ~5 us a step holding still and about
-    # a quarter of the environments' speed under random actions (README).
+    # a quarter of the environments' speed under random actions (docs/experiments.md, "Speed").
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     if ideal:
         # The ideal robot's nearly inextensible wires need a 1 ms step to stay stable.

@@ -16,7 +16,7 @@ from bodyimage.exceptions import InvalidInputError
 #: one observation of the real robot (with its geometric body image Kengoro's hand came off
 #: the wheel soon after the start of the ±10° protocol; benchmarks/identify_severity.py). It is
 #: NOT identified: on this robot no plausible severity reproduces that observation on most
-#: robots (README, "The paper's experiment"), so the default stays at the physical estimates.
+#: robots (docs/experiments.md, "Older results"), so the default stays at the physical estimates.
 DEFAULT_SEVERITY = 1.0
 #: Beyond this the magnitudes stop being a robot anyone would build (via points off by 2.5 cm).
 MAX_SEVERITY = 5.0

@@ -76,10 +76,12 @@ class FrameConsensus:
         grab: Callable[[int], np.ndarray],
         sides: tuple[str, ...] | None = None,
         relative_to: str = "object",
+        anchor: np.ndarray | None = None,
     ) -> tuple[Estimate, list[Observation]]:
         """Take frames with ``grab(k)`` (k = 0, 1, ...) until every arm seen has two agreeing
         poses or ``max_frames`` were taken; return the estimate and every frame's poses
-        (``sides``: default every arm of the robot)."""
+        (``sides``: default every arm of the robot; ``anchor``: the full qpos the ``anchored``
+        estimation IK is pulled toward, see :meth:`JointAngleEstimator.solve`)."""
         cfg = self.config
         sides = self.estimator.robot.arms if sides is None else tuple(sides)
         seen: list[Observation] = []
@@ -98,7 +100,7 @@ class FrameConsensus:
             if pair is None:
                 out.hands[side] = self._unrepeated(seen, side)
                 continue
-            out.hands[side] = self.estimator.solve(seen[pair[0]].hands[side])
+            out.hands[side] = self.estimator.solve(seen[pair[0]].hands[side], anchor)
             used = seen[pair[0]].hands[side].pose
             if used is not None:  # the pair, and any later frame that confirms it
                 out.frames[side] = tuple(

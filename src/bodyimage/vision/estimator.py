@@ -156,7 +156,7 @@ class Observation:
 
 
 #: The IKs an estimator can use (see :class:`JointAngleEstimator`).
-ESTIMATION_SOLVERS = ("rhythm", "scapula-fixed", "plain")
+ESTIMATION_SOLVERS = ("rhythm", "scapula-fixed", "plain", "anchored")
 
 
 class JointAngleEstimator:
@@ -174,7 +174,10 @@ class JointAngleEstimator:
             four-step rhythm IK as posture generation), ``scapula-fixed`` (its steps 1-2 only:
             the scapula stays at the initial posture) or ``plain`` (one solve with the scapula
             free and no rhythm: the redundancy goes to the IK's posture term). The last two are
-            ablations (docs/architecture.md, "Sweeps").
+            ablations (docs/architecture.md, "Sweeps"). ``anchored``: one solve with the scapula
+            free, started from and pulled toward an anchor posture the caller gives (the robot's
+            belief, from its body image): of the postures that put the hand where vision sees
+            it, the one nearest the anchor (docs/architecture.md, "The anchored teacher").
     """
 
     def __init__(
@@ -201,7 +204,11 @@ class JointAngleEstimator:
         self.camera_in_body_nominal = nominal_camera_in_body(robot)
 
     def estimate(
-        self, image: np.ndarray, sides: tuple[str, ...] | None = None, relative_to: str = "object"
+        self,
+        image: np.ndarray,
+        sides: tuple[str, ...] | None = None,
+        relative_to: str = "object",
+        anchor: np.ndarray | None = None,
     ) -> Estimate:
         """Estimate the joint angles of ``sides`` from one head-camera image.
 
@@ -210,10 +217,11 @@ class JointAngleEstimator:
             sides: arms to estimate (default: every arm of the robot).
             relative_to: ``"object"`` (the method) or ``"camera"`` (the ablation: the hand pose
                 from the nominal camera pose goes to the IK instead).
+            anchor: full qpos (rad) the ``anchored`` IK starts from and is pulled toward.
         """
         seen = self.observe(image, sides, relative_to)
         return Estimate(
-            hands={side: self.solve(hand) for side, hand in seen.hands.items()},
+            hands={side: self.solve(hand, anchor) for side, hand in seen.hands.items()},
             detections=seen.detections,
         )
 
@@ -249,13 +257,22 @@ class JointAngleEstimator:
             out.hands[side] = HandPose(side, pose, rel, cam, reason)
         return out
 
-    def solve(self, seen: HandPose) -> HandEstimate:
-        """The joint angles of one seen hand pose, by the estimation IK (or why there are none)."""
+    def solve(self, seen: HandPose, anchor: np.ndarray | None = None) -> HandEstimate:
+        """The joint angles of one seen hand pose, by the estimation IK (or why there are none).
+
+        ``anchor``: the full qpos (rad) the ``anchored`` IK starts from and is pulled toward
+        (required by it, ignored by the others).
+        """
         side, rel, cam = seen.side, seen.object_relative, seen.camera_relative
+        if self.solver == "anchored" and anchor is None:
+            raise InvalidInputError(
+                "The anchored estimation IK needs an anchor posture (the robot's belief from its "
+                "body image); none was given."
+            )
         if seen.pose is None:
             return HandEstimate(side, rel, cam, None, seen.reason)
         target = HandTarget.from_pose(side, seen.pose[:3, 3], seen.pose[:3, :3])
-        qpos, converged, err = self._solve(target)
+        qpos, converged, err = self._solve(target, anchor)
         if not converged or err > self.ik_tolerance:
             reason = (
                 f"IK did not reach the {side} hand pose (residual {err * 1000:.2f} mm): "
@@ -265,10 +282,15 @@ class JointAngleEstimator:
         joints = self.robot.as_dict(qpos, self.robot.arm_joints(side))
         return HandEstimate(side, rel, cam, joints, None, err)
 
-    def _solve(self, target: HandTarget) -> tuple[np.ndarray, bool, float]:
+    def _solve(
+        self, target: HandTarget, anchor: np.ndarray | None
+    ) -> tuple[np.ndarray, bool, float]:
         """(qpos, converged, position residual m) of the chosen estimation IK."""
         if self.solver == "plain":
             result = self.posture.ik.solve(target, self.posture.initial)
+            return result.qpos, result.converged, result.position_error
+        if self.solver == "anchored":
+            result = self.posture.ik.solve(target, anchor, reference=anchor)
             return result.qpos, result.converged, result.position_error
         rhythm = self.posture.solve(target, scapula=self.solver == "rhythm")
         return rhythm.qpos, rhythm.converged, rhythm.final.position_error
