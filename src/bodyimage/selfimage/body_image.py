@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import numbers
 from pathlib import Path
 from typing import Any
 
@@ -97,13 +98,14 @@ class BodyImage:
         self.info = dict(info or {})
         self.servo_joints = robot.servo_joint_names
         self.servo_offsets = np.zeros(len(self.servo_joints))
-        for name, value in (servo_offsets or {}).items():
+        for name in servo_offsets or {}:
             if name not in self.servo_joints:
                 raise UnknownNameError("servo joint", name, self.servo_joints)
-            value = float(value)
-            if not np.isfinite(value):
-                raise InvalidInputError(f"Servo offset of {name!r} is not finite: {value}.")
-            self.servo_offsets[self.servo_joints.index(name)] = value
+        problems = servo_offset_problems(robot, servo_offsets or {})
+        if problems:
+            raise InvalidInputError(f"Servo offsets refused: {'; '.join(problems)}.")
+        for name, value in (servo_offsets or {}).items():
+            self.servo_offsets[self.servo_joints.index(name)] = float(value)
         self._muscle_index = {n: robot.muscle_index(g.muscles) for n, g in robot.groups.items()}
         self._qpos_index = {n: robot.qpos_index(g.joints) for n, g in robot.groups.items()}
         self._revision = 0
@@ -289,6 +291,9 @@ class BodyImage:
 
         Raises:
             BodyImageMismatchError: listing every difference found.
+            InvalidInputError: a file is missing or unreadable, or its numbers cannot be used
+                (non-finite weights, non-finite or zero normalisation constants, servo offsets
+                that are not finite or exceed their joint's range), listing every problem.
         """
         directory = Path(directory)
         if directory.suffix in (".pt", ".json"):
@@ -319,6 +324,12 @@ class BodyImage:
                     str(directory), [f"weights of group {name!r} do not fit its network: {exc}"]
                 ) from exc
             nets[name] = net
+        problems = _content_problems(meta, nets, robot)
+        if problems:
+            raise InvalidInputError(
+                f"Body image {directory} cannot be used: {'; '.join(problems)}. Make it again "
+                "(pretrain, or learn from a good one)."
+            )
         return cls(robot, nets, info=meta.get("info"), servo_offsets=meta.get("servo_offsets"))
 
     def length_only(self) -> BodyImage:
@@ -413,3 +424,117 @@ def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotMode
             "geometry differs at other postures (or the keyframes differ)"
         )
     return diffs
+
+
+#: At most this many names are quoted per kind of problem; the rest are counted.
+_SHOWN = 3
+
+
+def _listed(items: list[str]) -> str:
+    """``items`` joined, the first :data:`_SHOWN` of them and how many more."""
+    shown = ", ".join(items[:_SHOWN])
+    return shown + (f" and {len(items) - _SHOWN} more" if len(items) > _SHOWN else "")
+
+
+def _non_finite(values: np.ndarray) -> str:
+    """What is not finite in ``values`` ("2 NaN, 1 inf"), empty if all is finite."""
+    nan = int(np.isnan(values).sum())
+    inf = int(np.isinf(values).sum())
+    return ", ".join(f"{n} {kind}" for n, kind in ((nan, "NaN"), (inf, "inf")) if n)
+
+
+def servo_offset_problems(robot: RobotModel, offsets: Any, where: str = "") -> list[str]:
+    """What is wrong with ``{servo joint: rad}`` offsets, one line per kind (empty if nothing).
+
+    An offset must be a finite number no larger in magnitude than its joint's range width
+    (high − low): a larger one puts every servo command at a joint limit, where the controller
+    would clip it without a word. Names that are not servo joints are reported too. ``where``
+    (for example ``" in body_image.json"``) follows "servo offsets" in each line.
+    """
+    if not isinstance(offsets, dict):
+        return [
+            f"servo offsets{where} must map joint names to radians, not a {type(offsets).__name__}"
+        ]
+    joints = robot.servo_joint_names
+    unknown, not_number, not_finite, too_large = [], [], [], []
+    for name, value in offsets.items():
+        if name not in joints:
+            unknown.append(repr(str(name)[:30]))
+        elif isinstance(value, bool) or not isinstance(value, numbers.Real):
+            not_number.append(f"{name!r} ({str(value)[:20]!r})")
+        elif not np.isfinite(value):
+            not_finite.append(f"{name!r} ({value})")
+        else:
+            lo, hi = robot.joint_limits([name])[0]
+            if abs(value) > hi - lo:
+                too_large.append(
+                    f"{name!r} ({value:.4g} rad, range width {np.degrees(hi - lo):.1f}°)"
+                )
+    problems = []
+    if unknown:
+        problems.append(
+            f"servo offsets{where} of unknown joints {_listed(unknown)} (the servo joints are "
+            f"{_listed([repr(j) for j in joints])})"
+        )
+    if not_number:
+        problems.append(f"servo offsets{where} not a number for {_listed(not_number)}")
+    if not_finite:
+        problems.append(f"servo offsets{where} not finite for {_listed(not_finite)}")
+    if too_large:
+        problems.append(
+            f"servo offsets{where} larger than the joint's range (every command at a limit) for "
+            f"{_listed(too_large)}"
+        )
+    return problems
+
+
+def _content_problems(
+    meta: dict[str, Any], nets: dict[str, GroupNetwork], robot: RobotModel
+) -> list[str]:
+    """Every number of a loaded body image that cannot be used, one line per kind: non-finite
+    weights, non-finite or zero normalisation constants (those the loaded networks use, and
+    those the metadata records), bad servo offsets."""
+    weights, norms, zero_scale, meta_norms = [], [], [], []
+    for name, net in nets.items():
+        for found, tensors in ((weights, net.named_parameters()), (norms, net.named_buffers())):
+            for key, tensor in tensors:
+                bad = _non_finite(tensor.detach().numpy())
+                if bad:
+                    found.append(f"{name}.{key} ({bad})")
+        scale = net.output_scale.detach().numpy()
+        joints = robot.groups[name].joints
+        zeros = [repr(j) for j, s in zip(joints, scale, strict=True) if s == 0]
+        if zeros:
+            zero_scale.append(f"{name}.output_scale for {_listed(zeros)}")
+        saved = meta["groups"][name].get("normalisation")
+        if not isinstance(saved, dict):
+            if saved is not None:
+                meta_norms.append(f"{name} (not a mapping)")
+            continue
+        for key in ("input_mean", "input_transform", "output_centre", "output_scale"):
+            if key not in saved:
+                continue
+            try:
+                values = np.asarray(saved[key], dtype=float)
+            except (TypeError, ValueError):
+                meta_norms.append(f"{name}.{key} (not numbers)")
+                continue
+            bad = _non_finite(values)
+            if key == "output_scale" and np.any(values == 0):
+                bad = ", ".join(x for x in (bad, f"{int(np.sum(values == 0))} zero") if x)
+            if bad:
+                meta_norms.append(f"{name}.{key} ({bad})")
+    problems = []
+    if weights:
+        problems.append(f"non-finite weights in {WEIGHTS_FILE}: {_listed(weights)}")
+    if norms:
+        problems.append(f"non-finite normalisation in {WEIGHTS_FILE}: {_listed(norms)}")
+    if zero_scale:
+        problems.append(f"zero output scale in {WEIGHTS_FILE}: {_listed(zero_scale)}")
+    if meta_norms:
+        problems.append(
+            f"non-finite or zero normalisation in {METADATA_FILE}: {_listed(meta_norms)}"
+        )
+    return problems + servo_offset_problems(
+        robot, meta.get("servo_offsets") or {}, f" in {METADATA_FILE}"
+    )
