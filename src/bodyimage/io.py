@@ -1,5 +1,11 @@
 """Atomic file output: a file is either the old one or the complete new one, never half written.
 
+Outputs are written with :func:`output_stream` (:func:`atomic_write_bytes`,
+:func:`atomic_write_json`), which never replaces anything but a regular file: a symbolic link is
+written through (the file it points to is replaced atomically, the link stays a link), a FIFO or
+a character device (/dev/null, a terminal) is opened and written in place, as a shell's ``>``
+would, and a folder, a block device or a socket is refused.
+
 Files and folders are created with the process's umask (as ``open`` and ``mkdir`` would), not
 ``tempfile``'s private 0600. Paths a user gives for output are checked before any work starts
 (:func:`check_output_file`, :func:`check_output_dir`), so a run does not fail at its end.
@@ -7,9 +13,14 @@ Files and folders are created with the process's umask (as ``open`` and ``mkdir`
 
 from __future__ import annotations
 
+import errno
+import io
 import json
 import os
 import secrets
+import stat
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
@@ -41,18 +52,136 @@ def write_new_file(path: Path, payload: bytes) -> None:
         os.fsync(f.fileno())
 
 
-def atomic_write_bytes(path: Path, payload: bytes) -> Path:
-    """Write ``payload`` to ``path`` through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
+def output_target(path: Path) -> tuple[Path, bool]:
+    """Where the bytes of the output ``path`` go, and whether they are written there in place.
+
+    A regular file or a new name: ``(path, False)``, to be written through a temporary file
+    renamed onto it. A symbolic link (or a chain of them) to a regular file or to nothing yet:
+    ``(the file at its end, False)``, so that the file is replaced and the link stays a link. A
+    FIFO or a character device, also behind links: ``(path, True)``, opened and written in place
+    (never renamed over); so is a link to a file without a name of its own (a /proc/self/fd
+    entry of a deleted file). A folder, a block device, a socket or a link that loops:
+    :class:`InvalidInputError`. A path that cannot be looked at (a part of it missing or a file)
+    is returned as it is, for the writer to meet the error.
+    """
+    path = _no_nul(Path(path))
     try:
-        write_new_file(tmp, payload)
-        os.replace(tmp, path)
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise InvalidInputError(f"cannot write output {path}: {exc.strerror}.") from exc
+        if os.path.islink(path):  # a link to a file that does not exist yet: create that
+            return Path(os.path.realpath(path)), False
+        return path, False
+    if stat.S_ISDIR(mode):
+        raise InvalidInputError(f"output {path} is a folder; give a file name.")
+    if stat.S_ISFIFO(mode) or stat.S_ISCHR(mode):
+        return path, True
+    if not stat.S_ISREG(mode):
+        what = "a socket" if stat.S_ISSOCK(mode) else "not a regular file"
+        what = "a block device" if stat.S_ISBLK(mode) else what
+        raise InvalidInputError(f"output {path} is {what}; give a file name.")
+    if not os.path.islink(path):
+        return path, False
+    real = Path(os.path.realpath(path))
+    try:
+        named = os.path.samefile(real, path)
+    except OSError:
+        named = False
+    return (real, False) if named else (path, True)
+
+
+def replace_file(tmp: Path, target: Path) -> None:
+    """``os.replace(tmp, target)`` where ``target`` is a regular file or absent; anything else
+    (a FIFO, a device, a link or a folder put there since the output was checked) is left as it
+    is and the rename refused."""
+    try:
+        mode: int | None = os.lstat(target).st_mode
+    except FileNotFoundError:
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):
+        raise InvalidInputError(
+            f"output {target} is no longer a regular file (it changed while it was written); "
+            "left as it is."
+        )
+    os.replace(tmp, target)
+
+
+class _OutputFile(io.FileIO):
+    """A file descriptor opened for writing whose errors (a full disk, a FIFO's reader gone)
+    name the output, as the errors of ``open`` do."""
+
+    def __init__(self, fd: int, shown: Path):
+        super().__init__(fd, "wb", closefd=True)
+        self.shown = str(shown)
+
+    def _named(self, exc: OSError) -> OSError:
+        return exc if exc.filename is not None else OSError(exc.errno, exc.strerror, self.shown)
+
+    def write(self, b: Any) -> int:
+        try:
+            return super().write(b)
+        except OSError as exc:
+            raise self._named(exc) from exc
+
+    def sync(self) -> None:
+        """fsync a regular file (a FIFO or a device has nothing to flush to disk)."""
+        try:
+            if stat.S_ISREG(os.fstat(self.fileno()).st_mode):
+                os.fsync(self.fileno())
+        except OSError as exc:
+            raise self._named(exc) from exc
+
+
+def _stream(fd: int, text: bool, shown: Path) -> tuple[IO[Any], _OutputFile]:
+    raw = _OutputFile(fd, shown)
+    buffered = io.BufferedWriter(raw)
+    return (io.TextIOWrapper(buffered, encoding="utf-8") if text else buffered), raw
+
+
+@contextmanager
+def output_stream(path: Path, text: bool = False) -> Iterator[IO[Any]]:
+    """A binary (or UTF-8 text) stream whose content ends up in ``path`` (see
+    :func:`output_target`); errors writing it name ``path``.
+
+    A regular file is written atomically: to a temporary file in its folder (the folder of a
+    link's target), fsynced and renamed onto it when the block ends without an error, removed
+    when it raises (the old file stays). A FIFO or a character device is opened (a FIFO waits
+    for its reader, as a shell's ``>`` does) and written as the block goes; nothing is renamed.
+    """
+    path = Path(path)
+    target, direct = output_target(path)
+    binary = getattr(os, "O_BINARY", 0)
+    if direct:
+        stream, raw = _stream(os.open(target, os.O_WRONLY | os.O_TRUNC | binary), text, path)
+        with stream:
+            yield stream
+            stream.flush()
+            raw.sync()
+        return
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.parent / f".{target.name}.{secrets.token_hex(6)}.tmp"
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | binary, 0o666)
+    try:
+        stream, raw = _stream(fd, text, path)
+        with stream:
+            yield stream
+            stream.flush()
+            raw.sync()
+        replace_file(tmp, target)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-    fsync_dir(path.parent)
+    fsync_dir(target.parent)
+
+
+def atomic_write_bytes(path: Path, payload: bytes) -> Path:
+    """Write ``payload`` to ``path`` with :func:`output_stream`: a regular file (also behind a
+    link) through a temporary file in the same folder and a rename; a FIFO or a character
+    device in place. Returns ``path``."""
+    path = Path(path)
+    with output_stream(path) as f:
+        f.write(payload)
     return path
 
 
@@ -149,8 +278,10 @@ def check_output_dir(path: Path) -> Path:
 
 
 def check_output_file(path: Path, *inputs: Path) -> Path:
-    """An output file that can be written: not a folder, not one of ``inputs``, its folder
-    writable (created here). Nothing is written to ``path`` itself."""
+    """An output file that can be written: not a folder (nor anything else
+    :func:`output_target` refuses), not one of ``inputs``, its folder (the folder of a link's
+    target) writable and created here; a FIFO or a device writable. Nothing is written to
+    ``path`` itself."""
     path = _no_nul(path)
     if path.is_dir():
         raise InvalidInputError(f"output {path} is a folder; give a file name.")
@@ -161,7 +292,12 @@ def check_output_file(path: Path, *inputs: Path) -> Path:
             )
         if Path(os.path.abspath(source)) == Path(os.path.abspath(path)):
             raise InvalidInputError(f"output {path} is the input file; give another output.")
-    _writable_folder(path.parent if str(path.parent) else Path("."), "folder of the output")
+    target, direct = output_target(path)
+    if direct:  # a FIFO or a device: written in place, its folder is not written
+        if not os.access(path, os.W_OK):
+            raise InvalidInputError(f"cannot write output {path}: permission denied.")
+        return path
+    _writable_folder(target.parent if str(target.parent) else Path("."), "folder of the output")
     return path
 
 

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import secrets
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -33,7 +31,7 @@ from typing import IO, Any
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.formats import FORMAT_VERSION, validate
-from bodyimage.io import fsync_dir, json_default, open_text, read_json
+from bodyimage.io import json_default, open_text, output_stream, read_json
 from bodyimage.posture.target import HandTarget
 
 #: The name that means standard input (``--input``) or standard output (``--output``).
@@ -233,26 +231,17 @@ def _solve_chunk(chunk: list[tuple[int, HandTarget]]) -> list[dict[str, Any]]:
 
 @contextmanager
 def open_output(path: str | Path) -> Iterator[IO[str]]:
-    """A text stream for ``path``: standard output for ``-``; else a temporary file in the same
-    folder, fsynced and renamed over ``path`` when the block ends without an error, removed when
-    it raises (an existing ``path`` stays as it was). Mode 0666 & ~umask, as ``open`` gives."""
+    """A text stream for ``path``: standard output for ``-``; else
+    :func:`bodyimage.io.output_stream`'s (a regular file, also behind a link, is written to a
+    temporary file in its folder, fsynced and renamed onto it when the block ends without an
+    error, removed when it raises, so an existing file stays as it was; a FIFO or a character
+    device is written in place). Mode 0666 & ~umask, as ``open`` gives."""
     if str(path) == STDIO:
         yield sys.stdout
         sys.stdout.flush()
         return
-    path = Path(path)
-    tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as stream:
-            yield stream
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    fsync_dir(path.parent)
+    with output_stream(Path(path), text=True) as stream:
+        yield stream
 
 
 def write_results(

@@ -3,12 +3,12 @@ finished atomically. Encoded by the ffmpeg that the ``imageio-ffmpeg`` package s
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
-from bodyimage.exceptions import BodyImageError
+from bodyimage.exceptions import BodyImageError, InvalidInputError
+from bodyimage.io import output_target, replace_file
 
 #: Height of the caption band at the top of each frame, px.
 CAPTION_HEIGHT = 26
@@ -53,8 +53,16 @@ class VideoRecorder:
         self.path = Path(path)
         if size[0] % 2 or size[1] % 2 or min(size) < 16:
             raise BodyImageError(f"Video size must be even and at least 16 px; got {size}.")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.path.with_name(f".{self.path.stem}.partial.mp4")
+        # Through a link, the link's target is replaced; a FIFO or a device is refused: the
+        # encoder seeks back into the file (+faststart), which only a regular file allows.
+        self._target, direct = output_target(self.path)
+        if direct:
+            raise InvalidInputError(
+                f"video {self.path} is a FIFO or a device; an MP4 video is written to a regular "
+                "file only."
+            )
+        self._target.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = self._target.with_name(f".{self._target.stem}.partial.mp4")
         self.size = (int(size[0]), int(size[1]))
         self.fps = float(fps)
         try:
@@ -90,7 +98,11 @@ class VideoRecorder:
             self._abort()
             raise BodyImageError(f"No frames were recorded for {self.path}.")
         self._writer.close()
-        os.replace(self._tmp, self.path)
+        try:
+            replace_file(self._tmp, self._target)
+        except BaseException:
+            self._tmp.unlink(missing_ok=True)
+            raise
         return self.path
 
     def _abort(self) -> None:
