@@ -65,6 +65,13 @@ def test_quick_demo_end_to_end(demo):
         assert 0 < seen.sum() < len(measured)  # the hub marker at the camera ticks only
         assert np.abs(measured[seen] - trace["wheel_angle_true_deg"][seen]).max() < 2.0
         assert set(np.unique(trace["grip_true.left"])) <= {0.0, 1.0}
+        for side in ("left", "right"):  # the grip's load, within what a held hand holds
+            holding = trace[f"grip_true.{side}"] > 0.5
+            assert holding.any()
+            assert trace[f"grip_rim_distance_true_mm.{side}"][holding].max() < 20.0
+            assert 0.0 <= trace[f"grip_torque_true_Nm.{side}"][holding].min()
+            assert trace[f"grip_opening_pull_true_N.{side}"][holding].max() < 25.0
+            assert np.all(trace[f"grip_slip_true_mm.{side}"][holding] >= 0.0)
         _, estimated = vector(trace, "joint_estimated_rad")
         _, true = vector(trace, "joint_true_rad")
         learned = np.isfinite(estimated[0])

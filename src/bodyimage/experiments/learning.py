@@ -140,6 +140,7 @@ class LearningConfig:
             nothing but which replayed samples each update sees (run-to-run experiments).
         average_window: the robot uses the average of the trained weights over about this many
             updates (:mod:`bodyimage.selfimage.averaging`); 0: the weights of the last update.
+        lr_decay_updates: the online updates' learning rate is lr / (1 + updates / this).
     """
 
     postures: int = 300
@@ -168,6 +169,7 @@ class LearningConfig:
     corrupt_frames: float = 0.0
     replay_seed: int | None = None
     average_window: int = 0
+    lr_decay_updates: float = LR_DECAY_UPDATES
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
@@ -176,6 +178,10 @@ class LearningConfig:
         if min(self.postures, self.postures_per_round, self.update_every, self.eval_postures) < 1:
             raise InvalidInputError(
                 "postures, postures_per_round, update_every and eval_postures must be ≥ 1."
+            )
+        if not self.lr_decay_updates > 0:
+            raise InvalidInputError(
+                f"lr_decay_updates must be a positive number; got {self.lr_decay_updates}."
             )
         if self.average_window < 0:
             raise InvalidInputError(
@@ -888,7 +894,7 @@ class LearningRun:
     def _update(self, run: _RunState, new: np.ndarray) -> None:
         """One online update of the body image on the teacher samples ``new`` (a mask)."""
         counters = run.counters
-        lr = self.update_config.lr / (1.0 + counters["updates"] / LR_DECAY_UPDATES)
+        lr = self.update_config.lr / (1.0 + counters["updates"] / self.config.lr_decay_updates)
         trained = run.image if run.fast is None else run.fast
         report = update(
             trained,

@@ -286,6 +286,10 @@ def run_steering(
         for side in sides:
             row[f"grip_true.{side}"] = float(grips[side]["gripping"])
             row[f"grip_force_true_N.{side}"] = float(grips[side]["force_N"])
+            row[f"grip_torque_true_Nm.{side}"] = float(grips[side]["torque_Nm"])
+            row[f"grip_opening_pull_true_N.{side}"] = float(grips[side]["opening_pull_N"])
+            row[f"grip_slip_true_mm.{side}"] = 1000.0 * float(grips[side]["slip_m"])
+            row[f"grip_rim_distance_true_mm.{side}"] = 1000.0 * float(grips[side]["rim_distance_m"])
         trace.table.append(record.row(row, lengths, cmd.servo_angles, sensors, theta, oracle))
         if progress is not None:
             progress(k + 1, ticks, f"target {np.degrees(phi):+.1f} deg")

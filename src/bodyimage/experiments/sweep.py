@@ -103,6 +103,17 @@ CONDITIONS: dict[str, Condition] = {
             {"average_window": 30},
         ),
         Condition(
+            "short-average",
+            "the robot uses the networks' weights averaged over the last ~5 updates (15 postures)",
+            {"average_window": 5},
+        ),
+        Condition(
+            "fast-lr-decay",
+            "the online learning rate decays four times faster (lr / (1 + updates / 5)): the "
+            "late updates average the teacher's noise over more samples",
+            {"lr_decay_updates": 5.0},
+        ),
+        Condition(
             "no-servo-offsets",
             "the forearm and wrist servos' offsets are not learned",
             {"servo_calibration": False},

@@ -128,7 +128,10 @@ class Oracle:
         return float(self._d.qpos[self._m.jnt_qposadr[self._wheel_jnt]])
 
     def grip_state(self) -> dict[str, dict[str, float | bool | None]]:
-        """{side: {"gripping", "lost_at_s", "force_N", "torque_Nm", "peak_force_N", ...}}."""
+        """{side: {"gripping", "lost_at_s", "force_N", "torque_Nm", "peak_force_N", ...}}: the
+        fields of :class:`bodyimage.sim.wheel.GripState`, in SI units (``slip_m``: along the rim
+        from where the hand took hold; ``rim_distance_m``: grip site to the rim's centre circle;
+        ``contacts``: hand–rim contacts)."""
         grips = self.plant.grips
         out: dict[str, dict[str, float | bool | None]] = {}
         for side in self.robot.arms:
@@ -142,6 +145,9 @@ class Oracle:
                     "peak_torque_Nm": 0.0,
                     "opening_pull_N": 0.0,
                     "peak_opening_pull_N": 0.0,
+                    "slip_m": 0.0,
+                    "rim_distance_m": 0.0,
+                    "contacts": 0,
                 }
                 continue
             st = grips.state[side]
@@ -154,6 +160,9 @@ class Oracle:
                 "peak_torque_Nm": st.peak_torque,
                 "opening_pull_N": st.opening_pull,
                 "peak_opening_pull_N": st.peak_opening_pull,
+                "slip_m": st.slip,
+                "rim_distance_m": st.distance,
+                "contacts": st.contacts,
             }
         return out
 

@@ -100,7 +100,11 @@ class FrameConsensus:
             if pair is None:
                 out.hands[side] = self._unrepeated(seen, side)
                 continue
-            out.hands[side] = self.estimator.solve(seen[pair[0]].hands[side], anchor)
+            hand = seen[pair[0]].hands[side]
+            # An estimator's solve(seen) without an anchor stays enough for the paper's IKs.
+            out.hands[side] = (
+                self.estimator.solve(hand) if anchor is None else self.estimator.solve(hand, anchor)
+            )
             used = seen[pair[0]].hands[side].pose
             if used is not None:  # the pair, and any later frame that confirms it
                 out.frames[side] = tuple(
