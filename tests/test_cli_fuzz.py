@@ -198,7 +198,7 @@ def ik_cases(draw):
     argv = ["ik"]
     lines = draw(st.integers(0, 3)) == 0
     content = draw(target_lines if lines else targets_files)
-    flags = draw(st.sets(st.sampled_from(["--no-scapula", "--strict-rhythm"])))
+    flags = draw(st.sets(st.sampled_from(["--no-scapula", "--strict-rhythm", "--overwrite"])))
     argv += sorted(flags)
     if draw(st.booleans()):
         argv += ["--rhythm-ratio", draw(values)]
@@ -292,17 +292,19 @@ OPTIONS = {
         "--amplitude-deg": values,
         "--cycles": values,
         "--output": st.sampled_from(PATHS),
+        "--overwrite": None,
         "--cache": st.sampled_from(PATHS),
         "--severity": values,
     },
     ("demo",): {
         "--seed": values,
         "--output": st.sampled_from(PATHS),
+        "--overwrite": None,
         "--quick": None,
         "--cache": st.sampled_from(PATHS),
         "--severity": values,
     },
-    ("table1",): {"--output": st.sampled_from(PATHS)},
+    ("table1",): {"--output": st.sampled_from(PATHS), "--overwrite": None},
     ("sweep",): {
         "--seeds": st.one_of(st.sampled_from(["0-3", "1,2", "5"]), texts),
         "--condition": st.one_of(st.sampled_from(["paper", "camera-relative"]), texts),
@@ -320,6 +322,7 @@ OPTIONS = {
         "--rhythm-ratio": values,
         "--no-scapula": None,
         "--strict-rhythm": None,
+        "--overwrite": None,
     },
     ("model", "info"): {"--model": st.sampled_from(PATHS)},
     ("model", "render"): {

@@ -112,7 +112,8 @@ def test_a_bad_line_is_named_and_the_old_output_kept(tmp_path, content, words):
     out = tmp_path / "r.jsonl"
     out.write_text("old results\n")
     for workers in ("1", "2"):
-        res = runner.invoke(app, ["ik", "--input", str(path), "-o", str(out), "--workers", workers])
+        argv = ["ik", "--input", str(path), "-o", str(out), "--workers", workers, "--overwrite"]
+        res = runner.invoke(app, argv)
         failed(res, str(path), *words)
         assert out.read_text() == "old results\n"
         assert sorted(p.name for p in tmp_path.iterdir()) == ["r.jsonl", "t.jsonl"]

@@ -110,7 +110,7 @@ def test_ik_strict_rhythm(tmp_path):
     assert res.exit_code == 0 and "limited to reach" in res.output
     limited = json.loads(out.read_text())["results"][0]
     assert limited["converged"] and 0.0 <= limited["rhythm_scale"] < 1.0
-    res, out = run_ik(tmp_path, path, "--strict-rhythm")
+    res, out = run_ik(tmp_path, path, "--strict-rhythm", "--overwrite")  # the same result.json
     assert res.exit_code == 0, res.output
     strict = json.loads(out.read_text())["results"][0]
     assert not strict["converged"] and strict["rhythm_scale"] == 1.0
@@ -127,7 +127,7 @@ def test_ik_no_scapula_and_ratio(tmp_path, targets_file):
         scap = [v for k, v in r["joint_angles_rad"].items() if "scapula" in k]
         assert scap == [0.0, 0.0, 0.0]
         assert r["joint_angles_rad"] == r["fixed_scapula_joint_angles_rad"]
-    res, out = run_ik(tmp_path, path, "--rhythm-ratio", "0.5")
+    res, out = run_ik(tmp_path, path, "--rhythm-ratio", "0.5", "--overwrite")
     assert res.exit_code == 0, res.output
     data = json.loads(out.read_text())
     assert data["rhythm_ratio"] == 0.5

@@ -142,3 +142,14 @@ def test_demo_report_plays_in_chromium(demo):
     assert video["ended"] and video["currentTime"] == pytest.approx(video["duration"], abs=0.05)
     table1 = json.loads((out / "table1.json").read_text())
     assert table1["rows"]
+
+
+def test_a_second_demo_reuses_the_folder(demo):
+    """What the demo wrote is what `bodyimage demo` takes for a previous demo's output, so that
+    `make demo` runs again without --overwrite (and nothing else is taken for one)."""
+    from bodyimage.cli import DEMO_OUTPUTS, holds_a_demo
+
+    out, result = demo
+    assert result.exit_code == 0, result.output
+    assert {p.name for p in out.iterdir()} == DEMO_OUTPUTS
+    assert holds_a_demo(out)

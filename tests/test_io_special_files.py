@@ -347,7 +347,10 @@ def test_command_writes_through_a_symlink(out, elsewhere, command):
     target.write_bytes(b"old\n")
     link = out / "result.json"
     os.symlink(target, link)
-    result = runner.invoke(app, [*COMMANDS[command], str(link)])
+    # The file behind the link exists: it is replaced with --overwrite only.
+    failed(runner.invoke(app, [*COMMANDS[command], str(link)]), str(link), "exists")
+    assert target.read_bytes() == b"old\n"
+    result = runner.invoke(app, [*COMMANDS[command], str(link), "--overwrite"])
     assert result.exit_code == 0, result.output
     assert _kind(link) == "LNK" and os.readlink(link) == str(target)
     _check_output(command, target.read_bytes())

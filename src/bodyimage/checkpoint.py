@@ -77,6 +77,12 @@ def write_checkpoint(
     return new
 
 
+def has_checkpoint(folder: str | Path) -> bool:
+    """Whether ``folder`` holds a checkpoint to resume (its ``checkpoint`` entry, even a broken
+    one: :func:`read_checkpoint` names what is wrong with it)."""
+    return os.path.lexists(Path(folder) / LINK)
+
+
 def read_checkpoint(folder: str | Path) -> tuple[dict[str, Any], dict[str, bytes]] | None:
     """The committed checkpoint of ``folder``: (meta, {file name: contents}); None if none.
 

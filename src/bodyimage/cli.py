@@ -99,9 +99,10 @@ app.add_typer(model_app, name="model")
 console = Console(highlight=False)
 
 
-def say(text: str) -> None:
-    """Print a message as it is: brackets in it are text, not markup."""
-    console.print(text, markup=False, highlight=False, soft_wrap=True)
+def say(text: str, talk: Console | None = None) -> None:
+    """Print a message as it is (brackets in it are text, not markup), on ``talk`` (default:
+    standard output)."""
+    (talk or console).print(text, markup=False, highlight=False, soft_wrap=True)
 
 
 def seed_option():
@@ -201,6 +202,41 @@ def fail(message: str) -> None:
     raise typer.Exit(code=2)
 
 
+def refuse_used_folder(output: Path, overwrite: bool, alternatives: str = "") -> None:
+    """Stop before any work (one line, exit status 2) where the output folder ``output`` holds
+    anything and ``overwrite`` (``--overwrite``) is not given: a run never replaces another's
+    files by accident. ``alternatives``: what else the command offers, said before
+    ``--overwrite``."""
+    from bodyimage.io import folder_in_use
+
+    if not overwrite and folder_in_use(output):
+        fail(
+            f"{output} is not empty; {alternatives}--overwrite replaces what it holds, or choose "
+            "another --output."
+        )
+
+
+def refuse_existing_file(output: Path, overwrite: bool) -> None:
+    """Stop before any work (one line, exit status 2) where writing the output file ``output``
+    would replace an existing file (also at the end of a link) and ``overwrite`` is not given.
+    A FIFO or a character device is written in place, not replaced, and is never refused."""
+    from bodyimage.io import existing_output
+
+    found = None if overwrite else existing_output(output)
+    if found is not None:
+        link = "" if found == output else f" (a link to {found})"
+        fail(f"output {output}{link} exists; --overwrite replaces it, or choose another --output.")
+
+
+def overwrite_file_option():
+    """The ``--overwrite`` option of the commands that write one output file."""
+    return typer.Option(
+        False,
+        help="Replace an existing output file (default: refuse; standard output, a FIFO or a "
+        "device is written in any case).",
+    )
+
+
 @model_app.command("info")
 def model_info(
     ctx: typer.Context,
@@ -276,14 +312,16 @@ def model_info(
     print_whole(bodies)
 
 
-def print_whole(table: Table) -> None:
-    """Print ``table`` at its natural width even where the terminal is narrower (lines then
-    wrap in the terminal instead of cells being cut short)."""
-    natural = console.measure(table, options=console.options.update(width=10_000)).maximum
-    if natural <= console.width:
-        console.print(table)
+def print_whole(table: Table, talk: Console | None = None) -> None:
+    """Print ``table`` on ``talk`` (default: standard output) at its natural width even where
+    the terminal is narrower (lines then wrap in the terminal instead of cells being cut
+    short)."""
+    talk = talk or console
+    natural = talk.measure(table, options=talk.options.update(width=10_000)).maximum
+    if natural <= talk.width:
+        talk.print(table)
         return
-    Console(file=console.file, width=natural, force_terminal=console.is_terminal).print(table)
+    Console(file=talk.file, width=natural, force_terminal=talk.is_terminal).print(table)
 
 
 def model_description(robot) -> dict:
@@ -397,8 +435,9 @@ def ik_command(
         "--output",
         "-o",
         help="RESULT.json, or RESULT.jsonl (a header line, then one result a line; - writes "
-        "standard output).",
+        "standard output). An existing file is refused without --overwrite.",
     ),
+    overwrite: bool = overwrite_file_option(),
     no_scapula: bool = typer.Option(False, "--no-scapula", help="Stop after the fixed-scapula IK."),
     rhythm_ratio: float | None = typer.Option(
         None, "--rhythm-ratio", help="Rhythm ratio A (default: the robot description's)."
@@ -430,6 +469,7 @@ def ik_command(
     to_stdout = str(output) == files.STDIO
     if not to_stdout:
         check_output_file(output, *([] if str(input_path) == files.STDIO else [input_path]))
+        refuse_existing_file(output, overwrite)
     robot = load_robot(ctx, robot_file)
     path = robot_path(ctx, robot_file)
     spec = files.SolverSpec(
@@ -522,18 +562,28 @@ def _hand_ik(robot):
 def table1_command(
     ctx: typer.Context,
     output: Path | None = typer.Option(
-        None, "--output", "-o", help="Also write the JSON (radians)."
+        None,
+        "--output",
+        "-o",
+        help="Also write the JSON (radians); - writes it to standard output (the table then "
+        "goes to standard error). An existing file is refused without --overwrite.",
     ),
+    overwrite: bool = overwrite_file_option(),
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The paper's Table I: one hand target without and with the scapula (Kengoro: the right
     hand at the wheel's grip point; another robot: its description's table1)."""
-    from bodyimage.io import atomic_write_json, check_output_file
+    from bodyimage.io import atomic_write_json, check_output_file, json_bytes
+    from bodyimage.posture.files import STDIO
     from bodyimage.posture.rhythm import RhythmIK
     from bodyimage.posture.table1 import table1
 
-    if output is not None:
+    to_stdout = output is not None and str(output) == STDIO
+    if output is not None and not to_stdout:
         check_output_file(output)
+        refuse_existing_file(output, overwrite)
+    # With the JSON on standard output, the table and what is said go to standard error.
+    talk = Console(stderr=True, highlight=False) if to_stdout else console
     robot = load_robot(ctx, robot_file)
     result = table1(RhythmIK(_hand_ik(robot)))
     where = {"wheel": "at the wheel grip", "initial": "where keyframe 'initial' puts it"}
@@ -550,12 +600,16 @@ def table1_command(
             *(f"{np.degrees(row[j]):.2f}" for j in result["columns"]),
             f"{row['hand_error_m'] * 1e3:.2e}",
         )
-    print_whole(table)
+    print_whole(table, talk)
     say(
         f"hands {result['hand_distance_m'] * 1e3:.2e} mm apart; angles outside the scapula "
-        f"smaller with the scapula: {result['finding']['moves_less']}"
+        f"smaller with the scapula: {result['finding']['moves_less']}",
+        talk,
     )
-    if output is not None:
+    if to_stdout:
+        typer.echo(json_bytes(result).decode(), nl=False)
+        say("wrote standard output", talk)
+    elif output is not None:
         atomic_write_json(output, result)
         say(f"wrote {output}")
 
@@ -607,7 +661,11 @@ def learn_command(
     seed: int = seed_option(),
     postures: int = typer.Option(300, min=1, help="Postures to collect."),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
-    resume: bool = typer.Option(False, help="Continue the run saved in the output folder."),
+    resume: bool = typer.Option(
+        False,
+        help="Continue the run saved in the output folder (refused where there is nothing to "
+        "resume).",
+    ),
     overwrite: bool = typer.Option(
         False, help="Replace what a non-empty output folder holds (default: refuse)."
     ),
@@ -636,18 +694,20 @@ def learn_command(
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
+    from bodyimage.checkpoint import has_checkpoint
     from bodyimage.experiments.learning import LearningConfig, LearningRun
     from bodyimage.io import check_output_dir
 
     robot = plant_robot(ctx, robot_file, "learn")
     if resume and overwrite:
         fail("--resume and --overwrite contradict each other; choose one.")
-    occupied = not resume and output.is_dir() and any(output.iterdir())
-    if occupied and not overwrite:
-        fail(
-            f"{output} is not empty; --resume continues the run saved there, --overwrite "
-            "replaces it, or choose another --output."
-        )
+    if resume and not has_checkpoint(output):
+        why = "it holds no checkpoint (a run saves one after each round)"
+        why = "it is a file, not a folder" if output.is_file() else why
+        why = why if output.exists() else "the folder does not exist"
+        fail(f"nothing to resume in {output}: {why}; run without --resume to start a new run.")
+    if not resume:
+        refuse_used_folder(output, overwrite, "--resume continues the run saved there, ")
     config = LearningConfig(
         postures=postures,
         postures_per_round=per_round,
@@ -708,6 +768,11 @@ def steer_command(
     amplitude_deg: float = typer.Option(10.0, help="Wheel-angle amplitude A (deg)."),
     cycles: int = typer.Option(1, min=1, help="Cycles of 0 -> +A -> 0 -> -A -> 0."),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
+    overwrite: bool = typer.Option(
+        False,
+        help="Write into a non-empty output folder, replacing its metrics.json, trace.csv and "
+        "wheel_angle.png (default: refuse).",
+    ),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     robot_file: Path | None = ROBOT_OPTION,
@@ -718,6 +783,7 @@ def steer_command(
     from bodyimage.io import check_output_dir
 
     robot = plant_robot(ctx, robot_file, "steer")
+    refuse_used_folder(output, overwrite)
     config = SteeringConfig(amplitude_deg=amplitude_deg, cycles=cycles, severity=severity)
     if body_image == "geometric":  # before the pretraining, which may take minutes
         check_output_dir(output)
@@ -800,11 +866,36 @@ def view_command(
     )
 
 
+#: What ``bodyimage demo`` writes in its output folder (``run_demo``); table1.json comes first,
+#: before anything else is written there.
+DEMO_OUTPUTS = frozenset(
+    {"table1.json", "steering.mp4", "before", "learning", "after", "metrics.json", "report.html"}
+)
+
+
+def holds_a_demo(folder: Path) -> bool:
+    """Whether ``folder`` holds a previous demo's output and nothing else (the temporary files
+    of a run that was killed aside), which the demo replaces without ``--overwrite``."""
+    try:
+        with os.scandir(folder) as entries:
+            names = {entry.name for entry in entries}
+    except (OSError, ValueError):
+        return False
+    temporary = {n for n in names if n.startswith(".") and n.endswith((".tmp", ".partial.mp4"))}
+    return "table1.json" in names and names - temporary <= DEMO_OUTPUTS
+
+
 @app.command("demo")
 def demo_command(
     ctx: typer.Context,
     seed: int = seed_option(),
     output: Path = typer.Option(Path("out/demo"), "--output", "-o", help="Output folder."),
+    overwrite: bool = typer.Option(
+        False,
+        help="Write into an output folder that holds anything but a previous demo's output "
+        "(default: refuse). A previous demo's output is replaced without it, so that "
+        "`make demo` can run again.",
+    ),
     quick: bool = typer.Option(False, help="A short version (fewer postures, shorter runs)."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
@@ -816,6 +907,7 @@ def demo_command(
     from bodyimage.sim.severity import check_severity
 
     robot = plant_robot(ctx, robot_file, "demo")
+    refuse_used_folder(output, overwrite or holds_a_demo(output))
     check_severity(severity)
     check_output_dir(output)
     bars, update = progress_bars()

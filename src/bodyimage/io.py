@@ -8,7 +8,9 @@ would, and a folder, a block device or a socket is refused.
 
 Files and folders are created with the process's umask (as ``open`` and ``mkdir`` would), not
 ``tempfile``'s private 0600. Paths a user gives for output are checked before any work starts
-(:func:`check_output_file`, :func:`check_output_dir`), so a run does not fail at its end.
+(:func:`check_output_file`, :func:`check_output_dir`), so a run does not fail at its end; what
+an output would replace is told by :func:`existing_output` (a file) and :func:`folder_in_use` (a
+folder), for the commands to refuse it unless they are told to replace it.
 """
 
 from __future__ import annotations
@@ -275,6 +277,31 @@ def check_output_dir(path: Path) -> Path:
         raise InvalidInputError(f"output folder {path} is a file, not a folder.")
     _writable_folder(path, "output folder")
     return path
+
+
+def folder_in_use(path: Path) -> bool:
+    """Whether ``path`` is a folder that holds anything (a file, a folder, a link, hidden or
+    not); False for a folder that is empty or does not exist, or a path that is not a folder."""
+    path = _no_nul(Path(path))
+    try:
+        with os.scandir(path) as entries:
+            return next(entries, None) is not None
+    except (FileNotFoundError, NotADirectoryError):
+        return False
+    except OSError as exc:
+        raise InvalidInputError(f"cannot read output folder {path}: {exc.strerror}.") from exc
+
+
+def existing_output(path: Path) -> Path | None:
+    """The regular file that writing the output ``path`` would replace: ``path`` itself, or the
+    file at the end of its link (see :func:`output_target`). None where no file would be
+    replaced: a new name, a link to a file not there yet, a FIFO or a character device (written
+    in place, as a shell's ``>`` would). A folder and the other outputs :func:`output_target`
+    refuses raise its error."""
+    target, direct = output_target(path)
+    if direct or not os.path.isfile(target):
+        return None
+    return target
 
 
 def check_output_file(path: Path, *inputs: Path) -> Path:
