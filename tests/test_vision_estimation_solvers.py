@@ -87,8 +87,14 @@ def test_the_anchored_teacher_moves_the_belief_only_as_far_as_the_seen_hand_need
     to_belief = np.degrees(np.abs(anchored[arm] - belief[arm]).max())
     assert to_belief < 1.5  # the 1 deg the hand shows, spread over the arm, not the 3 deg hidden
     assert np.degrees(np.abs(rhythm[arm] - belief[arm]).max()) > 2 * to_belief
-    with pytest.raises(InvalidInputError, match="anchor"):
-        estimators["anchored"].solve(seen)
+    # anchored-arm: the same hand pose from the muscle-driven joints, the servos where believed.
+    held = estimators["anchored-arm"].solve(seen, anchor=belief)
+    assert held.joints is not None and held.ik_position_error < 1e-4, held.reason
+    servo = robot.qpos_index(robot.servo_joints("left"))
+    np.testing.assert_allclose(robot.as_qpos(held.joints, belief)[servo], belief[servo], atol=1e-12)
+    for name in ("anchored", "anchored-arm"):
+        with pytest.raises(InvalidInputError, match="anchor"):
+            estimators[name].solve(seen)
 
 
 def test_unknown_solver_is_refused():

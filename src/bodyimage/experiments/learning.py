@@ -59,7 +59,12 @@ from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 from bodyimage.trace import TRACE_FILE, Trace, as_written
 from bodyimage.transforms import rotation_about
 from bodyimage.vision.consensus import FRAME_INTERVAL, ConsensusConfig, FrameConsensus
-from bodyimage.vision.estimator import ESTIMATION_SOLVERS, JointAngleEstimator, MarkerLayout
+from bodyimage.vision.estimator import (
+    ANCHORED_SOLVERS,
+    ESTIMATION_SOLVERS,
+    JointAngleEstimator,
+    MarkerLayout,
+)
 
 #: Files of a learning checkpoint (``bodyimage.checkpoint``; the body image's own two files too).
 STATE_FILE = "learning_state.json"
@@ -122,7 +127,8 @@ class LearningConfig:
             (the paper: the same IK as posture generation), ``scapula-fixed`` or ``plain``
             (ablations), or ``anchored`` (the hand pose solved from, and pulled toward, the
             body image's prediction from the measured lengths and tensions; servo joints at
-            their commands) (``vision.estimator.ESTIMATION_SOLVERS``).
+            their commands) and ``anchored-arm`` (the same, the servo joints held there)
+            (``vision.estimator.ESTIMATION_SOLVERS``).
         width, height: head-camera image size, px.
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
         screening: check every estimate against the body image's prediction and the commanded
@@ -835,7 +841,7 @@ class LearningRun:
         cmd = self.move(plant, tools.controller, theta)
         sensors = plant.sensors()
         anchor = None
-        if cfg.estimator_ik == "anchored":  # what the robot believes it holds (no truth)
+        if cfg.estimator_ik in ANCHORED_SOLVERS:  # what the robot believes it holds (no truth)
             anchor = run.image.joint_angles_qpos(sensors.lengths, sensors.tensions, base=theta)
         est, frames, faults = self._look(plant, tools.consensus, tools.corruptor, anchor)
         q_est = self.robot.keyframe("initial")

@@ -97,6 +97,12 @@ CONDITIONS: dict[str, Condition] = {
             {"estimator_ik": "anchored"},
         ),
         Condition(
+            "anchored-arm",
+            "as anchored, with the forearm and wrist servos held at their commands in the "
+            "teacher's IK: the hand's pose is explained by the muscle-driven joints",
+            {"estimator_ik": "anchored-arm"},
+        ),
+        Condition(
             "averaged",
             "the robot uses the networks' weights averaged over the last ~30 updates (90 "
             "postures) instead of the last update's",

@@ -156,7 +156,9 @@ class Observation:
 
 
 #: The IKs an estimator can use (see :class:`JointAngleEstimator`).
-ESTIMATION_SOLVERS = ("rhythm", "scapula-fixed", "plain", "anchored")
+ESTIMATION_SOLVERS = ("rhythm", "scapula-fixed", "plain", "anchored", "anchored-arm")
+#: The solvers that need an anchor posture.
+ANCHORED_SOLVERS = ("anchored", "anchored-arm")
 
 
 class JointAngleEstimator:
@@ -177,7 +179,9 @@ class JointAngleEstimator:
             ablations (docs/architecture.md, "Sweeps"). ``anchored``: one solve with the scapula
             free, started from and pulled toward an anchor posture the caller gives (the robot's
             belief, from its body image): of the postures that put the hand where vision sees
-            it, the one nearest the anchor (docs/architecture.md, "The anchored teacher").
+            it, the one nearest the anchor; ``anchored-arm``: the same with the servo joints
+            (forearm, wrist) held at the anchor, whose encoders the robot trusts (both
+            candidates that did not pay: docs/architecture.md, "Sweeps").
     """
 
     def __init__(
@@ -264,7 +268,7 @@ class JointAngleEstimator:
         (required by it, ignored by the others).
         """
         side, rel, cam = seen.side, seen.object_relative, seen.camera_relative
-        if self.solver == "anchored" and anchor is None:
+        if self.solver in ANCHORED_SOLVERS and anchor is None:
             raise InvalidInputError(
                 "The anchored estimation IK needs an anchor posture (the robot's belief from its "
                 "body image); none was given."
@@ -289,8 +293,9 @@ class JointAngleEstimator:
         if self.solver == "plain":
             result = self.posture.ik.solve(target, self.posture.initial)
             return result.qpos, result.converged, result.position_error
-        if self.solver == "anchored":
-            result = self.posture.ik.solve(target, anchor, reference=anchor)
+        if self.solver in ANCHORED_SOLVERS:
+            frozen = self.robot.servo_joints(target.side) if self.solver == "anchored-arm" else ()
+            result = self.posture.ik.solve(target, anchor, reference=anchor, frozen=frozen)
             return result.qpos, result.converged, result.position_error
         rhythm = self.posture.solve(target, scapula=self.solver == "rhythm")
         return rhythm.qpos, rhythm.converged, rhythm.final.position_error
