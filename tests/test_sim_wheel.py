@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.sim import Plant
 from bodyimage.sim import hand as hand_model
@@ -42,7 +43,13 @@ class Scene:
             frame t, p, n: along the rim, toward the palm, toward the driver).
     """
 
-    def __init__(self, joints: str = "free", gravity: bool = False, tube_offset=(0.0, 0.0, 0.0)):
+    def __init__(
+        self,
+        joints: str = "free",
+        gravity: bool = False,
+        tube_offset=(0.0, 0.0, 0.0),
+        squeeze: float = hand_model.FINGER_SQUEEZE,
+    ):
         g = self.geometry = WheelGeometry()
         spec = mujoco.MjSpec()
         spec.compiler.degree = True
@@ -92,7 +99,7 @@ class Scene:
         hand_model.add_hand(spec, SIDE, g)
         self.model = m = spec.compile()
         self.data = mujoco.MjData(m)
-        self.grips = Grips(m, check_steps=CHECK_STEPS)
+        self.grips = Grips(m, check_steps=CHECK_STEPS, squeeze=squeeze)
         self.grips.reset(self.data)
         mujoco.mj_forward(m, self.data)
         self.site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{SIDE}_hand_grip")
@@ -197,12 +204,16 @@ def test_a_hand_pulled_along_the_rim_slides_at_mu_n(factor, slides):
         assert scene.state.gripping
 
 
+@pytest.mark.parametrize("squeeze", [hand_model.FINGER_SQUEEZE, 10.0])
 @pytest.mark.parametrize("factor, comes_off", [(0.7, False), (1.3, True)])
-def test_a_pull_in_the_opening_direction_beyond_the_squeeze_takes_the_hand_off(factor, comes_off):
-    scene = Scene("free")
+def test_a_pull_in_the_opening_direction_beyond_the_squeeze_takes_the_hand_off(
+    factor, comes_off, squeeze
+):
+    """At the default squeeze and at an operator's lower setting: the squeeze is what holds."""
+    scene = Scene("free", squeeze=squeeze)
     scene.take_hold()
     t0 = float(scene.data.time)
-    scene.load(factor * hand_model.FINGER_SQUEEZE * scene.opening)
+    scene.load(factor * squeeze * scene.opening)
     scene.step(0.5)
     if comes_off:
         assert not scene.state.gripping
@@ -396,3 +407,33 @@ def test_after_the_initial_posture_the_removed_wheel_is_gone_and_the_stand_is_up
     plant.step(0.5)
     assert d.ncon == 0  # the hands are free: nothing touches anything
     assert not any(s["gripping"] for s in Oracle(plant).grip_state().values())
+
+
+def test_a_squeeze_outside_what_the_finger_motor_can_be_set_to_is_refused():
+    from bodyimage.experiments.learning import LearningConfig
+    from bodyimage.experiments.steering import SteeringConfig
+    from bodyimage.envs.robot import RobotEnv
+    from bodyimage.experiments.sweep import SweepSettings
+
+    lo, hi = hand_model.GRIP_SQUEEZE_RANGE
+    assert lo < hand_model.FINGER_SQUEEZE < hi
+    for bad in (lo - 0.1, hi + 0.1, float("nan"), "25"):
+        with pytest.raises(InvalidInputError, match="grip squeeze"):
+            hand_model.finger_torque(bad)
+    for make in (
+        lambda: Plant(0, grip_squeeze=100.0),
+        lambda: SteeringConfig(grip_squeeze=3.0),
+        lambda: LearningConfig(grip_squeeze=50.0),
+        lambda: SweepSettings(seeds=(0,), grip_squeeze=0.0),
+        lambda: RobotEnv(grip_squeeze=41.0),
+    ):
+        with pytest.raises(InvalidInputError, match="grip squeeze"):
+            make()
+    # The setting reaches the finger motors' torque range and every steering metrics file.
+    plant = Plant(0, grip_squeeze=12.0)
+    drive = plant.grips.hands
+    assert drive.torque == pytest.approx(hand_model.finger_torque(12.0))
+    assert drive.torque < hand_model.FINGER_TORQUE
+    a = drive.actuator["left"]
+    assert plant.physics[0].actuator_ctrlrange[a][1] == pytest.approx(drive.torque)
+    plant.close()

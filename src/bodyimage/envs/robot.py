@@ -29,6 +29,7 @@ import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.model import RobotModel
+from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
@@ -49,6 +50,7 @@ class RobotEnv(gym.Env):
         width, height: head-camera image size, px.
         render_mode: None or ``rgb_array`` (the outside camera, 640 x 480).
         robot: the nominal robot (default Kengoro, the only one the plant is built for).
+        grip_squeeze: the hands' squeeze on the rim, N (``sim.hand.GRIP_SQUEEZE_RANGE``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -65,7 +67,10 @@ class RobotEnv(gym.Env):
         height: int = 240,
         render_mode: str | None = None,
         robot: RobotModel | None = None,
+        grip_squeeze: float = FINGER_SQUEEZE,
     ):
+        finger_torque(grip_squeeze)  # in the finger motor's range
+        self.grip_squeeze = float(grip_squeeze)
         if render_mode not in (None, "rgb_array"):
             raise InvalidInputError(
                 f"render_mode must be None or 'rgb_array'; got {render_mode!r}."
@@ -135,7 +140,11 @@ class RobotEnv(gym.Env):
         self.close()
         self.robot_seed = int(robot_seed)
         self.plant = Plant(
-            self.robot_seed, severity=self.severity, wheel=self.wheel, robot=self.robot
+            self.robot_seed,
+            severity=self.severity,
+            wheel=self.wheel,
+            robot=self.robot,
+            grip_squeeze=self.grip_squeeze,
         )
         self.plant.initial_posture()
         self.oracle = Oracle(self.plant)

@@ -53,6 +53,7 @@ from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
 from bodyimage.sim.camera_faults import FrameCorruptor, check_share
+from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
@@ -147,6 +148,8 @@ class LearningConfig:
         average_window: the robot uses the average of the trained weights over about this many
             updates (:mod:`bodyimage.selfimage.averaging`); 0: the weights of the last update.
         lr_decay_updates: the online updates' learning rate is lr / (1 + updates / this).
+        grip_squeeze: the hands' squeeze on the wheel during the initial posture, N
+            (``sim.hand.GRIP_SQUEEZE_RANGE``; the wheel is removed after it).
     """
 
     postures: int = 300
@@ -176,6 +179,7 @@ class LearningConfig:
     replay_seed: int | None = None
     average_window: int = 0
     lr_decay_updates: float = LR_DECAY_UPDATES
+    grip_squeeze: float = FINGER_SQUEEZE
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
@@ -185,6 +189,7 @@ class LearningConfig:
             raise InvalidInputError(
                 "postures, postures_per_round, update_every and eval_postures must be ≥ 1."
             )
+        finger_torque(self.grip_squeeze)  # in the finger motor's range
         if not self.lr_decay_updates > 0:
             raise InvalidInputError(
                 f"lr_decay_updates must be a positive number; got {self.lr_decay_updates}."
@@ -505,7 +510,13 @@ class LearningRun:
     # ------------------------------------------------------------------ robot interaction
     def new_plant(self) -> Plant:
         """The run's robot, freshly built and placed by the initial-posture procedure."""
-        plant = Plant(self.seed, severity=self.config.severity, wheel="removed", robot=self.robot)
+        plant = Plant(
+            self.seed,
+            severity=self.config.severity,
+            wheel="removed",
+            robot=self.robot,
+            grip_squeeze=self.config.grip_squeeze,
+        )
         plant.initial_posture()
         return plant
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from bodyimage.formats import FORMAT_VERSION
 from bodyimage.robot.model import RobotModel
+from bodyimage.sim.hand import FINGER_SQUEEZE
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,7 @@ class SteeringResult:
         grip_peak_force_N, grip_peak_opening_pull_N: per hand, the largest grip force and pull
             along the hand's opening direction.
         grip_from_vision: per hand, whether the camera saw where it holds the rim.
+        grip_squeeze_N: the hands' squeeze setting, N (``sim.hand.GRIP_SQUEEZE_RANGE``).
         trace: the run's trace file (relative to metrics.json), when one was written.
     """
 
@@ -84,6 +86,7 @@ class SteeringResult:
     grip_peak_force_N: Mapping[str, float]
     grip_peak_opening_pull_N: Mapping[str, float]
     grip_from_vision: Mapping[str, bool]
+    grip_squeeze_N: float = FINGER_SQUEEZE
     trace: str | None = None
 
     @property
@@ -154,7 +157,12 @@ class SteeringResult:
         lost = None
         if doc["grip_lost"]:
             lost = GripLoss(doc["grip_lost_side"], float(doc["grip_lost_at_s"]))
-        plain = {n: _plain(doc[n]) for n in _STEERING_FIELDS if n not in ("grip_lost", "trace")}
+        optional = {"grip_squeeze_N": FINGER_SQUEEZE}  # absent from files written before it
+        plain = {
+            n: _plain(doc[n] if n in doc or n not in optional else optional[n])
+            for n in _STEERING_FIELDS
+            if n not in ("grip_lost", "trace")
+        }
         return cls(**plain, grip_lost=lost, trace=doc.get("trace"))
 
 

@@ -25,6 +25,7 @@ from bodyimage.experiments.results import GripLoss, SteeringResult
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
+from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
@@ -51,6 +52,8 @@ class SteeringConfig:
             wires) and the wheel resists, so without it the wheel lags the target.
         max_correction_deg: anti-windup limit of that loop's correction, deg.
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
+        grip_squeeze: the hands' squeeze on the rim, N (``sim.hand.GRIP_SQUEEZE_RANGE``): an
+            operator's setting of the finger motors, not a property of the robot.
     """
 
     amplitude_deg: float = 10.0
@@ -64,9 +67,11 @@ class SteeringConfig:
     angle_gain: float = 2.0
     max_correction_deg: float = 6.0
     severity: float = DEFAULT_SEVERITY
+    grip_squeeze: float = FINGER_SQUEEZE
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
+        finger_torque(self.grip_squeeze)  # in the motor's range
         if self.cycles < 1:
             raise InvalidInputError(f"cycles must be at least 1; got {self.cycles}.")
         if not 0 < self.amplitude_deg <= 90:
@@ -195,7 +200,13 @@ class _Rig:
     def set_up(cls, seed: int, robot, config: SteeringConfig, posture: PostureSolver) -> _Rig:
         """Initial posture on the mounted wheel; the first frame sets the wheel's zero and
         where each hand grips."""
-        plant = Plant(seed, severity=config.severity, wheel="mounted", robot=robot)
+        plant = Plant(
+            seed,
+            severity=config.severity,
+            wheel="mounted",
+            robot=robot,
+            grip_squeeze=config.grip_squeeze,
+        )
         plant.initial_posture()
         layout = MarkerLayout.nominal(robot)
         estimator = JointAngleEstimator(robot, layout, config.width, config.height, posture.rhythm)
@@ -339,6 +350,7 @@ def _result(
         amplitude_deg=config.amplitude_deg,
         cycles=config.cycles,
         grip_lost=None if not lost else GripLoss(lost[0][0], float(lost[0][1] - t0)),
+        grip_squeeze_N=config.grip_squeeze,
         wheel_angle_max_deg=float(np.max(trace.true_deg)),
         wheel_angle_min_deg=float(np.min(trace.true_deg)),
         tracking_rms_deg=float(np.sqrt(np.mean(err[grip_mask] ** 2))) if grip_mask.any() else None,

@@ -30,6 +30,7 @@ from typing import Any
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.experiments.results import SteeringResult
 from bodyimage.io import atomic_write_json
+from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.severity import check_severity
 
 SCHEMA = "bodyimage.sweep/1"
@@ -141,6 +142,8 @@ class SweepSettings:
         amplitude_deg: steering amplitude, deg.
         quick: the demo's reduced settings (``demo.demo_configs``) for tests and trials; with
             it ``postures`` is the quick run's.
+        grip_squeeze: the hands' squeeze on the rim, N (``sim.hand.GRIP_SQUEEZE_RANGE``), in
+            the initial posture of every task and while steering.
     """
 
     seeds: tuple[int, ...]
@@ -149,8 +152,10 @@ class SweepSettings:
     postures: int = 300
     amplitude_deg: float = 10.0
     quick: bool = False
+    grip_squeeze: float = FINGER_SQUEEZE
 
     def __post_init__(self) -> None:
+        finger_torque(self.grip_squeeze)  # in the finger motor's range
         if not self.seeds:
             raise InvalidInputError("A sweep needs at least one seed.")
         if any(int(s) < 0 for s in self.seeds):
@@ -174,7 +179,12 @@ class SweepSettings:
 
     def key(self) -> dict[str, Any]:
         """The settings that decide a task's result (a kept task must match them)."""
-        return {"postures": self.postures, "amplitude_deg": self.amplitude_deg, "quick": self.quick}
+        return {
+            "postures": self.postures,
+            "amplitude_deg": self.amplitude_deg,
+            "quick": self.quick,
+            "grip_squeeze_N": self.grip_squeeze,
+        }
 
 
 @dataclass(frozen=True)
@@ -229,7 +239,10 @@ def _configs(settings: SweepSettings, task: Task):
     learning, steering = demo_configs(settings.quick, task.severity)
     if not settings.quick:
         learning = replace(learning, postures=settings.postures)
-    steering = replace(steering, amplitude_deg=settings.amplitude_deg)
+    steering = replace(
+        steering, amplitude_deg=settings.amplitude_deg, grip_squeeze=settings.grip_squeeze
+    )
+    learning = replace(learning, grip_squeeze=settings.grip_squeeze)
     if task.condition is not None:
         learning = replace(learning, **CONDITIONS[task.condition].learning)
     return learning, steering

@@ -86,6 +86,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.model import SIDES, check_side
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.transforms import quaternion
@@ -159,10 +160,33 @@ _W = np.array([_S, -_C])  # (p, n): along the finger's face, from its tip toward
 FINGER_LEVER = float((HINGE_P + CHANNEL_RADIUS * _C) / _S)
 #: From open (the finger straight along −n, in the palm's plane) to closed on a centred tube, rad.
 FINGER_OPEN = float(1.5 * np.pi - np.arctan2(-_W[1], -_W[0]))
-#: Closing torque of the finger motor: the squeeze plus the return spring at the contact, N m.
-FINGER_TORQUE = float(
-    FINGER_SQUEEZE * FINGER_LEVER + FINGER_SPRING * (FINGER_OPEN - FINGER_SPRING_REST)
-)
+#: The squeezes an operator can set (N at the pad), the bounds of ``--grip-squeeze``. The drive is
+#: a current limit the operator chooses, so any squeeze the motor can give is a setting: above,
+#: a 12-13 mm DC motor's stall torque is about 1.5-2 times its rated one (maxon and Faulhaber
+#: data sheets of that size), so through the same 160:1 and lever at most ~40 N; below, under
+#: ~5 N the squeeze is no more than the hand's own weight (0.4 kg, 3.9 N) and the friction
+#: it gives (μ ΣN ≈ 9 N along the rim) holds no steering load.
+GRIP_SQUEEZE_RANGE = (5.0, 40.0)  # N
+
+
+def finger_torque(squeeze: float = FINGER_SQUEEZE) -> float:
+    """Closing torque of the finger motor for a squeeze (N at the pad): the squeeze times the
+    lever plus the return spring at the contact, N m.
+
+    Raises:
+        InvalidInputError: ``squeeze`` outside :data:`GRIP_SQUEEZE_RANGE`.
+    """
+    lo, hi = GRIP_SQUEEZE_RANGE
+    if not (isinstance(squeeze, (int, float)) and lo <= squeeze <= hi):
+        raise InvalidInputError(
+            f"grip squeeze must be a force in [{lo:g}, {hi:g}] N (what the finger motor can be "
+            f"set to, sim/hand.py); got {squeeze!r}."
+        )
+    return float(squeeze * FINGER_LEVER + FINGER_SPRING * (FINGER_OPEN - FINGER_SPRING_REST))
+
+
+#: Closing torque of the finger motor at the default squeeze, N m (the actuator's range).
+FINGER_TORQUE = finger_torque(FINGER_SQUEEZE)
 
 
 @dataclass(frozen=True)
@@ -357,10 +381,14 @@ class HandDrive:
 
     Args:
         model: a model built with :func:`add_hand` (either hand may be missing).
+        squeeze: the operator's squeeze setting, N at the pad (:func:`finger_torque`); the
+            model's finger actuators get its torque range.
     """
 
-    def __init__(self, model: mujoco.MjModel):
+    def __init__(self, model: mujoco.MjModel, squeeze: float = FINGER_SQUEEZE):
         self.model = model
+        self.squeeze = float(squeeze)
+        self.torque = finger_torque(squeeze)
         self.actuator: dict[str, int] = {}
         self.joint_qpos: dict[str, int] = {}
         self.joint_dof: dict[str, int] = {}
@@ -374,6 +402,7 @@ class HandDrive:
             if a < 0 or j < 0:
                 continue
             self.actuator[side] = a
+            model.actuator_ctrlrange[a] = (-self.torque, self.torque)
             self.joint_qpos[side] = int(model.jnt_qposadr[j])
             self.joint_dof[side] = int(model.jnt_dofadr[j])
             self.pad_geoms[side] = np.array(
@@ -389,8 +418,8 @@ class HandDrive:
                 self.sensor_adr[side] = int(model.sensor_adr[s])
 
     def close(self, data: mujoco.MjData, side: str) -> None:
-        """Squeeze: the motor at its closing torque (``FINGER_TORQUE``)."""
-        data.ctrl[self.actuator[side]] = FINGER_TORQUE
+        """Squeeze: the motor at its closing torque (:func:`finger_torque` of the setting)."""
+        data.ctrl[self.actuator[side]] = self.torque
 
     def pregrasp(self, data: mujoco.MjData, side: str) -> None:
         """Put the fingers around the rim, ``FINGER_PREGRASP`` short of closed, the motor
@@ -402,7 +431,7 @@ class HandDrive:
 
     def open(self, data: mujoco.MjData, side: str) -> None:
         """Open: the motor drives the finger to its open stop."""
-        data.ctrl[self.actuator[side]] = -FINGER_TORQUE
+        data.ctrl[self.actuator[side]] = -self.torque
 
     def seat_overlap(self, data: mujoco.MjData, side: str) -> float:
         """Deepest penetration (m) of ``side``'s palm or thumb pads into the rim, from the

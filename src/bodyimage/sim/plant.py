@@ -31,6 +31,7 @@ from bodyimage.sim.deform import (
     build_plant_spec,
     check_severity,
 )
+from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.placement import placement_posture
 from bodyimage.sim.routes import CompliantGuides
 from bodyimage.sim.wheel import Grips, remove_wheel
@@ -105,6 +106,8 @@ class Plant:
         robot: the nominal robot the software believes in (its names and its geometric model);
             default Kengoro, the only robot the plant is built for
             (:meth:`RobotModel.require_kengoro`).
+        grip_squeeze: the hands' squeeze, N at the finger pad: the finger motor's current limit,
+            an operator's setting (``hand.GRIP_SQUEEZE_RANGE``; default ``hand.FINGER_SQUEEZE``).
 
     After construction the arms are at keyframe ``initial`` with taut, unloaded wires; call
     :meth:`initial_posture` to run the paper's procedure before anything else.
@@ -118,7 +121,10 @@ class Plant:
         ideal: bool = False,
         wheel: str = "mounted",
         robot: RobotModel | None = None,
+        grip_squeeze: float = FINGER_SQUEEZE,
     ):
+        finger_torque(grip_squeeze)  # refuses a squeeze outside the motor's range first
+        self.grip_squeeze = float(grip_squeeze)
         self.seed = int(seed)
         self.severity = 0.0 if ideal else check_severity(severity)
         self.ideal = self.severity == 0.0
@@ -183,7 +189,7 @@ class Plant:
         )
         # Every plant takes its initial posture on the wheel (docs/architecture.md, "Initial
         # posture"); ``_grips`` is None once the wheel is removed.
-        self._grips: Grips | None = Grips(m, check_steps=REFRESH_STEPS)
+        self._grips: Grips | None = Grips(m, check_steps=REFRESH_STEPS, squeeze=grip_squeeze)
         self._sensor_rng = np.random.default_rng([self.seed, 100])
         self._geometric = GeometricMuscleModel(self.robot)
         self._renderers: dict[tuple[int, int, int | None], mujoco.Renderer] = {}

@@ -329,13 +329,19 @@ class Grips:
     Args:
         model: the compiled plant.
         check_steps: physics steps between calls of :meth:`check` (sets the filter's step).
+        squeeze: the hands' squeeze setting, N (``hand.finger_torque``).
     """
 
-    def __init__(self, model: mujoco.MjModel, check_steps: int = 1):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        check_steps: int = 1,
+        squeeze: float = hand_model.FINGER_SQUEEZE,
+    ):
         m = self.model = model
         self.check_steps = int(check_steps)
         self.state = {side: GripState() for side in SIDES}
-        self.hands = hand_model.HandDrive(m)
+        self.hands = hand_model.HandDrive(m, squeeze)
         self._wheel = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, WHEEL_BODY)
         self._hand_site = {
             side: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{side}_hand_grip")
