@@ -8,17 +8,22 @@ Two formats each way (docs/formats.md, "ik"):
   in (schema ``ik_target``); out, a header line with the four settings, then one result a line.
 
 Targets are read one at a time from JSON Lines (a JSON document is parsed whole) and each result is
-written as soon as it is solved, so memory does not grow with the number of targets. A file result
-goes through a temporary file beside it, renamed over it at the end: a run that fails leaves an
-existing output as it was. With ``workers`` > 1, chunks of targets are solved on worker
-processes, a bounded number at a time, and written in the input's order; every result is the one
-a single process gives (each solve starts from the solver's initial posture).
+written as soon as it is solved, so memory does not grow with the number of targets. A JSON
+document is read in chunks up to :data:`MAX_DOCUMENT_BYTES`, a line up to
+:data:`MAX_LINE_CHARS`: an endless input (/dev/zero, a FIFO or a pipe that never ends) is refused
+in bounded memory. A file result goes through a temporary file beside it, renamed over it at the
+end: a run that fails leaves an existing output as it was. With ``workers`` > 1, chunks of
+targets are solved on worker processes, a bounded number at a time, and written in the input's
+order; every result is the one a single process gives (each solve starts from the solver's
+initial posture).
 """
 
 from __future__ import annotations
 
 import io
 import json
+import os
+import stat
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -31,7 +36,7 @@ from typing import IO, Any
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.formats import FORMAT_VERSION, validate
-from bodyimage.io import json_default, open_text, output_stream, read_json
+from bodyimage.io import json_default, open_text, output_stream, reading_error
 from bodyimage.posture.target import HandTarget
 
 #: The name that means standard input (``--input``) or standard output (``--output``).
@@ -41,6 +46,23 @@ LINE_SUFFIXES = (".jsonl", ".ndjson")
 #: Targets a worker solves per chunk, and chunks in flight per worker (bounds the memory).
 CHUNK = 64
 IN_FLIGHT_PER_WORKER = 4
+
+# The bounds on what is read. One target is about 200 bytes as JSON (``{"arm": "right",
+# "position": [3 numbers], "quaternion": [4 numbers]}`` at full precision), 300 indented as
+# ``json.dump(..., indent=2)`` writes it; parsed, it takes about 1 kB of Python objects, and one
+# solve takes about 20 ms.
+#: The largest JSON targets document read, bytes: 64 MiB is about 220 000 targets indented, 340 000
+#: compact, hours of solving on one process and 200-350 MB once parsed. No hand-written file or
+#: generated batch of one experiment comes near it; more targets belong in JSON Lines, which is
+#: read a line at a time in constant memory. Reading stops, and the file is refused, at the first
+#: byte beyond it (before reading when the file's size says so).
+MAX_DOCUMENT_BYTES = 64 << 20
+#: The longest JSON Lines line read, characters, its newline included: a target's line takes
+#: about 200, 65 536 is 300 times that (room for any spacing or digits a writer gives it). A
+#: longer line, or an input with no newline (a binary file, /dev/zero), is refused there.
+MAX_LINE_CHARS = 65536
+#: Bytes read at a time from a JSON document.
+READ_BYTES = 1 << 20
 
 
 def is_lines(path: str | Path) -> bool:
@@ -62,12 +84,72 @@ def read_targets(path: str | Path, arms: tuple[str, ...]) -> Iterator[HandTarget
 
 
 def _document_targets(path: Path, arms: tuple[str, ...]) -> list[HandTarget]:
-    payload = read_json(path, "targets file")
+    payload = _parse(_read_document(path), f"targets file {path}")
     if not isinstance(payload, dict) or not isinstance(payload.get("targets"), list):
         raise InvalidInputError(f"{path}: expected an object with a 'targets' list.")
-    targets = [HandTarget.from_dict(t, i, arms) for i, t in enumerate(payload["targets"])]
+    targets = [
+        HandTarget.from_dict(t, i, arms, where=f"{path}: target {i}")
+        for i, t in enumerate(payload["targets"])
+    ]
     validate(payload, "ik_targets", str(path))
     return targets
+
+
+def _read_document(path: Path) -> str:
+    """The text of the JSON targets file ``path``, read in chunks of :data:`READ_BYTES` and
+    refused as soon as it has more than :data:`MAX_DOCUMENT_BYTES`."""
+    what = "targets file"
+    bound = MAX_DOCUMENT_BYTES
+    too_big = InvalidInputError(
+        f"{what} {path} is larger than {_size(bound)}, the most a JSON targets file may hold "
+        f"(about {_rounded(bound // 300):,} targets); give more targets as JSON Lines (a "
+        ".jsonl file, one target a line, read a line at a time)."
+    )
+    chunks: list[bytes] = []  # joined at the end: no over-allocation while reading
+    size = 0
+    with open_text(path, what) as text:  # names the file in its errors; read as bytes here
+        stream = text.buffer
+        try:
+            info = os.fstat(stream.fileno())
+            if stat.S_ISREG(info.st_mode) and info.st_size > bound:
+                raise too_big
+            while chunk := stream.read(READ_BYTES):
+                size += len(chunk)
+                if size > bound:
+                    raise too_big
+                chunks.append(chunk)
+        except OSError as exc:
+            raise reading_error(exc, what, path) from exc
+    data = b"".join(chunks)
+    del chunks
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(f"{what} {path} is not UTF-8 text ({exc.reason}).") from exc
+
+
+def _rounded(n: int) -> int:
+    """``n`` to two significant digits."""
+    return round(n, 2 - len(str(n))) if n >= 100 else n
+
+
+def _size(n: int) -> str:
+    for unit, shift in (("MiB", 20), ("KiB", 10)):
+        if n >= 1 << shift and n % (1 << shift) == 0:
+            return f"{n >> shift} {unit}"
+    return f"{n} bytes"
+
+
+def _parse(text: str, where: str) -> Any:
+    """``text`` parsed as JSON; ``where`` (the file, and the line) names it in errors."""
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise InvalidInputError(f"{where} is not valid JSON: {exc}.") from exc
+    except ValueError as exc:  # an integer literal longer than Python converts
+        raise InvalidInputError(
+            f"{where} holds an integer of more than {sys.get_int_max_str_digits()} digits."
+        ) from exc
 
 
 def _line_targets(path: str | Path, stream: IO[str], arms: tuple[str, ...]) -> Iterator[HandTarget]:
@@ -75,8 +157,9 @@ def _line_targets(path: str | Path, stream: IO[str], arms: tuple[str, ...]) -> I
     index = 0
     try:
         for line_no, obj in _json_lines(name, stream):
-            validate(obj, "ik_target", f"{name} line {line_no}")
-            yield HandTarget.from_dict(obj, index, arms)
+            where = f"{name} line {line_no}"
+            validate(obj, "ik_target", where)
+            yield HandTarget.from_dict(obj, index, arms, where=where)
             index += 1
     finally:
         if str(path) != STDIO:
@@ -90,11 +173,12 @@ def _name(path: str | Path) -> str:
 
 
 def _json_lines(name: str, stream: IO[str]) -> Iterator[tuple[int, Any]]:
-    """(line number from 1, parsed object) of every line of ``stream`` that is not blank."""
+    """(line number from 1, parsed object) of every line of ``stream`` that is not blank (blank
+    lines count in the numbers); a line longer than :data:`MAX_LINE_CHARS` is refused."""
     line_no = 0
     while True:
         try:
-            line = stream.readline()
+            line = stream.readline(MAX_LINE_CHARS + 1)
         except UnicodeDecodeError as exc:
             raise InvalidInputError(
                 f"{name} line {line_no + 1} is not UTF-8 text ({exc.reason})."
@@ -104,12 +188,14 @@ def _json_lines(name: str, stream: IO[str]) -> Iterator[tuple[int, Any]]:
         if not line:
             return
         line_no += 1
+        if len(line) > MAX_LINE_CHARS:
+            raise InvalidInputError(
+                f"{name} line {line_no} is longer than {MAX_LINE_CHARS} characters, the most "
+                "one line may hold (a target takes about 200): JSON Lines hold one target a line."
+            )
         if not line.strip():
             continue
-        try:
-            yield line_no, json.loads(line)
-        except (json.JSONDecodeError, RecursionError) as exc:
-            raise InvalidInputError(f"{name} line {line_no} is not valid JSON: {exc}.") from exc
+        yield line_no, _parse(line, f"{name} line {line_no}")
 
 
 def _open_input(path: str | Path) -> IO[str]:

@@ -12,21 +12,64 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
+from bodyimage.formats import excerpt
 from bodyimage.robot.model import SIDES, RobotModel
+
+#: The farthest a hand target may lie from the body frame's origin, m. A humanoid's hand is
+#: within its arm's reach of its shoulder, under 1 m (Kengoro's arm is about 0.6 m long, its
+#: shoulders 0.2 m from the chest's origin), so no target that means anything comes near 10 m;
+#: refusing beyond it keeps every number the IK computes from a target finite (a position of
+#: 1e308 m made the hand's error overflow to infinity) and catches millimetres given for metres.
+#: Checked on the targets a person gives (:meth:`HandTarget.from_dict`, the ``ik`` files).
+MAX_REACH_M = 10.0
+#: Below this norm a quaternion is taken for zero (no rotation can be read from it).
+MIN_QUATERNION_NORM = 1e-9
 
 
 def _vector(value: Any, length: int, what: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float)
+    except OverflowError as exc:  # an integer beyond the largest float
+        raise InvalidInputError(
+            f"{what} holds a number too large for a float (above about 1.8e308)."
+        ) from exc
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(
-            f"{what} must be a list of {length} numbers; got {value!r}."
+            f"{what} must be a list of {length} numbers; got {excerpt(value)}."
         ) from exc
     if arr.shape != (length,):
         raise InvalidInputError(f"{what} must have {length} numbers; got shape {arr.shape}.")
     if not np.all(np.isfinite(arr)):
-        raise InvalidInputError(f"{what} contains NaN or infinite values: {arr.tolist()}.")
+        raise InvalidInputError(f"{what} contains NaN or infinite values: {excerpt(arr.tolist())}.")
     return arr
+
+
+def _position(value: Any) -> np.ndarray:
+    """A position (m) of at most :data:`MAX_REACH_M` from the origin, as an array."""
+    arr = _vector(value, 3, "position")
+    distance = math.hypot(*arr.tolist())  # no overflow, whatever the entries
+    if distance > MAX_REACH_M:
+        raise InvalidInputError(
+            f"position {excerpt(arr.tolist())} is {distance:.3g} m from the body frame's origin; "
+            f"a hand target lies within {MAX_REACH_M:g} m of it (a humanoid's reach is under "
+            "1 m; positions are in metres)."
+        )
+    return arr
+
+
+def _unit_quaternion(value: Any) -> np.ndarray:
+    """``value`` (4 numbers) divided by its norm, computed without overflow: a quaternion with an
+    entry beyond ±1e150, whose square overflows (``[1e308, 1e308, 0, 0]`` gave the norm inf and
+    the quaternion zeros), is first divided by its largest magnitude; the others are normalised
+    as ever, to the last bit (a norm below :data:`MIN_QUATERNION_NORM` is refused as zero)."""
+    quat = _vector(value, 4, "quaternion")
+    scale = float(np.max(np.abs(quat)))
+    if scale >= 1e150:
+        quat = quat / scale  # the largest entry is ±1: the norm is 1 to 2
+    norm = float(np.linalg.norm(quat))
+    if norm < MIN_QUATERNION_NORM:
+        raise InvalidInputError("quaternion has zero norm; give [w, x, y, z] of a rotation.")
+    return quat / norm
 
 
 @dataclass(frozen=True)
@@ -36,7 +79,10 @@ class HandTarget:
     Attributes:
         side: ``left`` or ``right``: which arm (arms are named by their side, docs/robot.md),
             and so which hand site (Kengoro: ``{side}_hand_grip``).
-        position: hand-site position in the body frame (m), shape (3,).
+        position: hand-site position in the body frame (m), shape (3,). A target read from a
+            file (:meth:`from_dict`) lies within :data:`MAX_REACH_M` of the origin; one made in
+            code may lie anywhere (a pose vision estimated far off is the IK's "not reached",
+            not an error).
         quaternion: hand-site orientation in the body frame, ``[w, x, y, z]``, unit norm
             (normalised on construction), or None for a position-only target.
     """
@@ -47,16 +93,10 @@ class HandTarget:
 
     def __post_init__(self) -> None:
         if self.side not in SIDES:
-            raise InvalidInputError(f"arm must be one of {list(SIDES)}; got {self.side!r}.")
+            raise InvalidInputError(f"arm must be one of {list(SIDES)}; got {excerpt(self.side)}.")
         object.__setattr__(self, "position", _vector(self.position, 3, "position"))
         if self.quaternion is not None:
-            quat = _vector(self.quaternion, 4, "quaternion")
-            norm = float(np.linalg.norm(quat))
-            if norm < 1e-9:
-                raise InvalidInputError(
-                    "quaternion has zero norm; give [w, x, y, z] of a rotation."
-                )
-            object.__setattr__(self, "quaternion", quat / norm)
+            object.__setattr__(self, "quaternion", _unit_quaternion(self.quaternion))
 
     @classmethod
     def from_pose(cls, side: str, position: np.ndarray, rotation: np.ndarray | None) -> HandTarget:
@@ -72,26 +112,37 @@ class HandTarget:
 
     @classmethod
     def from_dict(
-        cls, obj: Any, index: int | None = None, arms: tuple[str, ...] = SIDES
+        cls,
+        obj: Any,
+        index: int | None = None,
+        arms: tuple[str, ...] = SIDES,
+        where: str | None = None,
     ) -> HandTarget:
-        """Parse ``{"arm", "position", "quaternion"?}``; errors name the target and field.
+        """Parse ``{"arm", "position", "quaternion"?}``; errors name the target and field. The
+        position lies within :data:`MAX_REACH_M` of the body frame's origin.
 
-        ``arms`` are the arms a target may name (the robot's; default either side)."""
-        where = "target" if index is None else f"target {index}"
+        ``arms`` are the arms a target may name (the robot's; default either side). ``where``
+        starts every error message (default ``target {index}``; a file's reader gives its name
+        and the target's index or line). Bad values are quoted by an excerpt
+        (:func:`bodyimage.formats.excerpt`)."""
+        if where is None:
+            where = "target" if index is None else f"target {index}"
         if not isinstance(obj, Mapping):
             raise InvalidInputError(f"{where}: must be an object with 'arm' and 'position'.")
-        unknown = sorted(set(obj) - {"arm", "position", "quaternion"})
+        unknown = sorted(str(k) for k in set(obj) - {"arm", "position", "quaternion"})
         if unknown:
-            raise InvalidInputError(f"{where}: unknown field(s) {unknown}.")
+            shown = ", ".join(excerpt(k) for k in unknown[:3])
+            more = f" and {len(unknown) - 3} more" if len(unknown) > 3 else ""
+            raise InvalidInputError(f"{where}: unknown field(s) {shown}{more}.")
         for key in ("arm", "position"):
             if key not in obj:
                 raise InvalidInputError(f"{where}: field '{key}' is missing.")
         arm = obj["arm"]
         if not isinstance(arm, str) or arm not in arms:
             allowed = " or ".join(repr(a) for a in arms)
-            raise InvalidInputError(f"{where}: field 'arm' must be {allowed}; got {arm!r}.")
+            raise InvalidInputError(f"{where}: field 'arm' must be {allowed}; got {excerpt(arm)}.")
         try:
-            position = _vector(_plain(obj["position"]), 3, "position")
+            position = _position(_plain(obj["position"]))
         except InvalidInputError as exc:
             raise InvalidInputError(f"{where}: field 'position': {exc}") from exc
         quat = obj.get("quaternion")
@@ -118,7 +169,7 @@ def _plain(value: Any) -> Any:
     if isinstance(value, list | tuple):
         for v in value:
             if isinstance(v, bool) or not isinstance(v, int | float):
-                raise InvalidInputError(f"entries must be numbers; got {v!r}.")
+                raise InvalidInputError(f"entries must be numbers; got {excerpt(v)}.")
             if isinstance(v, float) and not math.isfinite(v):
                 raise InvalidInputError(f"entries must be finite; got {v!r}.")
     return value
