@@ -410,9 +410,9 @@ def test_after_the_initial_posture_the_removed_wheel_is_gone_and_the_stand_is_up
 
 
 def test_a_squeeze_outside_what_the_finger_motor_can_be_set_to_is_refused():
+    from bodyimage.envs.robot import RobotEnv
     from bodyimage.experiments.learning import LearningConfig
     from bodyimage.experiments.steering import SteeringConfig
-    from bodyimage.envs.robot import RobotEnv
     from bodyimage.experiments.sweep import SweepSettings
 
     lo, hi = hand_model.GRIP_SQUEEZE_RANGE
