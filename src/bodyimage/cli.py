@@ -3,10 +3,17 @@
 from __future__ import annotations
 
 import os
+import select
+import signal
+import stat
+import sys
+import threading
+import traceback
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 import typer
@@ -15,7 +22,7 @@ from rich.table import Table
 from rich.text import Text
 from typer.core import TyperGroup
 
-from bodyimage.exceptions import BodyImageError
+from bodyimage.exceptions import BodyImageError, Terminated
 
 #: ``ctx.meta`` key of the ``--debug`` flag.
 DEBUG_KEY = "bodyimage.debug"
@@ -61,26 +68,146 @@ def _usage_failure(exc) -> None:
     fail(f"{exc.format_message()} (see `{where} --help`)")
 
 
+#: Exit status of a run stopped by Ctrl-C (SIGINT): 128 + 2, as a shell reports a program the
+#: signal killed. SIGTERM gives 143 (:class:`Terminated`).
+INTERRUPTED_STATUS = 130
+#: Exit status once the reader of standard output went away (``bodyimage ... | head``): 1, as
+#: the Python docs recommend ("Note on SIGPIPE"); nothing is said.
+OUTPUT_CLOSED_STATUS = 1
+
+
+@contextmanager
+def stop_signals():
+    """While the command runs, SIGTERM raises :class:`Terminated` where the command is, as
+    Ctrl-C raises ``KeyboardInterrupt``: its ``with`` blocks unwind (a temporary output file is
+    removed) and it ends with one line and exit status 143. A second SIGTERM kills at once.
+
+    Installed by the command only (:meth:`GuardedGroup.main`), never on import, and given back
+    at the end. A SIGTERM that is ignored (``nohup``-like) or already handled is left as it is,
+    and so is a command run off the main thread (signal handlers live on the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous != signal.SIG_DFL:
+        yield
+        return
+
+    def stop(signum, frame):
+        signal.signal(signum, signal.SIG_DFL)  # asked twice: the default, at once
+        raise Terminated(signum)
+
+    signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def stdout_gone(exc: BaseException) -> bool:
+    """Whether ``exc`` says that the reader of standard output went away (``... | head``): a
+    broken pipe that names no file (an output file's errors name it), with standard output a
+    pipe or a socket that nobody reads any more."""
+    if not isinstance(exc, BrokenPipeError) or exc.filename is not None:
+        return False
+    try:
+        fd = sys.stdout.fileno()
+        mode = os.fstat(fd).st_mode
+    except (AttributeError, OSError, ValueError):  # not a file (tests capture it)
+        return False
+    if not (stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)):
+        return False
+    if not hasattr(select, "poll"):
+        return True
+    poll = select.poll()
+    poll.register(fd, select.POLLOUT)
+    return any(events & (select.POLLERR | select.POLLHUP) for _, events in poll.poll(0))
+
+
+def _release(exc: BaseException) -> None:
+    """Drop the variables of the finished frames ``exc`` (and the exceptions it chains) went
+    through, so that what they held half done (the reader of the input, suspended in a
+    generator) is closed now, while Python is whole. Otherwise a frame can outlive the command
+    (a module that keeps an exception of its own, as PyOpenGL does, keeps alive the frames it
+    was imported from) and be closed at Python's shutdown: "Exception ignored in ..."."""
+    seen: set[int] = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        traceback.clear_frames(exc.__traceback__)
+        exc = exc.__cause__ or exc.__context__
+
+
+def _end(status: int, line: str | None = None, quiet_stdout: bool = False) -> NoReturn:
+    """Leave the command with exit status ``status`` after saying ``line`` (on stderr).
+    ``quiet_stdout``: the reader of standard output is gone; what is left to write on it goes
+    to the null device, not to an error at Python's shutdown (the Python docs' "Note on
+    SIGPIPE")."""
+    if quiet_stdout:
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            os.close(devnull)
+        except (AttributeError, OSError, ValueError):
+            pass
+    if line is not None:
+        typer.echo(line, err=True)
+    raise typer.Exit(code=status)
+
+
+def _flush_stdout() -> None:
+    stream = sys.stdout
+    if stream is not None and not getattr(stream, "closed", False):
+        stream.flush()
+
+
+def _stopped(exc: KeyboardInterrupt) -> tuple[int, str]:
+    """Exit status and line of a run stopped by Ctrl-C or by SIGTERM."""
+    if isinstance(exc, Terminated):
+        return exc.exit_status, "terminated"
+    return INTERRUPTED_STATUS, "interrupted"
+
+
 class GuardedGroup(TyperGroup):
     """The command group: an error anywhere below it becomes one line on stderr and exit status
-    2, never a traceback (``--debug`` or ``BODYIMAGE_DEBUG=1`` lets the traceback through)."""
+    2, never a traceback (``--debug`` or ``BODYIMAGE_DEBUG=1`` lets the traceback through).
+
+    Stopped from outside, it ends without a traceback either: Ctrl-C (SIGINT) with the line
+    ``interrupted`` and status 130, SIGTERM with ``terminated`` and 143, both once the outputs
+    being written have removed their temporary files; the reader of its standard output gone
+    (``bodyimage ik ... -o - | head``), silently with status 1."""
+
+    def main(self, *args, **kwargs):
+        with stop_signals():
+            return super().main(*args, **kwargs)
 
     def make_context(self, info_name, args, parent=None, **extra):
         try:
             return super().make_context(info_name, args, parent=parent, **extra)
         except _USAGE_ERROR as exc:
             _usage_failure(exc)
+        except KeyboardInterrupt as exc:
+            _release(exc)
+            _end(*_stopped(exc))
 
     def invoke(self, ctx):
         try:
-            return super().invoke(ctx)
+            result = super().invoke(ctx)
+            _flush_stdout()  # a reader gone is met here, not at Python's shutdown
+            return result
         except _USAGE_ERROR as exc:
             _usage_failure(exc)
         except _CLI_CONTROL:
             raise
+        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (stop_signals)
+            _release(exc)
+            _end(*_stopped(exc))
         except Exception as exc:
+            if stdout_gone(exc):
+                _release(exc)
+                _end(OUTPUT_CLOSED_STATUS, quiet_stdout=True)
             if ctx.meta.get(DEBUG_KEY) or os.environ.get("BODYIMAGE_DEBUG") == "1":
                 raise
+            _release(exc)
             fail(describe_error(exc))
 
 
@@ -90,6 +217,11 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
+    epilog="Exit status: 0 when done; 2 on an error (one line on standard error); 1 when the "
+    "reader of standard output goes away (`bodyimage ik ... -o - | head`: nothing more is "
+    "written or said) or when tasks of `sweep` failed; 130 on Ctrl-C (SIGINT) and 143 on "
+    "SIGTERM, with the line `interrupted` or `terminated`, once the output being written is "
+    "removed (an existing output file stays as it was).",
 )
 model_app = typer.Typer(
     help="Inspect and render the nominal robot model.", no_args_is_help=True, rich_markup_mode=None
@@ -460,8 +592,10 @@ def ik_command(
     """Hand-pose IK with the scapulohumeral rhythm for each target of a file.
 
     Results are written as they are solved, in constant memory (JSON Lines input), and the output
-    file appears whole at the end. Formats: docs/formats.md (schemas ik_target, ik_targets,
-    ik_result).
+    file appears whole at the end: stopped before (Ctrl-C, SIGTERM), no part of it is left (a file
+    it would replace stays as it was). With -o -, a reader that stops reading (`| head`) ends the
+    command quietly, with exit status 1. Formats: docs/formats.md (schemas ik_target,
+    ik_targets, ik_result).
     """
     from bodyimage.io import check_output_file
     from bodyimage.posture import files

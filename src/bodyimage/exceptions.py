@@ -48,3 +48,20 @@ class BodyImageMismatchError(InvalidInputError):
 
 class InfeasibleTensionsError(BodyImageError):
     """No tensions within the limits hold the posture against gravity and the load."""
+
+
+class Terminated(KeyboardInterrupt):
+    """The ``bodyimage`` command was asked to stop by a signal (SIGTERM): raised where the
+    command was, as Ctrl-C raises :class:`KeyboardInterrupt`, so that every ``with`` block
+    unwinds (a temporary output file is removed). Only the command installs the handler that
+    raises it (:func:`bodyimage.cli.stop_signals`), never the library on import.
+
+    Attributes:
+        signum: the signal's number.
+        exit_status: the command's exit status, 128 + ``signum`` (143 for SIGTERM).
+    """
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+        self.exit_status = 128 + signum
