@@ -81,6 +81,7 @@ def test_quick_demo_end_to_end(demo):
         m = metrics[run]
         assert STEER_KEYS <= set(m), STEER_KEYS - set(m)
         assert m["amplitude_deg"] == 10.0 and m["cycles"] == 1
+        assert m["grip_squeeze_N"] == 25.0  # the default setting, recorded
         assert set(m["hand_rim_distance_mm"]) == {"left", "right"}
         # The wheel was turned both ways in either run (the hands hold in this quick form).
         assert m["wheel_angle_max_deg"] > 3 and m["wheel_angle_min_deg"] < -3

@@ -19,6 +19,7 @@ from bodyimage.sim import Plant
 from bodyimage.sim import hand as hand_model
 from bodyimage.sim import wheel as wheel_model
 from bodyimage.sim.oracle import Oracle
+from bodyimage.sim.squeeze import GRIP_SQUEEZE_RANGE
 from bodyimage.sim.wheel import Grips
 
 SIDE = "left"
@@ -415,7 +416,7 @@ def test_a_squeeze_outside_what_the_finger_motor_can_be_set_to_is_refused():
     from bodyimage.experiments.steering import SteeringConfig
     from bodyimage.experiments.sweep import SweepSettings
 
-    lo, hi = hand_model.GRIP_SQUEEZE_RANGE
+    lo, hi = GRIP_SQUEEZE_RANGE
     assert lo < hand_model.FINGER_SQUEEZE < hi
     for bad in (lo - 0.1, hi + 0.1, float("nan"), "25"):
         with pytest.raises(InvalidInputError, match="grip squeeze"):

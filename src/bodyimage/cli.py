@@ -327,6 +327,18 @@ def severity_option():
     )
 
 
+def grip_squeeze_option():
+    """The ``--grip-squeeze`` option of the commands that put the hands on the wheel."""
+    from bodyimage.sim.squeeze import FINGER_SQUEEZE, GRIP_SQUEEZE_RANGE
+
+    lo, hi = GRIP_SQUEEZE_RANGE
+    return typer.Option(
+        FINGER_SQUEEZE,
+        help=f"The hands' squeeze on the rim, N: the finger motors' current limit, an operator's "
+        f"setting ({lo:g} to {hi:g} N; sim/squeeze.py).",
+    )
+
+
 def fail(message: str) -> None:
     """Print an error (one line, on stderr, as plain text) and exit with status 2."""
     line = one_line(str(message))
@@ -909,6 +921,7 @@ def steer_command(
     ),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
+    grip_squeeze: float = grip_squeeze_option(),
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
@@ -918,7 +931,9 @@ def steer_command(
 
     robot = plant_robot(ctx, robot_file, "steer")
     refuse_used_folder(output, overwrite)
-    config = SteeringConfig(amplitude_deg=amplitude_deg, cycles=cycles, severity=severity)
+    config = SteeringConfig(
+        amplitude_deg=amplitude_deg, cycles=cycles, severity=severity, grip_squeeze=grip_squeeze
+    )
     if body_image == "geometric":  # before the pretraining, which may take minutes
         check_output_dir(output)
     image = load_body_image(body_image, robot, cache)
@@ -962,6 +977,7 @@ def view_command(
     speed: float = typer.Option(1.0, min=0.05, max=10.0, help="Playback speed (1 = real time)."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
+    grip_squeeze: float = grip_squeeze_option(),
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Watch the steering protocol in MuJoCo's interactive viewer (space pauses)."""
@@ -982,7 +998,9 @@ def view_command(
             viewer.append(PlantViewer(plant, speed))
         viewer[0].show()
 
-    config = SteeringConfig(amplitude_deg=amplitude_deg, severity=severity)
+    config = SteeringConfig(
+        amplitude_deg=amplitude_deg, severity=severity, grip_squeeze=grip_squeeze
+    )
     image = load_body_image(body_image, robot, cache)
     say("space: pause / resume; close the window to stop")
     try:
@@ -1033,16 +1051,19 @@ def demo_command(
     quick: bool = typer.Option(False, help="A short version (fewer postures, shorter runs)."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
+    grip_squeeze: float = grip_squeeze_option(),
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
     from bodyimage.experiments.demo import run_demo
     from bodyimage.io import check_output_dir
     from bodyimage.sim.severity import check_severity
+    from bodyimage.sim.squeeze import check_squeeze
 
     robot = plant_robot(ctx, robot_file, "demo")
     refuse_used_folder(output, overwrite or holds_a_demo(output))
     check_severity(severity)
+    check_squeeze(grip_squeeze)
     check_output_dir(output)
     bars, update = progress_bars()
     with bars:
@@ -1054,6 +1075,7 @@ def demo_command(
             update,
             severity=severity,
             robot=robot,
+            grip_squeeze=grip_squeeze,
         )
     b, a = result.before, result.after
     say(
@@ -1078,6 +1100,7 @@ def sweep_command(
     backend: str = typer.Option("local", help="local (worker processes) or ray."),
     address: str | None = typer.Option(None, help="Ray cluster address (default: a local Ray)."),
     quick: bool = typer.Option(False, help="The demo's reduced settings (for trials)."),
+    grip_squeeze: float = grip_squeeze_option(),
     output: Path = typer.Option(Path("out/sweep"), "--output", "-o", help="Output folder."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     list_conditions: bool = typer.Option(False, help="List the conditions and exit."),
@@ -1112,6 +1135,7 @@ def sweep_command(
         postures=postures,
         amplitude_deg=amplitude_deg,
         quick=quick,
+        grip_squeeze=grip_squeeze,
     )
     check_output_dir(output)
     bars = Progress(

@@ -29,10 +29,10 @@ import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.model import RobotModel
-from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
+from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
 
 #: Robot seeds a reset draws from.
 ROBOT_SEEDS = 10_000
@@ -50,7 +50,7 @@ class RobotEnv(gym.Env):
         width, height: head-camera image size, px.
         render_mode: None or ``rgb_array`` (the outside camera, 640 x 480).
         robot: the nominal robot (default Kengoro, the only one the plant is built for).
-        grip_squeeze: the hands' squeeze on the rim, N (``sim.hand.GRIP_SQUEEZE_RANGE``).
+        grip_squeeze: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -69,7 +69,7 @@ class RobotEnv(gym.Env):
         robot: RobotModel | None = None,
         grip_squeeze: float = FINGER_SQUEEZE,
     ):
-        finger_torque(grip_squeeze)  # in the finger motor's range
+        check_squeeze(grip_squeeze)  # in the finger motor\'s range
         self.grip_squeeze = float(grip_squeeze)
         if render_mode not in (None, "rgb_array"):
             raise InvalidInputError(

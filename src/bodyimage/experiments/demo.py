@@ -28,6 +28,7 @@ from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.sim.severity import DEFAULT_SEVERITY
+from bodyimage.sim.squeeze import FINGER_SQUEEZE
 from bodyimage.trace import TRACE_FILE
 
 VIDEO_SIZE = (640, 480)
@@ -44,11 +45,12 @@ Progress = Callable[[str, int, int, str], None]
 
 
 def demo_configs(
-    quick: bool, severity: float = DEFAULT_SEVERITY
+    quick: bool, severity: float = DEFAULT_SEVERITY, grip_squeeze: float = FINGER_SQUEEZE
 ) -> tuple[LearningConfig, SteeringConfig]:
-    """Learning and steering settings of the full demo, or of its quick form (for tests)."""
-    learning = LearningConfig(severity=severity)
-    steering = SteeringConfig(severity=severity)
+    """Learning and steering settings of the full demo, or of its quick form (for tests), for
+    a robot of ``severity`` whose hands squeeze the rim with ``grip_squeeze`` N."""
+    learning = LearningConfig(severity=severity, grip_squeeze=grip_squeeze)
+    steering = SteeringConfig(severity=severity, grip_squeeze=grip_squeeze)
     if quick:
         learning = replace(
             learning, postures=24, postures_per_round=12, eval_postures=6, width=640, height=480
@@ -117,10 +119,12 @@ def run_demo(
     progress: Progress | None = None,
     severity: float = DEFAULT_SEVERITY,
     robot: RobotModel | None = None,
+    grip_squeeze: float = FINGER_SQUEEZE,
 ) -> DemoResult:
     """Run the whole demo; returns its result (also metrics.json).
-    ``robot``: the nominal robot (default Kengoro, the only one the plant is built for)."""
-    learning_cfg, steering_cfg = demo_configs(quick, severity)  # checks the settings first
+    ``robot``: the nominal robot (default Kengoro, the only one the plant is built for);
+    ``grip_squeeze``: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``)."""
+    learning_cfg, steering_cfg = demo_configs(quick, severity, grip_squeeze)  # checks first
     robot = (robot if robot is not None else RobotModel()).require_kengoro("The demo")
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)

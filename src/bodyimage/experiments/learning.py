@@ -53,10 +53,10 @@ from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
 from bodyimage.sim.camera_faults import FrameCorruptor, check_share
-from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
+from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
 from bodyimage.trace import TRACE_FILE, Trace, as_written
 from bodyimage.transforms import rotation_about
 from bodyimage.vision.consensus import FRAME_INTERVAL, ConsensusConfig, FrameConsensus
@@ -149,7 +149,7 @@ class LearningConfig:
             updates (:mod:`bodyimage.selfimage.averaging`); 0: the weights of the last update.
         lr_decay_updates: the online updates' learning rate is lr / (1 + updates / this).
         grip_squeeze: the hands' squeeze on the wheel during the initial posture, N
-            (``sim.hand.GRIP_SQUEEZE_RANGE``; the wheel is removed after it).
+            (``sim.squeeze.GRIP_SQUEEZE_RANGE``; the wheel is removed after it).
     """
 
     postures: int = 300
@@ -189,7 +189,7 @@ class LearningConfig:
             raise InvalidInputError(
                 "postures, postures_per_round, update_every and eval_postures must be ≥ 1."
             )
-        finger_torque(self.grip_squeeze)  # in the finger motor's range
+        check_squeeze(self.grip_squeeze)  # in the finger motor\'s range
         if not self.lr_decay_updates > 0:
             raise InvalidInputError(
                 f"lr_decay_updates must be a positive number; got {self.lr_decay_updates}."

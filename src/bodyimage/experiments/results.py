@@ -17,7 +17,7 @@ import numpy as np
 
 from bodyimage.formats import FORMAT_VERSION
 from bodyimage.robot.model import RobotModel
-from bodyimage.sim.hand import FINGER_SQUEEZE
+from bodyimage.sim.squeeze import FINGER_SQUEEZE
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ class SteeringResult:
         grip_peak_force_N, grip_peak_opening_pull_N: per hand, the largest grip force and pull
             along the hand's opening direction.
         grip_from_vision: per hand, whether the camera saw where it holds the rim.
-        grip_squeeze_N: the hands' squeeze setting, N (``sim.hand.GRIP_SQUEEZE_RANGE``).
+        grip_squeeze_N: the hands' squeeze setting, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``).
         trace: the run's trace file (relative to metrics.json), when one was written.
     """
 

@@ -25,10 +25,10 @@ from bodyimage.experiments.results import GripLoss, SteeringResult
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
-from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
+from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
 from bodyimage.trace import Trace
 from bodyimage.transforms import invert, transform
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
@@ -52,7 +52,7 @@ class SteeringConfig:
             wires) and the wheel resists, so without it the wheel lags the target.
         max_correction_deg: anti-windup limit of that loop's correction, deg.
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
-        grip_squeeze: the hands' squeeze on the rim, N (``sim.hand.GRIP_SQUEEZE_RANGE``): an
+        grip_squeeze: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``): an
             operator's setting of the finger motors, not a property of the robot.
     """
 
@@ -71,7 +71,7 @@ class SteeringConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
-        finger_torque(self.grip_squeeze)  # in the motor's range
+        check_squeeze(self.grip_squeeze)  # in the finger motor\'s range
         if self.cycles < 1:
             raise InvalidInputError(f"cycles must be at least 1; got {self.cycles}.")
         if not 0 < self.amplitude_deg <= 90:

@@ -30,8 +30,8 @@ from typing import Any
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.experiments.results import SteeringResult
 from bodyimage.io import atomic_write_json
-from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.severity import check_severity
+from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
 
 SCHEMA = "bodyimage.sweep/1"
 BACKENDS = ("local", "ray")
@@ -142,7 +142,7 @@ class SweepSettings:
         amplitude_deg: steering amplitude, deg.
         quick: the demo's reduced settings (``demo.demo_configs``) for tests and trials; with
             it ``postures`` is the quick run's.
-        grip_squeeze: the hands' squeeze on the rim, N (``sim.hand.GRIP_SQUEEZE_RANGE``), in
+        grip_squeeze: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``), in
             the initial posture of every task and while steering.
     """
 
@@ -155,7 +155,7 @@ class SweepSettings:
     grip_squeeze: float = FINGER_SQUEEZE
 
     def __post_init__(self) -> None:
-        finger_torque(self.grip_squeeze)  # in the finger motor's range
+        check_squeeze(self.grip_squeeze)  # in the finger motor\'s range
         if not self.seeds:
             raise InvalidInputError("A sweep needs at least one seed.")
         if any(int(s) < 0 for s in self.seeds):
@@ -236,13 +236,10 @@ def _steer_row(r: SteeringResult) -> dict[str, Any]:
 def _configs(settings: SweepSettings, task: Task):
     from bodyimage.experiments.demo import demo_configs
 
-    learning, steering = demo_configs(settings.quick, task.severity)
+    learning, steering = demo_configs(settings.quick, task.severity, settings.grip_squeeze)
     if not settings.quick:
         learning = replace(learning, postures=settings.postures)
-    steering = replace(
-        steering, amplitude_deg=settings.amplitude_deg, grip_squeeze=settings.grip_squeeze
-    )
-    learning = replace(learning, grip_squeeze=settings.grip_squeeze)
+    steering = replace(steering, amplitude_deg=settings.amplitude_deg)
     if task.condition is not None:
         learning = replace(learning, **CONDITIONS[task.condition].learning)
     return learning, steering

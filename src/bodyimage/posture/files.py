@@ -23,6 +23,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import signal
 import stat
 import sys
 import time
@@ -303,6 +304,9 @@ _WORKER: tuple[Any, SolverSpec] | None = None
 
 def _init_worker(spec: SolverSpec) -> None:
     global _WORKER
+    # Ctrl-C reaches the whole process group: the main process ends the run (exit 130, one
+    # line); a worker that also raised KeyboardInterrupt would print its own traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _WORKER = (spec.build(), spec)
 
 

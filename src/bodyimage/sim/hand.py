@@ -86,9 +86,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.model import SIDES, check_side
 from bodyimage.robot.wheel import WheelGeometry
+from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
 from bodyimage.transforms import quaternion
 
 #: Contact bits: the rim's geoms have contype = this bit and conaffinity 0, the hand's pads
@@ -132,7 +132,6 @@ SEAT_OVERLAP = 0.0005  # m
 SEAT_TIMECONST = 0.05  # s
 SEAT_TIME = 0.25  # s
 
-FINGER_SQUEEZE = 25.0  # N at the finger pad (see module docstring)
 THUMB_ANGLE_DEG = 70.0  # degrees round the tube from the palm's contact (see docstring)
 PAD_RADIUS = 0.005  # m: a rubber pad's bulge
 PAD_HALF_SPACING = 0.012  # m along the rim: two pads 24 mm apart on palm, thumb and finger
@@ -160,13 +159,6 @@ _W = np.array([_S, -_C])  # (p, n): along the finger's face, from its tip toward
 FINGER_LEVER = float((HINGE_P + CHANNEL_RADIUS * _C) / _S)
 #: From open (the finger straight along −n, in the palm's plane) to closed on a centred tube, rad.
 FINGER_OPEN = float(1.5 * np.pi - np.arctan2(-_W[1], -_W[0]))
-#: The squeezes an operator can set (N at the pad), the bounds of ``--grip-squeeze``. The drive is
-#: a current limit the operator chooses, so any squeeze the motor can give is a setting: above,
-#: a 12-13 mm DC motor's stall torque is about 1.5-2 times its rated one (maxon and Faulhaber
-#: data sheets of that size), so through the same 160:1 and lever at most ~40 N; below, under
-#: ~5 N the squeeze is no more than the hand's own weight (0.4 kg, 3.9 N) and the friction
-#: it gives (μ ΣN ≈ 9 N along the rim) holds no steering load.
-GRIP_SQUEEZE_RANGE = (5.0, 40.0)  # N
 
 
 def finger_torque(squeeze: float = FINGER_SQUEEZE) -> float:
@@ -174,14 +166,9 @@ def finger_torque(squeeze: float = FINGER_SQUEEZE) -> float:
     lever plus the return spring at the contact, N m.
 
     Raises:
-        InvalidInputError: ``squeeze`` outside :data:`GRIP_SQUEEZE_RANGE`.
+        InvalidInputError: ``squeeze`` outside ``sim.squeeze.GRIP_SQUEEZE_RANGE``.
     """
-    lo, hi = GRIP_SQUEEZE_RANGE
-    if not (isinstance(squeeze, (int, float)) and lo <= squeeze <= hi):
-        raise InvalidInputError(
-            f"grip squeeze must be a force in [{lo:g}, {hi:g}] N (what the finger motor can be "
-            f"set to, sim/hand.py); got {squeeze!r}."
-        )
+    squeeze = check_squeeze(squeeze)
     return float(squeeze * FINGER_LEVER + FINGER_SPRING * (FINGER_OPEN - FINGER_SPRING_REST))
 
 

@@ -31,9 +31,9 @@ from bodyimage.sim.deform import (
     build_plant_spec,
     check_severity,
 )
-from bodyimage.sim.hand import FINGER_SQUEEZE, finger_torque
 from bodyimage.sim.placement import placement_posture
 from bodyimage.sim.routes import CompliantGuides
+from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
 from bodyimage.sim.wheel import Grips, remove_wheel
 from bodyimage.transforms import intrinsics_from_fovy
 
@@ -107,7 +107,7 @@ class Plant:
             default Kengoro, the only robot the plant is built for
             (:meth:`RobotModel.require_kengoro`).
         grip_squeeze: the hands' squeeze, N at the finger pad: the finger motor's current limit,
-            an operator's setting (``hand.GRIP_SQUEEZE_RANGE``; default ``hand.FINGER_SQUEEZE``).
+            an operator's setting (``sim.squeeze.GRIP_SQUEEZE_RANGE``; default ``FINGER_SQUEEZE``).
 
     After construction the arms are at keyframe ``initial`` with taut, unloaded wires; call
     :meth:`initial_posture` to run the paper's procedure before anything else.
@@ -123,7 +123,7 @@ class Plant:
         robot: RobotModel | None = None,
         grip_squeeze: float = FINGER_SQUEEZE,
     ):
-        finger_torque(grip_squeeze)  # refuses a squeeze outside the motor's range first
+        check_squeeze(grip_squeeze)  # in the finger motor\'s range
         self.grip_squeeze = float(grip_squeeze)
         self.seed = int(seed)
         self.severity = 0.0 if ideal else check_severity(severity)
