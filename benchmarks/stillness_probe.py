@@ -67,8 +67,11 @@ def measure(seed: int, severity: float, wait: float, postures: int, cache: Path)
         "wait_s": wait,
         "pairs": len(seen),
         "seen_mm": {"median": float(np.median(seen)), "p90": float(np.percentile(seen, 90))},
-        "true_mm": {"median": float(np.median(true)), "p90": float(np.percentile(true, 90)),
-                    "max": float(np.max(true))},  # fmt: skip
+        "true_mm": {
+            "median": float(np.median(true)),
+            "p90": float(np.percentile(true, 90)),
+            "max": float(np.max(true)),
+        },
         "pairs_beyond_tolerance": int(np.sum(np.array(seen) > tolerance)),
     }
     print(out)
