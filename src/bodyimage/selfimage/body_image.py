@@ -436,6 +436,11 @@ def _listed(items: list[str]) -> str:
     return shown + (f" and {len(items) - _SHOWN} more" if len(items) > _SHOWN else "")
 
 
+def _kinds(*kinds: tuple[str, list[str]]) -> list[str]:
+    """One line per kind of problem that has items: its text and the items :func:`_listed`."""
+    return [f"{text} {_listed(items)}" for text, items in kinds if items]
+
+
 def _non_finite(values: np.ndarray) -> str:
     """What is not finite in ``values`` ("2 NaN, 1 inf"), empty if all is finite."""
     nan = int(np.isnan(values).sum())
@@ -470,20 +475,19 @@ def servo_offset_problems(robot: RobotModel, offsets: Any, where: str = "") -> l
                 too_large.append(
                     f"{name!r} ({value:.4g} rad, range width {np.degrees(hi - lo):.1f}°)"
                 )
-    problems = []
+    problems = _kinds(
+        (f"servo offsets{where} not a number for", not_number),
+        (f"servo offsets{where} not finite for", not_finite),
+        (
+            f"servo offsets{where} larger than the joint's range (every command at a limit) for",
+            too_large,
+        ),
+    )
     if unknown:
-        problems.append(
+        problems.insert(
+            0,
             f"servo offsets{where} of unknown joints {_listed(unknown)} (the servo joints are "
-            f"{_listed([repr(j) for j in joints])})"
-        )
-    if not_number:
-        problems.append(f"servo offsets{where} not a number for {_listed(not_number)}")
-    if not_finite:
-        problems.append(f"servo offsets{where} not finite for {_listed(not_finite)}")
-    if too_large:
-        problems.append(
-            f"servo offsets{where} larger than the joint's range (every command at a limit) for "
-            f"{_listed(too_large)}"
+            f"{_listed([repr(j) for j in joints])})",
         )
     return problems
 
@@ -524,17 +528,12 @@ def _content_problems(
                 bad = ", ".join(x for x in (bad, f"{int(np.sum(values == 0))} zero") if x)
             if bad:
                 meta_norms.append(f"{name}.{key} ({bad})")
-    problems = []
-    if weights:
-        problems.append(f"non-finite weights in {WEIGHTS_FILE}: {_listed(weights)}")
-    if norms:
-        problems.append(f"non-finite normalisation in {WEIGHTS_FILE}: {_listed(norms)}")
-    if zero_scale:
-        problems.append(f"zero output scale in {WEIGHTS_FILE}: {_listed(zero_scale)}")
-    if meta_norms:
-        problems.append(
-            f"non-finite or zero normalisation in {METADATA_FILE}: {_listed(meta_norms)}"
-        )
+    problems = _kinds(
+        (f"non-finite weights in {WEIGHTS_FILE}:", weights),
+        (f"non-finite normalisation in {WEIGHTS_FILE}:", norms),
+        (f"zero output scale in {WEIGHTS_FILE}:", zero_scale),
+        (f"non-finite or zero normalisation in {METADATA_FILE}:", meta_norms),
+    )
     return problems + servo_offset_problems(
         robot, meta.get("servo_offsets") or {}, f" in {METADATA_FILE}"
     )
