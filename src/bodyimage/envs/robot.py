@@ -69,7 +69,7 @@ class RobotEnv(gym.Env):
         robot: RobotModel | None = None,
         grip_squeeze: float = FINGER_SQUEEZE,
     ):
-        check_squeeze(grip_squeeze)  # in the finger motor\'s range
+        check_squeeze(grip_squeeze)  # in the finger motor's range
         self.grip_squeeze = float(grip_squeeze)
         if render_mode not in (None, "rgb_array"):
             raise InvalidInputError(

@@ -189,7 +189,7 @@ class LearningConfig:
             raise InvalidInputError(
                 "postures, postures_per_round, update_every and eval_postures must be ≥ 1."
             )
-        check_squeeze(self.grip_squeeze)  # in the finger motor\'s range
+        check_squeeze(self.grip_squeeze)  # in the finger motor's range
         if not self.lr_decay_updates > 0:
             raise InvalidInputError(
                 f"lr_decay_updates must be a positive number; got {self.lr_decay_updates}."

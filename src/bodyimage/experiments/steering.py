@@ -71,7 +71,7 @@ class SteeringConfig:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
-        check_squeeze(self.grip_squeeze)  # in the finger motor\'s range
+        check_squeeze(self.grip_squeeze)  # in the finger motor's range
         if self.cycles < 1:
             raise InvalidInputError(f"cycles must be at least 1; got {self.cycles}.")
         if not 0 < self.amplitude_deg <= 90:

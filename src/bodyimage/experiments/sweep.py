@@ -155,7 +155,7 @@ class SweepSettings:
     grip_squeeze: float = FINGER_SQUEEZE
 
     def __post_init__(self) -> None:
-        check_squeeze(self.grip_squeeze)  # in the finger motor\'s range
+        check_squeeze(self.grip_squeeze)  # in the finger motor's range
         if not self.seeds:
             raise InvalidInputError("A sweep needs at least one seed.")
         if any(int(s) < 0 for s in self.seeds):

@@ -123,7 +123,7 @@ class Plant:
         robot: RobotModel | None = None,
         grip_squeeze: float = FINGER_SQUEEZE,
     ):
-        check_squeeze(grip_squeeze)  # in the finger motor\'s range
+        check_squeeze(grip_squeeze)  # in the finger motor's range
         self.grip_squeeze = float(grip_squeeze)
         self.seed = int(seed)
         self.severity = 0.0 if ideal else check_severity(severity)
