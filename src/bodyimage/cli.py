@@ -22,7 +22,7 @@ from rich.table import Table
 from rich.text import Text
 from typer.core import TyperGroup
 
-from bodyimage.exceptions import BodyImageError, Terminated
+from bodyimage.exceptions import BodyImageError, InvalidInputError, Terminated
 
 #: ``ctx.meta`` key of the ``--debug`` flag.
 DEBUG_KEY = "bodyimage.debug"
@@ -1086,6 +1086,15 @@ def demo_command(
     say(f"report: {output / 'report.html'}")
 
 
+#: The most parallel sweep tasks. Each local worker is a whole process holding its own robot
+#: model and learner, so a worker count is bounded by the cores and memory of one machine: 256 is
+#: above the core count of any machine the local backend is meant for, and far below the count
+#: (100 000 in issue 30) that exhausts memory starting processes. A fixed bound, unlike a multiple
+#: of os.cpu_count(), gives the same answer on every machine, and does not refuse a Ray cluster
+#: (whose cores are not this machine's) a sensible count.
+MAX_SWEEP_WORKERS = 256
+
+
 @app.command("sweep")
 def sweep_command(
     ctx: typer.Context,
@@ -1096,7 +1105,9 @@ def sweep_command(
     severities: list[float] = typer.Option([1.0], "--severity", help="Severity (repeatable)."),
     postures: int = typer.Option(300, min=1, help="Learning postures per robot."),
     amplitude_deg: float = typer.Option(10.0, help="Steering amplitude, deg."),
-    workers: int = typer.Option(2, min=1, help="Parallel tasks (local backend)."),
+    workers: int = typer.Option(
+        2, min=1, help=f"Parallel tasks (local backend; at most {MAX_SWEEP_WORKERS})."
+    ),
     backend: str = typer.Option("local", help="local (worker processes) or ray."),
     address: str | None = typer.Option(None, help="Ray cluster address (default: a local Ray)."),
     quick: bool = typer.Option(False, help="The demo's reduced settings (for trials)."),
@@ -1120,6 +1131,11 @@ def sweep_command(
         write_outputs,
     )
 
+    if workers > MAX_SWEEP_WORKERS:  # checked before anything is built
+        raise InvalidInputError(
+            f"--workers {workers} is too many: a sweep runs at most {MAX_SWEEP_WORKERS} tasks at "
+            "once (each is a process with its own robot model and learner)."
+        )
     if list_conditions:
         for c in CONDITIONS.values():
             say(f"{c.name}: {c.description}")

@@ -659,19 +659,34 @@ def _paired(rows, settings: SweepSettings, paired_difference) -> dict[str, Any]:
     return out
 
 
+#: The most seeds (robots) one sweep runs. A learned task takes about a minute, so 10 000 robots
+#: in one condition are about a week on a 2-core machine; a larger study is split into sweeps
+#: (``--seeds 0-9999``, then ``--seeds 10000-19999``, ...). The bound is checked by counting, before
+#: any seed list or task list is built.
+MAX_SEEDS = 10_000
+
+
 def parse_seeds(text: str) -> tuple[int, ...]:
-    """Seeds from ``"0-9"``, ``"0,3,5"`` or ``"0-4,10"`` (non-negative integers)."""
-    seeds: list[int] = []
+    """Seeds from ``"0-9"``, ``"0,3,5"`` or ``"0-4,10"`` (non-negative integers); at most
+    :data:`MAX_SEEDS` of them, counted before the ranges are expanded."""
+    bounds: list[tuple[int, int]] = []
     for part in text.replace(" ", "").split(","):
         match = re.fullmatch(r"(\d+)(?:-(\d+))?", part)
         if match is None or (match[2] is not None and int(match[2]) < int(match[1])):
             raise InvalidInputError(
                 f"Seeds must be non-negative integers or ranges like 0-9, comma-separated; got "
-                f"{text!r}."
+                f"{text[:80]!r}."
             )
         lo = int(match[1])
-        seeds += list(range(lo, int(match[2] or lo) + 1))
-    return tuple(seeds)
+        bounds.append((lo, int(match[2] or lo)))
+    count = sum(hi - lo + 1 for lo, hi in bounds)
+    if count > MAX_SEEDS:
+        shown = text if len(text) <= 80 else text[:77] + "..."
+        raise InvalidInputError(
+            f"Seeds {shown} gives {count:,} seeds; a sweep runs at most {MAX_SEEDS:,} seeds "
+            "(about a week on a 2-core machine): split a larger study into several sweeps."
+        )
+    return tuple(seed for lo, hi in bounds for seed in range(lo, hi + 1))
 
 
 def write_outputs(folder: str | Path, settings: SweepSettings, records: Sequence[dict]) -> dict:

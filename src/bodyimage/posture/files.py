@@ -124,7 +124,7 @@ def _read_document(path: Path) -> str:
     data = b"".join(chunks)
     del chunks
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8-sig")  # a leading BOM (common from Windows editors) is dropped
     except UnicodeDecodeError as exc:
         raise InvalidInputError(f"{what} {path} is not UTF-8 text ({exc.reason}).") from exc
 
@@ -189,6 +189,8 @@ def _json_lines(name: str, stream: IO[str]) -> Iterator[tuple[int, Any]]:
         if not line:
             return
         line_no += 1
+        if line_no == 1 and line.startswith("\ufeff"):  # a BOM (Windows editors): first line only
+            line = line[1:]
         if len(line) > MAX_LINE_CHARS:
             raise InvalidInputError(
                 f"{name} line {line_no} is longer than {MAX_LINE_CHARS} characters, the most "

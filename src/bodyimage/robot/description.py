@@ -173,7 +173,7 @@ def load_description(path: str | Path) -> RobotDescription:
     except OSError as exc:
         raise InvalidInputError(f"{where} cannot be read: {exc.strerror or exc} ({DOC}).") from None
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        data = tomllib.loads(raw.decode("utf-8-sig"))  # a leading BOM (Windows editors) is dropped
     except UnicodeDecodeError as exc:
         raise InvalidInputError(
             f"{where} is not TOML: not UTF-8 text, {exc.reason} ({DOC})."
@@ -243,6 +243,10 @@ class _Parser:
     def file(self, value: Any, key: str) -> Path:
         name = self.text(value, key)
         path = (self.folder / name).resolve()
+        if path.is_dir():
+            raise self.fail(key, f"{path} is a folder, not a model file")
+        if path.exists() and not path.is_file():
+            raise self.fail(key, f"{path} is not a regular file (a device, FIFO or socket)")
         if not path.is_file():
             raise self.fail(key, f"the file {path} does not exist")
         return path
