@@ -148,7 +148,7 @@ def test_demo_report_plays_in_chromium(demo):
 def test_a_second_demo_reuses_the_folder(demo):
     """What the demo wrote is what `bodyimage demo` takes for a previous demo's output, so that
     `make demo` runs again without --overwrite (and nothing else is taken for one)."""
-    from bodyimage.cli import DEMO_OUTPUTS, holds_a_demo
+    from bodyimage.experiments.demo import DEMO_OUTPUTS, holds_a_demo
 
     out, result = demo
     assert result.exit_code == 0, result.output

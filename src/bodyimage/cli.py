@@ -1018,25 +1018,6 @@ def view_command(
     )
 
 
-#: What ``bodyimage demo`` writes in its output folder (``run_demo``); table1.json comes first,
-#: before anything else is written there.
-DEMO_OUTPUTS = frozenset(
-    {"table1.json", "steering.mp4", "before", "learning", "after", "metrics.json", "report.html"}
-)
-
-
-def holds_a_demo(folder: Path) -> bool:
-    """Whether ``folder`` holds a previous demo's output and nothing else (the temporary files
-    of a run that was killed aside), which the demo replaces without ``--overwrite``."""
-    try:
-        with os.scandir(folder) as entries:
-            names = {entry.name for entry in entries}
-    except (OSError, ValueError):
-        return False
-    temporary = {n for n in names if n.startswith(".") and n.endswith((".tmp", ".partial.mp4"))}
-    return "table1.json" in names and names - temporary <= DEMO_OUTPUTS
-
-
 @app.command("demo")
 def demo_command(
     ctx: typer.Context,
@@ -1055,7 +1036,7 @@ def demo_command(
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
-    from bodyimage.experiments.demo import run_demo
+    from bodyimage.experiments.demo import holds_a_demo, run_demo
     from bodyimage.io import check_output_dir
     from bodyimage.sim.severity import check_severity
     from bodyimage.sim.squeeze import check_squeeze

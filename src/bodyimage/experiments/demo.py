@@ -8,6 +8,7 @@ curve and Table I, and a video of both runs from an outside camera.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -109,6 +110,25 @@ def steer_and_record(
 def _at(trace: SteeringTrace, series: list[float]) -> list[float]:
     """``series`` (sampled at every control tick) at the camera ticks."""
     return list(np.interp(trace.camera_time_s, trace.time_s, series))
+
+
+#: What ``bodyimage demo`` writes in its output folder (:func:`run_demo`); table1.json comes first,
+#: before anything else is written there.
+DEMO_OUTPUTS = frozenset(
+    {"table1.json", "steering.mp4", "before", "learning", "after", "metrics.json", "report.html"}
+)
+
+
+def holds_a_demo(folder: Path) -> bool:
+    """Whether ``folder`` holds a previous demo's output and nothing else (the temporary files
+    of a run that was killed aside), which the demo replaces without ``--overwrite``."""
+    try:
+        with os.scandir(folder) as entries:
+            names = {entry.name for entry in entries}
+    except (OSError, ValueError):
+        return False
+    temporary = {n for n in names if n.startswith(".") and n.endswith((".tmp", ".partial.mp4"))}
+    return "table1.json" in names and names - temporary <= DEMO_OUTPUTS
 
 
 def run_demo(

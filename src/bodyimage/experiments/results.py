@@ -159,7 +159,7 @@ class SteeringResult:
             lost = GripLoss(doc["grip_lost_side"], float(doc["grip_lost_at_s"]))
         optional = {"grip_squeeze_N": FINGER_SQUEEZE}  # absent from files written before it
         plain = {
-            n: _plain(doc[n] if n in doc or n not in optional else optional[n])
+            n: _plain(doc.get(n, optional[n]) if n in optional else doc[n])
             for n in _STEERING_FIELDS
             if n not in ("grip_lost", "trace")
         }
