@@ -30,7 +30,9 @@ def imported_modules(source: str, package: tuple[str, ...]) -> set[str]:
     return out
 
 
-#: Layers, lowest first: a module may import its own layer and those below. The top-level
+#: Layers, lowest first: a module may import its own layer and those below. The robot's own
+#: software (posture to control) lies below the simulated robot, so that it can run on a real
+#: one: :data:`SOFTWARE` never imports ``sim``. The top-level
 #: modules (exceptions, io, transforms, compiled) are below every layer. ``report`` is a
 #: presentation library (plots, HTML, video) that knows no experiment; the experiments and the
 #: CLI use it.
@@ -38,10 +40,10 @@ def imported_modules(source: str, package: tuple[str, ...]) -> set[str]:
 LAYERS = (
     "robot",
     "posture",
-    "sim",
     "vision",
     "selfimage",
     "control",
+    "sim",
     "report",
     "experiments",
     "envs",
@@ -84,14 +86,46 @@ def test_no_import_points_against_the_layers():
     assert bad == {}, f"imports against the flow {' → '.join(LAYERS)}: {bad}"
 
 
+#: The robot's software: what a real robot runs, which sees no simulator.
+SOFTWARE = ("posture", "vision", "selfimage", "control")
+
+
+def simulator_imports(rel: Path) -> list[str]:
+    """The ``bodyimage.sim`` modules that the module at ``rel`` (under the package) imports."""
+    package = ("bodyimage", *rel.parts[:-1])
+    found = imported_modules((PACKAGE / rel).read_text(), package)
+    return sorted(m for m in found if m == "bodyimage.sim" or m.startswith("bodyimage.sim."))
+
+
+def test_the_robots_software_never_imports_the_simulator():
+    bad = {}
+    for layer in SOFTWARE:
+        for path in sorted((PACKAGE / layer).rglob("*.py")):
+            rel = path.relative_to(PACKAGE)
+            if found := simulator_imports(rel):
+                bad[str(rel)] = found
+    assert bad == {}, f"the robot's software imports the simulator: {bad}"
+
+
+@pytest.mark.parametrize("layer", SOFTWARE)
+def test_a_simulator_import_in_the_software_is_caught(tmp_path, monkeypatch, layer):
+    fake = tmp_path / "bodyimage"
+    (fake / layer).mkdir(parents=True)
+    (fake / layer / "x.py").write_text("from ..sim import plant\nimport bodyimage.sim.deform\n")
+    monkeypatch.setattr(__import__(__name__), "PACKAGE", fake)
+    rel = Path(layer) / "x.py"
+    assert simulator_imports(rel) == ["bodyimage.sim", "bodyimage.sim.deform", "bodyimage.sim.plant"]
+    assert "bodyimage.sim.plant" in imports_against_the_flow(rel)
+
+
 def test_a_backward_import_is_caught(tmp_path, monkeypatch):
     fake = tmp_path / "bodyimage"
     (fake / "sim").mkdir(parents=True)
-    (fake / "sim" / "x.py").write_text("from bodyimage.vision.detection import MarkerDetector\n")
+    (fake / "sim" / "x.py").write_text("from bodyimage.report.plots import learning_curve\n")
     monkeypatch.setattr(__import__(__name__), "PACKAGE", fake)
     assert imports_against_the_flow(Path("sim/x.py")) == [
-        "bodyimage.vision.detection",
-        "bodyimage.vision.detection.MarkerDetector",
+        "bodyimage.report.plots",
+        "bodyimage.report.plots.learning_curve",
     ]
 
 

@@ -240,3 +240,47 @@ def test_the_written_out_backward_is_autograds_bit_for_bit(image, robot, monkeyp
     assert (
         fast.networks["left_arm"].hidden.weight.ne(image.networks["left_arm"].hidden.weight).any()
     )
+
+
+def test_the_autograd_path_is_the_stacked_update(image, robot, monkeypatch):
+    """Network types without the stacked fast path train through autograd: on the paper's
+    network the two give the same weights (to float32 rounding) and losses."""
+    from bodyimage.selfimage import learning
+
+    plant = _Deformed(robot)
+    teacher = TeacherData.for_robot(robot)
+    lengths, tensions, q = plant.task(40, seed=12)
+    teacher.append(lengths, tensions, q)
+    config = UpdateConfig(epochs=3, max_steps=6, batch_new=16)
+    fast, slow = image.copy(), image.copy()
+    fast_report = update(fast, teacher, Replay.from_pretraining(robot, seed=3), config)
+    monkeypatch.setattr(learning, "OneHiddenLayer", type(None))  # nothing is stackable
+    slow_report = update(slow, teacher, Replay.from_pretraining(robot, seed=3), config)
+    assert slow_report.steps == fast_report.steps
+    for name in robot.groups:
+        assert slow_report.rms_after_deg[name] == pytest.approx(
+            fast_report.rms_after_deg[name], rel=1e-4
+        )
+        for a, b in zip(
+            slow.networks[name].parameters(), fast.networks[name].parameters(), strict=True
+        ):
+            np.testing.assert_allclose(a.detach().numpy(), b.detach().numpy(), atol=1e-6)
+
+
+def test_a_deeper_network_learns_online_and_keeps_its_adam_state(robot):
+    from bodyimage.selfimage import BodyImage
+
+    plant = _Deformed(robot)
+    deeper = BodyImage.untrained(robot, hidden=16, seed=2, network="two-hidden-layers")
+    teacher, memory = TeacherData.for_robot(robot), {}
+    lengths, tensions, q = plant.task(60, seed=20)
+    teacher.append(lengths, tensions, q)
+    config = UpdateConfig(epochs=20, max_steps=20, lr=3e-3)
+    first = update(deeper, teacher, None, config, optimizer_state=memory)
+    second = update(deeper, teacher, None, config, new=np.ones(len(teacher), bool),
+                    optimizer_state=memory)  # fmt: skip
+    for name in robot.groups:
+        assert first.rms_after_deg[name] < first.rms_before_deg[name]
+        assert second.rms_after_deg[name] < first.rms_after_deg[name]
+        assert memory[name]["step"] == 40.0
+        assert len(memory[name]["exp_avg"]) == 6  # three layers' weights and biases

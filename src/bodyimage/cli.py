@@ -251,14 +251,6 @@ ROBOT_OPTION = typer.Option(
 )
 
 
-@lru_cache(maxsize=1)
-def _kengoro():
-    """The packaged Kengoro, once per process (the default robot of every command)."""
-    from bodyimage.robot.model import RobotModel
-
-    return RobotModel()
-
-
 def robot_path(ctx: typer.Context | None, path: Path | None = None) -> Path | None:
     """The robot description a command was given (its ``--robot``, else the group's), None for
     Kengoro."""
@@ -273,7 +265,9 @@ def load_robot(ctx: typer.Context | None, path: Path | None = None):
     the command runs."""
     path = robot_path(ctx, path)
     if path is None:
-        return _kengoro()
+        from bodyimage.robot.model import default_robot
+
+        return default_robot()  # the packaged Kengoro, once per process
     from bodyimage.robot.model import RobotModel
 
     return RobotModel.from_file(path)
@@ -336,6 +330,15 @@ def grip_squeeze_option():
         FINGER_SQUEEZE,
         help=f"The hands' squeeze on the rim, N: the finger motors' current limit, an operator's "
         f"setting ({lo:g} to {hi:g} N; sim/squeeze.py).",
+    )
+
+
+def network_option():
+    """--network: the body image's network type (selfimage/network.py, NETWORK_TYPES)."""
+    return typer.Option(
+        "one-hidden-layer",
+        help="The body image's network type: one-hidden-layer (the paper's, 64 tanh units) or "
+        "two-hidden-layers (32 and 32); its geometric pretraining is of that type.",
     )
 
 
@@ -837,6 +840,7 @@ def learn_command(
         help="Fault injection: share of camera frames corrupted (shift, zoom, occlusion, "
         "swapped marker, blur, noise) before the software sees them.",
     ),
+    network: str = network_option(),
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
@@ -861,6 +865,7 @@ def learn_command(
         severity=severity,
         min_frames=frames,
         corrupt_frames=corrupt_frames,
+        network=network,
     )
     check_output_dir(output)
     bars, update = progress_bars()
@@ -1093,6 +1098,7 @@ def sweep_command(
     address: str | None = typer.Option(None, help="Ray cluster address (default: a local Ray)."),
     quick: bool = typer.Option(False, help="The demo's reduced settings (for trials)."),
     grip_squeeze: float = grip_squeeze_option(),
+    network: str = network_option(),
     output: Path = typer.Option(Path("out/sweep"), "--output", "-o", help="Output folder."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     list_conditions: bool = typer.Option(False, help="List the conditions and exit."),
@@ -1133,6 +1139,7 @@ def sweep_command(
         amplitude_deg=amplitude_deg,
         quick=quick,
         grip_squeeze=grip_squeeze,
+        network=network,
     )
     check_output_dir(output)
     bars = Progress(

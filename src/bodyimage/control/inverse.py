@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dposv
 
-from bodyimage.selfimage.network import NumpyGroupNetwork
+from bodyimage.selfimage.network import NumpyNetwork
 
 #: Halvings of a Gauss–Newton step that does not shrink the largest residual.
 BACKTRACKS = 8
@@ -51,7 +51,7 @@ class InverseResult:
 
 
 def inverse_lengths(
-    net: NumpyGroupNetwork,
+    net: NumpyNetwork,
     theta: np.ndarray,
     tensions: np.ndarray,
     prior: np.ndarray,

@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.model import RobotModel
+from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
@@ -83,9 +83,7 @@ class RobotEnv(gym.Env):
         self.servo_range_rad = float(servo_range_rad)
         self.camera, self.width, self.height = bool(camera), int(width), int(height)
         self.render_mode = render_mode
-        self.robot = (robot if robot is not None else RobotModel()).require_kengoro(
-            "The environment"
-        )
+        self.robot = robot_or_default(robot).require_kengoro("The environment")
         self.servo_joints = list(self.robot.servo_joint_names)
         n_m, n_s = len(self.robot.muscle_names), len(self.servo_joints)
         #: The servo joints' angles in the initial keyframe, rad (servo actions are relative).

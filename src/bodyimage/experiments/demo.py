@@ -25,7 +25,7 @@ from bodyimage.posture.table1 import table1
 from bodyimage.report.html import write_report
 from bodyimage.report.plots import plot_wheel_angle
 from bodyimage.report.video import VideoRecorder
-from bodyimage.robot.model import RobotModel
+from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.sim.severity import DEFAULT_SEVERITY
@@ -145,7 +145,7 @@ def run_demo(
     ``robot``: the nominal robot (default Kengoro, the only one the plant is built for);
     ``grip_squeeze``: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``)."""
     learning_cfg, steering_cfg = demo_configs(quick, severity, grip_squeeze)  # checks first
-    robot = (robot if robot is not None else RobotModel()).require_kengoro("The demo")
+    robot = robot_or_default(robot).require_kengoro("The demo")
     out = Path(output)
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda stage, done, total, msg: None)

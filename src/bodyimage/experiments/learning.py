@@ -39,7 +39,7 @@ from bodyimage.io import atomic_write_json, json_bytes, write_new_file
 from bodyimage.posture.ik import HandIK
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.model import RobotModel
+from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.averaging import (
     average_into,
@@ -49,6 +49,7 @@ from bodyimage.selfimage.averaging import (
 )
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport, update
+from bodyimage.selfimage.network import DEFAULT_NETWORK, network_type
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
 from bodyimage.selfimage.servo import ServoCalibration
@@ -150,6 +151,8 @@ class LearningConfig:
         lr_decay_updates: the online updates' learning rate is lr / (1 + updates / this).
         grip_squeeze: the hands' squeeze on the wheel during the initial posture, N
             (``sim.squeeze.GRIP_SQUEEZE_RANGE``; the wheel is removed after it).
+        network: the body image's network type (``selfimage.network.NETWORK_TYPES``), at its
+            default size; the geometric pretraining is of that type.
     """
 
     postures: int = 300
@@ -180,8 +183,10 @@ class LearningConfig:
     average_window: int = 0
     lr_decay_updates: float = LR_DECAY_UPDATES
     grip_squeeze: float = FINGER_SQUEEZE
+    network: str = DEFAULT_NETWORK
 
     def __post_init__(self) -> None:
+        network_type(self.network)  # a known type, or refused by name
         object.__setattr__(self, "severity", check_severity(self.severity))
         object.__setattr__(self, "corrupt_frames", check_share(self.corrupt_frames))
         self.consensus()  # checks the frame counts
@@ -489,13 +494,20 @@ class LearningRun:
         robot: RobotModel | None = None,
         after_update: Callable[[BodyImage, UpdateReport], None] | None = None,
     ):
-        self.robot = (robot if robot is not None else RobotModel()).require_kengoro("Learning")
+        self.robot = robot_or_default(robot).require_kengoro("Learning")
         self.after_update = after_update
         self.seed = int(seed)
         self.warn = warn or (lambda message: warnings.warn(message, stacklevel=2))
         self.output = Path(output)
         self.config = config or LearningConfig()
-        self.pretrain_config = pretrain_config or PretrainConfig.for_robot(self.robot)
+        self.pretrain_config = pretrain_config or PretrainConfig.for_robot(
+            self.robot, network=self.config.network
+        )
+        if self.pretrain_config.network != self.config.network:
+            raise InvalidInputError(
+                f"The learning run's network is {self.config.network!r}, its pretraining's "
+                f"{self.pretrain_config.network!r}."
+            )
         self.update_config = update_config or ONLINE_UPDATE
         self.cache_dir = cache_dir
         self.progress = progress or (lambda done, total, msg: None)
@@ -683,6 +695,12 @@ class LearningRun:
         try:
             state = json.loads(files[STATE_FILE])
             image = BodyImage.load(where, self.robot)
+            kinds = sorted({net.kind for net in image.networks.values()})
+            if kinds != [self.config.network]:
+                raise InvalidInputError(
+                    f"checkpoint {where} holds a body image of network type {', '.join(kinds)}; "
+                    f"this run asks for {self.config.network} (--network)"
+                )
             teacher = TeacherData.load(where / TEACHER_FILE, self.robot)
             adam = _optimizer_from(files[OPTIMIZER_FILE])
             unknown = sorted(set(adam) - set(self.robot.groups))

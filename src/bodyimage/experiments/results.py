@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from bodyimage.formats import FORMAT_VERSION
-from bodyimage.robot.model import RobotModel
+from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.sim.squeeze import FINGER_SQUEEZE
 
 
@@ -109,7 +109,7 @@ class SteeringResult:
         """RMS and largest calibration error (deg) over the muscle-driven joints (the servo
         joints are held by their servos, not calibrated; ``robot`` names them, default
         Kengoro)."""
-        robot = robot if robot is not None else RobotModel()
+        robot = robot_or_default(robot)
         servo = set(robot.servo_joint_names)
         errors = [v for k, v in self.calibration_error_deg.items() if k not in servo]
         return float(np.sqrt(np.mean(np.square(errors)))), float(np.max(np.abs(errors)))

@@ -30,6 +30,7 @@ from typing import Any
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.experiments.results import SteeringResult
 from bodyimage.io import atomic_write_json
+from bodyimage.selfimage.network import DEFAULT_NETWORK, network_type
 from bodyimage.sim.severity import check_severity
 from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
 
@@ -121,6 +122,12 @@ CONDITIONS: dict[str, Condition] = {
             {"lr_decay_updates": 5.0},
         ),
         Condition(
+            "two-hidden-layers",
+            "the body image's networks have two hidden layers of 32 tanh units instead of the "
+            "paper's one of 64 (pretrained the same way; selfimage.network.TwoHiddenLayers)",
+            {"network": "two-hidden-layers"},
+        ),
+        Condition(
             "no-servo-offsets",
             "the forearm and wrist servos' offsets are not learned",
             {"servo_calibration": False},
@@ -144,6 +151,8 @@ class SweepSettings:
             it ``postures`` is the quick run's.
         grip_squeeze: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``), in
             the initial posture of every task and while steering.
+        network: the body image's network type in every task, the geometric ones included
+            (``selfimage.network.NETWORK_TYPES``); a condition that names one overrides it.
     """
 
     seeds: tuple[int, ...]
@@ -153,9 +162,11 @@ class SweepSettings:
     amplitude_deg: float = 10.0
     quick: bool = False
     grip_squeeze: float = FINGER_SQUEEZE
+    network: str = DEFAULT_NETWORK
 
     def __post_init__(self) -> None:
         check_squeeze(self.grip_squeeze)  # in the finger motor's range
+        network_type(self.network)  # a known type, or refused by name
         if not self.seeds:
             raise InvalidInputError("A sweep needs at least one seed.")
         if any(int(s) < 0 for s in self.seeds):
@@ -178,13 +189,15 @@ class SweepSettings:
             raise InvalidInputError(f"amplitude must be in (0, 90] deg; got {self.amplitude_deg}.")
 
     def key(self) -> dict[str, Any]:
-        """The settings that decide a task's result (a kept task must match them)."""
-        return {
+        """The settings that decide a task's result (a kept task must match them). The network
+        is named only when it is not the paper's: cells from before the option are the paper's."""
+        key = {
             "postures": self.postures,
             "amplitude_deg": self.amplitude_deg,
             "quick": self.quick,
             "grip_squeeze_N": self.grip_squeeze,
         }
+        return key if self.network == DEFAULT_NETWORK else {**key, "network": self.network}
 
 
 @dataclass(frozen=True)
@@ -240,6 +253,7 @@ def _configs(settings: SweepSettings, task: Task):
     if not settings.quick:
         learning = replace(learning, postures=settings.postures)
     steering = replace(steering, amplitude_deg=settings.amplitude_deg)
+    learning = replace(learning, network=settings.network)
     if task.condition is not None:
         learning = replace(learning, **CONDITIONS[task.condition].learning)
     return learning, steering
@@ -256,7 +270,7 @@ def run_task(task: Task, settings: SweepSettings, folder: Path, cache_dir: Path 
     torch.set_num_threads(1)
     from bodyimage.experiments.learning import LearningRun
     from bodyimage.experiments.steering import run_steering
-    from bodyimage.robot.model import RobotModel
+    from bodyimage.robot.model import default_robot
     from bodyimage.selfimage.body_image import BodyImage
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
@@ -264,9 +278,10 @@ def run_task(task: Task, settings: SweepSettings, folder: Path, cache_dir: Path 
     start = time.perf_counter()
     try:
         learning_cfg, steering_cfg = _configs(settings, task)
-        robot = RobotModel()
+        robot = default_robot()
         if task.condition is None:
-            image = pretrain(robot, PretrainConfig.for_robot(robot), cache_dir)[0]
+            config = PretrainConfig.for_robot(robot, network=settings.network)
+            image = pretrain(robot, config, cache_dir)[0]
             result, _ = run_steering(task.seed, image, steering_cfg)
             record["calibration_error_deg_rms"] = result.calibration_error_rms_deg(robot)[0]
             record["steering"] = _steer_row(result)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bodyimage.robot.model import RobotModel
+from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
@@ -55,7 +55,7 @@ def hand_pose_errors(
 ) -> dict[str, list]:
     """Per-sample hand pose errors (object- and camera-relative) and rejection reasons
     (``robot`` default: Kengoro, the plant's robot)."""
-    robot = robot if robot is not None else RobotModel()
+    robot = robot_or_default(robot)
     muscles = GeometricMuscleModel(robot)
     plant = Plant(seed, wheel="removed", robot=robot)
     plant.initial_posture()
@@ -95,7 +95,7 @@ def wheel_angle_errors(
 ) -> list[float]:
     """Hub-marker wheel angle minus the truth (deg) at wheel angles turned by hand (``robot``
     default: Kengoro)."""
-    robot = robot if robot is not None else RobotModel()
+    robot = robot_or_default(robot)
     plant = Plant(seed, wheel="mounted", robot=robot)
     oracle = Oracle(plant)
     estimator = JointAngleEstimator(robot, MarkerLayout.nominal(robot), width, height)
@@ -126,7 +126,7 @@ def run(
 ) -> dict:
     """The issue-5 accuracy figures over ``seeds``; hand samples = 2 × postures per seed
     (``robot`` default: Kengoro)."""
-    robot = robot if robot is not None else RobotModel()
+    robot = robot_or_default(robot)
     per = [hand_pose_errors(s, postures_per_seed, width, height, robot=robot) for s in seeds]
     pool = {k: [v for p in per for v in p[k]] for k in per[0]}
     wheel = [e for s in seeds for e in wheel_angle_errors(s, width, height, robot=robot)]

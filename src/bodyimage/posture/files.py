@@ -233,12 +233,11 @@ class SolverSpec:
         is built here from ``robot_file``)."""
         from bodyimage.posture.ik import HandIK
         from bodyimage.posture.rhythm import RhythmIK
-        from bodyimage.robot.model import RobotModel
+        from bodyimage.robot.model import RobotModel, default_robot
 
         if hand_ik is None:
-            robot = (
-                RobotModel() if self.robot_file is None else RobotModel.from_file(self.robot_file)
-            )
+            file = self.robot_file
+            robot = default_robot() if file is None else RobotModel.from_file(file)
             hand_ik = HandIK(robot)
         return RhythmIK(hand_ik, ratio=self.ratio, reach_limited=self.reach_limited)
 

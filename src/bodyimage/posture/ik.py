@@ -24,7 +24,7 @@ from bodyimage.posture.config import IKConfig
 from bodyimage.posture.dls import Workspace
 from bodyimage.posture.schedule import AttemptSchedule, IKResult, out_of_reach, solve_one
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.model import RobotModel
+from bodyimage.robot.model import RobotModel, robot_or_default
 
 __all__ = ["HandIK", "IKConfig", "IKResult"]
 
@@ -75,7 +75,7 @@ class HandIK:
         }
         given = {k: v for k, v in settings.items() if v is not None}
         self.config = replace(config if config is not None else IKConfig(), **given)
-        self.robot = robot if robot is not None else RobotModel()
+        self.robot = robot_or_default(robot)
         self.model = self.robot.kinematic_skeleton
         self.data = mujoco.MjData(self.model)
         self._initial = self.robot.keyframe("initial")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import filecmp
 from dataclasses import replace
-from functools import cached_property
+from functools import cache, cached_property
 from importlib import resources
 from pathlib import Path
 
@@ -435,13 +435,6 @@ class RobotModel:
             raise UnknownNameError("keyframe", name, self.keyframe_names)
         return self.model.key_qpos[kid].copy()
 
-    def keyframe_ctrl(self, name: str) -> np.ndarray:
-        """Actuator controls stored with a keyframe."""
-        kid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, name)
-        if kid < 0:
-            raise UnknownNameError("keyframe", name, self.keyframe_names)
-        return self.model.key_ctrl[kid].copy()
-
     def as_qpos(self, joints: dict[str, float], base: np.ndarray | str = "initial") -> np.ndarray:
         """A full qpos from a {joint: rad} dict on top of ``base`` (a keyframe name or a qpos)."""
         q = self.keyframe(base) if isinstance(base, str) else np.array(base, dtype=float)
@@ -525,3 +518,15 @@ class RobotModel:
     def total_mass(self) -> float:
         """Mass of every body (kg)."""
         return float(self.model.body_mass.sum())
+
+
+@cache
+def default_robot() -> RobotModel:
+    """Kengoro, the built-in robot, built once per process and shared (a :class:`RobotModel`
+    holds no state that its users change)."""
+    return RobotModel()
+
+
+def robot_or_default(robot: RobotModel | None) -> RobotModel:
+    """``robot``, or :func:`default_robot` when it is None."""
+    return robot if robot is not None else default_robot()

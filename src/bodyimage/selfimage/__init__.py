@@ -2,7 +2,16 @@
 
 from bodyimage.selfimage.body_image import BodyImage, robot_fingerprint
 from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport, update
-from bodyimage.selfimage.network import GroupNetwork, Normalisation, NumpyGroupNetwork
+from bodyimage.selfimage.network import (
+    NETWORK_TYPES,
+    GroupNetwork,
+    Normalisation,
+    NumpyGroupNetwork,
+    NumpyNetwork,
+    NumpyTwoHiddenLayers,
+    OneHiddenLayer,
+    TwoHiddenLayers,
+)
 from bodyimage.selfimage.pretrain import (
     PretrainConfig,
     PretrainReport,
@@ -15,16 +24,21 @@ from bodyimage.selfimage.samples import GroupSamples
 from bodyimage.selfimage.servo import ServoCalibration
 
 __all__ = [
+    "NETWORK_TYPES",
     "BodyImage",
     "GroupNetwork",
     "GroupSamples",
     "Normalisation",
     "NumpyGroupNetwork",
+    "NumpyNetwork",
+    "NumpyTwoHiddenLayers",
+    "OneHiddenLayer",
     "PretrainConfig",
     "PretrainReport",
     "Replay",
     "ServoCalibration",
     "TeacherData",
+    "TwoHiddenLayers",
     "UpdateConfig",
     "UpdateReport",
     "evaluate_geometric",

@@ -1,7 +1,8 @@
 """BodyImage: one network per muscle group, batched evaluation, Jacobians, and atomic save/load.
 
 Files: ``body_image.pt`` (a plain state dict: ``{group}.{parameter}``) and ``body_image.json``
-(format version, groups with joint and muscle names, joint limits, normalisation, hidden size, a
+(format version, groups with joint and muscle names, joint limits, normalisation, network type
+and hidden size, a
 fingerprint of the geometric robot model, the servo offsets and the SHA-256 of the ``.pt``
 bytes). Each file is written atomically; the JSON goes last and names the weights it belongs
 to, so a save that stops between the two is detected on load.
@@ -23,7 +24,15 @@ from bodyimage.exceptions import BodyImageMismatchError, InvalidInputError, Unkn
 from bodyimage.io import atomic_write_bytes
 from bodyimage.robot.model import MuscleGroup, RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
-from bodyimage.selfimage.network import DTYPE, GroupNetwork, Normalisation, NumpyGroupNetwork
+from bodyimage.selfimage.network import (
+    DEFAULT_NETWORK,
+    DTYPE,
+    NETWORK_TYPES,
+    GroupNetwork,
+    Normalisation,
+    NumpyNetwork,
+    network_type,
+)
 
 FORMAT = "bodyimage.body_image"
 VERSION = 1
@@ -109,7 +118,7 @@ class BodyImage:
         self._muscle_index = {n: robot.muscle_index(g.muscles) for n, g in robot.groups.items()}
         self._qpos_index = {n: robot.qpos_index(g.joints) for n, g in robot.groups.items()}
         self._revision = 0
-        self._numpy: tuple[int, dict[str, NumpyGroupNetwork]] | None = None
+        self._numpy: tuple[int, dict[str, NumpyNetwork]] | None = None
         self._fingerprint: dict[str, Any] | None = None
 
     # ------------------------------------------------------------------------------ building
@@ -120,27 +129,16 @@ class BodyImage:
         hidden: int = 64,
         normalisations: dict[str, Normalisation] | None = None,
         seed: int = 0,
+        network: str = DEFAULT_NETWORK,
     ) -> BodyImage:
-        """Randomly initialised networks (tension weights zero), seeded."""
+        """Randomly initialised networks of type ``network`` (tension weights zero), seeded."""
+        kind = network_type(network)
         gen = torch.Generator().manual_seed(seed)
         nets = {}
         for name, g in robot.groups.items():
             norm = None if normalisations is None else normalisations[name]
-            net = GroupNetwork(len(g.muscles), len(g.joints), hidden, norm)
-            with torch.no_grad():
-                n_in = 2 * len(g.muscles)
-                bound = 1.0 / np.sqrt(len(g.muscles))
-                net.hidden.weight.copy_(
-                    (torch.rand(hidden, n_in, generator=gen, dtype=DTYPE) * 2 - 1) * bound * 1.7
-                )
-                net.hidden.weight[:, len(g.muscles) :] = 0.0
-                net.hidden.bias.copy_(torch.rand(hidden, generator=gen, dtype=DTYPE) * 2 - 1)
-                b2 = 1.0 / np.sqrt(hidden)
-                net.output.weight.copy_(
-                    (torch.rand(len(g.joints), hidden, generator=gen, dtype=DTYPE) * 2 - 1) * b2
-                )
-                net.output.bias.zero_()
-            nets[name] = net
+            nets[name] = kind(len(g.muscles), len(g.joints), hidden, norm)
+            nets[name].initialise(gen)
         return cls(robot, nets)
 
     @property
@@ -204,7 +202,7 @@ class BodyImage:
         jac = torch.func.vmap(torch.func.jacrev(net, argnums=0))(lengths, tensions)
         return jac.detach().numpy()
 
-    def numpy_networks(self) -> dict[str, NumpyGroupNetwork]:
+    def numpy_networks(self) -> dict[str, NumpyNetwork]:
         """NumPy snapshots of the networks for the control path (refreshed after changes)."""
         if self._numpy is None or self._numpy[0] != self._revision:
             self._numpy = (self._revision, {n: net.to_numpy() for n, net in self.networks.items()})
@@ -248,6 +246,7 @@ class BodyImage:
                 "joints": list(g.joints),
                 "muscles": list(g.muscles),
                 "joint_limits": self.robot.joint_limits(g.joints).tolist(),
+                "network": net.kind,
                 "hidden": net.hidden_size,
                 "normalisation": net.normalisation.as_dict(),
                 "geometric_lengths_initial": [fp["lengths_initial"][m] for m in g.muscles],
@@ -314,7 +313,7 @@ class BodyImage:
         nets = {}
         for name, g in robot.groups.items():
             gm = meta["groups"][name]
-            net = GroupNetwork(len(g.muscles), len(g.joints), int(gm["hidden"]))
+            net = _saved_type(gm)(len(g.muscles), len(g.joints), int(gm["hidden"]))
             prefix = f"{name}."
             sub = {k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)}
             try:
@@ -346,13 +345,18 @@ class BodyImage:
         """An independent deep copy (same robot)."""
         nets = {}
         for name, net in self.networks.items():
-            new = GroupNetwork(net.n_muscles, net.n_joints, net.hidden_size)
+            new = net.same_type()
             new.load_state_dict(net.state_dict())
             nets[name] = new
         out = BodyImage(self.robot, nets, info=json.loads(json.dumps(self.info)))
         out.servo_offsets = self.servo_offsets.copy()
         out._fingerprint = self._fingerprint
         return out
+
+
+def _saved_type(group_meta: dict[str, Any]) -> type[GroupNetwork]:
+    """The network type a group's metadata names (files before types were named: the paper's)."""
+    return network_type(group_meta.get("network", DEFAULT_NETWORK))
 
 
 def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotModel) -> list[str]:
@@ -375,6 +379,12 @@ def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotMode
     specific = False
     for name in sorted(set(groups) & set(robot.groups)):
         g, gm = robot.groups[name], groups[name]
+        saved_kind = gm.get("network", DEFAULT_NETWORK)
+        if saved_kind not in NETWORK_TYPES:
+            diffs.append(
+                f"group {name!r} is a network of type {str(saved_kind)[:40]!r}, which this "
+                f"version does not know (it knows {', '.join(NETWORK_TYPES)})"
+            )
         for kind, have, want in (
             ("joints", gm.get("joints"), list(g.joints)),
             ("muscles", gm.get("muscles"), list(g.muscles)),

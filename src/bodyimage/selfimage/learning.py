@@ -21,6 +21,7 @@ The loop that produces teacher data (rhythm IK → command → plant → vision)
 
 from __future__ import annotations
 
+import copy
 import json
 import time
 from dataclasses import dataclass, field
@@ -34,7 +35,7 @@ from bodyimage.exceptions import InvalidInputError
 from bodyimage.io import atomic_write_bytes
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
-from bodyimage.selfimage.network import DTYPE, hidden_and_output
+from bodyimage.selfimage.network import DTYPE, GroupNetwork, OneHiddenLayer, hidden_and_output
 from bodyimage.selfimage.pretrain import PretrainConfig, training_samples
 from bodyimage.selfimage.samples import GroupSamples
 
@@ -283,10 +284,6 @@ class Replay:
             self._seen[g] = {int(i) for i in state[f"seen.{g}"]}
         self.rng.bit_generator.state = json.loads(str(state["rng"]))
 
-    def allowed_fraction(self, group: str) -> float:
-        """Fraction of the group's geometric samples still replayed."""
-        return float(self._allowed[group].mean())
-
     def draw(self, group: str, n: int, batches: int | None = None) -> np.ndarray:
         """Indices of ``n`` random allowed geometric samples of ``group`` (with replacement).
 
@@ -355,20 +352,24 @@ def update(
             everything, all_ids = teacher.group_samples(robot, name)
             replay.exclude_near(name, everything.angles, all_ids)
         plans.append(_draw_batches(name, fresh, old, replay, rng, config))
-    # Groups with the same number of steps and the same Adam step count train together: one
-    # loss (the sum of the groups' losses), one backward and one Adam step on zero-padded
-    # stacked weights. Adam is element-wise and the padding gets no gradient, so this is the
-    # per-group update, exactly, at a quarter of the framework overhead.
+    # Groups of the paper's network with the same number of steps and the same Adam step count
+    # train together: one loss (the sum of the groups' losses), one backward and one Adam step
+    # on zero-padded stacked weights. Adam is element-wise and the padding gets no gradient, so
+    # this is the per-group update, exactly, at a quarter of the framework overhead. Other
+    # network types train group by group through autograd.
     memory = optimizer_state
     done = {} if memory is None else {g: memory[g]["step"] for g in memory}
-    for n_steps, adam_steps in sorted({(p.n_steps, done.get(p.group, 0)) for p in plans}):
-        stack = [p for p in plans if (p.n_steps, done.get(p.group, 0)) == (n_steps, adam_steps)]
-        first, last = _train_stacked(
-            body_image, stack, config.lr, optimizer_state, config.huber_delta
-        )
+    stackable = [p for p in plans if type(body_image.networks[p.group]) is OneHiddenLayer]
+    keys = sorted({(p.n_steps, done.get(p.group, 0)) for p in stackable})
+    batches = [
+        (_train_stacked, [p for p in stackable if (p.n_steps, done.get(p.group, 0)) == key])
+        for key in keys
+    ] + [(_train_autograd, [p]) for p in plans if all(p is not q for q in stackable)]
+    for train, stack in batches:
+        first, last = train(body_image, stack, config.lr, optimizer_state, config.huber_delta)
         for k, plan in enumerate(stack):
             report.new_samples[plan.group] = plan.n_fresh
-            report.steps[plan.group] = n_steps
+            report.steps[plan.group] = plan.n_steps
             report.rms_before_deg[plan.group] = float(np.degrees(np.sqrt(first[k])))
             report.rms_after_deg[plan.group] = float(np.degrees(np.sqrt(last[k])))
     body_image.mark_changed()
@@ -483,13 +484,7 @@ def _train_stacked(
             )  # fmt: skip
             if per_group is not None:
                 losses.append(per_group.numpy().copy())
-            # What torch.optim.Adam(fused=True).step() runs, without its bookkeeping.
-            torch._foreach_add_(steps, 1)
-            torch._fused_adam_(
-                params, grads, moments["exp_avg"], moments["exp_avg_sq"], [], steps,
-                amsgrad=False, lr=lr, beta1=ADAM_BETAS[0], beta2=ADAM_BETAS[1],
-                weight_decay=0.0, eps=ADAM_EPS, maximize=False, grad_scale=None, found_inf=None,
-            )  # fmt: skip
+            _adam_step(params, grads, moments, steps, lr)
     if memory is not None:
         for k, (plan, (ni, nh, no)) in enumerate(zip(plans, shapes, strict=True)):
             memory[plan.group] = adam_state(
@@ -505,6 +500,76 @@ def _train_stacked(
             net.hidden.bias.copy_(b1[k, 0, :nh])
             net.output.weight.copy_(w2[k, :nh, :no].T)
             net.output.bias.copy_(b2[k, 0, :no])
+    return losses[0], losses[-1]
+
+
+def _adam_step(
+    params: list[torch.Tensor],
+    grads: list[torch.Tensor],
+    moments: dict[str, list[torch.Tensor]],
+    steps: list[torch.Tensor],
+    lr: float,
+) -> None:
+    """What torch.optim.Adam(fused=True).step() runs, without its bookkeeping."""
+    torch._foreach_add_(steps, 1)
+    torch._fused_adam_(
+        params, grads, moments["exp_avg"], moments["exp_avg_sq"], [], steps,
+        amsgrad=False, lr=lr, beta1=ADAM_BETAS[0], beta2=ADAM_BETAS[1],
+        weight_decay=0.0, eps=ADAM_EPS, maximize=False, grad_scale=None, found_inf=None,
+    )  # fmt: skip
+
+
+def _train_autograd(
+    body_image: BodyImage,
+    plans: list[_GroupBatches],
+    lr: float,
+    memory: dict | None = None,
+    huber_delta: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Adam on one group of any network type through autograd: the loss of
+    :func:`_train_stacked` on a float32 copy of the network, written back.
+
+    Its Adam state (:func:`adam_state`) holds the moments of the network's parameters in the
+    order of ``net.parameters()``."""
+    (plan,) = plans
+    net: GroupNetwork = body_image.networks[plan.group]
+    work = copy.deepcopy(net).to(TRAIN_DTYPE)
+    params = list(work.parameters())
+    no = net.n_joints
+    with torch.no_grad():
+        z = net.normalise(
+            torch.as_tensor(plan.lengths, dtype=DTYPE), torch.as_tensor(plan.tensions, dtype=DTYPE)
+        ).to(TRAIN_DTYPE)
+        y = torch.as_tensor(plan.angles, dtype=TRAIN_DTYPE)
+        wk = torch.as_tensor(plan.weights, dtype=TRAIN_DTYPE)
+        w = (wk / (wk.sum(dim=1, keepdim=True) * no))[..., None]
+        scale, centre = work.output_scale, work.output_centre
+    saved = memory.get(plan.group) if memory is not None else None
+    if saved:
+        moments = {m: [t.clone() for t in saved[m]] for m in ("exp_avg", "exp_avg_sq")}
+    else:
+        moments = {m: [torch.zeros_like(p) for p in params] for m in ("exp_avg", "exp_avg_sq")}
+    steps = [torch.tensor(float(saved["step"]) if saved else 0.0) for _ in params]
+    losses = []
+    for step in range(plan.n_steps):
+        diff = work.forward_normalised(z[step]) * scale + centre - y[step]
+        if huber_delta is None:
+            err = diff**2
+        else:  # 2 × torch's Huber: e² inside ±delta, as the squared error
+            err = 2.0 * torch.nn.functional.huber_loss(
+                diff, torch.zeros_like(diff), reduction="none", delta=huber_delta
+            )
+        loss = (w[step] * err).sum()
+        grads = torch.autograd.grad(loss, params)
+        if step == 0 or step == plan.n_steps - 1:
+            losses.append(np.array([loss.item()]))
+        with torch.no_grad():
+            _adam_step(params, list(grads), moments, steps, lr)
+    if memory is not None:
+        memory[plan.group] = adam_state(float(steps[0]), moments["exp_avg"], moments["exp_avg_sq"])
+    with torch.no_grad():
+        for target, trained in zip(net.parameters(), params, strict=True):
+            target.copy_(trained)
     return losses[0], losses[-1]
 
 

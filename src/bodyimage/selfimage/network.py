@@ -1,6 +1,11 @@
-"""GroupNetwork: one muscle group's body image, muscle lengths and tensions to joint angles.
+"""Group networks: one muscle group's body image, muscle lengths and tensions to joint angles.
 
 Paper §IV-B: a network with one hidden layer per group of functionally close muscles and joints.
+:class:`GroupNetwork` is what the rest of the body image relies on (docs/architecture.md,
+"Body-image networks"); the paper's network, :class:`OneHiddenLayer`, is one type of it and
+:class:`TwoHiddenLayers` another. :data:`NETWORK_TYPES` names them: ``body_image.json`` records
+each group's type, and a file naming an unknown one is refused by that name.
+
 Inputs are the group's muscle lengths (m) and tensions (N), normalised by a stored affine map
 (whitening of the lengths, which are strongly correlated, and standardisation of the tensions);
 outputs are the group's joint angles (rad), de-normalised by the stored joint-range centre and
@@ -11,11 +16,12 @@ consistency. Online updates train a float32 copy (``selfimage.learning``) and wr
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar, Protocol
 
 import numpy as np
 import torch
 
-from bodyimage.exceptions import InvalidInputError
+from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.selfimage.samples import GroupSamples
 
 DTYPE = torch.float64
@@ -101,24 +107,35 @@ class Normalisation:
 
 
 class GroupNetwork(torch.nn.Module):
-    """One hidden layer (tanh) from a group's (lengths, tensions) to its joint angles.
+    """The interface of a group network: (lengths, tensions) of a group to its joint angles.
 
-    The normalisation is stored as buffers, so the plain state dict holds everything.
+    What every type shares: the normalisation, stored as buffers so that the plain state dict
+    holds everything, and the map ``θ = centre + scale ⊙ f(T (x − mean))``. A type defines the
+    normalised map ``f`` (:meth:`forward_normalised`), its initial weights
+    (:meth:`initialise`) and the NumPy snapshot control inverts (:meth:`to_numpy`, a
+    :class:`NumpyNetwork`). Online learning trains :meth:`parameters` (in their order) through
+    :meth:`forward_normalised`; the paper's type also has a stacked fast path there.
 
     Args:
         n_muscles: muscles in the group.
         n_joints: joints in the group.
-        hidden: hidden units.
+        hidden: hidden units (of each hidden layer).
         normalisation: the affine input/output maps (identity if None).
     """
+
+    #: The type's name in :data:`NETWORK_TYPES` and in ``body_image.json``.
+    kind: ClassVar[str] = ""
+    #: What the type is, in words (``--network`` help, docs).
+    description: ClassVar[str] = ""
+    #: Hidden units (of each hidden layer) unless told otherwise.
+    default_hidden: ClassVar[int] = 64
 
     def __init__(
         self, n_muscles: int, n_joints: int, hidden: int, normalisation: Normalisation | None = None
     ):
         super().__init__()
         self.n_muscles, self.n_joints, self.hidden_size = n_muscles, n_joints, hidden
-        self.hidden = torch.nn.Linear(2 * n_muscles, hidden, dtype=DTYPE)
-        self.output = torch.nn.Linear(hidden, n_joints, dtype=DTYPE)
+        self.build_layers()
         if normalisation is None:
             normalisation = Normalisation(
                 np.zeros(2 * n_muscles),
@@ -131,6 +148,28 @@ class GroupNetwork(torch.nn.Module):
         self.register_buffer("output_centre", torch.zeros(n_joints, dtype=DTYPE))
         self.register_buffer("output_scale", torch.ones(n_joints, dtype=DTYPE))
         self.set_normalisation(normalisation)
+
+    # ---------------------------------------------------------------- what a type defines
+    def build_layers(self) -> None:
+        """Create the type's layers (float64)."""
+        raise NotImplementedError
+
+    def forward_normalised(self, z: torch.Tensor) -> torch.Tensor:
+        """Normalised output y (..., n_joints) from normalised input z (..., 2 n_muscles)."""
+        raise NotImplementedError
+
+    def initialise(self, generator: torch.Generator) -> None:
+        """Random initial weights drawn from ``generator``; the tension inputs' weights zero."""
+        raise NotImplementedError
+
+    def to_numpy(self) -> NumpyNetwork:
+        """A NumPy snapshot with the normalisation folded into the weights (for control)."""
+        raise NotImplementedError
+
+    # ---------------------------------------------------------------- shared
+    def same_type(self) -> GroupNetwork:
+        """An untrained network of this type and size (its weights to be loaded)."""
+        return type(self)(self.n_muscles, self.n_joints, self.hidden_size)
 
     def set_normalisation(self, norm: Normalisation) -> None:
         """Replace the stored normalisation (shapes must match)."""
@@ -176,33 +215,141 @@ class GroupNetwork(torch.nn.Module):
         x = torch.cat([lengths, tensions], dim=-1)
         return (x - self.input_mean) @ self.input_transform.T
 
-    def forward_normalised(self, z: torch.Tensor) -> torch.Tensor:
-        """Normalised output y from normalised input z."""
-        return one_hidden_layer(
-            z, self.hidden.weight.T, self.hidden.bias, self.output.weight.T, self.output.bias
-        )
-
     def forward(self, lengths: torch.Tensor, tensions: torch.Tensor) -> torch.Tensor:
         """Joint angles (rad), shape (..., n_joints), from lengths (m) and tensions (N)."""
         y = self.forward_normalised(self.normalise(lengths, tensions))
         return self.output_centre + self.output_scale * y
 
-    def to_numpy(self) -> NumpyGroupNetwork:
-        """A NumPy snapshot with the normalisation folded into the weights (for control)."""
-        t = self.input_transform.detach().numpy()
-        mean = self.input_mean.detach().numpy()
-        w1 = self.hidden.weight.detach().numpy() @ t
-        b1 = self.hidden.bias.detach().numpy() - w1 @ mean
+    def _folded(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The layers' weights (out, in) and biases in NumPy, with the input normalisation folded
+        into the first layer and the output de-normalisation into the last."""
+        layers = [m for m in self.children() if isinstance(m, torch.nn.Linear)]
+        ws = [m.weight.detach().numpy().copy() for m in layers]
+        bs = [m.bias.detach().numpy().copy() for m in layers]
+        ws[0] = ws[0] @ self.input_transform.detach().numpy()
+        bs[0] = bs[0] - ws[0] @ self.input_mean.detach().numpy()
         scale = self.output_scale.detach().numpy()
-        w2 = scale[:, None] * self.output.weight.detach().numpy()
-        b2 = self.output_centre.detach().numpy() + scale * self.output.bias.detach().numpy()
-        return NumpyGroupNetwork(w1.copy(), b1.copy(), w2.copy(), b2.copy(), self.n_muscles)
+        ws[-1] = scale[:, None] * ws[-1]
+        bs[-1] = self.output_centre.detach().numpy() + scale * bs[-1]
+        return ws, bs
+
+
+def _uniform(shape: tuple[int, ...], bound: float, generator: torch.Generator) -> torch.Tensor:
+    return (torch.rand(*shape, generator=generator, dtype=DTYPE) * 2 - 1) * bound
+
+
+class OneHiddenLayer(GroupNetwork):
+    """The paper's network: one hidden layer (tanh), :func:`one_hidden_layer`."""
+
+    kind = "one-hidden-layer"
+    description = "the paper's network: one hidden layer of 64 tanh units"
+
+    def build_layers(self) -> None:
+        self.hidden = torch.nn.Linear(2 * self.n_muscles, self.hidden_size, dtype=DTYPE)
+        self.output = torch.nn.Linear(self.hidden_size, self.n_joints, dtype=DTYPE)
+
+    def forward_normalised(self, z: torch.Tensor) -> torch.Tensor:
+        return one_hidden_layer(
+            z, self.hidden.weight.T, self.hidden.bias, self.output.weight.T, self.output.bias
+        )
+
+    def initialise(self, generator: torch.Generator) -> None:
+        n, h = self.n_muscles, self.hidden_size
+        with torch.no_grad():
+            # Bit for bit the draws of earlier versions: the bound, then the 1.7.
+            self.hidden.weight.copy_(_uniform((h, 2 * n), 1.0 / np.sqrt(n), generator) * 1.7)
+            self.hidden.weight[:, n:] = 0.0
+            self.hidden.bias.copy_(_uniform((h,), 1.0, generator))
+            self.output.weight.copy_(_uniform((self.n_joints, h), 1.0 / np.sqrt(h), generator))
+            self.output.bias.zero_()
+
+    def to_numpy(self) -> NumpyGroupNetwork:
+        (w1, w2), (b1, b2) = self._folded()
+        return NumpyGroupNetwork(w1, b1, w2, b2, self.n_muscles)
+
+
+class TwoHiddenLayers(GroupNetwork):
+    """Two hidden layers (tanh) of ``hidden`` units each: y = W3 tanh(W2 tanh(W1 z + b1) + b2)
+    + b3. Trained online through autograd (no stacked fast path)."""
+
+    kind = "two-hidden-layers"
+    description = "two hidden layers of 32 tanh units"
+    #: 32 × 32: about the paper's network's number of weights (1,600 against 1,200 for an arm).
+    default_hidden = 32
+
+    def build_layers(self) -> None:
+        self.hidden = torch.nn.Linear(2 * self.n_muscles, self.hidden_size, dtype=DTYPE)
+        self.hidden2 = torch.nn.Linear(self.hidden_size, self.hidden_size, dtype=DTYPE)
+        self.output = torch.nn.Linear(self.hidden_size, self.n_joints, dtype=DTYPE)
+
+    def forward_normalised(self, z: torch.Tensor) -> torch.Tensor:
+        h1 = torch.tanh(self.hidden(z))
+        return self.output(torch.tanh(self.hidden2(h1)))
+
+    def initialise(self, generator: torch.Generator) -> None:
+        n, h = self.n_muscles, self.hidden_size
+        with torch.no_grad():
+            self.hidden.weight.copy_(_uniform((h, 2 * n), 1.0 / np.sqrt(n), generator) * 1.7)
+            self.hidden.weight[:, n:] = 0.0
+            self.hidden.bias.copy_(_uniform((h,), 1.0, generator))
+            self.hidden2.weight.copy_(_uniform((h, h), 1.7 / np.sqrt(h), generator))
+            self.hidden2.bias.copy_(_uniform((h,), 0.5, generator))
+            self.output.weight.copy_(_uniform((self.n_joints, h), 1.0 / np.sqrt(h), generator))
+            self.output.bias.zero_()
+
+    def to_numpy(self) -> NumpyTwoHiddenLayers:
+        (w1, w2, w3), (b1, b2, b3) = self._folded()
+        return NumpyTwoHiddenLayers(w1, b1, w2, b2, w3, b3, self.n_muscles)
+
+
+#: The paper's network, what a body image is unless told otherwise.
+DEFAULT_NETWORK = OneHiddenLayer.kind
+
+#: Every group-network type by name.
+NETWORK_TYPES: dict[str, type[GroupNetwork]] = {
+    t.kind: t for t in (OneHiddenLayer, TwoHiddenLayers)
+}
+
+
+def network_type(kind: str) -> type[GroupNetwork]:
+    """The group-network type called ``kind`` (:data:`NETWORK_TYPES`)."""
+    if kind not in NETWORK_TYPES:
+        raise UnknownNameError("network type", kind, NETWORK_TYPES)
+    return NETWORK_TYPES[kind]
+
+
+class NumpyNetwork(Protocol):
+    """What control needs of a group network: θ(l, t) and ∂θ/∂l in NumPy, one sample fast."""
+
+    n_muscles: int
+
+    def angles(self, lengths: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+        """Joint angles (rad), shape (..., n_joints), from lengths (m) and tensions (N)."""
+        ...
+
+    def angles_and_jacobian(
+        self, lengths: np.ndarray, tensions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles (n_joints,) in rad and ∂θ/∂l (n_joints, n_muscles) in rad/m."""
+        ...
+
+    def tension_offset(self, tensions: np.ndarray) -> np.ndarray:
+        """The first layer's pre-activation's tension part plus bias: fixed while t is."""
+        ...
+
+    def angles_and_jacobian_at(
+        self, lengths: np.ndarray, offset: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`angles_and_jacobian` with the tension part given by
+        :meth:`tension_offset`."""
+        ...
 
 
 @dataclass(frozen=True)
 class NumpyGroupNetwork:
     """θ = W2 tanh(W1 [l, t] + b1) + b2: :func:`one_hidden_layer` with the normalisation folded
-    into the weights, in NumPy, for fast single evaluations in control.
+    into the weights, in NumPy, for fast single evaluations in control (a
+    :class:`NumpyNetwork`).
 
     Attributes:
         w1: (hidden, 2 n_muscles); b1: (hidden,); w2: (n_joints, hidden); b2: (n_joints,).
@@ -241,3 +388,48 @@ class NumpyGroupNetwork:
         """As :meth:`angles_and_jacobian` with the tension part given by :meth:`tension_offset`."""
         h = np.tanh(self._w1l @ lengths + offset)
         return self.w2 @ h + self.b2, (self.w2 * (1.0 - h * h)) @ self._w1l
+
+
+@dataclass(frozen=True)
+class NumpyTwoHiddenLayers:
+    """θ = W3 tanh(W2 tanh(W1 [l, t] + b1) + b2) + b3: :class:`TwoHiddenLayers` with the
+    normalisation folded in, in NumPy (a :class:`NumpyNetwork`).
+
+    Attributes:
+        w1: (hidden, 2 n_muscles); b1: (hidden,); w2: (hidden, hidden); b2: (hidden,);
+        w3: (n_joints, hidden); b3: (n_joints,).
+        n_muscles: muscles in the group.
+    """
+
+    w1: np.ndarray
+    b1: np.ndarray
+    w2: np.ndarray
+    b2: np.ndarray
+    w3: np.ndarray
+    b3: np.ndarray
+    n_muscles: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_w1l", np.ascontiguousarray(self.w1[:, : self.n_muscles]))
+        object.__setattr__(self, "_w1t", np.ascontiguousarray(self.w1[:, self.n_muscles :]))
+
+    def angles(self, lengths: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+        x = np.concatenate([lengths, tensions], axis=-1)
+        h1 = np.tanh(x @ self.w1.T + self.b1)
+        return np.tanh(h1 @ self.w2.T + self.b2) @ self.w3.T + self.b3
+
+    def angles_and_jacobian(
+        self, lengths: np.ndarray, tensions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        return self.angles_and_jacobian_at(lengths, self.tension_offset(tensions))
+
+    def tension_offset(self, tensions: np.ndarray) -> np.ndarray:
+        return self._w1t @ tensions + self.b1
+
+    def angles_and_jacobian_at(
+        self, lengths: np.ndarray, offset: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        h1 = np.tanh(self._w1l @ lengths + offset)
+        h2 = np.tanh(self.w2 @ h1 + self.b2)
+        inner = (self.w2 * (1.0 - h1 * h1)) @ self._w1l
+        return self.w3 @ h2 + self.b3, (self.w3 * (1.0 - h2 * h2)) @ inner

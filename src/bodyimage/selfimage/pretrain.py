@@ -37,7 +37,13 @@ from bodyimage.robot.model import MuscleGroup, RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.selfimage import network as network_module
 from bodyimage.selfimage.body_image import BodyImage
-from bodyimage.selfimage.network import DTYPE, GroupNetwork, Normalisation
+from bodyimage.selfimage.network import (
+    DEFAULT_NETWORK,
+    DTYPE,
+    GroupNetwork,
+    Normalisation,
+    network_type,
+)
 from bodyimage.selfimage.samples import GroupSamples
 
 REGIONS = ("range", "task")
@@ -49,7 +55,8 @@ class PretrainConfig:
     :meth:`for_robot` takes the tension range and the domain from a robot's description.
 
     Attributes:
-        hidden: hidden units per group network.
+        network: the group networks' type (``selfimage.network.NETWORK_TYPES``).
+        hidden: hidden units per group network (of each hidden layer).
         range_samples: training postures drawn uniformly over the domain, per group.
         task_samples: training postures drawn around keyframe ``initial``, per group.
         task_std: standard deviation of the task-region postures about ``initial``, rad.
@@ -64,6 +71,7 @@ class PretrainConfig:
         seed: seed of the samples and the initial weights.
     """
 
+    network: str = DEFAULT_NETWORK
     hidden: int = 64
     range_samples: int = 12000
     task_samples: int = 6000
@@ -79,18 +87,23 @@ class PretrainConfig:
     target_rms_deg: float = 0.05
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        network_type(self.network)  # a known type, or refused by name
+
     def as_dict(self) -> dict[str, Any]:
         return json.loads(json.dumps(dataclasses.asdict(self)))
 
     @classmethod
     def for_robot(cls, robot: RobotModel, **settings: Any) -> PretrainConfig:
         """The settings for ``robot``: its working tension range and pretraining domain (robot
-        description, docs/robot.md), the other defaults, and ``settings`` on top. Kengoro's are
-        the plain defaults."""
+        description, docs/robot.md), the network type's default size, the other defaults, and
+        ``settings`` on top. Kengoro's are the plain defaults."""
+        kind = network_type(settings.get("network", DEFAULT_NETWORK))
         return cls(
             **{
                 "tension_range": tuple(robot.working_tensions),
                 "range_overrides": tuple(robot.description.pretraining_domain),
+                "hidden": kind.default_hidden,
                 **settings,
             }
         )
@@ -324,7 +337,7 @@ def pretrain(
         name: Normalisation.fit(samples[name], domain[robot.qpos_index(g.joints)])
         for name, g in robot.groups.items()
     }
-    image = BodyImage.untrained(robot, config.hidden, norms, seed=config.seed)
+    image = BodyImage.untrained(robot, config.hidden, norms, config.seed, config.network)
     report = PretrainReport()
     done: dict[str, str] = {}
     for name in robot.groups:
@@ -350,12 +363,6 @@ def pretrain(
 
 
 # ---------------------------------------------------------------------------------- evaluation
-def rms_error_deg(image: BodyImage, group: str, samples: GroupSamples) -> float:
-    """RMS joint-angle error (degrees) of one group network on ``samples``."""
-    pred = image.group_angles(group, samples.lengths, samples.tensions)
-    return float(np.degrees(np.sqrt(np.mean((pred - samples.angles) ** 2))))
-
-
 def evaluate_geometric(
     image: BodyImage,
     config: PretrainConfig | None = None,

@@ -45,7 +45,7 @@ import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.markers import MarkerSpec, hand_marker
-from bodyimage.robot.model import SIDES, RobotModel, default_scene_path
+from bodyimage.robot.model import SIDES, RobotModel, default_scene_path, robot_or_default
 from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
 from bodyimage.sim.joint_play import add_joint_play
 from bodyimage.sim.markers import add_marker
@@ -747,7 +747,7 @@ def build_plant_spec(
         raise UnknownNameError("wheel mode", wheel, WHEEL_MODES)
     severity = 0.0 if ideal else check_severity(severity)
     ideal = severity == 0.0
-    robot = (robot if robot is not None else RobotModel()).require_kengoro("The plant builder")
+    robot = robot_or_default(robot).require_kengoro("The plant builder")
     spec = mujoco.MjSpec.from_file(str(default_scene_path()))
     report = DeformationReport(seed=int(seed), ideal=ideal, wheel=wheel, severity=severity)
     # Keyframes are in the nominal qpos layout, which the added joints change: the plant maps

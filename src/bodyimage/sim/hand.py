@@ -436,10 +436,6 @@ class HandDrive:
         """Contact time constant (s) of ``side``'s palm and thumb pads (``SEAT_TIMECONST``)."""
         self.model.geom_solref[self.seat_geoms[side], 0] = timeconst
 
-    def finger_angle(self, data: mujoco.MjData, side: str) -> float:
-        """Finger joint angle, rad (0 open, ``FINGER_OPEN`` closed on a centred tube)."""
-        return float(data.qpos[self.joint_qpos[side]])
-
     def contact(
         self, data: mujoco.MjData, side: str
     ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:

@@ -77,11 +77,6 @@ class Oracle:
         r_wb = d.xmat[self._torso].reshape(3, 3)
         return r_wb.T @ (pos - d.xpos[self._torso]), r_wb.T @ rot
 
-    def torso_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """World pose of the body frame: (position m, rotation world ← torso)."""
-        d = self._d
-        return d.xpos[self._torso].copy(), d.xmat[self._torso].reshape(3, 3).copy()
-
     def hand_pose(self, side: str) -> tuple[np.ndarray, np.ndarray]:
         """Pose of ``side``'s hand site in the body frame: (position m, rotation torso ← hand)."""
         site = self.robot.hand_site(side)

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.model import RobotModel
+from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.sim.actuator import INITIAL_TENSION, MuscleUnits
 from bodyimage.sim.deform import (
@@ -129,7 +129,7 @@ class Plant:
         self.severity = 0.0 if ideal else check_severity(severity)
         self.ideal = self.severity == 0.0
         self.wheel = wheel
-        self.robot = (robot if robot is not None else RobotModel()).require_kengoro()
+        self.robot = robot_or_default(robot).require_kengoro()
         self.muscle_names: tuple[str, ...] = self.robot.muscle_names
         spec, report = build_plant_spec(
             self.seed, self.ideal, wheel, self.severity, robot=self.robot

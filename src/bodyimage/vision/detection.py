@@ -341,11 +341,6 @@ def _edge_positions(samples: int) -> np.ndarray:
     return positions
 
 
-def refine_corners(grey: np.ndarray, corners: np.ndarray) -> np.ndarray | None:
-    """Sub-pixel corners of one marker; see :func:`refine_corners_many`."""
-    return refine_corners_many(grey, [corners])[0]
-
-
 def refine_corners_many(
     grey: np.ndarray,
     corners: list[np.ndarray],
