@@ -24,7 +24,8 @@ from common import write_result
 
 def measure(seed: int, severity: float, wait: float, postures: int, cache: Path) -> dict:
     from bodyimage.control.controller import BodyImageController
-    from bodyimage.experiments.learning import LearningConfig, PostureSolver, move_to, task_targets
+    from bodyimage.experiments.learning import LearningConfig, task_targets
+    from bodyimage.loop import PostureSolver, move_to
     from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.pretrain import pretrain
     from bodyimage.sim.oracle import Oracle

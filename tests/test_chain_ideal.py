@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from bodyimage.control.controller import BodyImageController
-from bodyimage.experiments.learning import LearningConfig, PostureSolver, move_to, task_targets
+from bodyimage.experiments.learning import LearningConfig, task_targets
+from bodyimage.loop import PostureSolver, move_to
 from bodyimage.robot.model import SIDES, RobotModel
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant

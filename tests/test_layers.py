@@ -43,6 +43,7 @@ LAYERS = (
     "vision",
     "selfimage",
     "control",
+    "loop",
     "sim",
     "report",
     "experiments",
@@ -87,7 +88,7 @@ def test_no_import_points_against_the_layers():
 
 
 #: The robot's software: what a real robot runs, which sees no simulator.
-SOFTWARE = ("posture", "vision", "selfimage", "control")
+SOFTWARE = ("posture", "vision", "selfimage", "control", "loop")
 
 
 def simulator_imports(rel: Path) -> list[str]:
@@ -114,7 +115,8 @@ def test_a_simulator_import_in_the_software_is_caught(tmp_path, monkeypatch, lay
     (fake / layer / "x.py").write_text("from ..sim import plant\nimport bodyimage.sim.deform\n")
     monkeypatch.setattr(__import__(__name__), "PACKAGE", fake)
     rel = Path(layer) / "x.py"
-    assert simulator_imports(rel) == ["bodyimage.sim", "bodyimage.sim.deform", "bodyimage.sim.plant"]
+    want = ["bodyimage.sim", "bodyimage.sim.deform", "bodyimage.sim.plant"]
+    assert simulator_imports(rel) == want
     assert "bodyimage.sim.plant" in imports_against_the_flow(rel)
 
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from bodyimage.loop.interface import MuscleSensors
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.sim.oracle import Oracle
-from bodyimage.sim.plant import MuscleSensors
 from bodyimage.trace import columns
 
 

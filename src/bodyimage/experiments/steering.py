@@ -19,9 +19,9 @@ import numpy as np
 from bodyimage.control.controller import BodyImageController
 from bodyimage.control.slack import SlackGuard
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.experiments.learning import PostureSolver
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.experiments.results import GripLoss, SteeringResult
+from bodyimage.loop import PostureSolver
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage

@@ -14,7 +14,7 @@ __all__ = ["DeformationReport", "MuscleSensors", "Plant", "build_plant_spec"]
 _HOME = {
     "DeformationReport": "bodyimage.sim.deform",
     "build_plant_spec": "bodyimage.sim.deform",
-    "MuscleSensors": "bodyimage.sim.plant",
+    "MuscleSensors": "bodyimage.loop.interface",
     "Plant": "bodyimage.sim.plant",
 }
 

@@ -16,12 +16,11 @@ uses the positions of the same step, and applies them through the tendon motors'
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
+from bodyimage.loop.interface import MuscleSensors
 from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.sim.actuator import INITIAL_TENSION, MuscleUnits
@@ -74,25 +73,9 @@ SERVO_INTEGRAL_LIMIT = 0.05  # rad of target offset: at most 0.5 N m more (anti-
 SENSOR_OFFSAMPLES = 0
 
 
-@dataclass(frozen=True)
-class MuscleSensors:
-    """One reading of the muscle units.
-
-    Attributes:
-        time: simulation time, s.
-        lengths: measured muscle lengths (encoders, calibrated), m, (34,), muscle order.
-        tensions: measured tensions (load cells, with bias and noise), N, (34,).
-        saturated: whether each unit hit its tension limit since the previous reading, (34,).
-    """
-
-    time: float
-    lengths: np.ndarray
-    tensions: np.ndarray
-    saturated: np.ndarray
-
-
 class Plant:
-    """The actual robot for one seed.
+    """The actual robot for one seed; what its software reads and commands is
+    :class:`~bodyimage.loop.interface.RobotInterface`.
 
     Args:
         seed: which deformed robot (and which person placed it).

@@ -1,0 +1,110 @@
+"""The robot's software runs against the robot interface alone: a fake robot that is not the
+simulator drives posture solving, moving and looking; the simulated robot is one such robot."""
+
+import numpy as np
+import pytest
+
+from bodyimage.control.controller import BodyImageController
+from bodyimage.experiments.learning import LearningConfig, task_targets
+from bodyimage.loop import MuscleSensors, PostureSolver, RobotInterface, look, move_to
+from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.vision.consensus import FRAME_INTERVAL, ConsensusConfig, FrameConsensus
+from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
+from selfimage_helpers import cache_dir, pretrained
+
+
+class FakeRobot:
+    """A robot of NumPy only: its muscles reach the commanded lengths, stretched 1 mm, at
+    40 N; its camera sees a grey wall. It has the interface's methods and nothing else, and it
+    logs every call."""
+
+    __slots__ = ("_clock", "_lengths", "calls")
+
+    def __init__(self, n_muscles: int):
+        self._clock, self._lengths, self.calls = 0.0, np.full(n_muscles, 0.25), []
+
+    @property
+    def time(self) -> float:
+        return self._clock
+
+    def sensors(self) -> MuscleSensors:
+        self.calls.append("sensors")
+        n = len(self._lengths)
+        stretched = self._lengths + 0.001
+        return MuscleSensors(self._clock, stretched, np.full(n, 40.0), np.zeros(n, bool))
+
+    def camera_image(self, width: int, height: int) -> np.ndarray:
+        self.calls.append("camera")
+        return np.full((height, width, 3), 128, np.uint8)
+
+    def command_lengths(self, lengths: np.ndarray) -> None:
+        self.calls.append("lengths")
+        self._lengths = np.array(lengths, float)
+
+    def command_tensions(self, tensions: np.ndarray) -> None:
+        self.calls.append("tensions")
+
+    def command_servos(self, angles: np.ndarray) -> None:
+        self.calls.append("servos")
+
+    def step(self, duration: float) -> None:
+        self.calls.append(f"step {duration:.4f}")
+        self._clock += duration
+
+
+def test_the_fake_robot_and_the_simulated_one_are_robots():
+    from bodyimage.sim.plant import Plant
+
+    assert isinstance(FakeRobot(3), RobotInterface)
+    plant = Plant(0, ideal=True, wheel="removed")
+    assert isinstance(plant, RobotInterface)
+    plant.close()
+    assert not isinstance(object(), RobotInterface)
+
+
+@pytest.fixture(scope="module")
+def software(robot, request):
+    image = pretrained(robot, cache_dir(request))
+    estimator = JointAngleEstimator(robot, MarkerLayout.nominal(robot), 320, 240)
+    consensus = FrameConsensus(estimator, ConsensusConfig(min_frames=2, max_frames=3))
+    return image, BodyImageController(image, robot), consensus
+
+
+def test_the_loop_moves_and_looks_through_the_interface_only(robot, software):
+    image, controller, consensus = software
+    fake = FakeRobot(robot.model.ntendon)
+    rng = np.random.default_rng(0)
+    (targets,) = task_targets(rng, 1, LearningConfig(offset_m=0.01, wheel_range_deg=10))
+    theta = PostureSolver(robot).solve(targets)
+    assert theta is not None
+    cmd = move_to(fake, controller, theta, 1.0, refinements=2, refine_s=0.5)
+    assert fake.calls == [
+        "servos", "lengths", "step 1.0000",
+        "sensors", "lengths", "step 0.5000",
+        "sensors", "lengths", "step 0.5000",
+    ]  # fmt: skip
+    # The second command inverts the body image at the tensions the robot measured.
+    measured = np.full(len(cmd.lengths), 40.0)
+    np.testing.assert_array_equal(
+        fake._lengths, controller.command(theta, measured_tensions=measured).lengths
+    )
+    # ... a real command: within 2 cm of the geometric model's lengths at θ*.
+    assert np.abs(cmd.lengths - GeometricMuscleModel(robot).lengths(theta)).max() < 0.02
+    fake.calls.clear()
+    estimate, frames = look(fake, consensus, 320, 240)
+    # A grey wall has no markers: no arm is estimated, and the robot was given the frames' time.
+    assert all(hand.joints is None for hand in estimate.hands.values())
+    assert len(frames) == 2 and fake.calls == ["camera", f"step {FRAME_INTERVAL:.4f}", "camera"]
+
+
+def test_what_the_software_sees_goes_through_on_frame(robot, software):
+    _, _, consensus = software
+    fake, seen = FakeRobot(robot.model.ntendon), []
+
+    def record(frame: np.ndarray) -> np.ndarray:
+        seen.append(frame.mean())
+        return np.zeros_like(frame)
+
+    look(fake, consensus, 320, 240, on_frame=record)
+    assert seen == [128.0, 128.0]
+
