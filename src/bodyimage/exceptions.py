@@ -38,9 +38,9 @@ class BodyImageMismatchError(InvalidInputError):
     """A saved body image does not match the robot (or its two files do not match each other)."""
 
     def __init__(self, path: str, differences: list[str]):
-        listed = "\n  - ".join(differences)
+        listed = ";\n  - ".join(differences)
         super().__init__(
-            f"Body image {path} does not match this robot:\n  - {listed}\n"
+            f"Body image {path} does not match this robot:\n  - {listed}.\n"
             "Pretrain a new body image for this robot (or load the robot it was made for)."
         )
         self.differences = differences

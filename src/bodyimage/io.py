@@ -21,6 +21,7 @@ import json
 import os
 import secrets
 import stat
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -248,6 +249,10 @@ def read_json(path: Path, what: str) -> Any:
         raise InvalidInputError(f"{what} {path} is not UTF-8 text ({exc.reason}).") from exc
     except (json.JSONDecodeError, RecursionError) as exc:
         raise InvalidInputError(f"{what} {path} is not valid JSON: {exc}.") from exc
+    except ValueError as exc:  # an integer literal longer than Python converts
+        raise InvalidInputError(
+            f"{what} {path} holds an integer of more than {sys.get_int_max_str_digits()} digits."
+        ) from exc
 
 
 def _writable_folder(folder: Path, what: str) -> None:

@@ -13,6 +13,8 @@ import hashlib
 import io
 import json
 import numbers
+import pickle
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +22,8 @@ import numpy as np
 import torch
 
 from bodyimage.exceptions import BodyImageMismatchError, InvalidInputError, UnknownNameError
-from bodyimage.io import atomic_write_bytes
+from bodyimage.formats import excerpt
+from bodyimage.io import atomic_write_bytes, read_json
 from bodyimage.robot.model import MuscleGroup, RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.selfimage.network import DTYPE, GroupNetwork, Normalisation, NumpyGroupNetwork
@@ -301,16 +304,22 @@ class BodyImage:
         pt, js = directory / WEIGHTS_FILE, directory / METADATA_FILE
         for p in (pt, js):
             if not p.is_file():
-                raise InvalidInputError(f"Body image file {p} not found; save one with save().")
-        try:
-            meta = json.loads(js.read_text())
-        except json.JSONDecodeError as exc:
-            raise InvalidInputError(f"Body image metadata {js} is not valid JSON: {exc}") from exc
+                raise InvalidInputError(
+                    f"Body image file {p} not found; `bodyimage learn -o FOLDER` writes a body "
+                    "image into FOLDER."
+                )
+        meta = _read_metadata(js)
         payload = pt.read_bytes()
         diffs = _metadata_differences(meta, payload, robot)
         if diffs:
             raise BodyImageMismatchError(str(directory), diffs)
-        state = torch.load(io.BytesIO(payload), weights_only=True)
+        state = load_tensors(payload, pt)
+        problems = _weights_problems(state, meta, robot)
+        if problems:
+            raise InvalidInputError(
+                f"Body image weights {pt} do not fit the networks {METADATA_FILE} describes: "
+                f"{'; '.join(problems)}."
+            )
         nets = {}
         for name, g in robot.groups.items():
             gm = meta["groups"][name]
@@ -359,9 +368,9 @@ def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotMode
     """Every way the saved metadata and weights differ from what ``robot`` needs."""
     diffs: list[str] = []
     if meta.get("format") != FORMAT:
-        return [f"format is {meta.get('format')!r}, expected {FORMAT!r}"]
+        return [f"format is {excerpt(meta.get('format'))}, expected {FORMAT!r}"]
     if meta.get("version") != VERSION:
-        diffs.append(f"format version is {meta.get('version')}, this code reads {VERSION}")
+        diffs.append(f"format version is {excerpt(meta.get('version'))}, this code reads {VERSION}")
     sha = hashlib.sha256(payload).hexdigest()
     if meta.get("weights_sha256") != sha:
         diffs.append(
@@ -370,7 +379,7 @@ def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotMode
         )
     groups = meta.get("groups", {})
     if set(groups) != set(robot.groups):
-        diffs.append(f"groups are {sorted(groups)}, the robot has {sorted(robot.groups)}")
+        diffs.append(f"groups are {excerpt(sorted(groups))}, the robot has {sorted(robot.groups)}")
     fp = robot_fingerprint(robot)
     specific = False
     for name in sorted(set(groups) & set(robot.groups)):
@@ -383,16 +392,21 @@ def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotMode
                 only_file = [x for x in have or [] if x not in want]
                 only_robot = [x for x in want if x not in (have or [])]
                 detail = (
-                    f"only in file {only_file}, only in robot {only_robot}"
+                    f"only in file {excerpt(only_file)}, only in robot {only_robot}"
                     if only_file or only_robot
-                    else f"same names in another order: file {have}, robot {want}"
+                    else f"same names in another order: file {excerpt(have, 400)}, robot {want}"
                 )
                 diffs.append(f"group {name!r} {kind} differ: {detail}")
                 specific = True
         if gm.get("joints") == list(g.joints):
             saved = np.asarray(gm.get("joint_limits"), dtype=float)
             now = robot.joint_limits(g.joints)
-            if saved.shape != now.shape or not np.allclose(saved, now, atol=1e-9):
+            if saved.shape != now.shape:
+                diffs.append(
+                    f"group {name!r} has {len(saved)} joint ranges in the file, {len(now)} joints"
+                )
+                specific = True
+            elif not np.allclose(saved, now, atol=1e-9):
                 for j, a, b in zip(g.joints, saved.tolist(), now.tolist(), strict=False):
                     if not np.allclose(a, b, atol=1e-9):
                         diffs.append(
@@ -404,7 +418,13 @@ def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotMode
         if gm.get("muscles") == list(g.muscles):
             saved = np.asarray(gm.get("geometric_lengths_initial"), dtype=float)
             now = np.array([fp["lengths_initial"][m] for m in g.muscles])
-            if saved.shape == now.shape:
+            if saved.shape != now.shape:
+                diffs.append(
+                    f"group {name!r} has {len(saved)} geometric lengths in the file, "
+                    f"{len(now)} muscles"
+                )
+                specific = True
+            else:
                 off = np.abs(saved - now)
                 bad = [
                     f"{m} ({d * 1e3:.3f} mm)"
@@ -520,7 +540,7 @@ def _content_problems(
                 continue
             try:
                 values = np.asarray(saved[key], dtype=float)
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):  # overflow: an integer beyond 1.8e308
                 meta_norms.append(f"{name}.{key} (not numbers)")
                 continue
             bad = _non_finite(values)
@@ -536,4 +556,167 @@ def _content_problems(
     )
     return problems + servo_offset_problems(
         robot, meta.get("servo_offsets") or {}, f" in {METADATA_FILE}"
+    )
+
+
+# ------------------------------------------------------------------------------ reading the files
+#: The most hidden units a group network of a saved body image may have (pretraining gives 64):
+#: a larger number in ``body_image.json`` is damage, refused before any network is built for it.
+MAX_HIDDEN = 1 << 20
+
+
+def _read_metadata(path: Path) -> dict[str, Any]:
+    """``body_image.json`` parsed and its structure checked (:func:`_structure_problems`), or
+    one line naming it and what is wrong: not UTF-8, not JSON, not an object, a field of the
+    wrong type."""
+    meta = read_json(path, "Body image metadata")
+    if not isinstance(meta, dict):
+        raise InvalidInputError(
+            f"Body image metadata {path} holds {_json_type(meta)}, not an object: it is no "
+            f"{METADATA_FILE} of a body image."
+        )
+    problems = _structure_problems(meta)
+    if problems:
+        more = f"; and {len(problems) - _SHOWN} more" if len(problems) > _SHOWN else ""
+        raise InvalidInputError(
+            f"Body image metadata {path} is damaged: {'; '.join(problems[:_SHOWN])}{more}."
+        )
+    return meta
+
+
+def _json_type(value: Any) -> str:
+    """How a message names a JSON value: its type, and a scalar's value by an excerpt."""
+    if isinstance(value, dict | list):
+        return "an object" if isinstance(value, dict) else "an array"
+    if value is None:
+        return "null"
+    kind = {bool: "a boolean", str: "a string"}.get(type(value), "a number")
+    return f"{kind} {excerpt(value, 40)}"
+
+
+def _is_number(value: Any) -> bool:
+    """Whether ``value`` is a JSON number a float holds (not a boolean, not an integer beyond
+    1.8e308)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        float(value)
+    except OverflowError:
+        return False
+    return True
+
+
+def _are_names(value: Any) -> bool:
+    return isinstance(value, list) and all(isinstance(v, str) for v in value)
+
+
+def _are_ranges(value: Any) -> bool:
+    return isinstance(value, list) and all(
+        isinstance(r, list) and len(r) == 2 and all(_is_number(x) for x in r) for r in value
+    )
+
+
+def _are_numbers(value: Any) -> bool:
+    return isinstance(value, list) and all(_is_number(x) for x in value)
+
+
+def _is_hidden_size(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= MAX_HIDDEN
+
+
+#: The fields of a group in ``body_image.json`` that loading reads: (key, check, what it holds).
+_GROUP_FIELDS = (
+    ("joints", _are_names, "an array of names"),
+    ("muscles", _are_names, "an array of names"),
+    ("joint_limits", _are_ranges, "an array of [low, high] numbers"),
+    ("geometric_lengths_initial", _are_numbers, "an array of numbers"),
+    ("hidden", _is_hidden_size, f"a whole number of hidden units from 1 to {MAX_HIDDEN:,}"),
+)
+
+
+def _structure_problems(meta: dict[str, Any]) -> list[str]:
+    """Every field of the metadata that loading reads and that is missing or of the wrong type,
+    one line each: the groups (an object of objects) and each group's :data:`_GROUP_FIELDS`,
+    the info (an object). Empty for a file of another format (:func:`_metadata_differences`
+    names it); the normalisation and the servo offsets are :func:`_content_problems`'."""
+    if meta.get("format") != FORMAT:
+        return []
+    problems = []
+    info = meta.get("info")
+    if info is not None and not isinstance(info, dict):
+        problems.append(f"info is {_json_type(info)}, not an object")
+    groups = meta.get("groups", {})
+    if not isinstance(groups, dict):
+        return [*problems, f"groups is {_json_type(groups)}, not an object"]
+    for name, group in groups.items():
+        where = f"group {excerpt(name, 40)}"
+        if not isinstance(group, dict):
+            problems.append(f"{where} is {_json_type(group)}, not an object")
+            continue
+        for key, check, wanted in _GROUP_FIELDS:
+            if key not in group:
+                problems.append(f"{where} lacks {key!r}")
+            elif not check(group[key]):
+                problems.append(f"{where}: {key} is {_json_type(group[key])}, not {wanted}")
+    return problems
+
+
+def load_tensors(payload: bytes, path: str | Path) -> Any:
+    """What ``torch.save`` wrote into ``payload`` (the bytes of the file ``path``), read with
+    ``weights_only=True``: tensors and plain containers, nothing else is unpickled.
+
+    Raises:
+        InvalidInputError: one line naming the file: it is empty, it is not a complete PyTorch
+            file (truncated, damaged), or it holds other objects (refused, without torch's
+            advice to load it with that safety check off).
+    """
+    if not payload:
+        raise InvalidInputError(f"{path} is empty (0 bytes): it holds no tensors.")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch's remarks on pickles it did not write
+            return torch.load(io.BytesIO(payload), weights_only=True)
+    except pickle.UnpicklingError:
+        # torch's message advises weights_only=False, which runs whatever code the file holds.
+        raise InvalidInputError(
+            f"{path} holds objects other than tensors; refused (it may be unsafe to load)."
+        ) from None
+    except Exception as exc:  # noqa: BLE001 - torch fails in many ways on bytes it did not write
+        raise InvalidInputError(
+            f"{path} is truncated or damaged: its {len(payload):,} bytes are not a complete "
+            "PyTorch file."
+        ) from exc
+
+
+def _weights_problems(state: Any, meta: dict[str, Any], robot: RobotModel) -> list[str]:
+    """What keeps the tensors of ``body_image.pt`` from being the networks the metadata describes
+    (one line per kind; empty if nothing): not a mapping of names to tensors, tensors missing, of
+    no network, of another shape or not floating point. The networks' shapes are those of
+    networks built on PyTorch's meta device: nothing is allocated for them."""
+    if not isinstance(state, dict):
+        return [f"they are a {type(state).__name__}, not tensors by name"]
+    odd = [
+        excerpt(k, 40) for k, v in state.items() if not (isinstance(k, str) and torch.is_tensor(v))
+    ]
+    if odd:
+        return [f"entries that are not tensors by name: {_listed(odd)}"]
+    expected: dict[str, tuple[int, ...]] = {}
+    for name, g in robot.groups.items():
+        with torch.device("meta"):
+            net = GroupNetwork(len(g.muscles), len(g.joints), meta["groups"][name]["hidden"])
+        expected.update({f"{name}.{k}": tuple(v.shape) for k, v in net.state_dict().items()})
+    missing, shapes, not_float = [], [], []
+    for key, shape in expected.items():
+        if key not in state:
+            missing.append(key)
+        elif tuple(state[key].shape) != shape:
+            shapes.append(f"{key} {tuple(state[key].shape)}, not {shape}")
+        elif not state[key].is_floating_point():
+            not_float.append(f"{key} ({state[key].dtype})")
+    unknown = [excerpt(k, 40) for k in state if k not in expected]
+    return _kinds(
+        ("missing tensors", missing),
+        ("tensors of no network", unknown),
+        ("tensors of another shape:", shapes),
+        ("tensors not of floating point:", not_float),
     )
