@@ -19,7 +19,9 @@ from __future__ import annotations
 import io
 import json
 import warnings
-from collections.abc import Callable
+import zipfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -34,7 +36,7 @@ from bodyimage.experiments.frame_faults import FrameLedger
 from bodyimage.experiments.posture_error import JointErrorSplit
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.experiments.results import LearningResult
-from bodyimage.formats import FORMAT_VERSION
+from bodyimage.formats import FORMAT_VERSION, excerpt
 from bodyimage.io import atomic_write_json, json_bytes, write_new_file
 from bodyimage.posture.ik import HandIK
 from bodyimage.posture.rhythm import RhythmIK
@@ -47,7 +49,7 @@ from bodyimage.selfimage.averaging import (
     weights_bytes,
     with_weights,
 )
-from bodyimage.selfimage.body_image import BodyImage
+from bodyimage.selfimage.body_image import BodyImage, load_tensors
 from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport, update
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
@@ -324,6 +326,67 @@ def _npz_arrays(payload: bytes) -> dict[str, np.ndarray]:
         return {k: f[k] for k in f.files}
 
 
+#: What decoding a checkpoint file raises when its bytes are not what a run writes there (an
+#: archive cut short, JSON of another shape, the state of another random generator). The manifest
+#: holds each file's SHA-256, so such a file was written so on purpose, or by something else.
+_DECODING_ERRORS = (
+    ValueError,
+    TypeError,
+    KeyError,
+    IndexError,
+    EOFError,
+    OSError,
+    RecursionError,
+    RuntimeError,
+    zipfile.BadZipFile,
+)
+
+
+@contextmanager
+def _decoding(path: Path | str, what: str) -> Iterator[None]:
+    """Within the block, what decoding the checkpoint file ``path`` (a ``what``) raises on bytes
+    it cannot use becomes one line naming the file; bodyimage's own errors pass as they are."""
+    try:
+        yield
+    except BodyImageError:
+        raise
+    except _DECODING_ERRORS as exc:
+        raise InvalidInputError(
+            f"{path} cannot be read as {what}: it is truncated or damaged."
+        ) from exc
+
+
+#: The parts of ``learning_state.json`` and the JSON type of each (``LearningRun._checkpoint``).
+_STATE_PARTS = {
+    "counters": dict,
+    "servo": dict,
+    "screen": dict,
+    "rng": dict,
+    "faults_rng": dict,
+    "ledger": dict,
+    "metrics": dict,
+}
+
+
+def _read_state(payload: bytes, path: Path | str) -> dict:
+    """The learning state of a checkpoint: a JSON object with every part of :data:`_STATE_PARTS`,
+    each of its type, and metrics with a list of rounds; else one line naming the file."""
+    with _decoding(path, "a learning state (JSON)"):
+        state = json.loads(payload)
+    if not isinstance(state, dict):
+        raise InvalidInputError(f"{path} holds {excerpt(state)}, not a learning state (an object).")
+    wrong = [
+        f"{key} {'missing' if key not in state else 'is not an object'}"
+        for key, kind in _STATE_PARTS.items()
+        if not isinstance(state.get(key), kind)
+    ]
+    if not wrong and not isinstance(state["metrics"].get("rounds"), list):
+        wrong = ["metrics.rounds is not a list"]
+    if wrong:
+        raise InvalidInputError(f"{path} is not a learning state: {', '.join(wrong)}.")
+    return state
+
+
 def _optimizer_bytes(memory: dict) -> bytes:
     """Adam's state between updates (``{group: selfimage.learning.adam_state}``) as bytes,
     canonically: the tensors flat by path, everything else as one JSON text. (Pickling the
@@ -349,8 +412,8 @@ def _optimizer_bytes(memory: dict) -> bytes:
     return buf.getvalue()
 
 
-def _optimizer_from(payload: bytes) -> dict:
-    saved = torch.load(io.BytesIO(payload), weights_only=True)
+def _optimizer_from(payload: bytes, path: Path | str) -> dict:
+    saved = load_tensors(payload, path)
     tensors = saved["tensors"]
 
     def back(node):
@@ -681,10 +744,24 @@ class LearningRun:
             if name not in files:
                 raise InvalidInputError(f"checkpoint {where} lacks {name}.")
         try:
-            state = json.loads(files[STATE_FILE])
+            # The files are named without the folder, which the message names first.
+            state = _read_state(files[STATE_FILE], STATE_FILE)
             image = BodyImage.load(where, self.robot)
-            teacher = TeacherData.load(where / TEACHER_FILE, self.robot)
-            adam = _optimizer_from(files[OPTIMIZER_FILE])
+            with _decoding(TEACHER_FILE, "teacher data"):
+                teacher = TeacherData.load(where / TEACHER_FILE, self.robot)
+            with _decoding(TRACE_FILE, "a trace"):
+                trace = Trace.read(where / TRACE_FILE) if TRACE_FILE in files else None
+            if trace is not None and not files[TRACE_FILE].endswith(b"\n"):
+                raise InvalidInputError(f"{TRACE_FILE} is truncated: its last row has no end.")
+            problems = self._counter_problems(state, meta, teacher, trace)
+            if problems:
+                more = f"; and {len(problems) - 3} more" if len(problems) > 3 else ""
+                raise InvalidInputError(
+                    f"the counters of {STATE_FILE} are impossible for this run: "
+                    f"{'; '.join(problems[:3])}{more}."
+                )
+            with _decoding(OPTIMIZER_FILE, "an optimizer state"):
+                adam = _optimizer_from(files[OPTIMIZER_FILE], OPTIMIZER_FILE)
             unknown = sorted(set(adam) - set(self.robot.groups))
             if unknown:
                 raise InvalidInputError(
@@ -692,20 +769,25 @@ class LearningRun:
                     "robot (a checkpoint of another version or robot)"
                 )
             replay = self._new_replay()
-            replay.set_state(_npz_arrays(files[REPLAY_FILE]))
+            with _decoding(REPLAY_FILE, "a replay state"):
+                replay.set_state(_npz_arrays(files[REPLAY_FILE]))
             plant = self.new_plant()
-            plant.restore(_npz_arrays(files[PLANT_FILE]))
-            trace = Trace.read(where / TRACE_FILE) if TRACE_FILE in files else Trace()
+            with _decoding(PLANT_FILE, "a plant snapshot"):
+                plant.restore(_npz_arrays(files[PLANT_FILE]))
             fast = None
             if self.config.average_window:
                 if FAST_WEIGHTS_FILE not in files:
                     raise InvalidInputError(f"checkpoint {where} lacks {FAST_WEIGHTS_FILE}.")
-                fast = with_weights(image, files[FAST_WEIGHTS_FILE])
+                # Read once here for its refusals, which name the file; with_weights reads it again.
+                load_tensors(files[FAST_WEIGHTS_FILE], FAST_WEIGHTS_FILE)
+                with _decoding(FAST_WEIGHTS_FILE, "network weights"):
+                    fast = with_weights(image, files[FAST_WEIGHTS_FILE])
+            rng, faults = np.random.default_rng(), np.random.default_rng()
+            with _decoding(STATE_FILE, "a learning state (its random generators' states)"):
+                rng.bit_generator.state = state["rng"]
+                faults.bit_generator.state = state["faults_rng"]
         except BodyImageError as exc:
             raise InvalidInputError(f"checkpoint {where} cannot be resumed: {exc}") from exc
-        rng, faults = np.random.default_rng(), np.random.default_rng()
-        rng.bit_generator.state = state["rng"]
-        faults.bit_generator.state = state["faults_rng"]
         self.progress(state["counters"]["postures_seen"], self.config.postures, "resumed")
         return _RunState(
             image=image,
@@ -718,11 +800,66 @@ class LearningRun:
             rng=rng,
             replay=replay,
             plant=plant,
-            trace=trace,
+            trace=Trace() if trace is None else trace,
             faults=faults,
             ledger=FrameLedger(state["ledger"]),
             fast=fast,
         )
+
+    def _counter_problems(
+        self, state: dict, meta: dict, teacher: TeacherData, trace: Trace | None
+    ) -> list[str]:
+        """What makes the counters of a checkpoint's learning state impossible for this run (one
+        line each; empty if nothing): a checkpoint is committed at the end of each round, with
+        one teacher sample and one trace row per posture seen, at most one network update per
+        posture, and fewer postures in a row without a usable estimate than stop the run."""
+        cfg, counters = self.config, state["counters"]
+        names = ("postures_seen", "updates", "unusable_in_a_row")
+        if sorted(counters) != sorted(names):
+            return [f"the counters are {excerpt(sorted(counters))}, not {list(names)}"]
+        bad = [
+            f"{k} = {excerpt(counters[k])}"
+            for k in names
+            if isinstance(counters[k], bool) or not isinstance(counters[k], int) or counters[k] < 0
+        ]
+        if bad:
+            return [f"{', '.join(bad)}: a counter is a whole number of at least 0"]
+        seen, updates, unusable = (counters[k] for k in names)
+        per_round = cfg.postures_per_round
+        problems = []
+        if seen > cfg.postures:
+            problems.append(f"postures_seen = {seen}, more than the run's {cfg.postures}")
+        elif seen % per_round and seen != cfg.postures:
+            problems.append(f"postures_seen = {seen} ends no round ({per_round} postures each)")
+        if seen != meta.get("postures_seen"):
+            problems.append(
+                f"postures_seen = {seen}, the manifest says {excerpt(meta.get('postures_seen'))}"
+            )
+        rounds = len(state["metrics"]["rounds"])
+        if rounds != -(-seen // per_round):
+            problems.append(f"{rounds} rounds in the metrics after {seen} postures")
+        if updates > seen:
+            problems.append(f"updates = {updates}, more than the postures seen")
+        if unusable > seen or unusable >= cfg.max_unusable:
+            problems.append(
+                f"unusable_in_a_row = {unusable}, more than the postures seen or the "
+                f"{cfg.max_unusable} that stop the run"
+            )
+        muscles, joints, groups = len(teacher.muscles), len(teacher.joints), len(teacher.groups)
+        shapes = {
+            "lengths": (seen, muscles),
+            "tensions": (seen, muscles),
+            "qpos": (seen, joints),
+            "valid": (seen, groups),
+            "rounds": (seen,),
+        }
+        found = {k: getattr(teacher, k).shape for k in shapes}
+        off = [f"{k} {found[k]}" for k in shapes if found[k] != shapes[k]]
+        if off:
+            problems.append(f"{TEACHER_FILE} holds {', '.join(off)}, not one sample a posture seen")
+        if trace is not None and len(trace.rows) != seen:
+            problems.append(f"{TRACE_FILE} has {len(trace.rows)} rows, one a posture")
+        return problems
 
     def _look(
         self,

@@ -1,0 +1,176 @@
+"""A damaged or tampered learning checkpoint is refused in one line (issue 30, rows 9 and 15).
+
+The manifest of a checkpoint holds each file's size and SHA-256, so a file cut short by accident
+is refused by name already (tests/test_experiments_resume.py). Here the manifest is updated with
+the damage, as an attacker or a faulty copy would: the damage reaches the readers of each file,
+which refuse it with one line naming the file (row 9), and counters no run reaches (a negative
+posture count, more postures than the run has, counts that disagree with the teacher data or the
+trace) are refused before anything runs (row 15: a negative count ran 106 postures and exited 0).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from bodyimage.cli import app
+from cli_helpers import failed
+from selfimage_helpers import cache_dir
+
+runner = CliRunner()
+#: The smallest learning run of the command line: one posture, one round.
+RUN = ["learn", "--seed", "1", "--postures", "1"]
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory, request) -> Path:
+    """A learning folder of :data:`RUN`, with its checkpoint."""
+    out = tmp_path_factory.mktemp("learning") / "run"
+    result = runner.invoke(app, [*RUN, "--cache", str(cache_dir(request)), "-o", str(out)])
+    assert result.exit_code == 0, result.output
+    return out
+
+
+@pytest.fixture()
+def run(finished, tmp_path) -> Path:
+    """A copy of the finished learning folder, to damage."""
+    out = tmp_path / "run"
+    shutil.copytree(finished, out, symlinks=True)
+    return out
+
+
+def tamper(folder: Path, name: str, edit) -> None:
+    """Apply ``edit`` (bytes -> bytes) to the checkpoint's file ``name`` and record the result
+    in the manifest, as one who meant it would."""
+    checkpoint = folder / "checkpoint"
+    payload = edit((checkpoint / name).read_bytes())
+    (checkpoint / name).write_bytes(payload)
+    manifest = json.loads((checkpoint / "manifest.json").read_text())
+    manifest["files"][name] = {"bytes": len(payload), "sha256": hashlib.sha256(payload).hexdigest()}
+    (checkpoint / "manifest.json").write_text(json.dumps(manifest))
+
+
+def state_edit(edit):
+    """A :func:`tamper` edit of ``learning_state.json`` by ``edit`` (the parsed state)."""
+
+    def apply(payload: bytes) -> bytes:
+        state = json.loads(payload)
+        edit(state)
+        return json.dumps(state).encode()
+
+    return apply
+
+
+def resume_refused(folder: Path, request, *expected: str) -> str:
+    """``learn --resume`` fails with one line naming ``expected``, and the outputs stay."""
+    before = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    result = runner.invoke(
+        app, [*RUN, "--cache", str(cache_dir(request)), "-o", str(folder), "--resume"]
+    )
+    line = failed(result, str(folder / "checkpoint"), "cannot be resumed", *expected)
+    assert "unexpected" not in line and len(line) < 500, line
+    assert {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()} == before
+    return line
+
+
+def half(payload: bytes) -> bytes:
+    return payload[: len(payload) // 2]
+
+
+# ---------------------------------------------------------------------- row 9: damaged files
+
+
+@pytest.mark.parametrize(
+    "name, expected",
+    [
+        ("teacher_data.npz", "teacher_data.npz cannot be read as teacher data"),
+        ("plant.npz", "plant.npz cannot be read as a plant snapshot"),
+        ("replay.npz", "replay.npz cannot be read as a replay state"),
+        ("learning_state.json", "learning_state.json cannot be read as a learning state"),
+        ("trace.csv", "trace.csv is truncated"),
+        ("optimizer.pt", "optimizer.pt is truncated or damaged"),
+    ],
+)
+def test_a_truncated_checkpoint_file_is_refused_naming_it(run, request, name, expected):
+    # The trace's header is most of it: its one row is cut instead.
+    tamper(run, name, (lambda payload: payload[:-10]) if name == "trace.csv" else half)
+    resume_refused(run, request, expected)
+
+
+def test_a_trace_with_a_row_of_too_few_cells_is_refused(run, request):
+    tamper(run, "trace.csv", lambda payload: payload[: payload.rindex(b",")] + b"\n")
+    resume_refused(run, request, "trace.csv cannot be read as a trace")
+
+
+@pytest.mark.parametrize("name", ["teacher_data.npz", "plant.npz", "optimizer.pt"])
+def test_an_empty_checkpoint_file_is_refused_naming_it(run, request, name):
+    tamper(run, name, lambda payload: b"")
+    resume_refused(run, request, name)
+
+
+def test_an_optimizer_state_holding_objects_is_refused_without_torchs_advice(run, request):
+    buf = io.BytesIO()
+    torch.save({"meta": Path("/"), "tensors": {}}, buf)
+    tamper(run, "optimizer.pt", lambda payload: buf.getvalue())
+    line = resume_refused(run, request, "optimizer.pt holds objects other than tensors; refused")
+    assert "weights_only" not in line
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda s: s.pop("counters"), "counters missing"),
+        (lambda s: s.update(metrics=[]), "metrics is not an object"),
+        (lambda s: s.update(rng={"bit_generator": "MT19937"}), "learning_state.json cannot be"),
+    ],
+)
+def test_a_learning_state_of_another_shape_is_refused(run, request, edit, expected):
+    tamper(run, "learning_state.json", state_edit(edit))
+    resume_refused(run, request, "learning_state.json", expected)
+
+
+# ---------------------------------------------------------------------- row 15: counters
+
+
+def test_a_negative_posture_count_is_refused_before_any_posture(run, request):
+    counters = {"postures_seen": -100, "updates": 1, "unusable_in_a_row": 0}
+    tamper(run, "learning_state.json", state_edit(lambda s: s.update(counters=counters)))
+    resume_refused(run, request, "impossible for this run", "postures_seen = -100")
+    assert len((run / "trace.csv").read_text().splitlines()) == 2  # still the one posture
+
+
+@pytest.mark.parametrize(
+    "counters, expected",
+    [
+        ({"postures_seen": 100}, "postures_seen = 100, more than the run's 1"),
+        ({"postures_seen": 0}, "the manifest says 1"),
+        ({"postures_seen": "1"}, "postures_seen = '1': a counter is a whole number"),
+        ({"postures_seen": 1.0}, "postures_seen = 1.0"),
+        ({"updates": -1}, "updates = -1"),
+        ({"updates": 2}, "updates = 2, more than the postures seen"),
+        ({"unusable_in_a_row": 30}, "unusable_in_a_row = 30"),
+        ({"restarts": 0}, "the counters are"),
+    ],
+)
+def test_impossible_counters_are_refused(run, request, counters, expected):
+    tamper(run, "learning_state.json", state_edit(lambda s: s["counters"].update(counters)))
+    resume_refused(run, request, "learning_state.json", expected)
+
+
+def test_a_trace_that_disagrees_with_the_counters_is_refused(run, request):
+    tamper(run, "trace.csv", lambda payload: payload.splitlines(keepends=True)[0])
+    resume_refused(run, request, "trace.csv has 0 rows, one a posture")
+
+
+def test_an_untouched_checkpoint_still_resumes(run, request):
+    result = runner.invoke(
+        app, [*RUN, "--cache", str(cache_dir(request)), "-o", str(run), "--resume"]
+    )
+    assert result.exit_code == 0, result.output
