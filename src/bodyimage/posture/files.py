@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.formats import FORMAT_VERSION, validate
+from bodyimage.formats import FORMAT_VERSION, excerpt, validate
 from bodyimage.io import json_default, open_text, output_stream, reading_error
 from bodyimage.posture.target import HandTarget
 
@@ -141,10 +141,33 @@ def _size(n: int) -> str:
     return f"{n} bytes"
 
 
+class _DuplicateKey(Exception):
+    """A key found twice in one JSON object (raised by :func:`_object`, ``args[0]`` the key)."""
+
+
+def _object(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object from its (key, value) pairs; a key given twice raises :class:`_DuplicateKey`
+    (JSON leaves undefined which one counts, Python's json keeps the last one silently)."""
+    obj = dict(pairs)
+    if len(obj) != len(pairs):
+        seen: set[str] = set()
+        for key, _ in pairs:
+            if key in seen:
+                raise _DuplicateKey(key)
+            seen.add(key)
+    return obj
+
+
 def _parse(text: str, where: str) -> Any:
-    """``text`` parsed as JSON; ``where`` (the file, and the line) names it in errors."""
+    """``text`` parsed as JSON; ``where`` (the file, and the line) names it in errors. An object
+    with a key given twice is refused."""
     try:
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=_object)
+    except _DuplicateKey as exc:
+        raise InvalidInputError(
+            f"{where} gives the key {excerpt(exc.args[0])} twice in one object; give each key "
+            "once (which one would count is not defined)."
+        ) from None
     except (json.JSONDecodeError, RecursionError) as exc:
         raise InvalidInputError(f"{where} is not valid JSON: {exc}.") from exc
     except ValueError as exc:  # an integer literal longer than Python converts

@@ -12,6 +12,7 @@ degrees where the key says so (``_deg``), tensions in N (``_N``); inside, SI uni
 from __future__ import annotations
 
 import math
+import sys
 import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -180,6 +181,11 @@ def load_description(path: str | Path) -> RobotDescription:
         ) from None
     except tomllib.TOMLDecodeError as exc:
         raise InvalidInputError(f"{where} is not TOML: {exc} ({DOC}).") from None
+    except RecursionError:  # tomllib reads nested arrays and inline tables recursively
+        raise InvalidInputError(
+            f"{where} nests arrays or inline tables too deeply to be read; a robot description "
+            f"nests them a few levels ({DOC})."
+        ) from None
     return _Parser(path).description(data)
 
 
@@ -226,6 +232,11 @@ class _Parser:
     def number(self, value: Any, key: str) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(key, f"must be a number; got {_shown(value)}")
+        if isinstance(value, int) and abs(value) > sys.float_info.max:
+            digits = len(str(abs(value)))
+            raise self.fail(
+                key, f"must lie within ±1.8e308 (a float); got an integer of {digits} digits"
+            )
         if not math.isfinite(value):
             raise self.fail(key, f"must be finite; got {value}")
         return float(value)
@@ -279,7 +290,7 @@ class _Parser:
             groups=groups,
             working_tensions=self.interval(tensions["working_N"], "tensions.working_N", 0.0),
             holding_tensions=self.interval(tensions["holding_N"], "tensions.holding_N", 0.0),
-            pretraining_domain=self.domain(image.get("domain_deg", {})),
+            pretraining_domain=self.domain(image.get("domain_deg", {}), arms),
             table1=self.table1(top.get("table1"), arms, groups),
             source=self.path,
         )
@@ -376,12 +387,21 @@ class _Parser:
                     )
         return tuple(out)
 
-    def domain(self, value: Any) -> tuple[tuple[str, float, float], ...]:
+    def domain(
+        self, value: Any, arms: tuple[ArmDescription, ...]
+    ) -> tuple[tuple[str, float, float], ...]:
         key = "body_image.domain_deg"
         if not isinstance(value, dict):
             raise self.fail(key, f"must be a table {{joint = [low, high]}}; got {_shown(value)}")
+        joints = [j for arm in arms for j in arm.joints]
         out = []
         for joint, interval in value.items():
+            if not any(j == joint or j.endswith(f"_{joint}") for j in joints):
+                raise self.fail(
+                    f"{key}.{joint}",
+                    "names no joint of the arms (a key is a joint's name or the end of joint "
+                    "names after an underscore)",
+                )
             lo, hi = self.interval(interval, f"{key}.{joint}")
             out.append((joint, math.radians(lo), math.radians(hi)))
         return tuple(out)
@@ -442,5 +462,8 @@ def _shown(value: Any) -> str:
         list: "an array",
         dict: "a table",
     }.get(type(value), type(value).__name__)
-    text = repr(value)
+    try:
+        text = repr(value)
+    except (RecursionError, ValueError):  # nested too deeply; an integer too long to print
+        return kind
     return f"{kind} {text}" if len(text) <= 40 else kind
