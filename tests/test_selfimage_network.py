@@ -2,6 +2,7 @@
 a body image of any type saves, loads and names its type."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -108,13 +109,14 @@ def test_a_saved_image_names_its_type_and_loads_as_it(robot, tmp_path, kind):
     assert type(copied.networks["left_arm"]) is network_type(kind)
 
 
-def test_an_unknown_network_type_is_refused_by_name(robot, tmp_path):
+@pytest.mark.parametrize("kind, shown", [("transformer", "'transformer'"), (["a"], "\"['a']\"")])
+def test_an_unknown_network_type_is_refused_by_name(robot, tmp_path, kind, shown):
     BodyImage.untrained(robot, hidden=8).save(tmp_path)
     path = tmp_path / "body_image.json"
     meta = json.loads(path.read_text())
-    meta["groups"]["left_arm"]["network"] = "transformer"
+    meta["groups"]["left_arm"]["network"] = kind
     path.write_text(json.dumps(meta))
-    with pytest.raises(BodyImageMismatchError, match="'transformer', which this version"):
+    with pytest.raises(BodyImageMismatchError, match=re.escape(f"{shown}, which this version")):
         BodyImage.load(tmp_path, robot)
     with pytest.raises(UnknownNameError, match="transformer"):
         BodyImage.untrained(robot, hidden=8, network="transformer")
