@@ -20,8 +20,16 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from bodyimage.exceptions import InvalidInputError
-from bodyimage.io import fsync_dir, json_bytes, write_new_file
+from bodyimage.exceptions import InvalidInputError, OutputError
+from bodyimage.io import (
+    WRITE_FAILURES,
+    fsync_dir,
+    json_bytes,
+    make_folders,
+    remove_empty_folders,
+    write_new_file,
+    writing_error,
+)
 
 LINK = "checkpoint"
 STORE = ".checkpoints"
@@ -48,33 +56,51 @@ def write_checkpoint(
     """
     folder = Path(folder)
     store = folder / STORE
-    store.mkdir(parents=True, exist_ok=True)
     link = folder / LINK
-    if link.is_dir() and not link.is_symlink():  # a copy that followed the link: adopt it
-        os.replace(link, store / f"adopted-{secrets.token_hex(4)}")
     name = f"{meta.get('postures_seen', 0):08d}-{secrets.token_hex(4)}"
     new = store / name
-    new.mkdir()
-    write(new)
-    files = {}
-    for path in sorted(new.iterdir()):
-        data = path.read_bytes()
-        files[path.name] = {"bytes": len(data), "sha256": _sha256(data)}
-    write_new_file(new / MANIFEST, json_bytes({"format": FORMAT, "meta": meta, "files": files}))
-    fsync_dir(new)
-    fsync_dir(store)
     tmp = folder / f".{LINK}.{secrets.token_hex(4)}.tmp"
-    os.symlink(os.path.join(STORE, name), tmp)
+    made: list[Path] = []
+    previous = os.path.lexists(link)
     try:
+        made = make_folders(store)
+        if link.is_dir() and not link.is_symlink():  # a copy that followed the link: adopt it
+            os.replace(link, store / f"adopted-{secrets.token_hex(4)}")
+        new.mkdir()
+        write(new)
+        files = {}
+        for path in sorted(new.iterdir()):
+            data = path.read_bytes()
+            files[path.name] = {"bytes": len(data), "sha256": _sha256(data)}
+        manifest = json_bytes({"format": FORMAT, "meta": meta, "files": files})
+        write_new_file(new / MANIFEST, manifest)
+        fsync_dir(new)
+        fsync_dir(store)
+        os.symlink(os.path.join(STORE, name), tmp)
         os.replace(tmp, link)
-    except BaseException:
+    except BaseException as exc:
+        # Not committed: the new folder goes (a full disk is freed again), the link still
+        # points at the previous checkpoint.
         tmp.unlink(missing_ok=True)
+        shutil.rmtree(new, ignore_errors=True)
+        remove_empty_folders(made)
+        if isinstance(exc, OSError) and exc.errno in WRITE_FAILURES:
+            removed = "the partial checkpoint was removed" + (
+                ", the previous one is kept" if previous else ""
+            )
+            raise writing_error(_cause(exc), link, removed) from exc
         raise
     fsync_dir(folder)
     for old in store.iterdir():
         if old.name != name:
             shutil.rmtree(old, ignore_errors=True)
     return new
+
+
+def _cause(exc: OSError) -> OSError:
+    """The system's error behind ``exc``: an :class:`OutputError` names the file of the
+    checkpoint it failed on, where the checkpoint's error names the checkpoint."""
+    return OSError(exc.errno, exc.strerror, exc.filename) if isinstance(exc, OutputError) else exc
 
 
 def has_checkpoint(folder: str | Path) -> bool:

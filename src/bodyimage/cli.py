@@ -546,7 +546,7 @@ def model_render(
     the robot description's scene has one)."""
     import mujoco
 
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import output_folder
     from bodyimage.report.render import render_camera, save_png
     from bodyimage.robot.model import RobotModel
 
@@ -555,14 +555,14 @@ def model_render(
     data = mujoco.MjData(scene.model)
     data.qpos[:] = scene.keyframe(keyframe)
     mujoco.mj_forward(scene.model, data)
-    check_output_dir(output)
     cameras = [robot.head_camera]
     if mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_CAMERA, "outside") >= 0:
         cameras.append("outside")
-    for cam in cameras:
-        img = render_camera(scene.model, data, cam, width, height)
-        path = save_png(img, output / f"{keyframe}_{cam}.png")
-        say(f"wrote {path}")
+    with output_folder(output):
+        for cam in cameras:
+            img = render_camera(scene.model, data, cam, width, height)
+            path = save_png(img, output / f"{keyframe}_{cam}.png")
+            say(f"wrote {path}")
 
 
 @app.command("ik")
@@ -779,6 +779,15 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("BODYIMAGE_CACHE", Path.home() / ".cache" / "bodyimage"))
 
 
+def pretraining_cache(cache: Path | None) -> Path:
+    """The pretraining cache folder (``--cache``, else :func:`default_cache_dir`), checked before
+    any work as an output folder is (a folder that files can be created in, or that can be
+    created; nothing is created here): the pretraining writes it only after minutes."""
+    from bodyimage.io import check_output_dir
+
+    return check_output_dir(cache or default_cache_dir(), "pretraining cache folder")
+
+
 def progress_bars():
     """A rich progress display and a ``(stage, done, total, note)`` callback: one bar a stage."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -842,7 +851,7 @@ def learn_command(
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
     from bodyimage.checkpoint import has_checkpoint
     from bodyimage.experiments.learning import LearningConfig, LearningRun
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import output_folder
 
     robot = plant_robot(ctx, robot_file, "learn")
     if resume and overwrite:
@@ -862,14 +871,14 @@ def learn_command(
         min_frames=frames,
         corrupt_frames=corrupt_frames,
     )
-    check_output_dir(output)
+    cache = pretraining_cache(cache)
     bars, update = progress_bars()
-    with bars:
+    with output_folder(output), bars:
         run = LearningRun(
             seed,
             output,
             config,
-            cache_dir=cache or default_cache_dir(),
+            cache_dir=cache,
             progress=lambda done, total, note: update(f"learning, seed {seed}", done, total, note),
             warn=lambda message: say(f"warning: {message}"),
             robot=robot,
@@ -900,7 +909,7 @@ def load_body_image(name: str, robot, cache: Path | None):
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
     if name == "geometric":
-        return pretrain(robot, PretrainConfig.for_robot(robot), cache or default_cache_dir())[0]
+        return pretrain(robot, PretrainConfig.for_robot(robot), pretraining_cache(cache))[0]
     return BodyImage.load(Path(name), robot)
 
 
@@ -927,7 +936,7 @@ def steer_command(
     """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
     from bodyimage.experiments.demo import steer_and_record
     from bodyimage.experiments.steering import SteeringConfig
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import check_output_dir, output_folder
 
     robot = plant_robot(ctx, robot_file, "steer")
     refuse_used_folder(output, overwrite)
@@ -936,10 +945,10 @@ def steer_command(
     )
     if body_image == "geometric":  # before the pretraining, which may take minutes
         check_output_dir(output)
+        pretraining_cache(cache)
     image = load_body_image(body_image, robot, cache)
-    check_output_dir(output)
     bars, update = progress_bars()
-    with bars:
+    with output_folder(output), bars:
         result, _ = steer_and_record(
             seed,
             image,
@@ -1037,7 +1046,7 @@ def demo_command(
 ) -> None:
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
     from bodyimage.experiments.demo import holds_a_demo, run_demo
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import output_folder
     from bodyimage.sim.severity import check_severity
     from bodyimage.sim.squeeze import check_squeeze
 
@@ -1045,14 +1054,14 @@ def demo_command(
     refuse_used_folder(output, overwrite or holds_a_demo(output))
     check_severity(severity)
     check_squeeze(grip_squeeze)
-    check_output_dir(output)
+    cache = pretraining_cache(cache)
     bars, update = progress_bars()
-    with bars:
+    with output_folder(output), bars:
         result = run_demo(
             seed,
             output,
             quick,
-            cache or default_cache_dir(),
+            cache,
             update,
             severity=severity,
             robot=robot,
@@ -1107,6 +1116,7 @@ def sweep_command(
     from bodyimage.experiments.sweep import (
         CONDITIONS,
         SweepSettings,
+        check_backend,
         parse_seeds,
         run_sweep,
         write_outputs,
@@ -1121,9 +1131,10 @@ def sweep_command(
         for c in CONDITIONS.values():
             say(f"{c.name}: {c.description}")
         raise typer.Exit()
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import output_folder
 
     plant_robot(ctx, robot_file, "sweep")  # every task builds Kengoro (experiments/sweep.py)
+    check_backend(backend)
 
     settings = SweepSettings(
         seeds=parse_seeds(seeds),
@@ -1134,7 +1145,7 @@ def sweep_command(
         quick=quick,
         grip_squeeze=grip_squeeze,
     )
-    check_output_dir(output)
+    cache = pretraining_cache(cache)
     bars = Progress(
         TextColumn("[bold]sweep"),
         BarColumn(),
@@ -1142,7 +1153,7 @@ def sweep_command(
         TextColumn("{task.fields[note]}"),
         console=console,
     )
-    with bars:
+    with output_folder(output), bars:
         bar = bars.add_task("sweep", total=None, note="")
 
         def show(state) -> None:
@@ -1157,10 +1168,8 @@ def sweep_command(
                 note=note,
             )
 
-        records = run_sweep(
-            settings, output, workers, backend, address, cache or default_cache_dir(), show
-        )
-    summary = write_outputs(output, settings, records)
+        records = run_sweep(settings, output, workers, backend, address, cache, show)
+        summary = write_outputs(output, settings, records)
     failed = [r["task"] for r in records if r["status"] != "ok"]
     for cond, per_sev in summary["conditions"].items():
         for sev, v in per_sev.items():

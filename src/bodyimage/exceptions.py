@@ -46,6 +46,21 @@ class BodyImageMismatchError(InvalidInputError):
         self.differences = differences
 
 
+class OutputError(BodyImageError, OSError):
+    """An output could not be written: the disk or the quota is full, the file system is
+    read-only, or permission is denied. The message names the output and says what was removed
+    (the half-written file); ``errno``, ``strerror`` and ``filename`` are the failed call's, so
+    the error is still an :class:`OSError` to code that catches those."""
+
+    def __init__(self, message: str, cause: OSError | None = None):
+        super().__init__(message)
+        if cause is not None:
+            self.errno, self.strerror, self.filename = cause.errno, cause.strerror, cause.filename
+
+    def __str__(self) -> str:  # OSError would show "[Errno 28] ..." once errno is set.
+        return str(self.args[0])
+
+
 class InfeasibleTensionsError(BodyImageError):
     """No tensions within the limits hold the posture against gravity and the load."""
 

@@ -8,9 +8,17 @@ would, and a folder, a block device or a socket is refused.
 
 Files and folders are created with the process's umask (as ``open`` and ``mkdir`` would), not
 ``tempfile``'s private 0600. Paths a user gives for output are checked before any work starts
-(:func:`check_output_file`, :func:`check_output_dir`), so a run does not fail at its end; what
-an output would replace is told by :func:`existing_output` (a file) and :func:`folder_in_use` (a
-folder), for the commands to refuse it unless they are told to replace it.
+(:func:`check_output_file`, :func:`check_output_dir`), so a run does not fail at its end, and
+nothing is created by the check: a folder is made when the first file is written into it, and
+removed again if that fails (:func:`output_stream`, :func:`output_folder`), so a command that
+fails leaves no empty folder behind. What an output would replace is told by
+:func:`existing_output` (a file) and :func:`folder_in_use` (a folder), for the commands to refuse
+it unless they are told to replace it.
+
+A write that fails for want of room or of rights (a full disk or quota, a read-only file system,
+a permission denied: :data:`WRITE_FAILURES`) raises :class:`~bodyimage.exceptions.OutputError`,
+one line naming the output and what was removed; every other error of a write names the output
+too (:func:`writing_error`).
 """
 
 from __future__ import annotations
@@ -28,7 +36,39 @@ from typing import IO, Any
 
 import numpy as np
 
-from bodyimage.exceptions import InvalidInputError
+from bodyimage.exceptions import InvalidInputError, OutputError
+
+#: Why a write fails for want of room or of rights, and what to do: these errors are told as
+#: :class:`OutputError` (:func:`writing_error`).
+WRITE_FAILURES = {
+    errno.ENOSPC: "free some space or write elsewhere",
+    errno.EDQUOT: "free some space or write elsewhere",
+    errno.EFBIG: "write elsewhere",
+    errno.EROFS: "write elsewhere",
+    errno.EACCES: "check its permissions or write elsewhere",
+    errno.EPERM: "check its permissions or write elsewhere",
+}
+#: What :func:`output_stream` says it removed when writing a regular file fails.
+PARTIAL_FILE = "the partial file was removed"
+
+
+def writing_error(exc: OSError, path: Path, removed: str | None = None) -> OSError:
+    """The error to raise for ``exc``, met writing the output ``path``.
+
+    For a full disk or quota, a read-only file system or a permission denied
+    (:data:`WRITE_FAILURES`): an :class:`OutputError`, one line naming ``path``, what went wrong,
+    what was removed (``removed``, e.g. :data:`PARTIAL_FILE`) and what to do; it keeps ``exc``'s
+    ``errno``. Any other error: ``exc`` as it is where it names a file, else the same error
+    naming ``path``. An :class:`OutputError` is returned as it is.
+    """
+    if isinstance(exc, OutputError):
+        return exc
+    hint = WRITE_FAILURES.get(exc.errno)
+    if hint is None:
+        return exc if exc.filename is not None else OSError(exc.errno, exc.strerror, str(path))
+    what = exc.strerror or os.strerror(exc.errno)
+    gone = f"; {removed}" if removed else ""
+    return OutputError(f"cannot write {path}: {what}{gone} ({hint}).", exc)
 
 
 def fsync_dir(path: Path) -> None:
@@ -46,12 +86,51 @@ def fsync_dir(path: Path) -> None:
 
 
 def write_new_file(path: Path, payload: bytes) -> None:
-    """Create ``path`` (it must not exist), write ``payload`` and fsync it; mode 0666 & ~umask."""
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
-    with os.fdopen(fd, "wb") as f:
-        f.write(payload)
-        f.flush()
-        os.fsync(f.fileno())
+    """Create ``path`` (it must not exist), write ``payload`` and fsync it; mode 0666 & ~umask.
+    If that fails, the file is removed and the error names it (:func:`writing_error`)."""
+    path = Path(path)
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
+    except OSError as exc:
+        raise writing_error(exc, path) from exc
+    try:
+        stream, raw = _stream(fd, False, path, PARTIAL_FILE)
+        with stream:
+            stream.write(payload)
+            stream.flush()
+            raw.sync()
+    except BaseException:
+        path.unlink(missing_ok=True)
+        raise
+
+
+def make_folders(folder: Path) -> list[Path]:
+    """Create ``folder`` and its missing parents; returns the folders created, innermost first
+    (for :func:`remove_empty_folders`)."""
+    folder = Path(folder)
+    missing = []
+    for part in (folder, *folder.parents):
+        if os.path.isdir(part):
+            break
+        missing.append(part)
+    folder.mkdir(parents=True, exist_ok=True)
+    return missing
+
+
+def remove_empty_folders(folders: list[Path]) -> None:
+    """Remove each of ``folders`` (innermost first) that holds nothing but empty folders; a
+    folder that holds a file, or cannot be removed, stays, and so do its parents."""
+    for folder in folders:
+        for root, subfolders, _ in os.walk(folder, topdown=False):
+            for name in subfolders:
+                try:
+                    os.rmdir(os.path.join(root, name))
+                except OSError:
+                    pass
+        try:
+            os.rmdir(folder)
+        except OSError:
+            return
 
 
 def output_target(path: Path) -> tuple[Path, bool]:
@@ -111,20 +190,19 @@ def replace_file(tmp: Path, target: Path) -> None:
 
 class _OutputFile(io.FileIO):
     """A file descriptor opened for writing whose errors (a full disk, a FIFO's reader gone)
-    name the output, as the errors of ``open`` do."""
+    name the output, as the errors of ``open`` do (:func:`writing_error`; ``removed``: what the
+    writer removes when the write fails)."""
 
-    def __init__(self, fd: int, shown: Path):
+    def __init__(self, fd: int, shown: Path, removed: str | None = None):
         super().__init__(fd, "wb", closefd=True)
-        self.shown = str(shown)
-
-    def _named(self, exc: OSError) -> OSError:
-        return exc if exc.filename is not None else OSError(exc.errno, exc.strerror, self.shown)
+        self.shown = Path(shown)
+        self.removed = removed
 
     def write(self, b: Any) -> int:
         try:
-            return super().write(b)
+            return os.write(self.fileno(), b)
         except OSError as exc:
-            raise self._named(exc) from exc
+            raise writing_error(exc, self.shown, self.removed) from exc
 
     def sync(self) -> None:
         """fsync a regular file (a FIFO or a device has nothing to flush to disk)."""
@@ -132,11 +210,13 @@ class _OutputFile(io.FileIO):
             if stat.S_ISREG(os.fstat(self.fileno()).st_mode):
                 os.fsync(self.fileno())
         except OSError as exc:
-            raise self._named(exc) from exc
+            raise writing_error(exc, self.shown, self.removed) from exc
 
 
-def _stream(fd: int, text: bool, shown: Path) -> tuple[IO[Any], _OutputFile]:
-    raw = _OutputFile(fd, shown)
+def _stream(
+    fd: int, text: bool, shown: Path, removed: str | None = None
+) -> tuple[IO[Any], _OutputFile]:
+    raw = _OutputFile(fd, shown, removed)
     buffered = io.BufferedWriter(raw)
     return (io.TextIOWrapper(buffered, encoding="utf-8") if text else buffered), raw
 
@@ -147,32 +227,51 @@ def output_stream(path: Path, text: bool = False) -> Iterator[IO[Any]]:
     :func:`output_target`); errors writing it name ``path``.
 
     A regular file is written atomically: to a temporary file in its folder (the folder of a
-    link's target), fsynced and renamed onto it when the block ends without an error, removed
-    when it raises (the old file stays). A FIFO or a character device is opened (a FIFO waits
-    for its reader, as a shell's ``>`` does) and written as the block goes; nothing is renamed.
+    link's target, created if need be), fsynced and renamed onto it when the block ends without
+    an error; when it raises, the temporary file is removed (the old file stays), and so are
+    the folders made for it. A FIFO or a character device is opened (a FIFO waits for its
+    reader, as a shell's ``>`` does) and written as the block goes; nothing is renamed. A full
+    disk and the other :data:`WRITE_FAILURES` raise :class:`OutputError` naming ``path``.
     """
     path = Path(path)
     target, direct = output_target(path)
     binary = getattr(os, "O_BINARY", 0)
     if direct:
-        stream, raw = _stream(os.open(target, os.O_WRONLY | os.O_TRUNC | binary), text, path)
-        with stream:
-            yield stream
-            stream.flush()
-            raw.sync()
-        return
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.parent / f".{target.name}.{secrets.token_hex(6)}.tmp"
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | binary, 0o666)
-    try:
+        try:
+            fd = os.open(target, os.O_WRONLY | os.O_TRUNC | binary)
+        except OSError as exc:
+            raise writing_error(exc, path) from exc
         stream, raw = _stream(fd, text, path)
         with stream:
             yield stream
             stream.flush()
             raw.sync()
-        replace_file(tmp, target)
+        return
+    try:
+        made = make_folders(target.parent)
+    except OSError as exc:
+        raise writing_error(exc, path) from exc
+    tmp = target.parent / f".{target.name}.{secrets.token_hex(6)}.tmp"
+    try:
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | binary, 0o666)
+        except OSError as exc:
+            raise writing_error(exc, path) from exc
+        try:
+            stream, raw = _stream(fd, text, path, PARTIAL_FILE)
+            with stream:
+                yield stream
+                stream.flush()
+                raw.sync()
+            try:
+                replace_file(tmp, target)
+            except OSError as exc:
+                raise writing_error(exc, path, PARTIAL_FILE) from exc
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        remove_empty_folders(made)
         raise
     fsync_dir(target.parent)
 
@@ -251,32 +350,67 @@ def read_json(path: Path, what: str) -> Any:
 
 
 def _writable_folder(folder: Path, what: str) -> None:
-    """Create ``folder`` (and its parents) if needed and check that files can be created in it."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except FileExistsError as exc:
-        raise InvalidInputError(f"{what} {folder} is a file, not a folder.") from exc
-    except NotADirectoryError as exc:
-        raise InvalidInputError(
-            f"cannot create {what} {folder}: a part of the path is a file, not a folder."
-        ) from exc
-    except OSError as exc:
-        raise InvalidInputError(f"cannot create {what} {folder}: {exc.strerror}.") from exc
-    probe = folder / f".bodyimage-probe.{secrets.token_hex(6)}.tmp"
+    """Check that ``folder`` is a folder files can be created in, or can be created: its nearest
+    part that exists is a folder in which a file can be created (a probe, removed at once).
+    Nothing is left: the folder is made by what writes into it."""
+    existing = folder
+    for part in (folder, *folder.parents):
+        try:
+            mode = os.stat(part).st_mode
+        except FileNotFoundError:
+            continue
+        except NotADirectoryError as exc:
+            raise InvalidInputError(
+                f"cannot create {what} {folder}: a part of the path is a file, not a folder."
+            ) from exc
+        except OSError as exc:
+            raise InvalidInputError(f"cannot create {what} {folder}: {exc.strerror}.") from exc
+        if not stat.S_ISDIR(mode):
+            if part == folder:
+                raise InvalidInputError(f"{what} {folder} is a file, not a folder.")
+            raise InvalidInputError(
+                f"cannot create {what} {folder}: a part of the path is a file, not a folder."
+            )
+        existing = part
+        break
+    probe = existing / f".bodyimage-probe.{secrets.token_hex(6)}.tmp"
     try:
         os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
     except OSError as exc:
-        raise InvalidInputError(f"cannot write into {what} {folder}: {exc.strerror}.") from exc
+        doing = "write into" if existing == folder else "create"
+        raise InvalidInputError(f"cannot {doing} {what} {folder}: {exc.strerror}.") from exc
     probe.unlink(missing_ok=True)
 
 
-def check_output_dir(path: Path) -> Path:
-    """An output folder that exists or can be created and is writable (created here)."""
-    path = _no_nul(path)
+def check_output_dir(path: Path, what: str = "output folder") -> Path:
+    """A folder to write into (``what``, for the messages) that exists or can be created, and
+    that files can be created in. Nothing is created: :func:`output_folder` does the check and
+    cleans up after a failure."""
+    path = _no_nul(Path(path))
     if path.exists() and not path.is_dir():
-        raise InvalidInputError(f"output folder {path} is a file, not a folder.")
-    _writable_folder(path, "output folder")
+        raise InvalidInputError(f"{what} {path} is a file, not a folder.")
+    _writable_folder(path, what)
     return path
+
+
+@contextmanager
+def output_folder(path: Path) -> Iterator[Path]:
+    """The output folder ``path`` for the block that writes into it, checked first
+    (:func:`check_output_dir`). It is not created here: whatever writes the first file into it
+    creates it (and its parents). If the block raises (an error, Ctrl-C), the folders that did
+    not exist before and still hold no file are removed again, so that a command that fails
+    leaves no empty output folder behind; a folder that existed stays as it is."""
+    path = check_output_dir(path)
+    missing = []
+    for part in (path, *path.parents):
+        if os.path.isdir(part):
+            break
+        missing.append(part)
+    try:
+        yield path
+    except BaseException:
+        remove_empty_folders(missing)
+        raise
 
 
 def folder_in_use(path: Path) -> bool:
@@ -307,8 +441,8 @@ def existing_output(path: Path) -> Path | None:
 def check_output_file(path: Path, *inputs: Path) -> Path:
     """An output file that can be written: not a folder (nor anything else
     :func:`output_target` refuses), not one of ``inputs``, its folder (the folder of a link's
-    target) writable and created here; a FIFO or a device writable. Nothing is written to
-    ``path`` itself."""
+    target) writable, or one that can be created; a FIFO or a device writable. Nothing is
+    written to ``path`` itself, nor is any folder created (:func:`output_stream` makes it)."""
     path = _no_nul(path)
     if path.is_dir():
         raise InvalidInputError(f"output {path} is a folder; give a file name.")

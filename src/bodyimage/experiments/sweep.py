@@ -15,6 +15,7 @@ cluster (``pip install bodyimage[ray]``).
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import re
 import shutil
@@ -336,6 +337,15 @@ def load_kept(folder: Path, settings: SweepSettings, task: Task) -> dict | None:
     return record
 
 
+def check_backend(backend: str) -> None:
+    """Refuse a backend that is not one of :data:`BACKENDS`, or ``ray`` where Ray is not
+    installed: checked before anything is written (:func:`run_sweep`, the ``sweep`` command)."""
+    if backend not in BACKENDS:
+        raise UnknownNameError("backend", backend, BACKENDS)
+    if backend == "ray" and importlib.util.find_spec("ray") is None:
+        raise InvalidInputError("The Ray backend needs Ray: pip install 'bodyimage[ray]'.")
+
+
 def run_sweep(
     settings: SweepSettings,
     folder: str | Path,
@@ -358,8 +368,7 @@ def run_sweep(
         progress: called after every change of state.
         task_runner: runs one task (a picklable function; tests give a fast one).
     """
-    if backend not in BACKENDS:
-        raise UnknownNameError("backend", backend, BACKENDS)
+    check_backend(backend)
     if workers < 1:
         raise InvalidInputError(f"workers must be >= 1; got {workers}.")
     folder = Path(folder)
