@@ -70,12 +70,38 @@ def test_messages_are_printed_as_they_are(tmp_path):
     failed(runner.invoke(app, ["ik", "--input", str(missing), "--output", out]), f"{missing} not")
 
 
-def test_debug_shows_the_traceback(tmp_path):
-    result = runner.invoke(
-        app, ["--debug", "ik", "--input", str(tmp_path / "none.json"), "--output", "r.json"]
-    )
-    assert result.exit_code == 1 and result.exception is not None
+@pytest.mark.parametrize("where", ["before", "after", "last"])
+def test_debug_shows_the_traceback(tmp_path, where):
+    """``--debug`` on either side of the command's name, as ``--robot`` (issue 30)."""
+    command = ["ik", "--input", str(tmp_path / "none.json"), "--output", str(tmp_path / "r.json")]
+    argv = {
+        "before": ["--debug", *command],
+        "after": [command[0], "--debug", *command[1:]],
+        "last": [*command, "--debug"],
+    }[where]
+    result = runner.invoke(app, argv)
+    assert result.exit_code == 1 and result.exception is not None, result.output
     assert "not found" in str(result.exception)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "command", [["model", "info"], ["model", "render"], ["table1"], ["learn"], ["sweep"]]
+)
+def test_every_command_takes_debug(tmp_path, command):
+    argv = [*command, "--robot", str(tmp_path / "none.toml"), "--debug"]
+    if command[-1] not in ("info", "table1"):
+        argv += ["-o", str(tmp_path / "out")]
+    result = runner.invoke(app, argv)
+    assert result.exit_code == 1 and result.exception is not None, result.output
+    assert "not found" in str(result.exception)
+    assert "--debug" in runner.invoke(app, [*command, "--help"]).output
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_debug_after_the_command_stays_off_without_it(tmp_path):
+    result = runner.invoke(app, ["ik", "--input", str(tmp_path / "none.json"), "-o", "r.json"])
+    failed(result, "not found")
 
 
 def test_files_honour_the_umask(tmp_path):

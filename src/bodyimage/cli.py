@@ -251,6 +251,24 @@ ROBOT_OPTION = typer.Option(
 )
 
 
+def _debug(ctx: typer.Context, value: bool) -> bool:
+    """``--debug`` given (before or after the command's name): tracebacks are shown."""
+    if value:
+        ctx.meta[DEBUG_KEY] = True  # ctx.meta is shared by the group and its commands
+    return value
+
+
+#: The ``--debug`` option of the group and of every command, so that it works on either side of
+#: the command's name as ``--robot`` does (:class:`GuardedGroup` reads it from ``ctx.meta``).
+DEBUG_OPTION = typer.Option(
+    False,
+    "--debug",
+    callback=_debug,
+    is_eager=True,
+    help="On an error, show the traceback instead of one line.",
+)
+
+
 @lru_cache(maxsize=1)
 def _kengoro():
     """The packaged Kengoro, once per process (the default robot of every command)."""
@@ -300,15 +318,12 @@ def main_options(
     version: bool = typer.Option(
         False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
     ),
-    debug: bool = typer.Option(
-        False, "--debug", help="On an error, show the traceback instead of one line."
-    ),
+    debug: bool = DEBUG_OPTION,
     robot: Path | None = ROBOT_OPTION,
 ) -> None:
     """Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex).
 
     Every command works on the robot of --robot FILE (docs/robot.md), Kengoro by default."""
-    ctx.meta[DEBUG_KEY] = debug
     ctx.meta[ROBOT_KEY] = robot
     from bodyimage.report.render import select_offscreen_gl
 
@@ -390,6 +405,7 @@ def model_info(
     as_json: bool = typer.Option(
         False, "--json", help="Print JSON instead of tables (docs/formats.md, model_info)."
     ),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Joints, muscles, groups, arms and masses of the robot model, as tables (or JSON)."""
@@ -540,6 +556,7 @@ def model_render(
     keyframe: str = typer.Option("initial", help="Keyframe to show (home or initial)."),
     width: int = typer.Option(640, min=64, max=4096, help="Image width in pixels."),
     height: int = typer.Option(480, min=48, max=4096, help="Image height in pixels."),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """PNG images of the robot from the head camera and from the scene's outside camera (if
@@ -599,6 +616,7 @@ def ik_command(
         max=256,
         help="Processes solving targets (results keep the input's order).",
     ),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Hand-pose IK with the scapulohumeral rhythm for each target of a file.
@@ -715,6 +733,7 @@ def table1_command(
         "goes to standard error). An existing file is refused without --overwrite.",
     ),
     overwrite: bool = overwrite_file_option(),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The paper's Table I: one hand target without and with the scapula (Kengoro: the right
@@ -846,6 +865,7 @@ def learn_command(
         help="Fault injection: share of camera frames corrupted (shift, zoom, occlusion, "
         "swapped marker, blur, noise) before the software sees them.",
     ),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
@@ -931,6 +951,7 @@ def steer_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     grip_squeeze: float = grip_squeeze_option(),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
@@ -987,6 +1008,7 @@ def view_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     grip_squeeze: float = grip_squeeze_option(),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Watch the steering protocol in MuJoCo's interactive viewer (space pauses)."""
@@ -1042,6 +1064,7 @@ def demo_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     grip_squeeze: float = grip_squeeze_option(),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
@@ -1105,6 +1128,7 @@ def sweep_command(
     output: Path = typer.Option(Path("out/sweep"), "--output", "-o", help="Output folder."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     list_conditions: bool = typer.Option(False, help="List the conditions and exit."),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The paper's experiment over many robots: learn and steer per seed x condition x severity.
