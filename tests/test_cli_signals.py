@@ -1,8 +1,8 @@
 """The command stopped from outside (issue 30, rows 6 and 7): a reader of its standard output that
 goes away ends it quietly (exit status 1, nothing on standard error, as the Python docs'
-"Note on SIGPIPE" recommends); Ctrl-C (SIGINT) and SIGTERM end it with one line and exit status
-130 and 143, and the temporary file of an output being written is removed. Each test runs the
-real command in a process of its own."""
+"Note on SIGPIPE" recommends); Ctrl-C (SIGINT), SIGTERM and SIGHUP end it with one line and exit
+status 130, 143 and 129, and the temporary file of an output being written is removed. Each test
+runs the real command in a process of its own."""
 
 from __future__ import annotations
 
@@ -39,18 +39,26 @@ def many_targets(tmp_path_factory) -> Path:
     return write_targets(tmp_path_factory.mktemp("targets") / "T.jsonl", MANY)
 
 
+def at_default(*signums: int):
+    """A ``preexec_fn`` that sets the signals ``signums`` to their default action."""
+
+    def reset() -> None:
+        for signum in signums:
+            signal.signal(signum, signal.SIG_DFL)
+
+    return reset
+
+
 def start(*args: str, **popen) -> subprocess.Popen:
-    """``python -m bodyimage ARGS`` in a process of its own, with SIGINT and SIGTERM at their
-    defaults (a shell starting a job in the background may have it ignore SIGINT)."""
-
-    def defaults():
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
+    """``python -m bodyimage ARGS`` in a process of its own, with SIGINT, SIGTERM and SIGHUP at
+    their defaults (a shell starting a job in the background may have it ignore SIGINT)."""
     env = {**os.environ, "MUJOCO_GL": "egl"}
     env.pop("BODYIMAGE_DEBUG", None)
     return subprocess.Popen(
-        [sys.executable, "-m", "bodyimage", *args], env=env, preexec_fn=defaults, **popen
+        [sys.executable, "-m", "bodyimage", *args],
+        env=env,
+        preexec_fn=at_default(signal.SIGINT, signal.SIGTERM, signal.SIGHUP),
+        **popen,
     )
 
 
@@ -141,8 +149,12 @@ def test_a_fifo_output_whose_reader_goes_away_is_an_error_naming_it(tmp_path, ma
 
 @pytest.mark.parametrize(
     ("signum", "status", "line"),
-    [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")],
-    ids=["SIGINT", "SIGTERM"],
+    [
+        (signal.SIGINT, 130, "interrupted"),
+        (signal.SIGTERM, 143, "terminated"),
+        (signal.SIGHUP, 129, "hung up"),
+    ],
+    ids=["SIGINT", "SIGTERM", "SIGHUP"],
 )
 def test_a_signal_ends_the_command_with_one_line_and_no_temporary_file(
     tmp_path, many_targets, signum, status, line
@@ -192,27 +204,68 @@ def test_a_signal_leaves_an_existing_output_as_it_was(tmp_path, many_targets):
     assert temporary_files(tmp_path) == []
 
 
-def test_importing_the_command_installs_no_signal_handler():
+def test_a_hang_up_ends_the_command_and_leaves_no_output_folder(tmp_path, many_targets):
+    """SIGHUP (the terminal closed) ends it as SIGTERM does: the temporary file is removed, and
+    so is the folder made for the output."""
+    new = tmp_path / "new"
+    proc = start(
+        "ik",
+        "--input",
+        str(many_targets),
+        "-o",
+        str(new / "r.jsonl"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    wait_for_temporary_file(new, proc)
+    proc.send_signal(signal.SIGHUP)
+    _, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 129, stderr
+    no_traceback(stderr.decode())
+    assert not new.exists()
+
+
+def test_a_hang_up_that_is_ignored_stays_ignored():
+    """Run under ``nohup``, SIGHUP is ignored before the command starts: it is left so."""
     code = (
-        "import signal, bodyimage, bodyimage.cli, bodyimage.io;"
-        "print(signal.getsignal(signal.SIGTERM) == signal.SIG_DFL)"
+        "import signal; from bodyimage.cli import stop_signals\n"
+        "with stop_signals():\n"
+        "    print(signal.getsignal(signal.SIGHUP) == signal.SIG_IGN)\n"
     )
     done = subprocess.run(
         [sys.executable, "-c", code],
         capture_output=True,
         text=True,
         timeout=60,
-        preexec_fn=lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL),
+        preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN),
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "True"
+
+
+def test_importing_the_command_installs_no_signal_handler():
+    code = (
+        "import signal, bodyimage, bodyimage.cli, bodyimage.io;"
+        "print(signal.getsignal(signal.SIGTERM) == signal.getsignal(signal.SIGHUP) =="
+        " signal.SIG_DFL)"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        preexec_fn=at_default(signal.SIGTERM, signal.SIGHUP),
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "True"
 
 
 def test_a_run_in_this_process_gives_the_signal_handlers_back():
-    before = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    signals = (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)
+    before = [signal.getsignal(s) for s in signals]
     result = CliRunner().invoke(app, ["--version"])
     assert result.exit_code == 0
-    assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)) == before
+    assert [signal.getsignal(s) for s in signals] == before
 
 
 def test_the_help_tells_the_exit_statuses():
@@ -222,6 +275,7 @@ def test_the_help_tells_the_exit_statuses():
     for told in (
         "130 on Ctrl-C (SIGINT)",
         "143 on SIGTERM",
+        "129 on SIGHUP",
         "1 when the reader of standard output",
     ):
         assert told in text, text

@@ -69,8 +69,13 @@ def _usage_failure(exc) -> None:
 
 
 #: Exit status of a run stopped by Ctrl-C (SIGINT): 128 + 2, as a shell reports a program the
-#: signal killed. SIGTERM gives 143 (:class:`Terminated`).
+#: signal killed. SIGTERM gives 143 and SIGHUP 129 (:class:`Terminated`).
 INTERRUPTED_STATUS = 130
+#: The signals that stop a run as Ctrl-C does (:func:`stop_signals`), and the line said then
+#: (Windows has no SIGHUP).
+STOP_SIGNALS = {signal.SIGTERM: "terminated"} | (
+    {signal.SIGHUP: "hung up"} if hasattr(signal, "SIGHUP") else {}
+)
 #: Exit status once the reader of standard output went away (``bodyimage ... | head``): 1, as
 #: the Python docs recommend ("Note on SIGPIPE"); nothing is said.
 OUTPUT_CLOSED_STATUS = 1
@@ -78,18 +83,16 @@ OUTPUT_CLOSED_STATUS = 1
 
 @contextmanager
 def stop_signals():
-    """While the command runs, SIGTERM raises :class:`Terminated` where the command is, as
-    Ctrl-C raises ``KeyboardInterrupt``: its ``with`` blocks unwind (a temporary output file is
-    removed) and it ends with one line and exit status 143. A second SIGTERM kills at once.
+    """While the command runs, SIGTERM and SIGHUP (:data:`STOP_SIGNALS`) raise
+    :class:`Terminated` where the command is, as Ctrl-C raises ``KeyboardInterrupt``: its
+    ``with`` blocks unwind (a temporary output file is removed) and it ends with one line and
+    exit status 128 + the signal's number (143, 129). A second such signal kills at once.
 
     Installed by the command only (:meth:`GuardedGroup.main`), never on import, and given back
-    at the end. A SIGTERM that is ignored (``nohup``-like) or already handled is left as it is,
-    and so is a command run off the main thread (signal handlers live on the main thread)."""
+    at the end. A signal that is ignored (SIGHUP under ``nohup``) or already handled is left as
+    it is, and so is a command run off the main thread (signal handlers live on the main
+    thread)."""
     if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.getsignal(signal.SIGTERM)
-    if previous != signal.SIG_DFL:
         yield
         return
 
@@ -97,11 +100,15 @@ def stop_signals():
         signal.signal(signum, signal.SIG_DFL)  # asked twice: the default, at once
         raise Terminated(signum)
 
-    signal.signal(signal.SIGTERM, stop)
+    previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
+    ours = [signum for signum, handler in previous.items() if handler == signal.SIG_DFL]
+    for signum in ours:
+        signal.signal(signum, stop)
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum in ours:
+            signal.signal(signum, previous[signum])
 
 
 def stdout_gone(exc: BaseException) -> bool:
@@ -150,7 +157,10 @@ def _end(status: int, line: str | None = None, quiet_stdout: bool = False) -> No
         except (AttributeError, OSError, ValueError):
             pass
     if line is not None:
-        typer.echo(line, err=True)
+        try:
+            typer.echo(line, err=True)
+        except OSError:  # the terminal is gone (SIGHUP): the status says it
+            pass
     raise typer.Exit(code=status)
 
 
@@ -161,9 +171,9 @@ def _flush_stdout() -> None:
 
 
 def _stopped(exc: KeyboardInterrupt) -> tuple[int, str]:
-    """Exit status and line of a run stopped by Ctrl-C or by SIGTERM."""
+    """Exit status and line of a run stopped by Ctrl-C, SIGTERM or SIGHUP."""
     if isinstance(exc, Terminated):
-        return exc.exit_status, "terminated"
+        return exc.exit_status, STOP_SIGNALS.get(exc.signum, "terminated")
     return INTERRUPTED_STATUS, "interrupted"
 
 
@@ -172,9 +182,9 @@ class GuardedGroup(TyperGroup):
     2, never a traceback (``--debug`` or ``BODYIMAGE_DEBUG=1`` lets the traceback through).
 
     Stopped from outside, it ends without a traceback either: Ctrl-C (SIGINT) with the line
-    ``interrupted`` and status 130, SIGTERM with ``terminated`` and 143, both once the outputs
-    being written have removed their temporary files; the reader of its standard output gone
-    (``bodyimage ik ... -o - | head``), silently with status 1."""
+    ``interrupted`` and status 130, SIGTERM with ``terminated`` and 143, SIGHUP with ``hung up``
+    and 129, all once the outputs being written have removed their temporary files; the reader
+    of its standard output gone (``bodyimage ik ... -o - | head``), silently with status 1."""
 
     def main(self, *args, **kwargs):
         with stop_signals():
@@ -198,7 +208,7 @@ class GuardedGroup(TyperGroup):
             _usage_failure(exc)
         except _CLI_CONTROL:
             raise
-        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (stop_signals)
+        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM or SIGHUP (stop_signals)
             _release(exc)
             _end(*_stopped(exc))
         except Exception as exc:
@@ -219,9 +229,9 @@ app = typer.Typer(
     rich_markup_mode=None,
     epilog="Exit status: 0 when done; 2 on an error (one line on standard error); 1 when the "
     "reader of standard output goes away (`bodyimage ik ... -o - | head`: nothing more is "
-    "written or said) or when tasks of `sweep` failed; 130 on Ctrl-C (SIGINT) and 143 on "
-    "SIGTERM, with the line `interrupted` or `terminated`, once the output being written is "
-    "removed (an existing output file stays as it was).",
+    "written or said) or when tasks of `sweep` failed; 130 on Ctrl-C (SIGINT), 143 on SIGTERM "
+    "and 129 on SIGHUP, with the line `interrupted`, `terminated` or `hung up`, once the output "
+    "being written is removed (an existing output file stays as it was).",
 )
 model_app = typer.Typer(
     help="Inspect and render the nominal robot model.", no_args_is_help=True, rich_markup_mode=None
@@ -622,10 +632,10 @@ def ik_command(
     """Hand-pose IK with the scapulohumeral rhythm for each target of a file.
 
     Results are written as they are solved, in constant memory (JSON Lines input), and the output
-    file appears whole at the end: stopped before (Ctrl-C, SIGTERM), no part of it is left (a file
-    it would replace stays as it was). With -o -, a reader that stops reading (`| head`) ends the
-    command quietly, with exit status 1. Formats: docs/formats.md (schemas ik_target,
-    ik_targets, ik_result).
+    file appears whole at the end: stopped before (Ctrl-C, SIGTERM, SIGHUP), no part of it is
+    left (a file it would replace stays as it was). With -o -, a reader that stops reading
+    (`| head`) ends the command quietly, with exit status 1. Formats: docs/formats.md (schemas
+    ik_target, ik_targets, ik_result).
     """
     from bodyimage.io import check_output_file
     from bodyimage.posture import files

@@ -66,14 +66,15 @@ class InfeasibleTensionsError(BodyImageError):
 
 
 class Terminated(KeyboardInterrupt):
-    """The ``bodyimage`` command was asked to stop by a signal (SIGTERM): raised where the
-    command was, as Ctrl-C raises :class:`KeyboardInterrupt`, so that every ``with`` block
+    """The ``bodyimage`` command was asked to stop by a signal (SIGTERM, SIGHUP): raised where
+    the command was, as Ctrl-C raises :class:`KeyboardInterrupt`, so that every ``with`` block
     unwinds (a temporary output file is removed). Only the command installs the handler that
     raises it (:func:`bodyimage.cli.stop_signals`), never the library on import.
 
     Attributes:
         signum: the signal's number.
-        exit_status: the command's exit status, 128 + ``signum`` (143 for SIGTERM).
+        exit_status: the command's exit status, 128 + ``signum`` (143 for SIGTERM, 129 for
+            SIGHUP).
     """
 
     def __init__(self, signum: int):
