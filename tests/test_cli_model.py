@@ -67,6 +67,55 @@ def test_model_info_json():
     assert sorted(muscles) == sorted(robot.muscle_names)
 
 
+def test_model_info_shows_the_robot_its_frames_and_tensions():
+    """Issue 30: the tables left out what the JSON has (name, body frame, camera, tensions)."""
+    from bodyimage.robot.model import RobotModel
+
+    robot = RobotModel()
+    result = runner.invoke(app, ["model", "info"], env={"COLUMNS": "200"})
+    assert result.exit_code == 0, result.output
+    lines = result.output.splitlines()
+
+    def row(label):
+        found = [line for line in lines if f" {label} " in line]
+        assert found, (label, result.output[:2000])
+        return found[0]
+
+    assert robot.name in row("robot")
+    assert str(robot.description.source) in row("description")
+    assert robot.body_frame in row("body frame")
+    assert robot.head_camera in row("head camera")
+    assert "0.3704" in row("rhythm ratio A")
+    low, high = robot.working_tensions
+    assert f"{low:g}" in row("working tensions (N)") and f"{high:g}" in row("working tensions (N)")
+    low, high = robot.holding_tensions
+    assert f"{low:g}" in row("holding tensions (N)") and f"{high:g}" in row("holding tensions (N)")
+    assert "37.50" in row("total mass (kg)")
+
+
+def test_model_info_json_has_no_binary_noise():
+    """Degrees converted from radians are written to 1e-9 deg, masses and inertias to 12
+    significant digits: 30 degrees is 30.0, not 29.999999999999996."""
+    import json
+
+    from bodyimage.formats import validate
+
+    result = runner.invoke(app, ["model", "info", "--json"])
+    assert result.exit_code == 0, result.output
+    assert "99999999" not in result.output and "00000000" not in result.output
+    info = json.loads(result.output)
+    validate(info, "model_info")
+    roll = next(j for j in info["joints"] if j["name"] == "left_scapula_roll")
+    assert roll["max_deg"] == 30.0
+    assert info["total_mass_kg"] == 37.5
+    for joint in info["joints"]:
+        for key in ("min_deg", "max_deg", "home_deg", "initial_deg"):
+            assert joint[key] == round(joint[key], 9), (joint["name"], key)
+    for body in info["bodies"]:
+        for value in (body["mass_kg"], *body["inertia_diag_kg_m2"]):
+            assert value == float(f"{value:.12g}"), body["name"]
+
+
 def test_model_info_reports_a_missing_model_file(tmp_path):
     result = runner.invoke(app, ["model", "info", "--model", str(tmp_path / "nope.xml")])
     assert result.exit_code == 2

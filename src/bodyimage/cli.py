@@ -418,7 +418,8 @@ def model_info(
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """Joints, muscles, groups, arms and masses of the robot model, as tables (or JSON)."""
+    """The robot (name, body frame, camera, tensions) and its model's joints, muscles, groups,
+    arms and masses, as tables (or JSON)."""
     import json
 
     from bodyimage.robot.model import RobotModel
@@ -430,6 +431,29 @@ def model_info(
     if as_json:
         typer.echo(json.dumps(info, indent=2))
         return
+    about = Table(title="Robot", show_header=False)
+    about.add_column("", no_wrap=True)
+    about.add_column("", no_wrap=True)
+    tensions = info["tensions"]
+    for label, value in (
+        ("robot", info["robot"]["name"]),
+        ("description", info["robot"]["description"] or "-"),
+        ("body frame", f"{info['body_frame']} (the body whose frame targets are given in)"),
+        ("head camera", info["head_camera"]),
+        ("rhythm ratio A", f"{info['rhythm_ratio']:.4f} (scapula angle = A x shoulder angle)"),
+        (
+            "working tensions (N)",
+            "{:g} to {:g} (normal use; pretraining)".format(*tensions["working_N"]),
+        ),
+        (
+            "holding tensions (N)",
+            "{:g} to {:g} (bounds of control's QP)".format(*tensions["holding_N"]),
+        ),
+        ("total mass (kg)", f"{info['total_mass_kg']:.2f}"),
+    ):
+        about.add_row(label, Text(str(value)))
+    print_whole(about)
+
     # Names are never cut, whatever the terminal's width (no_wrap + their full width).
     joints = Table(title="Joints (angles in degrees)")
     width = max(len(j["name"]) for j in info["joints"])
@@ -440,8 +464,8 @@ def model_info(
     for j in info["joints"]:
         joints.add_row(
             j["name"],
-            f"{j['min_deg']:.0f}",
-            f"{j['max_deg']:.0f}",
+            f"{j['min_deg']:.1f}",
+            f"{j['max_deg']:.1f}",
             f"{j['home_deg']:.1f}",
             f"{j['initial_deg']:.1f}",
             j["drive"],
@@ -495,8 +519,12 @@ def print_whole(table: Table, talk: Console | None = None) -> None:
 
 
 def model_description(robot) -> dict:
-    """The ``model info --json`` document (schema ``model_info``): degrees, kg, kg m²."""
-    from bodyimage.formats import FORMAT_VERSION
+    """The ``model info --json`` document (schema ``model_info``): degrees (to 1e-9), kg, kg m²,
+    N, written without binary noise (:func:`bodyimage.formats.tidy`)."""
+    from bodyimage.formats import FORMAT_VERSION, tidy
+
+    def deg(rad: float) -> float:
+        return tidy(np.degrees(rad), places=9)
 
     m = robot.model
     home, init = robot.keyframe("home"), robot.keyframe("initial")
@@ -504,10 +532,10 @@ def model_description(robot) -> dict:
     joints = [
         {
             "name": name,
-            "min_deg": float(np.degrees(lo)),
-            "max_deg": float(np.degrees(hi)),
-            "home_deg": float(np.degrees(home[i])),
-            "initial_deg": float(np.degrees(init[i])),
+            "min_deg": deg(lo),
+            "max_deg": deg(hi),
+            "home_deg": deg(home[i]),
+            "initial_deg": deg(init[i]),
             "drive": "servo" if name in servo else "muscles",
         }
         for name, (lo, hi), i in zip(
@@ -536,8 +564,8 @@ def model_description(robot) -> dict:
     bodies = [
         {
             "name": robot.body_names[b],
-            "mass_kg": float(m.body_mass[b]),
-            "inertia_diag_kg_m2": [float(x) for x in m.body_inertia[b]],
+            "mass_kg": tidy(m.body_mass[b]),
+            "inertia_diag_kg_m2": [tidy(x) for x in m.body_inertia[b]],
         }
         for b in range(1, m.nbody)
     ]
@@ -551,11 +579,11 @@ def model_description(robot) -> dict:
         "arms": arms,
         "rhythm_ratio": robot.rhythm_ratio,
         "tensions": {
-            "working_N": list(robot.working_tensions),
-            "holding_N": list(robot.holding_tensions),
+            "working_N": [tidy(x) for x in robot.working_tensions],
+            "holding_N": [tidy(x) for x in robot.holding_tensions],
         },
         "bodies": bodies,
-        "total_mass_kg": float(robot.total_mass),
+        "total_mass_kg": tidy(robot.total_mass),
     }
 
 

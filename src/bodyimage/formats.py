@@ -90,6 +90,23 @@ def cut(text: str, limit: int) -> str:
     return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
+#: Significant digits of the numbers bodyimage writes for a person to read (:func:`tidy`): far
+#: beyond any measurement of a robot, and short of a double's 15-17, where the binary noise of a
+#: conversion or a sum shows.
+TIDY_DIGITS = 12
+
+
+def tidy(value: float, places: int | None = None) -> float:
+    """``value`` as a file written for a person holds it: to :data:`TIDY_DIGITS` significant
+    digits, and also to ``places`` decimals where given (degrees: 9, a billionth of a degree), so
+    that the noise of a conversion does not show (30 degrees from radians is 30.0, not
+    29.999999999999996; a sum of masses 37.5, not 37.49999999999999). -0.0 is 0.0."""
+    value = float(f"{float(value):.{TIDY_DIGITS}g}")
+    if places is not None:
+        value = round(value, places)
+    return value + 0.0
+
+
 def validate(obj: Any, name: str, what: str = "") -> None:
     """Check ``obj`` against schema ``name``; raise InvalidInputError naming the first bad field.
 
