@@ -185,8 +185,8 @@ def test_table1_command(tmp_path):
     assert res.exit_code == 0, res.output
     assert "Table I" in res.output and "No scapula" in res.output
     data = json.loads(out.read_text())
-    rows = {r["label"]: r for r in data["rows"]}
-    # Radians in the JSON: the elbow is bent by about 1.6 rad at the wheel grip.
+    rows = {r["label"]: r["angles_rad"] for r in data["rows"]}
+    # The elbow is bent by about 1.6 rad at the wheel grip.
     assert -np.pi < rows["No scapula"]["elbow_pitch"] < -1.0
     assert f"{np.degrees(rows['No scapula']['elbow_pitch']):.2f}" in res.output
     assert data["hand_distance_m"] <= 1e-4

@@ -119,7 +119,7 @@ def test_table1_of_the_second_robot(tmp_path):
         "shoulder_flex",
         "elbow_bend",
     ]
-    rows = {r["label"]: r for r in data["rows"]}
+    rows = {r["label"]: r["angles_rad"] for r in data["rows"]}
     assert rows["No scapula"]["girdle_lift"] == 0.0  # the girdle held at 'initial'
     assert rows["With scapula"]["girdle_lift"] == pytest.approx(
         0.4 * rows["No scapula"]["shoulder_abduct"], abs=1e-6

@@ -117,17 +117,17 @@ def test_coupled_scapula_follows_first_stage_shoulder(robot, solved):
 
 def test_table1_finding(robot):
     result = table1()
-    no, with_ = result["no_scapula"], result["with_scapula"]
-    assert no["converged"] and with_["converged"]
+    assert result["no_scapula"]["converged"] and result["with_scapula"]["converged"]
     assert result["hand_distance_m"] <= 1e-4
     assert result["hand_rotation_rad"] <= ORI_TOL
-    assert no["table"]["scapula_roll"] == 0.0 and no["table"]["scapula_yaw"] == 0.0
-    assert with_["table"]["scapula_roll"] == pytest.approx(A * no["table"]["shoulder_roll"])
-    assert with_["table"]["scapula_yaw"] == pytest.approx(A * no["table"]["shoulder_yaw"])
-    for j in ("shoulder_roll", "shoulder_yaw", "elbow_pitch"):
-        assert abs(with_["table"][j]) < abs(no["table"][j]), j
-    assert all(result["finding"]["moves_less"].values())
     assert [row["label"] for row in result["rows"]] == ["No scapula", "With scapula"]
+    no, with_ = (row["angles_rad"] for row in result["rows"])
+    assert no["scapula_roll"] == 0.0 and no["scapula_yaw"] == 0.0
+    assert with_["scapula_roll"] == pytest.approx(A * no["shoulder_roll"])
+    assert with_["scapula_yaw"] == pytest.approx(A * no["shoulder_yaw"])
+    for j in ("shoulder_roll", "shoulder_yaw", "elbow_pitch"):
+        assert abs(with_[j]) < abs(no[j]), j
+    assert all(result["finding"]["moves_less"].values())
 
 
 def test_ratio_zero_keeps_scapula_and_posture(robot, solved):

@@ -767,8 +767,9 @@ def table1_command(
         None,
         "--output",
         "-o",
-        help="Also write the JSON (radians); - writes it to standard output (the table then "
-        "goes to standard error). An existing file is refused without --overwrite.",
+        help="Also write the JSON (docs/formats.md, schema table1); - writes it to standard "
+        "output (the table then goes to standard error). An existing file is refused without "
+        "--overwrite.",
     ),
     overwrite: bool = overwrite_file_option(),
     debug: bool = DEBUG_OPTION,
@@ -797,16 +798,25 @@ def table1_command(
         # Text, not markup: "[deg]" is the unit, not a style.
         table.add_column(Text(f"{_column_label(label)} [deg]"), justify="right", no_wrap=True)
     table.add_column(Text("hand err [mm]"), justify="right", no_wrap=True)
-    for row in result["rows"]:
+    for i, row in enumerate(result["rows"]):
         table.add_row(
             row["label"],
-            *(f"{np.degrees(row[j]):.2f}" for j in result["columns"]),
-            f"{row['hand_error_m'] * 1e3:.2e}",
+            *(f"{row['angles_deg'][c]:.2f}" for c in result["columns"]),
+            f"{row['hand_error_mm']:.2e}",
+            end_section=i == len(result["rows"]) - 1,
         )
+    finding = result["finding"]
+    less = finding["moves_less"]  # the columns outside the scapula
+    table.add_row(
+        "smaller with the scapula",
+        *(("yes" if less[c] else "no") if c in less else "-" for c in result["columns"]),
+        "",
+    )
     print_whole(table, talk)
     say(
-        f"hands {result['hand_distance_m'] * 1e3:.2e} mm apart; angles outside the scapula "
-        f"smaller with the scapula: {result['finding']['moves_less']}",
+        f"hands {result['hand_distance_m'] * 1e3:.2e} mm and "
+        f"{np.degrees(result['hand_rotation_rad']):.2e} deg apart: same hand pose: "
+        f"{'yes' if finding['same_hand_pose'] else 'no'}",
         talk,
     )
     if to_stdout:

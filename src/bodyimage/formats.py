@@ -1,7 +1,8 @@
 """Versioned file formats: the JSON Schemas in ``bodyimage/schemas`` and their validation.
 
 Every JSON file bodyimage reads or writes for a person (``ik`` targets and results, the
-metrics.json of ``learn``, ``steer`` and ``demo``) has a schema here and a ``format_version``
+metrics.json of ``learn``, ``steer`` and ``demo``, ``model info --json``, ``table1``'s output)
+has a schema here and a ``format_version``
 field; docs/formats.md describes each field with its unit. A file without ``format_version``
 predates versioning (version 0).
 """
@@ -34,6 +35,7 @@ SCHEMAS = {
     "learn_metrics": "learn_metrics.schema.json",
     "demo_metrics": "demo_metrics.schema.json",
     "model_info": "model_info.schema.json",
+    "table1": "table1.schema.json",
 }
 
 

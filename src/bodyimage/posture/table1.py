@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 
+from bodyimage.formats import FORMAT_VERSION, tidy
 from bodyimage.posture.ik import IKResult
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.target import HandTarget
@@ -40,12 +41,15 @@ def table1(
         ratio: rhythm ratio ``A`` if ``rhythm`` is not given (default: the description's).
 
     Returns:
-        A JSON-ready dict in SI units (rad, m): the target; ``columns`` (the description's
-        column names); ``rows``, one per line of the table (``label``, the columns,
-        ``hand_error_m``); for each of ``no_scapula`` (step 2) and ``with_scapula`` (step 4) the
-        columns, every joint of the arm, the hand errors and convergence; ``hand_distance_m``
-        between the two hand positions; and ``finding``: whether each column's angle outside
-        the scapula (Kengoro: glenohumeral and elbow) is smaller in magnitude with the scapula.
+        The ``bodyimage table1`` JSON document (schema ``table1``, docs/formats.md), each number's
+        unit in its key: ``format_version``; the robot, side and rhythm ratio; the target;
+        ``columns`` (the description's column names) and ``column_joints`` (the joint of each);
+        ``rows``, one per line of the table (``label``, the columns' ``angles_rad`` and
+        ``angles_deg``, the hand errors); for each of ``no_scapula`` (step 2) and
+        ``with_scapula`` (step 4) every joint of the arm, the hand errors and convergence;
+        ``hand_distance_m`` and ``hand_rotation_rad`` between the two hand poses; and
+        ``finding``: whether each column's angle outside the scapula (Kengoro: glenohumeral and
+        elbow) is smaller in magnitude with the scapula, and whether the hand pose is the same.
     """
     rhythm = rhythm if rhythm is not None else RhythmIK(ratio=ratio)
     robot = rhythm.robot
@@ -55,7 +59,10 @@ def table1(
     target = _target(robot, side, spec.target, wheel)
     result = rhythm.solve(target)
     stages = {"no_scapula": result.fixed_scapula, "with_scapula": result.final}
-    rows = {key: _stage(robot, side, columns, stage) for key, stage in stages.items()}
+    angles = {
+        key: {label: float(stage.qpos[robot.qpos_index(j)[0]]) for label, j in columns.items()}
+        for key, stage in stages.items()
+    }
     site = robot.hand_site(side)
     hands = {key: robot.site_pose(stage.qpos, site) for key, stage in stages.items()}
     distance = float(np.linalg.norm(hands["no_scapula"][0] - hands["with_scapula"][0]))
@@ -63,31 +70,38 @@ def table1(
     angle = float(np.arccos(np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0)))
     scapula = robot.scapula_joints(side)
     less = {
-        label: abs(rows["with_scapula"]["table"][label]) < abs(rows["no_scapula"]["table"][label])
+        label: abs(angles["with_scapula"][label]) < abs(angles["no_scapula"][label])
         for label, joint in columns.items()
         if joint not in scapula
     }
     labels = {"no_scapula": "No scapula", "with_scapula": "With scapula"}
-    table_rows = [
+    rows = [
         {
             "label": labels[key],
-            **rows[key]["table"],
-            "hand_error_m": rows[key]["position_error_m"],
-            "hand_orientation_error_rad": rows[key]["orientation_error_rad"],
+            "angles_rad": angles[key],
+            "angles_deg": {
+                label: tidy(np.degrees(a), places=9) for label, a in angles[key].items()
+            },
+            "hand_error_m": stage.position_error,
+            "hand_error_mm": stage.position_error * 1e3,
+            "hand_orientation_error_rad": stage.orientation_error,
         }
-        for key in ("no_scapula", "with_scapula")
+        for key, stage in stages.items()
     ]
     return {
+        "format_version": FORMAT_VERSION,
+        "robot": robot.name,
         "side": side,
         "rhythm_ratio": rhythm.ratio,
         "target": {
-            "position": target.position.tolist(),
+            "position_m": target.position.tolist(),
             "quaternion": None if target.quaternion is None else target.quaternion.tolist(),
         },
         "columns": list(columns),
-        "rows": table_rows,
-        **rows,
-        "clipped": list(result.clipped),
+        "column_joints": columns,
+        "rows": rows,
+        **{key: _stage(robot, side, stage) for key, stage in stages.items()},
+        "clipped_scapula_joints": list(result.clipped),
         "hand_distance_m": distance,
         "hand_rotation_rad": angle,
         "finding": {"moves_less": less, "same_hand_pose": distance <= 1e-4},
@@ -106,14 +120,10 @@ def _target(robot: RobotModel, side: str, spec, wheel: WheelGeometry | None) -> 
     return HandTarget(side, position, quaternion)
 
 
-def _stage(
-    robot: RobotModel, side: str, columns: dict[str, str], stage: IKResult
-) -> dict[str, Any]:
-    """One stage's entry: the Table I columns, every arm joint (rad), errors, convergence."""
-    q = stage.qpos
+def _stage(robot: RobotModel, side: str, stage: IKResult) -> dict[str, Any]:
+    """One stage's entry: every arm joint (rad), the hand's errors, convergence."""
     return {
-        "table": {label: float(q[robot.qpos_index(j)[0]]) for label, j in columns.items()},
-        "joints": robot.as_dict(q, robot.arm_joints(side)),
+        "joint_angles_rad": robot.as_dict(stage.qpos, robot.arm_joints(side)),
         "converged": stage.converged,
         "position_error_m": stage.position_error,
         "orientation_error_rad": stage.orientation_error,

@@ -125,8 +125,9 @@ def metrics_table(columns: Mapping[str, Mapping[str, Any]]) -> str:
 
 
 def table1_html(table1: Mapping[str, Any]) -> str:
-    """Table I (degrees) from the ``bodyimage table1`` JSON (radians): its ``columns`` (a file
-    without them, Kengoro's)."""
+    """Table I (degrees) from the ``bodyimage table1`` JSON (schema ``table1``; a file of format
+    0, without ``format_version``, has each column's radians in its rows): its ``columns`` (a
+    file without them, Kengoro's)."""
     import math
 
     from bodyimage.posture.table1 import TABLE1_JOINTS
@@ -134,11 +135,12 @@ def table1_html(table1: Mapping[str, Any]) -> str:
     rows = table1.get("rows", [])
     if not rows:
         return "<p>Table I not available.</p>"
-    cols = [c for c in table1.get("columns", TABLE1_JOINTS) if c in rows[0]]
+    angles = [r.get("angles_rad", r) for r in rows]
+    cols = [c for c in table1.get("columns", TABLE1_JOINTS) if c in angles[0]]
     head = "".join(f"<th>{html.escape(c.replace('_', ' '))} (deg)</th>" for c in cols)
     body = []
-    for r in rows:
-        cells = "".join(f"<td>{math.degrees(r[c]):.1f}</td>" for c in cols)
+    for r, a in zip(rows, angles, strict=True):
+        cells = "".join(f"<td>{math.degrees(a[c]):.1f}</td>" for c in cols)
         err = r.get("hand_error_m")
         err_cell = "–" if err is None else f"{err * 1000:.3f}"
         body.append(
