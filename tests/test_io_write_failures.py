@@ -191,6 +191,39 @@ def test_a_first_checkpoint_that_does_not_fit_leaves_nothing(tmp_path, monkeypat
     assert list(run.iterdir()) == []
 
 
+def test_a_checkpoint_stopped_before_the_swap_is_removed(tmp_path):
+    """Ctrl-C or a stop signal (a KeyboardInterrupt) while the files are written."""
+    run = tmp_path / "run"
+    write_checkpoint(run, _files({"a.bin": b"first"}), {"postures_seen": 1})
+
+    def stopped(folder: Path) -> None:
+        bio.write_new_file(folder / "a.bin", b"second")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_checkpoint(run, stopped, {"postures_seen": 2})
+    assert read_checkpoint(run) == ({"postures_seen": 1}, {"a.bin": b"first"})
+    assert len(list((run / ".checkpoints").iterdir())) == 1
+    assert leftovers(run) == []
+
+
+def test_a_stop_right_after_the_swap_keeps_the_new_checkpoint(tmp_path, monkeypatch):
+    run = tmp_path / "run"
+    write_checkpoint(run, _files({"a.bin": b"first"}), {"postures_seen": 1})
+    real = os.replace
+
+    def replace_then_stop(src, dst):
+        real(src, dst)
+        if Path(dst) == run / "checkpoint":
+            raise KeyboardInterrupt  # the signal came just after the swap
+
+    monkeypatch.setattr(os, "replace", replace_then_stop)
+    with pytest.raises(KeyboardInterrupt):
+        write_checkpoint(run, _files({"a.bin": b"second"}), {"postures_seen": 2})
+    monkeypatch.undo()
+    assert read_checkpoint(run) == ({"postures_seen": 2}, {"a.bin": b"second"})
+
+
 def test_the_command_says_the_error_in_one_line_naming_the_output(tmp_path, monkeypatch):
     out = tmp_path / "t1.json"
     Disk(monkeypatch, room=0)

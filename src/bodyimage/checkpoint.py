@@ -4,7 +4,9 @@ A checkpoint is a folder of files and a ``manifest.json`` holding each file's si
 and the run's identity (seed, settings). It is committed by one rename: the files are written
 and fsynced into a new folder under ``.checkpoints/``, then a symbolic link ``checkpoint`` is
 swapped to point at it (``os.replace``, atomic), then older folders are deleted. Killed at any
-moment, the output folder holds either the previous checkpoint or the new one, never a mix.
+moment, the output folder holds either the previous checkpoint or the new one, never a mix. A
+checkpoint that cannot be written (a full disk: :class:`~bodyimage.exceptions.OutputError`) or
+that is stopped (Ctrl-C, SIGTERM) before the swap is removed again, the previous one kept.
 Loading checks every file against the manifest and names the file that does not match
 (docs/architecture.md, "Files and failures").
 """
@@ -79,11 +81,15 @@ def write_checkpoint(
         os.symlink(os.path.join(STORE, name), tmp)
         os.replace(tmp, link)
     except BaseException as exc:
-        # Not committed: the new folder goes (a full disk is freed again), the link still
-        # points at the previous checkpoint.
         tmp.unlink(missing_ok=True)
-        shutil.rmtree(new, ignore_errors=True)
-        remove_empty_folders(made)
+        if _committed(link, name):  # stopped after the swap: the new checkpoint is the one
+            raise
+        if isinstance(exc, OSError | KeyboardInterrupt):
+            # A write that failed (a full disk is freed again), Ctrl-C or a stop signal: the
+            # uncommitted folder goes; the link still points at the previous checkpoint. Killed
+            # outright (or by a bug), the folder stays until the next commit removes it.
+            shutil.rmtree(new, ignore_errors=True)
+            remove_empty_folders(made)
         if isinstance(exc, OSError) and exc.errno in WRITE_FAILURES:
             removed = "the partial checkpoint was removed" + (
                 ", the previous one is kept" if previous else ""
@@ -95,6 +101,14 @@ def write_checkpoint(
         if old.name != name:
             shutil.rmtree(old, ignore_errors=True)
     return new
+
+
+def _committed(link: Path, name: str) -> bool:
+    """Whether ``link`` points at the checkpoint folder ``name`` (the swap was done)."""
+    try:
+        return os.readlink(link) == os.path.join(STORE, name)
+    except OSError:
+        return False
 
 
 def _cause(exc: OSError) -> OSError:
