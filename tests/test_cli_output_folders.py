@@ -109,3 +109,25 @@ def test_what_a_failed_run_wrote_stays(tmp_path, monkeypatch):
     out = tmp_path / "new" / "b1"
     failed(runner.invoke(app, ["sweep", "-o", str(out)]), "the work failed")
     assert sorted(p.name for p in out.iterdir()) == ["sweep.json"]
+
+
+def test_a_read_only_cache_that_holds_the_pretraining_is_accepted(tmp_path, monkeypatch, robot):
+    """The cache is checked up front like an output folder, but one that cannot be written
+    (shared, read-only) is fine where the pretraining is there already: it is only read."""
+    from bodyimage import cli
+    from bodyimage import io as bio
+    from bodyimage.exceptions import InvalidInputError
+    from bodyimage.selfimage.pretrain import PretrainConfig, cache_key
+
+    def read_only(path, what="output folder"):
+        raise InvalidInputError(f"cannot write into {what} {path}: Read-only file system.")
+
+    monkeypatch.setattr(bio, "check_output_dir", read_only)
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    with pytest.raises(InvalidInputError, match="Read-only"):
+        cli.pretraining_cache(cache, robot)
+    entry = cache / f"pretrain-{cache_key(robot, PretrainConfig.for_robot(robot))}"
+    entry.mkdir()
+    (entry / "body_image.json").write_text("{}")
+    assert cli.pretraining_cache(cache, robot) == cache

@@ -846,13 +846,24 @@ def default_cache_dir() -> Path:
     return Path(os.environ.get("BODYIMAGE_CACHE", Path.home() / ".cache" / "bodyimage"))
 
 
-def pretraining_cache(cache: Path | None) -> Path:
+def pretraining_cache(cache: Path | None, robot) -> Path:
     """The pretraining cache folder (``--cache``, else :func:`default_cache_dir`), checked before
     any work as an output folder is (a folder that files can be created in, or that can be
-    created; nothing is created here): the pretraining writes it only after minutes."""
+    created; nothing is created here): the pretraining writes it only after minutes. A folder
+    that cannot be written is accepted where it already holds the pretraining of ``robot`` (a
+    shared, read-only cache)."""
     from bodyimage.io import check_output_dir
 
-    return check_output_dir(cache or default_cache_dir(), "pretraining cache folder")
+    folder = Path(cache) if cache is not None else default_cache_dir()
+    try:
+        return check_output_dir(folder, "pretraining cache folder")
+    except InvalidInputError:
+        from bodyimage.selfimage.pretrain import PretrainConfig, cache_key
+
+        entry = folder / f"pretrain-{cache_key(robot, PretrainConfig.for_robot(robot))}"
+        if folder.is_dir() and (entry / "body_image.json").is_file():
+            return folder
+        raise
 
 
 def progress_bars():
@@ -939,7 +950,7 @@ def learn_command(
         min_frames=frames,
         corrupt_frames=corrupt_frames,
     )
-    cache = pretraining_cache(cache)
+    cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()
     with output_folder(output), bars:
         run = LearningRun(
@@ -977,7 +988,7 @@ def load_body_image(name: str, robot, cache: Path | None):
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
     if name == "geometric":
-        return pretrain(robot, PretrainConfig.for_robot(robot), pretraining_cache(cache))[0]
+        return pretrain(robot, PretrainConfig.for_robot(robot), pretraining_cache(cache, robot))[0]
     return BodyImage.load(Path(name), robot)
 
 
@@ -1014,7 +1025,7 @@ def steer_command(
     )
     if body_image == "geometric":  # before the pretraining, which may take minutes
         check_output_dir(output)
-        pretraining_cache(cache)
+        pretraining_cache(cache, robot)
     image = load_body_image(body_image, robot, cache)
     bars, update = progress_bars()
     with output_folder(output), bars:
@@ -1125,7 +1136,7 @@ def demo_command(
     refuse_used_folder(output, overwrite or holds_a_demo(output))
     check_severity(severity)
     check_squeeze(grip_squeeze)
-    cache = pretraining_cache(cache)
+    cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()
     with output_folder(output), bars:
         result = run_demo(
@@ -1205,7 +1216,7 @@ def sweep_command(
         raise typer.Exit()
     from bodyimage.io import output_folder
 
-    plant_robot(ctx, robot_file, "sweep")  # every task builds Kengoro (experiments/sweep.py)
+    robot = plant_robot(ctx, robot_file, "sweep")  # every task builds Kengoro (sweep.py)
     check_backend(backend)
 
     settings = SweepSettings(
@@ -1217,7 +1228,7 @@ def sweep_command(
         quick=quick,
         grip_squeeze=grip_squeeze,
     )
-    cache = pretraining_cache(cache)
+    cache = pretraining_cache(cache, robot)
     bars = Progress(
         TextColumn("[bold]sweep"),
         BarColumn(),
