@@ -316,3 +316,19 @@ def test_table1_on_a_full_file_system(small_disk, tmp_path):
     assert str(out) in line and "No space left on device" in line, line
     assert sorted(p.name for p in small_disk.iterdir()) == ["filler"]
     assert json.dumps(leftovers(small_disk)) == "[]"
+
+
+def test_folders_made_before_a_part_that_cannot_be_made_are_removed(tmp_path, monkeypatch):
+    from pathlib import Path as RealPath
+
+    real = RealPath.mkdir
+
+    def mkdir(self, *args, **kwargs):
+        if self.name == "c":
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(RealPath, "mkdir", mkdir)
+    with pytest.raises(OutputError, match="No space left on device"):
+        bio.atomic_write_bytes(tmp_path / "a" / "b" / "c" / "f.bin", b"x")
+    assert list(tmp_path.iterdir()) == []

@@ -39,14 +39,18 @@ import numpy as np
 from bodyimage.exceptions import InvalidInputError, OutputError
 
 #: Why a write fails for want of room or of rights, and what to do: these errors are told as
-#: :class:`OutputError` (:func:`writing_error`).
+#: :class:`OutputError` (:func:`writing_error`). (Not every platform has EDQUOT.)
 WRITE_FAILURES = {
-    errno.ENOSPC: "free some space or write elsewhere",
-    errno.EDQUOT: "free some space or write elsewhere",
-    errno.EFBIG: "write elsewhere",
-    errno.EROFS: "write elsewhere",
-    errno.EACCES: "check its permissions or write elsewhere",
-    errno.EPERM: "check its permissions or write elsewhere",
+    getattr(errno, name): hint
+    for name, hint in (
+        ("ENOSPC", "free some space or write elsewhere"),
+        ("EDQUOT", "free some space or write elsewhere"),
+        ("EFBIG", "write elsewhere"),
+        ("EROFS", "write elsewhere"),
+        ("EACCES", "check its permissions or write elsewhere"),
+        ("EPERM", "check its permissions or write elsewhere"),
+    )
+    if hasattr(errno, name)
 }
 #: What :func:`output_stream` says it removed when writing a regular file fails.
 PARTIAL_FILE = "the partial file was removed"
@@ -106,14 +110,19 @@ def write_new_file(path: Path, payload: bytes) -> None:
 
 def make_folders(folder: Path) -> list[Path]:
     """Create ``folder`` and its missing parents; returns the folders created, innermost first
-    (for :func:`remove_empty_folders`)."""
+    (for :func:`remove_empty_folders`). If a part cannot be created, the parts made before it
+    are removed again."""
     folder = Path(folder)
     missing = []
     for part in (folder, *folder.parents):
         if os.path.isdir(part):
             break
         missing.append(part)
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except BaseException:
+        remove_empty_folders(missing)
+        raise
     return missing
 
 
