@@ -69,8 +69,13 @@ def _usage_failure(exc) -> None:
 
 
 #: Exit status of a run stopped by Ctrl-C (SIGINT): 128 + 2, as a shell reports a program the
-#: signal killed. SIGTERM gives 143 (:class:`Terminated`).
+#: signal killed. SIGTERM gives 143 and SIGHUP 129 (:class:`Terminated`).
 INTERRUPTED_STATUS = 130
+#: The signals that stop a run as Ctrl-C does (:func:`stop_signals`), and the line said then
+#: (Windows has no SIGHUP).
+STOP_SIGNALS = {signal.SIGTERM: "terminated"} | (
+    {signal.SIGHUP: "hung up"} if hasattr(signal, "SIGHUP") else {}
+)
 #: Exit status once the reader of standard output went away (``bodyimage ... | head``): 1, as
 #: the Python docs recommend ("Note on SIGPIPE"); nothing is said.
 OUTPUT_CLOSED_STATUS = 1
@@ -78,18 +83,16 @@ OUTPUT_CLOSED_STATUS = 1
 
 @contextmanager
 def stop_signals():
-    """While the command runs, SIGTERM raises :class:`Terminated` where the command is, as
-    Ctrl-C raises ``KeyboardInterrupt``: its ``with`` blocks unwind (a temporary output file is
-    removed) and it ends with one line and exit status 143. A second SIGTERM kills at once.
+    """While the command runs, SIGTERM and SIGHUP (:data:`STOP_SIGNALS`) raise
+    :class:`Terminated` where the command is, as Ctrl-C raises ``KeyboardInterrupt``: its
+    ``with`` blocks unwind (a temporary output file is removed) and it ends with one line and
+    exit status 128 + the signal's number (143, 129). A second such signal kills at once.
 
     Installed by the command only (:meth:`GuardedGroup.main`), never on import, and given back
-    at the end. A SIGTERM that is ignored (``nohup``-like) or already handled is left as it is,
-    and so is a command run off the main thread (signal handlers live on the main thread)."""
+    at the end. A signal that is ignored (SIGHUP under ``nohup``) or already handled is left as
+    it is, and so is a command run off the main thread (signal handlers live on the main
+    thread)."""
     if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.getsignal(signal.SIGTERM)
-    if previous != signal.SIG_DFL:
         yield
         return
 
@@ -97,11 +100,15 @@ def stop_signals():
         signal.signal(signum, signal.SIG_DFL)  # asked twice: the default, at once
         raise Terminated(signum)
 
-    signal.signal(signal.SIGTERM, stop)
+    previous = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
+    ours = [signum for signum, handler in previous.items() if handler == signal.SIG_DFL]
+    for signum in ours:
+        signal.signal(signum, stop)
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for signum in ours:
+            signal.signal(signum, previous[signum])
 
 
 def stdout_gone(exc: BaseException) -> bool:
@@ -150,7 +157,10 @@ def _end(status: int, line: str | None = None, quiet_stdout: bool = False) -> No
         except (AttributeError, OSError, ValueError):
             pass
     if line is not None:
-        typer.echo(line, err=True)
+        try:
+            typer.echo(line, err=True)
+        except OSError:  # the terminal is gone (SIGHUP): the status says it
+            pass
     raise typer.Exit(code=status)
 
 
@@ -161,9 +171,9 @@ def _flush_stdout() -> None:
 
 
 def _stopped(exc: KeyboardInterrupt) -> tuple[int, str]:
-    """Exit status and line of a run stopped by Ctrl-C or by SIGTERM."""
+    """Exit status and line of a run stopped by Ctrl-C, SIGTERM or SIGHUP."""
     if isinstance(exc, Terminated):
-        return exc.exit_status, "terminated"
+        return exc.exit_status, STOP_SIGNALS.get(exc.signum, "terminated")
     return INTERRUPTED_STATUS, "interrupted"
 
 
@@ -172,9 +182,9 @@ class GuardedGroup(TyperGroup):
     2, never a traceback (``--debug`` or ``BODYIMAGE_DEBUG=1`` lets the traceback through).
 
     Stopped from outside, it ends without a traceback either: Ctrl-C (SIGINT) with the line
-    ``interrupted`` and status 130, SIGTERM with ``terminated`` and 143, both once the outputs
-    being written have removed their temporary files; the reader of its standard output gone
-    (``bodyimage ik ... -o - | head``), silently with status 1."""
+    ``interrupted`` and status 130, SIGTERM with ``terminated`` and 143, SIGHUP with ``hung up``
+    and 129, all once the outputs being written have removed their temporary files; the reader
+    of its standard output gone (``bodyimage ik ... -o - | head``), silently with status 1."""
 
     def main(self, *args, **kwargs):
         with stop_signals():
@@ -198,7 +208,7 @@ class GuardedGroup(TyperGroup):
             _usage_failure(exc)
         except _CLI_CONTROL:
             raise
-        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (stop_signals)
+        except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM or SIGHUP (stop_signals)
             _release(exc)
             _end(*_stopped(exc))
         except Exception as exc:
@@ -219,9 +229,9 @@ app = typer.Typer(
     rich_markup_mode=None,
     epilog="Exit status: 0 when done; 2 on an error (one line on standard error); 1 when the "
     "reader of standard output goes away (`bodyimage ik ... -o - | head`: nothing more is "
-    "written or said) or when tasks of `sweep` failed; 130 on Ctrl-C (SIGINT) and 143 on "
-    "SIGTERM, with the line `interrupted` or `terminated`, once the output being written is "
-    "removed (an existing output file stays as it was).",
+    "written or said) or when tasks of `sweep` failed; 130 on Ctrl-C (SIGINT), 143 on SIGTERM "
+    "and 129 on SIGHUP, with the line `interrupted`, `terminated` or `hung up`, once the output "
+    "being written is removed (an existing output file stays as it was).",
 )
 model_app = typer.Typer(
     help="Inspect and render the nominal robot model.", no_args_is_help=True, rich_markup_mode=None
@@ -248,6 +258,24 @@ ROBOT_OPTION = typer.Option(
     None,
     "--robot",
     help="Robot description (TOML, docs/robot.md); default: Kengoro, the packaged robot.",
+)
+
+
+def _debug(ctx: typer.Context, value: bool) -> bool:
+    """``--debug`` given (before or after the command's name): tracebacks are shown."""
+    if value:
+        ctx.meta[DEBUG_KEY] = True  # ctx.meta is shared by the group and its commands
+    return value
+
+
+#: The ``--debug`` option of the group and of every command, so that it works on either side of
+#: the command's name as ``--robot`` does (:class:`GuardedGroup` reads it from ``ctx.meta``).
+DEBUG_OPTION = typer.Option(
+    False,
+    "--debug",
+    callback=_debug,
+    is_eager=True,
+    help="On an error, show the traceback instead of one line.",
 )
 
 
@@ -294,15 +322,12 @@ def main_options(
     version: bool = typer.Option(
         False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
     ),
-    debug: bool = typer.Option(
-        False, "--debug", help="On an error, show the traceback instead of one line."
-    ),
+    debug: bool = DEBUG_OPTION,
     robot: Path | None = ROBOT_OPTION,
 ) -> None:
     """Toolkit and simulator for musculoskeletal humanoids (Kengoro-like shoulder complex).
 
     Every command works on the robot of --robot FILE (docs/robot.md), Kengoro by default."""
-    ctx.meta[DEBUG_KEY] = debug
     ctx.meta[ROBOT_KEY] = robot
     from bodyimage.report.render import select_offscreen_gl
 
@@ -393,9 +418,11 @@ def model_info(
     as_json: bool = typer.Option(
         False, "--json", help="Print JSON instead of tables (docs/formats.md, model_info)."
     ),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """Joints, muscles, groups, arms and masses of the robot model, as tables (or JSON)."""
+    """The robot (name, body frame, camera, tensions) and its model's joints, muscles, groups,
+    arms and masses, as tables (or JSON)."""
     import json
 
     from bodyimage.robot.model import RobotModel
@@ -407,6 +434,29 @@ def model_info(
     if as_json:
         typer.echo(json.dumps(info, indent=2))
         return
+    about = Table(title="Robot", show_header=False)
+    about.add_column("", no_wrap=True)
+    about.add_column("", no_wrap=True)
+    tensions = info["tensions"]
+    for label, value in (
+        ("robot", info["robot"]["name"]),
+        ("description", info["robot"]["description"] or "-"),
+        ("body frame", f"{info['body_frame']} (the body whose frame targets are given in)"),
+        ("head camera", info["head_camera"]),
+        ("rhythm ratio A", f"{info['rhythm_ratio']:.4f} (scapula angle = A x shoulder angle)"),
+        (
+            "working tensions (N)",
+            "{:g} to {:g} (normal use; pretraining)".format(*tensions["working_N"]),
+        ),
+        (
+            "holding tensions (N)",
+            "{:g} to {:g} (bounds of control's QP)".format(*tensions["holding_N"]),
+        ),
+        ("total mass (kg)", f"{info['total_mass_kg']:.2f}"),
+    ):
+        about.add_row(label, Text(str(value)))
+    print_whole(about)
+
     # Names are never cut, whatever the terminal's width (no_wrap + their full width).
     joints = Table(title="Joints (angles in degrees)")
     width = max(len(j["name"]) for j in info["joints"])
@@ -417,8 +467,8 @@ def model_info(
     for j in info["joints"]:
         joints.add_row(
             j["name"],
-            f"{j['min_deg']:.0f}",
-            f"{j['max_deg']:.0f}",
+            f"{j['min_deg']:.1f}",
+            f"{j['max_deg']:.1f}",
             f"{j['home_deg']:.1f}",
             f"{j['initial_deg']:.1f}",
             j["drive"],
@@ -472,8 +522,12 @@ def print_whole(table: Table, talk: Console | None = None) -> None:
 
 
 def model_description(robot) -> dict:
-    """The ``model info --json`` document (schema ``model_info``): degrees, kg, kg m²."""
-    from bodyimage.formats import FORMAT_VERSION
+    """The ``model info --json`` document (schema ``model_info``): degrees (to 1e-9), kg, kg m²,
+    N, written without binary noise (:func:`bodyimage.formats.tidy`)."""
+    from bodyimage.formats import FORMAT_VERSION, tidy
+
+    def deg(rad: float) -> float:
+        return tidy(np.degrees(rad), places=9)
 
     m = robot.model
     home, init = robot.keyframe("home"), robot.keyframe("initial")
@@ -481,10 +535,10 @@ def model_description(robot) -> dict:
     joints = [
         {
             "name": name,
-            "min_deg": float(np.degrees(lo)),
-            "max_deg": float(np.degrees(hi)),
-            "home_deg": float(np.degrees(home[i])),
-            "initial_deg": float(np.degrees(init[i])),
+            "min_deg": deg(lo),
+            "max_deg": deg(hi),
+            "home_deg": deg(home[i]),
+            "initial_deg": deg(init[i]),
             "drive": "servo" if name in servo else "muscles",
         }
         for name, (lo, hi), i in zip(
@@ -513,8 +567,8 @@ def model_description(robot) -> dict:
     bodies = [
         {
             "name": robot.body_names[b],
-            "mass_kg": float(m.body_mass[b]),
-            "inertia_diag_kg_m2": [float(x) for x in m.body_inertia[b]],
+            "mass_kg": tidy(m.body_mass[b]),
+            "inertia_diag_kg_m2": [tidy(x) for x in m.body_inertia[b]],
         }
         for b in range(1, m.nbody)
     ]
@@ -528,11 +582,11 @@ def model_description(robot) -> dict:
         "arms": arms,
         "rhythm_ratio": robot.rhythm_ratio,
         "tensions": {
-            "working_N": list(robot.working_tensions),
-            "holding_N": list(robot.holding_tensions),
+            "working_N": [tidy(x) for x in robot.working_tensions],
+            "holding_N": [tidy(x) for x in robot.holding_tensions],
         },
         "bodies": bodies,
-        "total_mass_kg": float(robot.total_mass),
+        "total_mass_kg": tidy(robot.total_mass),
     }
 
 
@@ -543,13 +597,14 @@ def model_render(
     keyframe: str = typer.Option("initial", help="Keyframe to show (home or initial)."),
     width: int = typer.Option(640, min=64, max=4096, help="Image width in pixels."),
     height: int = typer.Option(480, min=48, max=4096, help="Image height in pixels."),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """PNG images of the robot from the head camera and from the scene's outside camera (if
     the robot description's scene has one)."""
     import mujoco
 
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import output_folder
     from bodyimage.report.render import render_camera, save_png
     from bodyimage.robot.model import RobotModel
 
@@ -558,14 +613,14 @@ def model_render(
     data = mujoco.MjData(scene.model)
     data.qpos[:] = scene.keyframe(keyframe)
     mujoco.mj_forward(scene.model, data)
-    check_output_dir(output)
     cameras = [robot.head_camera]
     if mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_CAMERA, "outside") >= 0:
         cameras.append("outside")
-    for cam in cameras:
-        img = render_camera(scene.model, data, cam, width, height)
-        path = save_png(img, output / f"{keyframe}_{cam}.png")
-        say(f"wrote {path}")
+    with output_folder(output):
+        for cam in cameras:
+            img = render_camera(scene.model, data, cam, width, height)
+            path = save_png(img, output / f"{keyframe}_{cam}.png")
+            say(f"wrote {path}")
 
 
 @app.command("ik")
@@ -602,15 +657,16 @@ def ik_command(
         max=256,
         help="Processes solving targets (results keep the input's order).",
     ),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Hand-pose IK with the scapulohumeral rhythm for each target of a file.
 
     Results are written as they are solved, in constant memory (JSON Lines input), and the output
-    file appears whole at the end: stopped before (Ctrl-C, SIGTERM), no part of it is left (a file
-    it would replace stays as it was). With -o -, a reader that stops reading (`| head`) ends the
-    command quietly, with exit status 1. Formats: docs/formats.md (schemas ik_target,
-    ik_targets, ik_result).
+    file appears whole at the end: stopped before (Ctrl-C, SIGTERM, SIGHUP), no part of it is
+    left (a file it would replace stays as it was). With -o -, a reader that stops reading
+    (`| head`) ends the command quietly, with exit status 1. Formats: docs/formats.md (schemas
+    ik_target, ik_targets, ik_result).
     """
     from bodyimage.io import check_output_file
     from bodyimage.posture import files
@@ -714,10 +770,12 @@ def table1_command(
         None,
         "--output",
         "-o",
-        help="Also write the JSON (radians); - writes it to standard output (the table then "
-        "goes to standard error). An existing file is refused without --overwrite.",
+        help="Also write the JSON (docs/formats.md, schema table1); - writes it to standard "
+        "output (the table then goes to standard error). An existing file is refused without "
+        "--overwrite.",
     ),
     overwrite: bool = overwrite_file_option(),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The paper's Table I: one hand target without and with the scapula (Kengoro: the right
@@ -743,16 +801,25 @@ def table1_command(
         # Text, not markup: "[deg]" is the unit, not a style.
         table.add_column(Text(f"{_column_label(label)} [deg]"), justify="right", no_wrap=True)
     table.add_column(Text("hand err [mm]"), justify="right", no_wrap=True)
-    for row in result["rows"]:
+    for i, row in enumerate(result["rows"]):
         table.add_row(
             row["label"],
-            *(f"{np.degrees(row[j]):.2f}" for j in result["columns"]),
-            f"{row['hand_error_m'] * 1e3:.2e}",
+            *(f"{row['angles_deg'][c]:.2f}" for c in result["columns"]),
+            f"{row['hand_error_mm']:.2e}",
+            end_section=i == len(result["rows"]) - 1,
         )
+    finding = result["finding"]
+    less = finding["moves_less"]  # the columns outside the scapula
+    table.add_row(
+        "smaller with the scapula",
+        *(("yes" if less[c] else "no") if c in less else "-" for c in result["columns"]),
+        "",
+    )
     print_whole(table, talk)
     say(
-        f"hands {result['hand_distance_m'] * 1e3:.2e} mm apart; angles outside the scapula "
-        f"smaller with the scapula: {result['finding']['moves_less']}",
+        f"hands {result['hand_distance_m'] * 1e3:.2e} mm and "
+        f"{np.degrees(result['hand_rotation_rad']):.2e} deg apart: same hand pose: "
+        f"{'yes' if finding['same_hand_pose'] else 'no'}",
         talk,
     )
     if to_stdout:
@@ -780,6 +847,26 @@ def default_cache_dir() -> Path:
     import os
 
     return Path(os.environ.get("BODYIMAGE_CACHE", Path.home() / ".cache" / "bodyimage"))
+
+
+def pretraining_cache(cache: Path | None, robot) -> Path:
+    """The pretraining cache folder (``--cache``, else :func:`default_cache_dir`), checked before
+    any work as an output folder is (a folder that files can be created in, or that can be
+    created; nothing is created here): the pretraining writes it only after minutes. A folder
+    that cannot be written is accepted where it already holds the pretraining of ``robot`` (a
+    shared, read-only cache)."""
+    from bodyimage.io import check_output_dir
+
+    folder = Path(cache) if cache is not None else default_cache_dir()
+    try:
+        return check_output_dir(folder, "pretraining cache folder")
+    except InvalidInputError:
+        from bodyimage.selfimage.pretrain import PretrainConfig, cache_key
+
+        entry = folder / f"pretrain-{cache_key(robot, PretrainConfig.for_robot(robot))}"
+        if folder.is_dir() and (entry / "body_image.json").is_file():
+            return folder
+        raise
 
 
 def progress_bars():
@@ -841,12 +928,13 @@ def learn_command(
         "swapped marker, blur, noise) before the software sees them.",
     ),
     network: str = network_option(),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
     from bodyimage.checkpoint import has_checkpoint
     from bodyimage.experiments.learning import LearningConfig, LearningRun
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import output_folder
 
     robot = plant_robot(ctx, robot_file, "learn")
     if resume and overwrite:
@@ -867,14 +955,14 @@ def learn_command(
         corrupt_frames=corrupt_frames,
         network=network,
     )
-    check_output_dir(output)
+    cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()
-    with bars:
+    with output_folder(output), bars:
         run = LearningRun(
             seed,
             output,
             config,
-            cache_dir=cache or default_cache_dir(),
+            cache_dir=cache,
             progress=lambda done, total, note: update(f"learning, seed {seed}", done, total, note),
             warn=lambda message: say(f"warning: {message}"),
             robot=robot,
@@ -905,7 +993,7 @@ def load_body_image(name: str, robot, cache: Path | None):
     from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 
     if name == "geometric":
-        return pretrain(robot, PretrainConfig.for_robot(robot), cache or default_cache_dir())[0]
+        return pretrain(robot, PretrainConfig.for_robot(robot), pretraining_cache(cache, robot))[0]
     return BodyImage.load(Path(name), robot)
 
 
@@ -927,12 +1015,13 @@ def steer_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     grip_squeeze: float = grip_squeeze_option(),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
     from bodyimage.experiments.demo import steer_and_record
     from bodyimage.experiments.steering import SteeringConfig
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import check_output_dir, output_folder
 
     robot = plant_robot(ctx, robot_file, "steer")
     refuse_used_folder(output, overwrite)
@@ -941,10 +1030,10 @@ def steer_command(
     )
     if body_image == "geometric":  # before the pretraining, which may take minutes
         check_output_dir(output)
+        pretraining_cache(cache, robot)
     image = load_body_image(body_image, robot, cache)
-    check_output_dir(output)
     bars, update = progress_bars()
-    with bars:
+    with output_folder(output), bars:
         result, _ = steer_and_record(
             seed,
             image,
@@ -983,6 +1072,7 @@ def view_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     grip_squeeze: float = grip_squeeze_option(),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Watch the steering protocol in MuJoCo's interactive viewer (space pauses)."""
@@ -1038,11 +1128,12 @@ def demo_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     grip_squeeze: float = grip_squeeze_option(),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The main job, end to end: pretrain, steer (geometric), learn, steer (learned), report."""
     from bodyimage.experiments.demo import holds_a_demo, run_demo
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import output_folder
     from bodyimage.sim.severity import check_severity
     from bodyimage.sim.squeeze import check_squeeze
 
@@ -1050,14 +1141,14 @@ def demo_command(
     refuse_used_folder(output, overwrite or holds_a_demo(output))
     check_severity(severity)
     check_squeeze(grip_squeeze)
-    check_output_dir(output)
+    cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()
-    with bars:
+    with output_folder(output), bars:
         result = run_demo(
             seed,
             output,
             quick,
-            cache or default_cache_dir(),
+            cache,
             update,
             severity=severity,
             robot=robot,
@@ -1102,6 +1193,7 @@ def sweep_command(
     output: Path = typer.Option(Path("out/sweep"), "--output", "-o", help="Output folder."),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     list_conditions: bool = typer.Option(False, help="List the conditions and exit."),
+    debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The paper's experiment over many robots: learn and steer per seed x condition x severity.
@@ -1113,6 +1205,7 @@ def sweep_command(
     from bodyimage.experiments.sweep import (
         CONDITIONS,
         SweepSettings,
+        check_backend,
         parse_seeds,
         run_sweep,
         write_outputs,
@@ -1127,9 +1220,10 @@ def sweep_command(
         for c in CONDITIONS.values():
             say(f"{c.name}: {c.description}")
         raise typer.Exit()
-    from bodyimage.io import check_output_dir
+    from bodyimage.io import output_folder
 
-    plant_robot(ctx, robot_file, "sweep")  # every task builds Kengoro (experiments/sweep.py)
+    robot = plant_robot(ctx, robot_file, "sweep")  # every task builds Kengoro (sweep.py)
+    check_backend(backend)
 
     settings = SweepSettings(
         seeds=parse_seeds(seeds),
@@ -1141,7 +1235,7 @@ def sweep_command(
         grip_squeeze=grip_squeeze,
         network=network,
     )
-    check_output_dir(output)
+    cache = pretraining_cache(cache, robot)
     bars = Progress(
         TextColumn("[bold]sweep"),
         BarColumn(),
@@ -1149,7 +1243,7 @@ def sweep_command(
         TextColumn("{task.fields[note]}"),
         console=console,
     )
-    with bars:
+    with output_folder(output), bars:
         bar = bars.add_task("sweep", total=None, note="")
 
         def show(state) -> None:
@@ -1164,10 +1258,8 @@ def sweep_command(
                 note=note,
             )
 
-        records = run_sweep(
-            settings, output, workers, backend, address, cache or default_cache_dir(), show
-        )
-    summary = write_outputs(output, settings, records)
+        records = run_sweep(settings, output, workers, backend, address, cache, show)
+        summary = write_outputs(output, settings, records)
     failed = [r["task"] for r in records if r["status"] != "ok"]
     for cond, per_sev in summary["conditions"].items():
         for sev, v in per_sev.items():

@@ -46,19 +46,35 @@ class BodyImageMismatchError(InvalidInputError):
         self.differences = differences
 
 
+class OutputError(BodyImageError, OSError):
+    """An output could not be written: the disk or the quota is full, the file system is
+    read-only, or permission is denied. The message names the output and says what was removed
+    (the half-written file); ``errno``, ``strerror`` and ``filename`` are the failed call's, so
+    the error is still an :class:`OSError` to code that catches those."""
+
+    def __init__(self, message: str, cause: OSError | None = None):
+        super().__init__(message)
+        if cause is not None:
+            self.errno, self.strerror, self.filename = cause.errno, cause.strerror, cause.filename
+
+    def __str__(self) -> str:  # OSError would show "[Errno 28] ..." once errno is set.
+        return str(self.args[0])
+
+
 class InfeasibleTensionsError(BodyImageError):
     """No tensions within the limits hold the posture against gravity and the load."""
 
 
 class Terminated(KeyboardInterrupt):
-    """The ``bodyimage`` command was asked to stop by a signal (SIGTERM): raised where the
-    command was, as Ctrl-C raises :class:`KeyboardInterrupt`, so that every ``with`` block
+    """The ``bodyimage`` command was asked to stop by a signal (SIGTERM, SIGHUP): raised where
+    the command was, as Ctrl-C raises :class:`KeyboardInterrupt`, so that every ``with`` block
     unwinds (a temporary output file is removed). Only the command installs the handler that
     raises it (:func:`bodyimage.cli.stop_signals`), never the library on import.
 
     Attributes:
         signum: the signal's number.
-        exit_status: the command's exit status, 128 + ``signum`` (143 for SIGTERM).
+        exit_status: the command's exit status, 128 + ``signum`` (143 for SIGTERM, 129 for
+            SIGHUP).
     """
 
     def __init__(self, signum: int):

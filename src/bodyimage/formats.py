@@ -1,7 +1,8 @@
 """Versioned file formats: the JSON Schemas in ``bodyimage/schemas`` and their validation.
 
 Every JSON file bodyimage reads or writes for a person (``ik`` targets and results, the
-metrics.json of ``learn``, ``steer`` and ``demo``) has a schema here and a ``format_version``
+metrics.json of ``learn``, ``steer`` and ``demo``, ``model info --json``, ``table1``'s output)
+has a schema here and a ``format_version``
 field; docs/formats.md describes each field with its unit. A file without ``format_version``
 predates versioning (version 0).
 """
@@ -34,6 +35,7 @@ SCHEMAS = {
     "learn_metrics": "learn_metrics.schema.json",
     "demo_metrics": "demo_metrics.schema.json",
     "model_info": "model_info.schema.json",
+    "table1": "table1.schema.json",
 }
 
 
@@ -88,6 +90,23 @@ def cut(text: str, limit: int) -> str:
     """``text`` if it has at most ``limit`` characters, else its start and "…" (``limit`` in
     all)."""
     return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+#: Significant digits of the numbers bodyimage writes for a person to read (:func:`tidy`): far
+#: beyond any measurement of a robot, and short of a double's 15-17, where the binary noise of a
+#: conversion or a sum shows.
+TIDY_DIGITS = 12
+
+
+def tidy(value: float, places: int | None = None) -> float:
+    """``value`` as a file written for a person holds it: to :data:`TIDY_DIGITS` significant
+    digits, and also to ``places`` decimals where given (degrees: 9, a billionth of a degree), so
+    that the noise of a conversion does not show (30 degrees from radians is 30.0, not
+    29.999999999999996; a sum of masses 37.5, not 37.49999999999999). -0.0 is 0.0."""
+    value = float(f"{float(value):.{TIDY_DIGITS}g}")
+    if places is not None:
+        value = round(value, places)
+    return value + 0.0
 
 
 def validate(obj: Any, name: str, what: str = "") -> None:
