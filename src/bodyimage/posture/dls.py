@@ -192,18 +192,10 @@ def _attempt_kernel(
     """
     nv = q.shape[0]
     use_z = gain > 0.0
-    cur_quat = body_quat if use_body_quat else quat
     jm = jac[:m]
     jacp, jacr = jac[:3], jac[3:]
     e_r = e[3:]
-    for k in range(a1 - a0):
-        q[a0 + k] = seed[k]
-    # Reference: the arm's free joints are pulled toward ``ref``; every other joint has its own
-    # value as reference, so that its posture term z = gain (ref - q) is exactly zero.
-    ref_full[:] = q
-    for k in range(a1 - a0):
-        if free[k]:
-            ref_full[a0 + k] = ref[k]
+    _start(q, a0, a1, seed, ref, free, ref_full)
     best_q = q.copy()
     best_score = best_ep2 = best_er2 = np.inf
     ep2 = er2 = 0.0
@@ -212,15 +204,12 @@ def _attempt_kernel(
     ok = False
     while it < max_it:
         it += 1
-        # The task error: position, then orientation (site frame, rotated to the world).
-        native.mj_kinematics(m_ptr, d_ptr)
-        for i in range(3):
-            e[i] = pos_t[i] - xpos[i]
+        _task_error(
+            m_ptr, d_ptr, e.ctypes.data, e_r.ctypes.data, pos_t.ctypes.data, xpos.ctypes.data,
+            xmat.ctypes.data, quat_t.ctypes.data, body_quat.ctypes.data, quat.ctypes.data,
+            rvec.ctypes.data, has_ori, use_body_quat,
+        )  # fmt: skip
         if has_ori:
-            if not use_body_quat:
-                native.mju_mat2Quat(quat.ctypes.data, xmat.ctypes.data)
-            native.mju_subQuat(rvec.ctypes.data, quat_t.ctypes.data, cur_quat.ctypes.data)
-            native.mju_mulMatVec(e_r.ctypes.data, xmat.ctypes.data, rvec.ctypes.data, 3, 3)
             rx, ry, rz = e[3], e[4], e[5]
             er2 = rx * rx + ry * ry + rz * rz
         ex, ey, ez = e[0], e[1], e[2]
@@ -245,28 +234,14 @@ def _attempt_kernel(
             for col in range(frozen_runs[r, 0], frozen_runs[r, 1]):
                 for row in range(m):
                     jm[row, col] = 0.0
-        native.mju_mulMatMatT(mm.ctypes.data, jm.ctypes.data, jm.ctypes.data, m, nv, m)
         lam = lam_e * score + lam_min
-        native.mju_addToScl(mm.ctypes.data, damp_flat.ctypes.data, lam, m * m)
-        native.mju_cholFactor(mm.ctypes.data, m, 0.0)
-        if use_z:
-            for i in range(nv):
-                z[i] = ref_full[i] - q[i]
-            if gain != 1.0:
-                native.mju_scl(z.ctypes.data, z.ctypes.data, gain, nv)
-            native.mju_mulMatVec(tmp.ctypes.data, jm.ctypes.data, z.ctypes.data, m, nv)
-            for i in range(m):
-                tmp[i] = e[i] - tmp[i]
-            native.mju_cholSolve(y.ctypes.data, mm.ctypes.data, tmp.ctypes.data, m)
-            native.mju_mulMatTVec(dq.ctypes.data, jm.ctypes.data, y.ctypes.data, m, nv)
-            for i in range(nv):
-                dq[i] = dq[i] + z[i]
-        else:
-            native.mju_cholSolve(y.ctypes.data, mm.ctypes.data, e.ctypes.data, m)
-            native.mju_mulMatTVec(dq.ctypes.data, jm.ctypes.data, y.ctypes.data, m, nv)
+        _solve_step(
+            dq.ctypes.data, jm.ctypes.data, e.ctypes.data, ref_full.ctypes.data, q.ctypes.data,
+            m, nv, lam, gain, mm.ctypes.data, damp_flat.ctypes.data, z.ctypes.data,
+            tmp.ctypes.data, y.ctypes.data,
+        )  # fmt: skip
         # Joint limits: q + dq equals its clip to the ranges exactly when it stays inside.
-        for i in range(nv):
-            qn[i] = q[i] + dq[i]
+        native.mju_add(qn.ctypes.data, q.ctypes.data, dq.ctypes.data, nv)
         if not _clip_is_identity(qn, lo_free, hi_free, clipped):
             _saturate(
                 q, a0, a1, jm, m, e, z, dq, qn, clipped, ref_full, ref_w, dq_fix, e_eff, mm,
@@ -276,18 +251,80 @@ def _attempt_kernel(
         if task_ok and peak <= post_tol:
             ok = True
             break
-        if peak > max_step:
-            native.mju_addToScl(q.ctypes.data, dq.ctypes.data, max_step / peak, nv)
-            peak = max_step
-        else:
-            for i in range(nv):
-                q[i] = q[i] + dq[i]
-        last_peak = peak
+        last_peak = _move(q.ctypes.data, dq.ctypes.data, nv, peak, max_step)
     if ok:
         out_q[:] = q[a0:a1]
         return True, it, ep2, er2
     out_q[:] = best_q[a0:a1]
     return False, it, best_ep2, best_er2
+
+
+@numba.njit(cache=True, nogil=True)
+def _start(q, a0, a1, seed, ref, free, ref_full) -> None:
+    """Put the arm's joints ``q[a0:a1]`` at ``seed`` and set the reference ``ref_full`` (nv,):
+    the arm's free joints are pulled toward ``ref`` (rad); every other joint has its own value
+    as reference, so that its posture term z = gain (ref - q) is exactly zero."""
+    for k in range(a1 - a0):
+        q[a0 + k] = seed[k]
+    ref_full[:] = q
+    for k in range(a1 - a0):
+        if free[k]:
+            ref_full[a0 + k] = ref[k]
+
+
+# The steps of the iteration below take the addresses of the buffers (``a.ctypes.data``), not
+# the arrays: an array argument is reference-counted at every call, which made the iteration
+# several per cent slower.
+@numba.njit(cache=True, nogil=True)
+def _task_error(
+    m_ptr, d_ptr, e, e_r, pos_t, xpos, xmat, quat_t, body_quat, quat, rvec, has_ori,
+    use_body_quat,
+):  # fmt: skip
+    """Forward kinematics, then the task error ``e`` (m,): the position error (m), then with
+    ``has_ori`` the orientation error ``e_r`` = ``e[3:]`` (rad, the rotation vector in the site
+    frame, rotated to the world). The site's orientation is ``body_quat`` if ``use_body_quat``,
+    else computed from its matrix ``xmat`` into ``quat``; ``rvec`` is a work buffer (3,)."""
+    native.mj_kinematics(m_ptr, d_ptr)
+    native.mju_sub(e, pos_t, xpos, 3)
+    if has_ori:
+        if not use_body_quat:
+            native.mju_mat2Quat(quat, xmat)
+        native.mju_subQuat(rvec, quat_t, body_quat if use_body_quat else quat)
+        native.mju_mulMatVec(e_r, xmat, rvec, 3, 3)
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_step(dq, jm, e, ref, q, m, nv, lam, gain, mm, damp_flat, z, tmp, y) -> None:
+    """The damped step ``dq`` (nv,) in rad for the task error ``e`` (m,) and Jacobian ``jm``
+    (m, nv) with damping ``lam`` (module docstring), with the posture term ``z`` = gain
+    (``ref`` − ``q``) when ``gain`` > 0. Leaves the Cholesky factor of ``jm jmᵀ + lam Λ`` in
+    ``mm`` (``damp_flat``: Λ); ``tmp`` (m,) and ``y`` (m,) are work buffers."""
+    native.mju_mulMatMatT(mm, jm, jm, m, nv, m)
+    native.mju_addToScl(mm, damp_flat, lam, m * m)
+    native.mju_cholFactor(mm, m, 0.0)
+    if gain > 0.0:
+        native.mju_sub(z, ref, q, nv)
+        if gain != 1.0:
+            native.mju_scl(z, z, gain, nv)
+        native.mju_mulMatVec(tmp, jm, z, m, nv)
+        native.mju_sub(tmp, e, tmp, m)
+        native.mju_cholSolve(y, mm, tmp, m)
+        native.mju_mulMatTVec(dq, jm, y, m, nv)
+        native.mju_addTo(dq, z, nv)
+    else:
+        native.mju_cholSolve(y, mm, e, m)
+        native.mju_mulMatTVec(dq, jm, y, m, nv)
+
+
+@numba.njit(cache=True, nogil=True)
+def _move(q, dq, nv, peak, max_step) -> float:
+    """Add the step ``dq`` (nv,) of norm ``peak`` to ``q`` (rad), shortened to ``max_step``
+    if longer; returns the length of the move."""
+    if peak > max_step:
+        native.mju_addToScl(q, dq, max_step / peak, nv)
+        return max_step
+    native.mju_addTo(q, dq, nv)
+    return peak
 
 
 @numba.njit(cache=True, nogil=True)
@@ -338,21 +375,11 @@ def _saturate(
             break
         native.mju_mulMatVec(e_eff.ctypes.data, jfull.ctypes.data, dq_fix.ctypes.data, m, nv)
         native.mju_sub(e_eff.ctypes.data, e.ctypes.data, e_eff.ctypes.data, m)
-        native.mju_mulMatMatT(mm.ctypes.data, jm.ctypes.data, jm.ctypes.data, m, nv, m)
-        native.mju_addToScl(mm.ctypes.data, damp_flat.ctypes.data, lam, m * m)
-        native.mju_cholFactor(mm.ctypes.data, m, 0.0)
-        if gain > 0.0:
-            native.mju_sub(z.ctypes.data, ref_w.ctypes.data, q.ctypes.data, nv)
-            if gain != 1.0:
-                native.mju_scl(z.ctypes.data, z.ctypes.data, gain, nv)
-            native.mju_mulMatVec(tmp.ctypes.data, jm.ctypes.data, z.ctypes.data, m, nv)
-            native.mju_sub(tmp.ctypes.data, e_eff.ctypes.data, tmp.ctypes.data, m)
-            native.mju_cholSolve(y.ctypes.data, mm.ctypes.data, tmp.ctypes.data, m)
-            native.mju_mulMatTVec(dq.ctypes.data, jm.ctypes.data, y.ctypes.data, m, nv)
-            native.mju_addTo(dq.ctypes.data, z.ctypes.data, nv)
-        else:
-            native.mju_cholSolve(y.ctypes.data, mm.ctypes.data, e_eff.ctypes.data, m)
-            native.mju_mulMatTVec(dq.ctypes.data, jm.ctypes.data, y.ctypes.data, m, nv)
+        _solve_step(
+            dq.ctypes.data, jm.ctypes.data, e_eff.ctypes.data, ref_w.ctypes.data, q.ctypes.data,
+            m, nv, lam, gain, mm.ctypes.data, damp_flat.ctypes.data, z.ctypes.data,
+            tmp.ctypes.data, y.ctypes.data,
+        )  # fmt: skip
         native.mju_addTo(dq.ctypes.data, dq_fix.ctypes.data, nv)
         native.mju_add(qn.ctypes.data, q.ctypes.data, dq.ctypes.data, nv)
         _clip_is_identity(qn, lo_free, hi_free, clipped)
