@@ -366,85 +366,118 @@ def _add_wraps(
         arm = spec.body(f"{side}_upper_arm")
         r_head = HEAD_WRAP_RADIUS + severity * rng.normal(0.0, WRAP_RADIUS_STD)
         r_elbow = ELBOW_WRAP_RADIUS + severity * rng.normal(0.0, WRAP_RADIUS_STD)
-        arm.add_geom(
-            name=f"{side}_head_wrap",
-            type=mujoco.mjtGeom.mjGEOM_SPHERE,
-            size=[r_head, 0.0, 0.0],
-            contype=0,
-            conaffinity=0,
-            group=3,
-            mass=0.0,
-            rgba=[0.5, 0.5, 0.9, 0.3],
-        )
-        # Cylinder axis along the elbow's hinge axis (y): rotate the geom's z onto y.
-        arm.add_geom(
-            name=f"{side}_elbow_wrap",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[r_elbow, 0.03, 0.0],
-            pos=[0.0, 0.0, -0.28],
-            quat=[np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0],
-            contype=0,
-            conaffinity=0,
-            group=3,
-            mass=0.0,
-            rgba=[0.5, 0.5, 0.9, 0.3],
-        )
-        for muscle in DELTOIDS:
-            # The wire runs through its guide on the head (the nominal via point, with its
-            # error) but on the way from the origin it lies on the humeral head whenever the
-            # straight line would cut into it. A guide cannot sit inside the head: keep it at
-            # least 1 mm proud of the wrapping surface.
-            via_site = spec.site(f"{side}_{muscle}_via")
-            via = np.array(via_site.pos)
-            dist = float(np.linalg.norm(via))
-            if dist < r_head + 0.001:
-                via_site.pos = via * (r_head + 0.001) / dist
-                report.via_point_offsets[via_site.name] = (
-                    report.via_point_offsets.get(via_site.name, np.zeros(3))
-                    + np.array(via_site.pos)
-                    - via
-                )
-            side_site = f"{side}_{muscle}_wrap_side"
-            arm.add_site(name=side_site, pos=via / np.linalg.norm(via) * 2.0 * r_head)
-            new_paths[f"{side}_{muscle}"] = [
-                ("site", f"{side}_{muscle}_origin"),
-                ("geom", f"{side}_head_wrap", side_site),
-                ("site", f"{side}_{muscle}_via"),
-                ("site", f"{side}_deltoid_insertion"),
-            ]
-            report.wraps[f"{side}_{muscle}"] = {
-                "geom": f"{side}_head_wrap",
-                "type": "sphere",
-                "radius": float(r_head),
-            }
-        arm.add_site(name=f"{side}_supraspinatus_wrap_side", pos=[0.0, 0.0, 2.0 * r_head])
-        new_paths[f"{side}_supraspinatus"] = [
-            ("site", f"{side}_supraspinatus_origin"),
-            ("geom", f"{side}_head_wrap", f"{side}_supraspinatus_wrap_side"),
-            ("site", f"{side}_supraspinatus_insertion"),
+        _add_wrap_geoms(arm, side, r_head, r_elbow)
+        new_paths |= _wrap_deltoids(spec, arm, side, r_head, report)
+        new_paths |= _wrap_supraspinatus(arm, side, r_head, report)
+        new_paths |= _wrap_triceps(arm, side, r_elbow, report)
+    return new_paths
+
+
+def _add_wrap_geoms(arm: mujoco.MjsBody, side: str, r_head: float, r_elbow: float) -> None:
+    """The wrapping surfaces on the upper arm (hidden, massless, no contact): a sphere of radius
+    ``r_head`` (m) for the humeral head and a cylinder of radius ``r_elbow`` at the elbow."""
+    arm.add_geom(
+        name=f"{side}_head_wrap",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[r_head, 0.0, 0.0],
+        contype=0,
+        conaffinity=0,
+        group=3,
+        mass=0.0,
+        rgba=[0.5, 0.5, 0.9, 0.3],
+    )
+    # Cylinder axis along the elbow's hinge axis (y): rotate the geom's z onto y.
+    arm.add_geom(
+        name=f"{side}_elbow_wrap",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[r_elbow, 0.03, 0.0],
+        pos=[0.0, 0.0, -0.28],
+        quat=[np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0],
+        contype=0,
+        conaffinity=0,
+        group=3,
+        mass=0.0,
+        rgba=[0.5, 0.5, 0.9, 0.3],
+    )
+
+
+def _wrap_deltoids(
+    spec: mujoco.MjSpec, arm: mujoco.MjsBody, side: str, r_head: float, report: DeformationReport
+) -> dict[str, list]:
+    """The deltoids' paths over the humeral head (radius ``r_head``, m), with their side sites."""
+    new_paths: dict[str, list] = {}
+    for muscle in DELTOIDS:
+        # The wire runs through its guide on the head (the nominal via point, with its
+        # error) but on the way from the origin it lies on the humeral head whenever the
+        # straight line would cut into it. A guide cannot sit inside the head: keep it at
+        # least 1 mm proud of the wrapping surface.
+        via_site = spec.site(f"{side}_{muscle}_via")
+        via = np.array(via_site.pos)
+        dist = float(np.linalg.norm(via))
+        if dist < r_head + 0.001:
+            via_site.pos = via * (r_head + 0.001) / dist
+            report.via_point_offsets[via_site.name] = (
+                report.via_point_offsets.get(via_site.name, np.zeros(3))
+                + np.array(via_site.pos)
+                - via
+            )
+        side_site = f"{side}_{muscle}_wrap_side"
+        arm.add_site(name=side_site, pos=via / np.linalg.norm(via) * 2.0 * r_head)
+        new_paths[f"{side}_{muscle}"] = [
+            ("site", f"{side}_{muscle}_origin"),
+            ("geom", f"{side}_head_wrap", side_site),
+            ("site", f"{side}_{muscle}_via"),
+            ("site", f"{side}_deltoid_insertion"),
         ]
-        report.wraps[f"{side}_supraspinatus"] = {
+        report.wraps[f"{side}_{muscle}"] = {
             "geom": f"{side}_head_wrap",
             "type": "sphere",
             "radius": float(r_head),
         }
-        arm.add_site(name=f"{side}_triceps_wrap_side", pos=[-2.5 * r_elbow, 0.0, -0.28])
-        for muscle in TRICEPS:
-            first = "triceps_long_origin" if muscle == "triceps_long" else "triceps_lateral_origin"
-            path = [("site", f"{side}_{first}")]
-            if muscle == "triceps_long":
-                path.append(("site", f"{side}_triceps_long_via"))
-            path += [
-                ("site", f"{side}_triceps_via_distal"),
-                ("geom", f"{side}_elbow_wrap", f"{side}_triceps_wrap_side"),
-                ("site", f"{side}_triceps_insertion"),
-            ]
-            new_paths[f"{side}_{muscle}"] = path
-            report.wraps[f"{side}_{muscle}"] = {
-                "geom": f"{side}_elbow_wrap",
-                "type": "cylinder",
-                "radius": float(r_elbow),
-            }
+    return new_paths
+
+
+def _wrap_supraspinatus(
+    arm: mujoco.MjsBody, side: str, r_head: float, report: DeformationReport
+) -> dict[str, list]:
+    """The supraspinatus's path over the top of the humeral head (radius ``r_head``, m)."""
+    arm.add_site(name=f"{side}_supraspinatus_wrap_side", pos=[0.0, 0.0, 2.0 * r_head])
+    report.wraps[f"{side}_supraspinatus"] = {
+        "geom": f"{side}_head_wrap",
+        "type": "sphere",
+        "radius": float(r_head),
+    }
+    return {
+        f"{side}_supraspinatus": [
+            ("site", f"{side}_supraspinatus_origin"),
+            ("geom", f"{side}_head_wrap", f"{side}_supraspinatus_wrap_side"),
+            ("site", f"{side}_supraspinatus_insertion"),
+        ]
+    }
+
+
+def _wrap_triceps(
+    arm: mujoco.MjsBody, side: str, r_elbow: float, report: DeformationReport
+) -> dict[str, list]:
+    """The triceps' paths over the distal humerus at the elbow (radius ``r_elbow``, m)."""
+    arm.add_site(name=f"{side}_triceps_wrap_side", pos=[-2.5 * r_elbow, 0.0, -0.28])
+    new_paths: dict[str, list] = {}
+    for muscle in TRICEPS:
+        first = "triceps_long_origin" if muscle == "triceps_long" else "triceps_lateral_origin"
+        path = [("site", f"{side}_{first}")]
+        if muscle == "triceps_long":
+            path.append(("site", f"{side}_triceps_long_via"))
+        path += [
+            ("site", f"{side}_triceps_via_distal"),
+            ("geom", f"{side}_elbow_wrap", f"{side}_triceps_wrap_side"),
+            ("site", f"{side}_triceps_insertion"),
+        ]
+        new_paths[f"{side}_{muscle}"] = path
+        report.wraps[f"{side}_{muscle}"] = {
+            "geom": f"{side}_elbow_wrap",
+            "type": "cylinder",
+            "radius": float(r_elbow),
+        }
     return new_paths
 
 

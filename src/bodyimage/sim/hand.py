@@ -263,11 +263,23 @@ def add_hand(spec: mujoco.MjSpec, side: str, geometry: WheelGeometry | None = No
     site = spec.site(names.site)
     origin = np.array(site.pos, dtype=float)
     frame = grip_frame(side, geometry)
+    pad = _pad_geom()
+    _add_palm_and_thumb_pads(hand, names, origin, frame, pad)
+    finger = _add_finger(hand, names, origin, frame)
+    _add_finger_geoms(finger, names, pad)
+    # The hand's mass stays what it was: the finger's comes off the palm.
+    palm = spec.geom(f"{side}_palm")
+    if palm is not None and not np.isnan(palm.mass):
+        palm.mass = max(palm.mass - FINGER_MASS, 0.0)
+    _add_finger_motor(spec, names)
+    if spec.body(WHEEL_BODY) is not None:
+        _add_contact_sensor(spec, names, WHEEL_BODY)
 
-    def hand_pos(local: np.ndarray) -> np.ndarray:
-        return origin + frame @ local
 
-    pad = {
+def _pad_geom() -> dict:
+    """The attributes of every pad's geom: a rubber bulge (a sphere of ``PAD_RADIUS``) that
+    touches only the rim and sets the contact's parameters; hidden, massless."""
+    return {
         "type": mujoco.mjtGeom.mjGEOM_SPHERE,
         "size": [PAD_RADIUS, 0.0, 0.0],
         "contype": 0,
@@ -281,18 +293,32 @@ def add_hand(spec: mujoco.MjSpec, side: str, geometry: WheelGeometry | None = No
         "mass": 0.0,
         "rgba": [0.25, 0.22, 0.2, 1.0],
     }
+
+
+def _add_palm_and_thumb_pads(
+    hand: mujoco.MjsBody, names: HandNames, origin: np.ndarray, frame: np.ndarray, pad: dict
+) -> None:
+    """The palm's and the thumb's pairs of pads on the hand body: grip coordinates (t, p, n)
+    to hand coordinates (m) through the grip site's position ``origin`` and ``frame``."""
     r = CHANNEL_RADIUS + PAD_RADIUS  # pad centres' distance from the tube's centre line
-    ends = (-PAD_HALF_SPACING, PAD_HALF_SPACING)
-    for k, t in enumerate(ends):
-        hand.add_geom(name=f"{names.pads[0]}_{k}", pos=hand_pos(np.array([t, r, 0.0])), **pad)
+    for k, t in enumerate((-PAD_HALF_SPACING, PAD_HALF_SPACING)):
+        hand.add_geom(
+            name=f"{names.pads[0]}_{k}", pos=origin + frame @ np.array([t, r, 0.0]), **pad
+        )
         thumb = np.array([t, r * np.cos(THUMB_ANGLE), r * np.sin(THUMB_ANGLE)])
-        hand.add_geom(name=f"{names.pads[1]}_{k}", pos=hand_pos(thumb), **pad)
-    # Finger: body at the hinge, its frame the grip frame turned open by FINGER_OPEN about t;
-    # geoms are given in the closed pose (joint angle FINGER_OPEN), relative to the hinge.
-    h = finger_hinge()
+        hand.add_geom(name=f"{names.pads[1]}_{k}", pos=origin + frame @ thumb, **pad)
+
+
+def _add_finger(
+    hand: mujoco.MjsBody, names: HandNames, origin: np.ndarray, frame: np.ndarray
+) -> mujoco.MjsBody:
+    """The finger's body and hinge: the body at the hinge (:func:`finger_hinge`, through the
+    grip site's ``origin`` and ``frame`` into the hand), its frame the grip frame turned open
+    by ``FINGER_OPEN`` about t; the joint's range and spring reference in degrees (the spec's
+    unit)."""
     finger = hand.add_body(
         name=names.finger,
-        pos=hand_pos(h),
+        pos=origin + frame @ finger_hinge(),
         quat=quaternion(frame @ _rot_t(FINGER_OPEN)),
     )
     finger.add_joint(
@@ -308,14 +334,22 @@ def add_hand(spec: mujoco.MjSpec, side: str, geometry: WheelGeometry | None = No
         frictionloss=0.0,
         solref_limit=list(GRIP_SOLREF),  # a firm stop, like the pads
     )
-    for k, t in enumerate(ends):
+    return finger
+
+
+def _add_finger_geoms(finger: mujoco.MjsBody, names: HandNames, pad: dict) -> None:
+    """The finger's pair of pads and its link, given in the closed pose (joint angle
+    ``FINGER_OPEN``) relative to the hinge, m."""
+    h = finger_hinge()
+    r = CHANNEL_RADIUS + PAD_RADIUS  # pad centres' distance from the tube's centre line
+    for k, t in enumerate((-PAD_HALF_SPACING, PAD_HALF_SPACING)):
         finger.add_geom(name=f"{names.pads[2]}_{k}", pos=np.array([t, *(r * _U)]) - h, **pad)
     # The link itself (mass and inertia, no contact): a 12 mm plate behind the pads' line, from
     # the tip (FINGER_TIP_PAST beyond the contact) to the hinge.
     lam_lo, lam_hi = -FINGER_TIP_PAST, FINGER_LEVER
     centre = (CHANNEL_RADIUS + FINGER_HALF_THICKNESS) * _U + 0.5 * (lam_lo + lam_hi) * _W
     finger.add_geom(
-        name=f"{side}_finger_link",
+        name=f"{names.side}_finger_link",
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[PAD_HALF_SPACING + PAD_RADIUS, FINGER_HALF_THICKNESS, 0.5 * (lam_hi - lam_lo)],
         pos=_pn(*centre) - h,
@@ -326,10 +360,11 @@ def add_hand(spec: mujoco.MjSpec, side: str, geometry: WheelGeometry | None = No
         mass=FINGER_MASS,
         rgba=[0.6, 0.58, 0.55, 1.0],
     )
-    # The hand's mass stays what it was: the finger's comes off the palm.
-    palm = spec.geom(f"{side}_palm")
-    if palm is not None and not np.isnan(palm.mass):
-        palm.mass = max(palm.mass - FINGER_MASS, 0.0)
+
+
+def _add_finger_motor(spec: mujoco.MjSpec, names: HandNames) -> None:
+    """The finger's motor, after every existing actuator: torque on the finger joint, limited
+    to ±``FINGER_TORQUE`` (N m)."""
     act = spec.add_actuator(
         name=names.actuator,
         target=names.joint,
@@ -339,16 +374,20 @@ def add_hand(spec: mujoco.MjSpec, side: str, geometry: WheelGeometry | None = No
     act.gear[0] = 1.0
     act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
     act.ctrlrange = [-FINGER_TORQUE, FINGER_TORQUE]
-    if spec.body(WHEEL_BODY) is not None:
-        spec.add_sensor(
-            name=names.sensor,
-            type=mujoco.mjtSensor.mjSENS_CONTACT,
-            objtype=mujoco.mjtObj.mjOBJ_XBODY,  # the hand's subtree: palm, thumb and finger
-            objname=names.body,
-            reftype=mujoco.mjtObj.mjOBJ_BODY,
-            refname=WHEEL_BODY,
-            intprm=[_CONTACT_DATA, 3, 1],  # found, force, torque, pos; netforce; one slot
-        )
+
+
+def _add_contact_sensor(spec: mujoco.MjSpec, names: HandNames, wheel_body: str) -> None:
+    """The hand–rim contact sensor: the contacts between the hand's subtree and the wheel body,
+    their net force and torque (world frame) in one slot."""
+    spec.add_sensor(
+        name=names.sensor,
+        type=mujoco.mjtSensor.mjSENS_CONTACT,
+        objtype=mujoco.mjtObj.mjOBJ_XBODY,  # the hand's subtree: palm, thumb and finger
+        objname=names.body,
+        reftype=mujoco.mjtObj.mjOBJ_BODY,
+        refname=wheel_body,
+        intprm=[_CONTACT_DATA, 3, 1],  # found, force, torque, pos; netforce; one slot
+    )
 
 
 #: Contact sensor fields: found (1), force (3), torque (3), pos (3), world frame (netforce).

@@ -155,6 +155,32 @@ class Plant:
                 for j in self.robot.joint_names
             ]
         )
+        self._set_up_servos()
+        self._muscle_act = np.array(
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in self.muscle_names]
+        )
+        if not np.array_equal(self._muscle_act, np.arange(self._n)):
+            raise InvalidInputError("The muscle actuators must come first, in muscle order.")
+        self._calibration_truth: dict[str, np.ndarray | float] | None = None
+        self._units = MuscleUnits(report.muscle_units, m, self._data, REFRESH_STEPS)
+        self._guides = (
+            None
+            if report.guides is None
+            else CompliantGuides(report.guides, m, self._data, self._n)
+        )
+        # Every plant takes its initial posture on the wheel (docs/architecture.md, "Initial
+        # posture"); ``_grips`` is None once the wheel is removed.
+        self._grips: Grips | None = Grips(m, check_steps=REFRESH_STEPS, squeeze=grip_squeeze)
+        self._sensor_rng = np.random.default_rng([self.seed, 100])
+        self._geometric = GeometricMuscleModel(self.robot)
+        self._renderers: dict[tuple[int, int, int | None], mujoco.Renderer] = {}
+        self._place(self.robot.keyframe("initial"))
+
+    def _set_up_servos(self) -> None:
+        """The forearm and wrist servos in the compiled model: their actuators (contiguous, in
+        servo order), qpos addresses, targets and integral action (rad); and the muscle-driven
+        arm joints, the ones the person holds (:meth:`_person_holds`)."""
+        m = self._model
         servo_names = list(self.robot.servo_joint_names)
         held = [
             j for s in self.robot.arms for j in self.robot.arm_joints(s) if j not in servo_names
@@ -175,25 +201,6 @@ class Plant:
         if not np.array_equal(self._servo_act, np.arange(first, first + len(servo_names))):
             raise InvalidInputError("The servo actuators must be contiguous, in servo order.")
         self._servo_ctrl = self._data.ctrl[first : first + len(servo_names)]
-        self._muscle_act = np.array(
-            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in self.muscle_names]
-        )
-        if not np.array_equal(self._muscle_act, np.arange(self._n)):
-            raise InvalidInputError("The muscle actuators must come first, in muscle order.")
-        self._calibration_truth: dict[str, np.ndarray | float] | None = None
-        self._units = MuscleUnits(report.muscle_units, m, self._data, REFRESH_STEPS)
-        self._guides = (
-            None
-            if report.guides is None
-            else CompliantGuides(report.guides, m, self._data, self._n)
-        )
-        # Every plant takes its initial posture on the wheel (docs/architecture.md, "Initial
-        # posture"); ``_grips`` is None once the wheel is removed.
-        self._grips: Grips | None = Grips(m, check_steps=REFRESH_STEPS, squeeze=grip_squeeze)
-        self._sensor_rng = np.random.default_rng([self.seed, 100])
-        self._geometric = GeometricMuscleModel(self.robot)
-        self._renderers: dict[tuple[int, int, int | None], mujoco.Renderer] = {}
-        self._place(self.robot.keyframe("initial"))
 
     # ------------------------------------------------------------------ properties
     @property

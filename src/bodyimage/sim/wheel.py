@@ -190,35 +190,13 @@ def _add_wheel_body(
     g: WheelGeometry,
     r: SteeringResistance,
 ) -> None:
+    """The wheel on its column (and, ``removed``, the marker stand at its centre), placed in
+    the world from the torso's nominal pose ``torso_pos`` (m), ``torso_rot`` (world ← torso)."""
     centre, rot = g.pose(0.0)
     pos_w = torso_pos + torso_rot @ centre
     rot_w = torso_rot @ rot
     if mode == "removed":
-        # Put up after the initial posture, when the wheel is removed (hidden until then).
-        stand = spec.worldbody.add_body(name=STAND_BODY, pos=pos_w, quat=quaternion(rot_w))
-        # A post from the marker plate down to the car floor, behind the plate (wheel −z).
-        down = rot_w.T @ np.array([0.0, 0.0, -1.0])
-        stand.add_geom(
-            name="marker_stand_plate",
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[0.06, 0.01],
-            pos=[0.0, 0.0, 0.01],
-            rgba=[0.3, 0.3, 0.32, 1.0],
-            contype=0,
-            conaffinity=0,
-        )
-        stand.add_geom(
-            name="marker_stand_post",
-            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            size=[0.012, 0.0, 0.0],
-            fromto=[0.0, 0.0, -0.02, *(0.6 * down + np.array([0.0, 0.0, -0.02]))],
-            rgba=[0.3, 0.3, 0.32, 1.0],
-            contype=0,
-            conaffinity=0,
-        )
-        add_marker(spec, replace(object_marker("removed"), name=STAND_MARKER), stand)
-        for geom in stand.geoms:
-            geom.group = HIDDEN_GROUP
+        _add_marker_stand(spec, pos_w, rot_w)
     # Every plant has the wheel for the initial posture; ``removed`` and ``none`` take it away
     # after (``Plant``, ``remove_wheel``).
     set_contact_options(spec)
@@ -236,29 +214,7 @@ def _add_wheel_body(
         limited=mujoco.mjtLimited.mjLIMITED_TRUE,
     )
     add_rim(body, g.radius, r.rim_mass)
-    rim_rgba = [0.08, 0.08, 0.09, 1.0]
-    body.add_geom(
-        name="hub",
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[0.055, 0.02],
-        pos=[0.0, 0.0, 0.0],
-        rgba=[0.12, 0.12, 0.13, 1.0],
-        mass=r.hub_mass,
-        contype=0,
-        conaffinity=0,
-    )
-    for k, phi in enumerate(np.radians([90.0, 270.0, 180.0])):  # spokes to 9, 3 and 6 o'clock
-        tip = (g.radius - RIM_TUBE_RADIUS) * np.array([np.cos(phi), np.sin(phi), 0.0])
-        body.add_geom(
-            name=f"spoke_{k}",
-            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            size=[0.01, 0.0, 0.0],
-            fromto=[0.0, 0.0, 0.0, *tip],
-            rgba=rim_rgba,
-            mass=0.05,
-            contype=0,
-            conaffinity=0,
-        )
+    _add_hub_and_spokes(body, g.radius, r.hub_mass)
     add_marker(spec, object_marker("mounted"), body)
     # Rim grip sites: moved to where each hand takes hold (``GripState.slip`` is measured from
     # them); at the nominal grip points until then.
@@ -270,6 +226,63 @@ def _add_wheel_body(
             quat=quaternion(rot.T @ g.grip_rotation(side, 0.0)),
             size=[0.006, 0.0, 0.0],
             group=4,
+        )
+
+
+def _add_marker_stand(spec: mujoco.MjSpec, pos_w: np.ndarray, rot_w: np.ndarray) -> None:
+    """The object marker's stand at the wheel's pose (world position ``pos_w``, m, rotation
+    ``rot_w``), put up after the initial posture, when the wheel is removed: hidden until then."""
+    stand = spec.worldbody.add_body(name=STAND_BODY, pos=pos_w, quat=quaternion(rot_w))
+    # A post from the marker plate down to the car floor, behind the plate (wheel −z).
+    down = rot_w.T @ np.array([0.0, 0.0, -1.0])
+    stand.add_geom(
+        name="marker_stand_plate",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.06, 0.01],
+        pos=[0.0, 0.0, 0.01],
+        rgba=[0.3, 0.3, 0.32, 1.0],
+        contype=0,
+        conaffinity=0,
+    )
+    stand.add_geom(
+        name="marker_stand_post",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        size=[0.012, 0.0, 0.0],
+        fromto=[0.0, 0.0, -0.02, *(0.6 * down + np.array([0.0, 0.0, -0.02]))],
+        rgba=[0.3, 0.3, 0.32, 1.0],
+        contype=0,
+        conaffinity=0,
+    )
+    add_marker(spec, replace(object_marker("removed"), name=STAND_MARKER), stand)
+    for geom in stand.geoms:
+        geom.group = HIDDEN_GROUP
+
+
+def _add_hub_and_spokes(body: mujoco.MjsBody, radius: float, hub_mass: float) -> None:
+    """The hub (``hub_mass``, kg) and three spokes (9, 3 and 6 o'clock) from it to the rim of
+    centre-line ``radius`` (m), in the wheel body's frame; no contact."""
+    rim_rgba = [0.08, 0.08, 0.09, 1.0]
+    body.add_geom(
+        name="hub",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.055, 0.02],
+        pos=[0.0, 0.0, 0.0],
+        rgba=[0.12, 0.12, 0.13, 1.0],
+        mass=hub_mass,
+        contype=0,
+        conaffinity=0,
+    )
+    for k, phi in enumerate(np.radians([90.0, 270.0, 180.0])):  # spokes to 9, 3 and 6 o'clock
+        tip = (radius - RIM_TUBE_RADIUS) * np.array([np.cos(phi), np.sin(phi), 0.0])
+        body.add_geom(
+            name=f"spoke_{k}",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            size=[0.01, 0.0, 0.0],
+            fromto=[0.0, 0.0, 0.0, *tip],
+            rgba=rim_rgba,
+            mass=0.05,
+            contype=0,
+            conaffinity=0,
         )
 
 
