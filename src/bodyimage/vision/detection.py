@@ -371,7 +371,31 @@ def refine_corners_many(
         return []
     c = np.asarray(corners, dtype=float).reshape(-1, 4, 2)  # (M, 4, 2)
     m = len(c)
-    nxt, prv = [1, 2, 3, 0], [3, 0, 1, 2]
+    base, n, reach, maps = _edge_profiles(c, samples, max_reach)
+    if origin != (0, 0):  # exact in float32: an integer off a coordinate below 2^24
+        maps[0] -= np.float32(origin[0])
+        maps[1] -= np.float32(origin[1])
+    g = grey if grey.dtype == np.float32 else grey.astype(np.float32)
+    prof = cv2.remap(g, maps[0], maps[1], cv2.INTER_LINEAR)  # float32; exact in float64
+    u, good = _step_crossings(prof)
+    u = u.reshape(m, 4, samples) * reach[:, None, None]
+    edge = base + u[..., None] * n[:, :, None, :]  # (M, 4, S, 2)
+    mean, direction, count = _fit_edge_lines(edge, good.reshape(m, 4, samples))
+    out = _intersect_edges(mean, direction)
+    bad = (count < 6).any(axis=1) | ~np.isfinite(out).all(axis=(1, 2))
+    with np.errstate(invalid="ignore"):  # a NaN corner is bad already
+        bad |= np.abs(out - c).max(axis=(1, 2)) > max_shift
+    return [None if bad[k] else out[k] for k in range(m)]
+
+
+def _edge_profiles(
+    c: np.ndarray, samples: int, max_reach: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Where :func:`refine_corners_many` samples the edges of markers with corners ``c``
+    (M, 4, 2), px: the profiles' centres on each edge ``base`` (M, 4, S, 2), the edges' outward
+    normals ``n`` (M, 4, 2), each marker's profile half-length ``reach`` (M,) and the profile
+    points as ``cv2.remap`` maps, x and y (M·4·S, K) in float32."""
+    nxt = [1, 2, 3, 0]
     a, b = c, c[:, nxt]  # edge i runs from corner i to corner i+1
     ab = b - a
     length = np.linalg.norm(ab, axis=2)  # (M, 4)
@@ -393,11 +417,15 @@ def refine_corners_many(
         .astype(np.float32)
         for axis in (0, 1)
     ]
-    if origin != (0, 0):  # exact in float32: an integer off a coordinate below 2^24
-        maps[0] -= np.float32(origin[0])
-        maps[1] -= np.float32(origin[1])
-    g = grey if grey.dtype == np.float32 else grey.astype(np.float32)
-    prof = cv2.remap(g, maps[0], maps[1], cv2.INTER_LINEAR)  # float32; exact in float64
+    return base, n, reach, maps
+
+
+def _step_crossings(prof: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each profile's (rows of ``prof``, sampled at :data:`_PROFILE_STEPS`) first crossing of
+    its half intensity, in units of the profile's half-length along the outward normal, and
+    whether the profile shows a clear step (more than 30 grey levels, not already bright at
+    its start)."""
+    steps = _PROFILE_STEPS
     lo, hi = prof.min(axis=1).astype(float), prof.max(axis=1).astype(float)
     half = 0.5 * (lo + hi)
     j = np.argmax(prof >= half[:, None], axis=1)  # first sample at or above half
@@ -406,10 +434,16 @@ def refine_corners_many(
     rows = np.arange(len(prof))
     f0, f1 = prof[rows, jj - 1].astype(float), prof[rows, jj].astype(float)
     frac = (half - f0) / np.maximum(f1 - f0, 1e-9)
-    u_unit = steps[jj - 1] + frac * (steps[jj] - steps[jj - 1])
-    u = u_unit.reshape(m, 4, samples) * reach[:, None, None]
-    edge = base + u[..., None] * n[:, :, None, :]  # (M, 4, S, 2)
-    w = good.reshape(m, 4, samples).astype(float)
+    return steps[jj - 1] + frac * (steps[jj] - steps[jj - 1]), good
+
+
+def _fit_edge_lines(
+    edge: np.ndarray, good: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Total-least-squares lines through each edge's points ``edge`` (M, 4, S, 2), px, those
+    with ``good`` (M, 4, S) only: a point on each line (the points' mean, (M, 4, 2)), its unit
+    direction (M, 4, 2) and the number of points it was fitted to (M, 4)."""
+    w = good.astype(float)
     count = w.sum(axis=2)  # (M, 4)
     mean = (edge * w[..., None]).sum(axis=2) / np.maximum(count, 1)[..., None]
     dev = (edge - mean[:, :, None, :]) * w[..., None]
@@ -418,7 +452,13 @@ def refine_corners_many(
     sxy = (dev[..., 0] * dev[..., 1]).sum(axis=2)
     angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # principal direction of each edge's points
     direction = np.stack([np.cos(angle), np.sin(angle)], axis=2)  # (M, 4, 2)
-    # Corner i is where edge i-1 meets edge i.
+    return mean, direction, count
+
+
+def _intersect_edges(mean: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """The corners (M, 4, 2), px: corner i where the line of edge i-1 meets that of edge i
+    (lines through ``mean`` along ``direction``, (M, 4, 2)); NaN where they are parallel."""
+    prv = [3, 0, 1, 2]
     p1, d1 = mean[:, prv], direction[:, prv]
     p2, d2 = mean, direction
     det = d1[..., 0] * (-d2[..., 1]) - d1[..., 1] * (-d2[..., 0])
@@ -426,8 +466,4 @@ def refine_corners_many(
     s1 = (r[..., 0] * (-d2[..., 1]) - r[..., 1] * (-d2[..., 0])) / np.where(
         np.abs(det) < 1e-6, np.nan, det
     )
-    out = p1 + s1[..., None] * d1
-    bad = (count < 6).any(axis=1) | ~np.isfinite(out).all(axis=(1, 2))
-    with np.errstate(invalid="ignore"):  # a NaN corner is bad already
-        bad |= np.abs(out - c).max(axis=(1, 2)) > max_shift
-    return [None if bad[k] else out[k] for k in range(m)]
+    return p1 + s1[..., None] * d1
