@@ -187,6 +187,23 @@ def run_demo(
         )
     result = DemoResult(before, learning, after)
     atomic_write_json(out / "metrics.json", result.to_json())
+    _write_demo_report(out, seed, severity, quick, result, learning_cfg, steering_cfg, t1)
+    return result
+
+
+def _write_demo_report(
+    out: Path,
+    seed: int,
+    severity: float,
+    quick: bool,
+    result: DemoResult,
+    learning_cfg: LearningConfig,
+    steering_cfg: SteeringConfig,
+    t1: dict,
+) -> None:
+    """``report.html`` in ``out``: the summary in words, both runs' metrics, the wheel-angle
+    plots, the learning curve, Table I ``t1`` and the video, all from the demo's files."""
+    before, learning, after = result.before, result.learning, result.after
     summary = (
         f"Seed {seed}, severity {severity:g}. Geometric body image: {before.in_words()}. "
         f"Learned body image ({learning_cfg.postures} postures, hand error "
@@ -220,4 +237,3 @@ def run_demo(
             )
         },
     )
-    return result

@@ -288,19 +288,7 @@ def run_steering(
             trace.true_at_camera_deg.append(trace.true_deg[-1])
             if frame_callback is not None:
                 frame_callback(plant)
-        row = {
-            "time_s": plant.time,
-            "wheel_angle_target_deg": trace.target_deg[-1],
-            "wheel_angle_measured_deg": None if measured is None else float(np.degrees(measured)),
-            "wheel_angle_true_deg": trace.true_deg[-1],
-        }
-        for side in sides:
-            row[f"grip_true.{side}"] = float(grips[side]["gripping"])
-            row[f"grip_force_true_N.{side}"] = float(grips[side]["force_N"])
-            row[f"grip_torque_true_Nm.{side}"] = float(grips[side]["torque_Nm"])
-            row[f"grip_opening_pull_true_N.{side}"] = float(grips[side]["opening_pull_N"])
-            row[f"grip_slip_true_mm.{side}"] = 1000.0 * float(grips[side]["slip_m"])
-            row[f"grip_rim_distance_true_mm.{side}"] = 1000.0 * float(grips[side]["rim_distance_m"])
+        row = _wheel_and_grip_columns(plant.time, trace, measured, grips, sides)
         trace.table.append(record.row(row, lengths, cmd.servo_angles, sensors, theta, oracle))
         if progress is not None:
             progress(k + 1, ticks, f"target {np.degrees(phi):+.1f} deg")
@@ -308,11 +296,42 @@ def run_steering(
     plant.close()
     t0 = trace.time_s[0] - config.control_dt
     result = _result(seed, body_image, body_image_name, config, rig, tally, trace, grips, t0)
+    _shift_times(trace, t0)
+    return result, trace
+
+
+def _wheel_and_grip_columns(
+    time_s: float,
+    trace: SteeringTrace,
+    measured: float | None,
+    grips: dict,
+    sides: tuple[str, ...],
+) -> dict[str, float | None]:
+    """The trace's wheel-angle columns (deg) of the tick just recorded in ``trace`` at plant
+    time ``time_s`` (s), with the hub marker's ``measured`` angle (rad, None: not measured this
+    tick), and each side's true grip columns (N, N m, mm) from ``grips``."""
+    row = {
+        "time_s": time_s,
+        "wheel_angle_target_deg": trace.target_deg[-1],
+        "wheel_angle_measured_deg": None if measured is None else float(np.degrees(measured)),
+        "wheel_angle_true_deg": trace.true_deg[-1],
+    }
+    for side in sides:
+        row[f"grip_true.{side}"] = float(grips[side]["gripping"])
+        row[f"grip_force_true_N.{side}"] = float(grips[side]["force_N"])
+        row[f"grip_torque_true_Nm.{side}"] = float(grips[side]["torque_Nm"])
+        row[f"grip_opening_pull_true_N.{side}"] = float(grips[side]["opening_pull_N"])
+        row[f"grip_slip_true_mm.{side}"] = 1000.0 * float(grips[side]["slip_m"])
+        row[f"grip_rim_distance_true_mm.{side}"] = 1000.0 * float(grips[side]["rim_distance_m"])
+    return row
+
+
+def _shift_times(trace: SteeringTrace, t0: float) -> None:
+    """Make the trace's times (s) count from the protocol's start, plant time ``t0``."""
     trace.time_s = [t - t0 for t in trace.time_s]
     trace.camera_time_s = [t - t0 for t in trace.camera_time_s]
     for row in trace.table.rows:
         row["time_s"] -= t0
-    return result, trace
 
 
 def _result(
