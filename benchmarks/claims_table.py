@@ -10,9 +10,10 @@ reference on the same robots. Numbers are taken from the file as they are, only 
 
 With ``--write FILE`` the text between the lines ``<!-- claims-table:start -->`` and
 ``<!-- claims-table:end -->`` of FILE is replaced by the table (through a temporary file and a
-rename); a file without exactly one pair of markers is an error, not a silent no-op.
+rename); a file without exactly one pair of markers is an error, not a silent no-op. With
+``--marker NAME`` the block is ``<!-- NAME:start -->`` … ``<!-- NAME:end -->`` (a second table).
 
-Run: python benchmarks/claims_table.py [SUMMARY] [--write README.md]
+Run: python benchmarks/claims_table.py [SUMMARY] [--write README.md] [--marker NAME]
 """
 
 from __future__ import annotations
@@ -28,8 +29,16 @@ from typing import Any
 from common import RESULTS
 
 DEFAULT_SUMMARY = RESULTS / "sweep_inverse" / "summary.json"
-START = "<!-- claims-table:start -->"
-END = "<!-- claims-table:end -->"
+#: The name of the README's marked block (``--marker`` names another, e.g. a second table).
+MARKER = "claims-table"
+
+
+def markers(name: str = MARKER) -> tuple[str, str]:
+    """The start and end lines of the block called ``name``."""
+    return f"<!-- {name}:start -->", f"<!-- {name}:end -->"
+
+
+START, END = markers()
 MINUS = "\u2212"
 
 #: The reference condition's figures with a geometric and a learned median: (label, key after
@@ -244,25 +253,29 @@ def table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def replace_between_markers(text: str, block: str, where: str = "the file") -> str:
-    """``text`` with what lies between the start and end markers replaced by ``block``."""
-    starts, ends = text.count(START), text.count(END)
+def replace_between_markers(
+    text: str, block: str, where: str = "the file", name: str = MARKER
+) -> str:
+    """``text`` with what lies between the start and end markers of ``name`` replaced by
+    ``block``."""
+    start, end = markers(name)
+    starts, ends = text.count(start), text.count(end)
     if starts != 1 or ends != 1:
         raise ValueError(
-            f"{where} must hold exactly one {START} and one {END} line "
+            f"{where} must hold exactly one {start} and one {end} line "
             f"(found {starts} and {ends}); put them around the claims table"
         )
-    head, rest = text.split(START)
-    if END not in rest:
-        raise ValueError(f"in {where}, {END} comes before {START}")
-    _, tail = rest.split(END)
-    return f"{head}{START}\n{block.strip()}\n{END}{tail}"
+    head, rest = text.split(start)
+    if end not in rest:
+        raise ValueError(f"in {where}, {end} comes before {start}")
+    _, tail = rest.split(end)
+    return f"{head}{start}\n{block.strip()}\n{end}{tail}"
 
 
-def write_between_markers(path: Path, block: str) -> None:
+def write_between_markers(path: Path, block: str, name: str = MARKER) -> None:
     """Replace the marked block of ``path``: a temporary file beside it, then ``os.replace``."""
     path = Path(path)
-    new = replace_between_markers(path.read_text(encoding="utf-8"), block, path.name)
+    new = replace_between_markers(path.read_text(encoding="utf-8"), block, path.name, name)
     tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
     try:
         tmp.write_text(new, encoding="utf-8")
@@ -283,11 +296,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("summary", type=Path, nargs="?", default=DEFAULT_SUMMARY)
     ap.add_argument("--write", type=Path, metavar="FILE", help="replace FILE's marked table")
+    ap.add_argument(
+        "--marker", default=MARKER, help=f"name of the marked block (default {MARKER})"
+    )
     args = ap.parse_args()
     try:
         markdown = table(load(args.summary))
         if args.write is not None:
-            write_between_markers(args.write, markdown)
+            write_between_markers(args.write, markdown, args.marker)
     except (OSError, ValueError) as exc:
         sys.exit(f"claims_table: {exc}")
     print(markdown)

@@ -143,3 +143,14 @@ def test_the_command_writes_the_file_or_refuses(summary_path, tmp_path):
     done = subprocess.run([*script, "--write", str(readme)], capture_output=True, text=True)
     assert done.returncode != 0 and "claims-table:start" in done.stderr
     assert readme.read_text() == "no markers here\n"
+
+
+def test_a_second_marked_block_is_replaced_by_its_name_alone():
+    from claims_table import markers
+
+    start, end = markers("grasp-table")
+    text = f"{START}\nfirst\n{END}\n{start}\nsecond\n{end}\n"
+    new = replace_between_markers(text, "| 8 N |", name="grasp-table")
+    assert new == f"{START}\nfirst\n{END}\n{start}\n| 8 N |\n{end}\n"
+    with pytest.raises(ValueError, match="grasp-table:start"):
+        replace_between_markers(f"{START}\n{END}\n", "x", name="grasp-table")
