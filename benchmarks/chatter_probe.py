@@ -60,7 +60,7 @@ def use_integrator(name: str) -> None:
 def main() -> None:
     import torch
 
-    from bodyimage.experiments.learning import LearningConfig, LearningRun
+    from bodyimage.experiments.learning import LearningConfig, LearningObserver, LearningRun
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=4)
@@ -78,10 +78,10 @@ def main() -> None:
         return
     record: dict = {}
 
-    class Probe(LearningRun):
+    class Probe(LearningObserver):
         looks = 0
 
-        def _look(self, plant, consensus, corruptor, anchor=None):
+        def before_look(self, plant, posture):
             if self.looks == args.posture:
                 model, data = plant.physics
                 joints = [model.joint(name) for name in args.joints]
@@ -96,11 +96,12 @@ def main() -> None:
                 )  # fmt: skip
                 raise Reached
             self.looks += 1
-            return super()._look(plant, consensus, corruptor, anchor)
 
     out = RESULTS / f"chatter_probe_run_seed{args.seed}_{args.integrator or 'own'}"
     try:
-        Probe(args.seed, out, LearningConfig(), cache_dir=RESULTS / "cache").run()
+        run = LearningRun(args.seed, out, LearningConfig(), cache_dir=RESULTS / "cache",
+                          observers=[Probe()])  # fmt: skip
+        run.run()
     except Reached:
         pass
     if not record:
@@ -127,25 +128,25 @@ def main() -> None:
 
 def count(args) -> None:
     """The postures of a run at which a watched joint is fast when the frames are taken."""
-    from bodyimage.experiments.learning import LearningConfig, LearningRun
+    from bodyimage.experiments.learning import LearningConfig, LearningObserver, LearningRun
 
     fast: list[tuple[int, float]] = []
 
-    class Count(LearningRun):
+    class Count(LearningObserver):
         looks = 0
 
-        def _look(self, plant, consensus, corruptor, anchor=None):
+        def before_look(self, plant, posture):
             model, data = plant.physics
             dofs = [model.joint(name).dofadr[0] for name in WATCHED]
             speed = float(np.degrees(np.abs(data.qvel[dofs])).max())
             if speed > FAST_DEG_S:
                 fast.append((self.looks, round(speed, 1)))
             self.looks += 1
-            return super()._look(plant, consensus, corruptor, anchor)
 
     out = RESULTS / f"chatter_probe_run_seed{args.seed}_{args.integrator or 'own'}"
     config = LearningConfig(postures=args.count)
-    result = Count(args.seed, out, config, cache_dir=RESULTS / "cache").run()
+    run = LearningRun(args.seed, out, config, cache_dir=RESULTS / "cache", observers=[Count()])
+    result = run.run()
     summary = {
         "seed": args.seed,
         "integrator": args.integrator or "the plant's own",

@@ -51,15 +51,14 @@ def one(args: tuple[int, str, float]) -> dict:
     torch.set_num_threads(1)
     from dataclasses import replace
 
-    from bodyimage.experiments.learning import LearningConfig, LearningRun
+    from bodyimage.experiments.learning import LearningConfig, LearningObserver, LearningRun
 
-    class WithOutliers(LearningRun):
-        """A run whose estimator returns six gross outliers for the left arm."""
+    class Outliers(LearningObserver):
+        """Makes the estimator return six gross outliers for the left arm."""
 
         looks = 0
 
-        def _look(self, plant, consensus, corruptor, anchor=None):
-            est, frames, faults = super()._look(plant, consensus, corruptor, anchor)
+        def after_look(self, est, posture):
             k, self.looks = self.looks, self.looks + 1
             hand = est.hands["left"]
             if k in OUTLIER_POSTURES and hand.joints is not None:
@@ -68,7 +67,7 @@ def one(args: tuple[int, str, float]) -> dict:
                 joint, error = ("left_shoulder_pitch", 29.0) if odd else ("left_wrist_pitch", 17.0)
                 joints[joint] += float(np.radians(error))
                 est.hands["left"] = replace(hand, joints=joints)
-            return est, frames, faults
+            return est
 
     config = LearningConfig(
         corrupt_frames=share if mode.startswith("corrupted") else 0.0,
@@ -76,9 +75,10 @@ def one(args: tuple[int, str, float]) -> dict:
         postures_per_round=30 if mode == "clean-every-30" else LearningConfig.postures_per_round,
     )
     out = RESULTS / "fault_injection" / f"seed{seed}_{mode}"
-    kind = WithOutliers if mode == "outliers" else LearningRun
+    observers = [Outliers()] if mode == "outliers" else []
+    run = LearningRun(seed, out, config, cache_dir=CACHE, observers=observers)
     # An outlier run cannot resume its injection count; it always starts afresh.
-    return kind(seed, out, config, cache_dir=CACHE).run(resume=mode != "outliers").to_json()
+    return run.run(resume=mode != "outliers").to_json()
 
 
 def main() -> None:

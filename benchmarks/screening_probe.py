@@ -24,7 +24,7 @@ from common import RESULTS, write_result
 def main() -> None:
     import torch
 
-    from bodyimage.experiments.learning import LearningConfig, LearningRun
+    from bodyimage.experiments.learning import LearningConfig, LearningObserver, LearningRun
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=2)
@@ -33,36 +33,37 @@ def main() -> None:
     torch.set_num_threads(1)
     log: list[dict] = []
 
-    class Probe(LearningRun):
-        def _screen(self, tools, side, estimated, q_est, theta, sensors) -> bool:
-            screen = tools.screen
-            before = {c: t.limit() for c, t in screen.thresholds.items()}
-            ok = super()._screen(tools, side, estimated, q_est, theta, sensors)
-            if estimated:
-                learned = self.robot.qpos_index(
-                    [j for g in self.robot.groups.values() if g.side == side for j in g.joints]
-                )
-                truth = tools.oracle.qpos_nominal_order()
-                after = {c: t.values[-1] for c, t in screen.thresholds.items()}
-                hand_est = self.robot.site_pose(q_est, self.robot.hand_site(side))[0]
-                hand_true = tools.oracle.hand_pose(side)[0]
-                log.append(
-                    {
-                        "side": side,
-                        "accepted": bool(ok),
-                        "true_error_deg": float(
-                            np.degrees(np.abs(q_est[learned] - truth[learned]).max())
-                        ),
-                        "hand_error_mm": float(1000 * np.linalg.norm(hand_est - hand_true)),
-                        "residual_deg": {c: float(np.degrees(v)) for c, v in after.items()},
-                        "threshold_deg": {c: float(np.degrees(v)) for c, v in before.items()},
-                    }
-                )
-            return ok
+    class Probe(LearningObserver):
+        def screened(self, event) -> None:
+            if not event.estimated:
+                return
+            side, q_est = event.side, event.q_est
+            learned = run.robot.qpos_index(
+                [j for g in run.robot.groups.values() if g.side == side for j in g.joints]
+            )
+            truth = event.oracle.qpos_nominal_order()
+            after = {c: t.values[-1] for c, t in event.screen.thresholds.items()}
+            hand_est = run.robot.site_pose(q_est, run.robot.hand_site(side))[0]
+            hand_true = event.oracle.hand_pose(side)[0]
+            log.append(
+                {
+                    "side": side,
+                    "accepted": bool(event.accepted),
+                    "true_error_deg": float(
+                        np.degrees(np.abs(q_est[learned] - truth[learned]).max())
+                    ),
+                    "hand_error_mm": float(1000 * np.linalg.norm(hand_est - hand_true)),
+                    "residual_deg": {c: float(np.degrees(v)) for c, v in after.items()},
+                    "threshold_deg": {
+                        c: float(np.degrees(v)) for c, v in event.limits_before.items()
+                    },
+                }
+            )
 
     out = RESULTS / f"screening_probe_run_seed{args.seed}"
     config = LearningConfig(postures=args.postures)
-    result = Probe(args.seed, out, config, cache_dir=RESULTS / "cache").run()
+    run = LearningRun(args.seed, out, config, cache_dir=RESULTS / "cache", observers=[Probe()])
+    result = run.run()
     err = np.array([e["true_error_deg"] for e in log])
     acc = np.array([e["accepted"] for e in log])
     hand = np.array([e["hand_error_mm"] for e in log])

@@ -173,3 +173,47 @@ def test_a_length_only_run_learns_a_body_image_that_ignores_tension(tmp_path, re
     last = seen[-1][0]
     assert all(np.array_equal(v.numpy(), last[k].numpy()) for k, v in image.state_dict().items())
     assert any(report.new_samples for _, report in seen)
+
+
+def test_observers_see_each_posture_and_can_change_what_vision_estimated(tmp_path, request):
+    """The public hooks of a learning run: before each look, after it (an estimate the observer
+    removes is not learned from), each arm's screening, each update."""
+    from dataclasses import replace as changed
+
+    from bodyimage.experiments.learning import LearningObserver
+
+    class Blindfold(LearningObserver):
+        def __init__(self):
+            self.looks, self.events, self.updates = [], [], 0
+
+        def before_look(self, plant, posture):
+            self.looks.append((posture, plant.time))
+
+        def after_look(self, estimate, posture):
+            left = estimate.hands["left"]
+            estimate.hands["left"] = changed(left, joints=None)  # the left arm goes unseen
+            return estimate
+
+        def screened(self, event):
+            self.events.append((event.posture, event.side, event.estimated, event.accepted))
+
+        def after_update(self, image, report):
+            self.updates += 1
+
+    watch = Blindfold()
+    out = tmp_path / "watched"
+    result = LearningRun(
+        1, out, TINY, cache_dir=cache_dir(request), observers=[watch]
+    ).run()  # fmt: skip
+    assert [p for p, _ in watch.looks] == list(range(TINY.postures))
+    assert all(a < b for (_, a), (_, b) in zip(watch.looks, watch.looks[1:], strict=False))
+    left = [e for e in watch.events if e[1] == "left"]
+    assert len(left) == TINY.postures and not any(estimated for _, _, estimated, _ in left)
+    assert any(accepted for _, side, _, accepted in watch.events if side == "right")
+    assert watch.updates == TINY.postures // TINY.update_every
+    from bodyimage.selfimage.learning import TeacherData
+
+    teacher = TeacherData.load(out / "teacher_data.npz", RobotModel())
+    groups = list(teacher.groups)
+    assert not teacher.valid[:, groups.index("left_arm")].any()
+    assert result.final.hand_error_mm_median > 0

@@ -20,7 +20,7 @@ import io
 import json
 import warnings
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -38,7 +38,7 @@ from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.experiments.results import LearningResult
 from bodyimage.formats import FORMAT_VERSION, excerpt
 from bodyimage.io import atomic_write_json, json_bytes, write_new_file
-from bodyimage.loop import PostureSolver, look, move_to
+from bodyimage.loop import MuscleSensors, PostureSolver, look, move_to
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.robot.wheel import WheelGeometry
@@ -65,6 +65,7 @@ from bodyimage.vision.consensus import ConsensusConfig, FrameConsensus
 from bodyimage.vision.estimator import (
     ANCHORED_SOLVERS,
     ESTIMATION_SOLVERS,
+    Estimate,
     JointAngleEstimator,
     MarkerLayout,
 )
@@ -451,6 +452,56 @@ def _teacher_hand_error(trace: Trace, sides: tuple[str, ...]) -> dict[str, float
     return {"median": float(np.median(values)) if values else None, "samples": len(values)}
 
 
+@dataclass(frozen=True)
+class ScreenEvent:
+    """One arm's estimate at one posture and what the screening made of it (for observers).
+
+    Attributes:
+        posture: the posture's index in the run.
+        side: the arm.
+        estimated: whether vision gave the arm an estimate at all.
+        accepted: whether it is used as teacher data.
+        q_est: the estimated full qpos (rad; the other arm's joints as estimated or at keyframe
+            ``initial``).
+        theta: the commanded posture θ* (rad).
+        sensors: the reading the estimate is paired with.
+        screen: the run's screening, after this check (its thresholds have moved).
+        limits_before: each check's threshold before this check, rad.
+        oracle: the simulator's truth (for the experiment's metrics only).
+    """
+
+    posture: int
+    side: str
+    estimated: bool
+    accepted: bool
+    q_est: np.ndarray
+    theta: np.ndarray
+    sensors: MuscleSensors
+    screen: TeacherScreen
+    limits_before: dict[str, float]
+    oracle: Oracle
+
+
+class LearningObserver:
+    """Public hooks into a :class:`LearningRun`, for studies and instruments (as dm_control's
+    composer calls its observers): override what you need; the run calls each observer's hook
+    in order. A hook that raises stops the run there (its last checkpoint is kept)."""
+
+    def before_look(self, plant: Plant, posture: int) -> None:
+        """The robot holds posture ``posture`` and is about to take its frames."""
+
+    def after_look(self, estimate: Estimate, posture: int) -> Estimate:
+        """What vision estimated; the estimate returned is what the run uses (a fault
+        injector returns a changed one)."""
+        return estimate
+
+    def screened(self, event: ScreenEvent) -> None:
+        """One arm's estimate was screened."""
+
+    def after_update(self, image: BodyImage, report: UpdateReport) -> None:
+        """The body image after a network update; it must not be changed."""
+
+
 class LearningRun:
     """One seed's learning run on the simulated robot, resumable from its output folder.
 
@@ -467,6 +518,7 @@ class LearningRun:
         robot: the nominal robot (default: Kengoro, the plant's robot).
         after_update: called with the body image and the update's report after every network
             update (e.g. to record the weights as they evolve); it must not change the image.
+        observers: :class:`LearningObserver` hooks, called in order.
     """
 
     def __init__(
@@ -481,9 +533,11 @@ class LearningRun:
         warn: Callable[[str], None] | None = None,
         robot: RobotModel | None = None,
         after_update: Callable[[BodyImage, UpdateReport], None] | None = None,
+        observers: Sequence[LearningObserver] = (),
     ):
         self.robot = robot_or_default(robot).require_kengoro("Learning")
         self.after_update = after_update
+        self.observers = tuple(observers)
         self.seed = int(seed)
         self.warn = warn or (lambda message: warnings.warn(message, stacklevel=2))
         self.output = Path(output)
@@ -933,14 +987,26 @@ class LearningRun:
         anchor = None
         if cfg.estimator_ik in ANCHORED_SOLVERS:  # what the robot believes it holds (no truth)
             anchor = run.image.joint_angles_qpos(sensors.lengths, sensors.tensions, base=theta)
+        for observer in self.observers:
+            observer.before_look(plant, posture)
         est, frames, faults = self._look(plant, tools.consensus, tools.corruptor, anchor)
+        for observer in self.observers:
+            est = observer.after_look(est, posture)
         q_est = self.robot.keyframe("initial")
         valid, usable = {}, {}
         for side in self.robot.arms:
             hand = est.hands[side]
             if hand.joints is not None:
                 q_est = self.robot.as_qpos(hand.joints, q_est)
+            before = self._limits(tools.screen) if self.observers else {}
             usable[side] = self._screen(tools, side, hand.joints is not None, q_est, theta, sensors)
+            if self.observers:
+                event = ScreenEvent(
+                    posture, side, hand.joints is not None, usable[side], q_est.copy(), theta,
+                    sensors, tools.screen, before, tools.oracle,
+                )  # fmt: skip
+                for observer in self.observers:
+                    observer.screened(event)
             for group in self.robot.groups.values():
                 if group.side == side:
                     valid[group.name] = usable[side]
@@ -973,6 +1039,11 @@ class LearningRun:
             )
         )
         self._count_unusable(run, any(usable.values()), tools.screen)
+
+    @staticmethod
+    def _limits(screen: TeacherScreen) -> dict[str, float]:
+        """Each screening check's threshold now, rad."""
+        return {check: t.limit() for check, t in screen.thresholds.items()}
 
     def _screen(self, tools: _Tools, side: str, estimated: bool, q_est, theta, sensors) -> bool:
         """Whether one arm's estimate is used (screened when there is one; the servo offsets
@@ -1007,6 +1078,8 @@ class LearningRun:
                 average_into(run.image, run.fast, weight)
         if self.after_update is not None:
             self.after_update(run.image, report)
+        for observer in self.observers:
+            observer.after_update(run.image, report)
 
     def _close_round(self, run: _RunState, tools: _Tools, eval_targets, eval_thetas) -> None:
         """Evaluate (a row of the learning curve), then commit a checkpoint and the outputs."""
