@@ -13,7 +13,7 @@ import os
 from dataclasses import replace
 
 from bodyimage.cli import default_cache_dir
-from bodyimage.experiments.learning import LearningConfig, LearningRun
+from bodyimage.experiments import LearningConfig, LearningRun
 
 parser = argparse.ArgumentParser()
 parser.add_argument("output")

@@ -8,8 +8,7 @@ metres, quaternions [w, x, y, z]; docs/formats.md has the same as a JSON file fo
 
 import numpy as np
 
-from bodyimage.posture import HandTarget, RhythmIK
-from bodyimage.posture.results import failure_reason
+from bodyimage.posture import HandTarget, RhythmIK, failure_reason
 
 ik = RhythmIK()  # A = 1/2.7, the paper's ratio; RhythmIK(ratio=0.5) for another
 robot = ik.robot

@@ -11,10 +11,9 @@ import os
 from dataclasses import replace
 from pathlib import Path
 
-from bodyimage.experiments.demo import steer_and_record
-from bodyimage.experiments.steering import SteeringConfig
-from bodyimage.robot.model import RobotModel
-from bodyimage.selfimage.body_image import BodyImage
+from bodyimage.experiments import SteeringConfig, steer_and_record
+from bodyimage.robot import RobotModel
+from bodyimage.selfimage import BodyImage
 
 parser = argparse.ArgumentParser()
 parser.add_argument("body_image")

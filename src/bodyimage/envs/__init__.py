@@ -27,9 +27,10 @@ except ImportError as exc:  # pragma: no cover - depends on the installation
         "bodyimage.envs needs gymnasium: pip install 'bodyimage[gym]' (or gymnasium)."
     ) from exc
 
+from bodyimage.envs.robot import RobotEnv
 from bodyimage.envs.tasks import ReachEnv, SteeringEnv
 
-__all__ = ["ReachEnv", "SteeringEnv"]
+__all__ = ["ReachEnv", "RobotEnv", "SteeringEnv"]
 
 for _id, _entry in (
     ("bodyimage/Steering-v0", "bodyimage.envs.tasks:SteeringEnv"),

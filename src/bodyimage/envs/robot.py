@@ -47,7 +47,8 @@ class RobotEnv(gym.Env):
         length_range_m: muscle-length command per unit of action about the held length, m.
         servo_range_rad: servo command per unit of action about keyframe ``initial``, rad.
         camera: add the head-camera image to the observation.
-        width, height: head-camera image size, px.
+        width: head-camera image width, px.
+        height: head-camera image height, px.
         render_mode: None or ``rgb_array`` (the outside camera, 640 x 480).
         robot: the nominal robot (default Kengoro, the only one the plant is built for).
         grip_squeeze: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``).

@@ -14,6 +14,8 @@ Rewards and terminations (from the simulator's truth, never observed):
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from bodyimage.envs.robot import RobotEnv
@@ -38,7 +40,7 @@ class SteeringEnv(RobotEnv):
         amplitude_deg: float = 10.0,
         cycles: int = 1,
         grip_lost_penalty: float = 10.0,
-        **kwargs,
+        **kwargs: Any,
     ):
         super().__init__(**kwargs)
         self.protocol = SteeringConfig(
@@ -76,7 +78,7 @@ class ReachEnv(RobotEnv):
 
     wheel = "removed"
 
-    def __init__(self, episode_s: float = 2.0, **kwargs):
+    def __init__(self, episode_s: float = 2.0, **kwargs: Any):
         super().__init__(**kwargs)
         self.max_steps = max(1, int(round(episode_s / self.control_dt)))
         self._targets = np.zeros((2, 3))

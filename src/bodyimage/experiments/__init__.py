@@ -1,1 +1,83 @@
-"""Experiments: Table I, learning, steering; each returns a metrics dict."""
+"""Experiments: Table I, learning, steering, the demo and sweeps; each returns its metrics."""
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
+    from bodyimage.experiments.demo import demo_configs, run_demo, steer_and_record
+    from bodyimage.experiments.learning import LearningConfig, LearningRun, task_targets
+    from bodyimage.experiments.results import (
+        DemoResult,
+        Evaluation,
+        GripLoss,
+        LearningResult,
+        SteeringResult,
+    )
+    from bodyimage.experiments.statistics import (
+        bootstrap_median_interval,
+        paired_difference,
+        wilson_interval,
+    )
+    from bodyimage.experiments.steering import SteeringConfig, run_steering
+    from bodyimage.experiments.sweep import (
+        CONDITIONS,
+        Condition,
+        SweepSettings,
+        parse_seeds,
+        run_sweep,
+    )
+
+__all__ = [
+    "CONDITIONS",
+    "Condition",
+    "DemoResult",
+    "Evaluation",
+    "GripLoss",
+    "LearningConfig",
+    "LearningResult",
+    "LearningRun",
+    "SteeringConfig",
+    "SteeringResult",
+    "SweepSettings",
+    "bootstrap_median_interval",
+    "demo_configs",
+    "paired_difference",
+    "parse_seeds",
+    "run_demo",
+    "run_steering",
+    "run_sweep",
+    "steer_and_record",
+    "task_targets",
+    "wilson_interval",
+]
+#: Where each name lives. They load on first use, so that ``bodyimage.experiments.statistics``
+#: can be read without importing MuJoCo and PyTorch.
+_HOME = {
+    "demo_configs": "bodyimage.experiments.demo",
+    "run_demo": "bodyimage.experiments.demo",
+    "steer_and_record": "bodyimage.experiments.demo",
+    "LearningConfig": "bodyimage.experiments.learning",
+    "LearningRun": "bodyimage.experiments.learning",
+    "task_targets": "bodyimage.experiments.learning",
+    "DemoResult": "bodyimage.experiments.results",
+    "Evaluation": "bodyimage.experiments.results",
+    "GripLoss": "bodyimage.experiments.results",
+    "LearningResult": "bodyimage.experiments.results",
+    "SteeringResult": "bodyimage.experiments.results",
+    "bootstrap_median_interval": "bodyimage.experiments.statistics",
+    "paired_difference": "bodyimage.experiments.statistics",
+    "wilson_interval": "bodyimage.experiments.statistics",
+    "SteeringConfig": "bodyimage.experiments.steering",
+    "run_steering": "bodyimage.experiments.steering",
+    "CONDITIONS": "bodyimage.experiments.sweep",
+    "Condition": "bodyimage.experiments.sweep",
+    "SweepSettings": "bodyimage.experiments.sweep",
+    "parse_seeds": "bodyimage.experiments.sweep",
+    "run_sweep": "bodyimage.experiments.sweep",
+}
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        return getattr(import_module(_HOME[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

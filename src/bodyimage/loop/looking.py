@@ -26,7 +26,8 @@ def look(
     Args:
         robot: the robot.
         consensus: the frame consensus and its estimator.
-        width, height: frame size, px.
+        width: frame width, px.
+        height: frame height, px.
         relative_to: ``object`` (the paper's estimate) or ``camera``.
         anchor: the full qpos the ``anchored`` estimation IKs are pulled toward (rad).
         on_frame: called with each frame; what it returns is what the software sees (a fault

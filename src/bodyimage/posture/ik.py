@@ -36,14 +36,16 @@ class HandIK:
     the same kinematics without muscles and geoms) and owns one ``MjData`` of it that it reuses;
     an instance is not thread-safe.
 
+    The keywords ``orientation_weight``, ``position_tolerance``, ``orientation_tolerance``,
+    ``posture_tolerance``, ``posture_gain``, ``max_iterations``, ``max_step``, ``damping`` and
+    ``min_damping`` are the same-named settings of :class:`IKConfig`, which override those of
+    ``config``.
+
     Args:
         robot: the robot model (default: Kengoro, the packaged nominal model).
         reference: reference posture for the redundancy, a full qpos or a keyframe name
             (default keyframe ``initial``).
         config: the solver's constants (default :class:`IKConfig`'s).
-        orientation_weight, position_tolerance, orientation_tolerance, posture_tolerance,
-        posture_gain, max_iterations, max_step, damping, min_damping: the same-named settings of
-            :class:`IKConfig`, which override those of ``config``.
     """
 
     def __init__(

@@ -35,7 +35,8 @@ def plot_wheel_angle(
 
     Args:
         time_s: sample times (s).
-        target_deg, true_deg: target and ground-truth wheel angle (deg) at each time.
+        target_deg: target wheel angle (deg) at each time.
+        true_deg: ground-truth wheel angle (deg) at each time.
         measured_deg: wheel angle from the hub marker (deg), None where the marker gave none.
         path: PNG file to write.
         grip_lost: (side, time) of each hand that came off, drawn as vertical lines.

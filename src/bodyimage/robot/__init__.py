@@ -1,0 +1,61 @@
+"""The robot: its model and description, the geometric muscle model, the wheel and markers.
+
+A robot is an MJCF model and a robot description (docs/robot.md) read together into a
+:class:`RobotModel`; without one, the robot is Kengoro (the packaged model).
+"""
+
+from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
+    from bodyimage.robot.description import (
+        ArmDescription,
+        MuscleGroup,
+        RobotDescription,
+        Table1Description,
+        kengoro_description,
+        load_description,
+    )
+    from bodyimage.robot.markers import MarkerSpec
+    from bodyimage.robot.model import SIDES, RobotModel, default_robot, robot_or_default
+    from bodyimage.robot.muscles import GeometricMuscleModel
+    from bodyimage.robot.wheel import WheelGeometry
+
+__all__ = [
+    "SIDES",
+    "ArmDescription",
+    "GeometricMuscleModel",
+    "MarkerSpec",
+    "MuscleGroup",
+    "RobotDescription",
+    "RobotModel",
+    "Table1Description",
+    "WheelGeometry",
+    "default_robot",
+    "kengoro_description",
+    "load_description",
+    "robot_or_default",
+]
+#: Where each name lives. They load on first use, so that ``bodyimage.robot.description`` can be
+#: read without importing MuJoCo.
+_HOME = {
+    "ArmDescription": "bodyimage.robot.description",
+    "MuscleGroup": "bodyimage.robot.description",
+    "RobotDescription": "bodyimage.robot.description",
+    "Table1Description": "bodyimage.robot.description",
+    "kengoro_description": "bodyimage.robot.description",
+    "load_description": "bodyimage.robot.description",
+    "MarkerSpec": "bodyimage.robot.markers",
+    "RobotModel": "bodyimage.robot.model",
+    "SIDES": "bodyimage.robot.model",
+    "default_robot": "bodyimage.robot.model",
+    "robot_or_default": "bodyimage.robot.model",
+    "GeometricMuscleModel": "bodyimage.robot.muscles",
+    "WheelGeometry": "bodyimage.robot.wheel",
+}
+
+
+def __getattr__(name: str):
+    if name in _HOME:
+        return getattr(import_module(_HOME[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -7,6 +7,12 @@ and is for tests and experiment metrics only.
 """
 
 from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
+    from bodyimage.loop.interface import MuscleSensors
+    from bodyimage.sim.deform import DeformationReport, build_plant_spec
+    from bodyimage.sim.plant import Plant
 
 __all__ = ["DeformationReport", "MuscleSensors", "Plant", "build_plant_spec"]
 #: Where each name lives. They load on first use, so that ``bodyimage.sim.severity`` can be read

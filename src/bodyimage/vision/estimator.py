@@ -168,7 +168,8 @@ class JointAngleEstimator:
         robot: the nominal robot model (its head camera gives the nominal camera pose and the
             field of view for the intrinsics).
         layout: marker ids, sizes and known poses.
-        width, height: image size (px).
+        width: image width (px).
+        height: image height (px).
         posture: the rhythm IK shared with posture generation (default: a new one on
             ``robot``).
         ik_tolerance: largest IK position residual accepted as an estimate (m).
