@@ -1,12 +1,14 @@
-# The two commands of the README:
+# The commands of the README:
 #   make demo   - the main job (creates or reuses .venv, installs what is missing, runs it)
 #   make test   - lint and the test suite (same set-up)
+#   make docs   - the documentation site into site/ (same set-up; strict: a broken link or
+#                 reference fails). The set-up installs the docs extra: the test suite builds it.
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint docs bench clean
 
 # torch is installed first, so that the project's range (torch>=2.3,<3) is already satisfied
 # when the project is installed. The pin alone does not choose the build: which wheel of
@@ -19,20 +21,24 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e '.[test,docs]'
 	touch $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/bodyimage demo --seed 0 --output out/demo
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks examples
+	$(VENV)/bin/ruff check src tests benchmarks examples docs/hooks
 
 test: lint
 	$(PY) -m pytest
+
+# NO_MKDOCS_2_WARNING quiets a banner Material prints on every build about its own future.
+docs: $(STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir site
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
 
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) out site
