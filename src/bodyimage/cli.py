@@ -434,6 +434,12 @@ def model_info(
     if as_json:
         typer.echo(json.dumps(info, indent=2))
         return
+    for table in (_robot_table, _joints_table, _groups_table, _arms_table, _bodies_table):
+        print_whole(table(info))
+
+
+def _robot_table(info: dict) -> Table:
+    """The robot: name, description, body frame, head camera, rhythm ratio, tensions, mass."""
     about = Table(title="Robot", show_header=False)
     about.add_column("", no_wrap=True)
     about.add_column("", no_wrap=True)
@@ -455,8 +461,11 @@ def model_info(
         ("total mass (kg)", f"{info['total_mass_kg']:.2f}"),
     ):
         about.add_row(label, Text(str(value)))
-    print_whole(about)
+    return about
 
+
+def _joints_table(info: dict) -> Table:
+    """The joints: limits, keyframes (deg) and drive."""
     # Names are never cut, whatever the terminal's width (no_wrap + their full width).
     joints = Table(title="Joints (angles in degrees)")
     width = max(len(j["name"]) for j in info["joints"])
@@ -473,16 +482,22 @@ def model_info(
             f"{j['initial_deg']:.1f}",
             j["drive"],
         )
-    print_whole(joints)
+    return joints
 
+
+def _groups_table(info: dict) -> Table:
+    """The body image's muscle groups: joints and muscles."""
     groups = Table(title="Muscle groups")
     for col, key in (("group", "name"), ("joints", "joints"), ("muscles", "muscles")):
         longest = max(len(n) for g in info["groups"] for n in np.atleast_1d(g[key]))
         groups.add_column(col, no_wrap=True, min_width=longest)
     for g in info["groups"]:
         groups.add_row(g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]))
-    print_whole(groups)
+    return groups
 
+
+def _arms_table(info: dict) -> Table:
+    """The arms: joints, hand site, scapula joints and their rhythm partners, servos."""
     arms = Table(title=f"Arms (rhythm ratio A = {info['rhythm_ratio']:.4f})")
     for col in ("arm", "joints", "hand site", "scapula", "rhythm partner", "servos"):
         arms.add_column(col, no_wrap=True)
@@ -496,8 +511,11 @@ def model_info(
             "\n".join(partner.get(j, "-") for j in a["scapula"]),
             "\n".join(a["servos"]),
         )
-    print_whole(arms)
+    return arms
 
+
+def _bodies_table(info: dict) -> Table:
+    """The bodies' masses and inertias."""
     bodies = Table(title=f"Bodies (total {info['total_mass_kg']:.2f} kg)")
     bodies.add_column("body", no_wrap=True, min_width=max(len(b["name"]) for b in info["bodies"]))
     for col in ("mass (kg)", "inertia diag (kg m²)"):
@@ -506,7 +524,7 @@ def model_info(
         bodies.add_row(
             b["name"], f"{b['mass_kg']:.2f}", " ".join(f"{x:.2e}" for x in b["inertia_diag_kg_m2"])
         )
-    print_whole(bodies)
+    return bodies
 
 
 def print_whole(table: Table, talk: Console | None = None) -> None:

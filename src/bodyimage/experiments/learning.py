@@ -723,27 +723,11 @@ class LearningRun:
             return None
         meta, files = found
         where = self.output / CHECKPOINT_LINK
-        differences = _settings_differences(
-            {k: meta.get(k) for k in self.identity()}, self.identity()
-        )
-        if differences:
-            raise InvalidInputError(
-                f"{self.output} holds a run with other settings ({'; '.join(differences)}); use "
-                "the same settings, a new --output, or drop --resume."
-            )
-        for name in (STATE_FILE, OPTIMIZER_FILE, PLANT_FILE, REPLAY_FILE, TEACHER_FILE):
-            if name not in files:
-                raise InvalidInputError(f"checkpoint {where} lacks {name}.")
+        self._refuse_other_settings(meta, files, where)
         try:
             # The files are named without the folder, which the message names first.
             state = _read_state(files[STATE_FILE], STATE_FILE)
-            image = BodyImage.load(where, self.robot)
-            kinds = sorted({net.kind for net in image.networks.values()})
-            if kinds != [self.config.network]:
-                raise InvalidInputError(
-                    f"checkpoint {where} holds a body image of network type {', '.join(kinds)}; "
-                    f"this run asks for {self.config.network} (--network)"
-                )
+            image = self._checkpoint_image(where)
             with _decoding(TEACHER_FILE, "teacher data"):
                 teacher = TeacherData.load(where / TEACHER_FILE, self.robot)
             with _decoding(TRACE_FILE, "a trace"):
@@ -771,14 +755,7 @@ class LearningRun:
             plant = self.new_plant()
             with _decoding(PLANT_FILE, "a plant snapshot"):
                 plant.restore(_npz_arrays(files[PLANT_FILE]))
-            fast = None
-            if self.config.average_window:
-                if FAST_WEIGHTS_FILE not in files:
-                    raise InvalidInputError(f"checkpoint {where} lacks {FAST_WEIGHTS_FILE}.")
-                # Read once here for its refusals, which name the file; with_weights reads it again.
-                load_tensors(files[FAST_WEIGHTS_FILE], FAST_WEIGHTS_FILE)
-                with _decoding(FAST_WEIGHTS_FILE, "network weights"):
-                    fast = with_weights(image, files[FAST_WEIGHTS_FILE])
+            fast = self._fast_weights(files, image, where) if self.config.average_window else None
             rng, faults = np.random.default_rng(), np.random.default_rng()
             with _decoding(STATE_FILE, "a learning state (its random generators' states)"):
                 rng.bit_generator.state = state["rng"]
@@ -802,6 +779,41 @@ class LearningRun:
             ledger=FrameLedger(state["ledger"]),
             fast=fast,
         )
+
+    def _refuse_other_settings(self, meta: dict, files: dict, where: Path) -> None:
+        """Refuse a checkpoint of a run with other settings, or one that lacks a file."""
+        differences = _settings_differences(
+            {k: meta.get(k) for k in self.identity()}, self.identity()
+        )
+        if differences:
+            raise InvalidInputError(
+                f"{self.output} holds a run with other settings ({'; '.join(differences)}); use "
+                "the same settings, a new --output, or drop --resume."
+            )
+        for name in (STATE_FILE, OPTIMIZER_FILE, PLANT_FILE, REPLAY_FILE, TEACHER_FILE):
+            if name not in files:
+                raise InvalidInputError(f"checkpoint {where} lacks {name}.")
+
+    def _checkpoint_image(self, where: Path) -> BodyImage:
+        """The checkpoint's body image, of this run's network type."""
+        image = BodyImage.load(where, self.robot)
+        kinds = sorted({net.kind for net in image.networks.values()})
+        if kinds != [self.config.network]:
+            raise InvalidInputError(
+                f"checkpoint {where} holds a body image of network type {', '.join(kinds)}; "
+                f"this run asks for {self.config.network} (--network)"
+            )
+        return image
+
+    @staticmethod
+    def _fast_weights(files: dict, image: BodyImage, where: Path) -> BodyImage:
+        """The trained (fast) weights of an averaging run's checkpoint, on ``image``'s networks."""
+        if FAST_WEIGHTS_FILE not in files:
+            raise InvalidInputError(f"checkpoint {where} lacks {FAST_WEIGHTS_FILE}.")
+        # Read once here for its refusals, which name the file; with_weights reads it again.
+        load_tensors(files[FAST_WEIGHTS_FILE], FAST_WEIGHTS_FILE)
+        with _decoding(FAST_WEIGHTS_FILE, "network weights"):
+            return with_weights(image, files[FAST_WEIGHTS_FILE])
 
     def _counter_problems(
         self, state: dict, meta: dict, teacher: TeacherData, trace: Trace | None

@@ -74,8 +74,30 @@ def table1(
         for label, joint in columns.items()
         if joint not in scapula
     }
+    return {
+        "format_version": FORMAT_VERSION,
+        "robot": robot.name,
+        "side": side,
+        "rhythm_ratio": rhythm.ratio,
+        "target": {
+            "position_m": target.position.tolist(),
+            "quaternion": None if target.quaternion is None else target.quaternion.tolist(),
+        },
+        "columns": list(columns),
+        "column_joints": columns,
+        "rows": _rows(stages, angles),
+        **{key: _stage(robot, side, stage) for key, stage in stages.items()},
+        "clipped_scapula_joints": list(result.clipped),
+        "hand_distance_m": distance,
+        "hand_rotation_rad": angle,
+        "finding": {"moves_less": less, "same_hand_pose": distance <= 1e-4},
+    }
+
+
+def _rows(stages: dict[str, Any], angles: dict[str, dict[str, float]]) -> list[dict[str, Any]]:
+    """The table's lines: each stage's column angles (rad and deg) and hand errors."""
     labels = {"no_scapula": "No scapula", "with_scapula": "With scapula"}
-    rows = [
+    return [
         {
             "label": labels[key],
             "angles_rad": angles[key],
@@ -88,24 +110,6 @@ def table1(
         }
         for key, stage in stages.items()
     ]
-    return {
-        "format_version": FORMAT_VERSION,
-        "robot": robot.name,
-        "side": side,
-        "rhythm_ratio": rhythm.ratio,
-        "target": {
-            "position_m": target.position.tolist(),
-            "quaternion": None if target.quaternion is None else target.quaternion.tolist(),
-        },
-        "columns": list(columns),
-        "column_joints": columns,
-        "rows": rows,
-        **{key: _stage(robot, side, stage) for key, stage in stages.items()},
-        "clipped_scapula_joints": list(result.clipped),
-        "hand_distance_m": distance,
-        "hand_rotation_rad": angle,
-        "finding": {"moves_less": less, "same_hand_pose": distance <= 1e-4},
-    }
 
 
 def _target(robot: RobotModel, side: str, spec, wheel: WheelGeometry | None) -> HandTarget:

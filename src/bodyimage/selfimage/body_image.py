@@ -368,6 +368,72 @@ def _saved_type(group_meta: dict[str, Any]) -> type[GroupNetwork]:
     return network_type(group_meta.get("network", DEFAULT_NETWORK))
 
 
+def _group_differences(
+    name: str, g: MuscleGroup, gm: dict[str, Any], fp: dict[str, Any], robot: RobotModel
+) -> tuple[list[str], bool]:
+    """How one group's saved metadata differs from the robot's group; and whether a difference
+    was found that says what changed (names, ranges, lengths), beyond the fingerprint."""
+    diffs: list[str] = []
+    specific = False
+    saved_kind = gm.get("network", DEFAULT_NETWORK)
+    if not (isinstance(saved_kind, str) and saved_kind in NETWORK_TYPES):
+        diffs.append(
+            f"group {name!r} is a network of type {str(saved_kind)[:40]!r}, which this "
+            f"version does not know (it knows {', '.join(NETWORK_TYPES)})"
+        )
+    for kind, have, want in (
+        ("joints", gm.get("joints"), list(g.joints)),
+        ("muscles", gm.get("muscles"), list(g.muscles)),
+    ):
+        if have != want:
+            only_file = [x for x in have or [] if x not in want]
+            only_robot = [x for x in want if x not in (have or [])]
+            detail = (
+                f"only in file {excerpt(only_file)}, only in robot {only_robot}"
+                if only_file or only_robot
+                else f"same names in another order: file {excerpt(have, 400)}, robot {want}"
+            )
+            diffs.append(f"group {name!r} {kind} differ: {detail}")
+            specific = True
+    if gm.get("joints") == list(g.joints):
+        saved = np.asarray(gm.get("joint_limits"), dtype=float)
+        now = robot.joint_limits(g.joints)
+        if saved.shape != now.shape:
+            diffs.append(
+                f"group {name!r} has {len(saved)} joint ranges in the file, {len(now)} joints"
+            )
+            specific = True
+        elif not np.allclose(saved, now, atol=1e-9):
+            for j, a, b in zip(g.joints, saved.tolist(), now.tolist(), strict=False):
+                if not np.allclose(a, b, atol=1e-9):
+                    diffs.append(
+                        f"joint range of {j!r} differs: file [{np.degrees(a[0]):.2f}°, "
+                        f"{np.degrees(a[1]):.2f}°], robot [{np.degrees(b[0]):.2f}°, "
+                        f"{np.degrees(b[1]):.2f}°]"
+                    )
+            specific = True
+    if gm.get("muscles") == list(g.muscles):
+        saved = np.asarray(gm.get("geometric_lengths_initial"), dtype=float)
+        now = np.array([fp["lengths_initial"][m] for m in g.muscles])
+        if saved.shape != now.shape:
+            diffs.append(
+                f"group {name!r} has {len(saved)} geometric lengths in the file, {len(now)} muscles"
+            )
+            specific = True
+        else:
+            off = np.abs(saved - now)
+            bad = [
+                f"{m} ({d * 1e3:.3f} mm)" for m, d in zip(g.muscles, off, strict=True) if d > 1e-6
+            ]
+            if bad:
+                diffs.append(
+                    f"geometric lengths at keyframe 'initial' differ in group {name!r}: "
+                    + ", ".join(bad)
+                )
+                specific = True
+    return diffs, specific
+
+
 def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotModel) -> list[str]:
     """Every way the saved metadata and weights differ from what ``robot`` needs."""
     diffs: list[str] = []
@@ -387,66 +453,9 @@ def _metadata_differences(meta: dict[str, Any], payload: bytes, robot: RobotMode
     fp = robot_fingerprint(robot)
     specific = False
     for name in sorted(set(groups) & set(robot.groups)):
-        g, gm = robot.groups[name], groups[name]
-        saved_kind = gm.get("network", DEFAULT_NETWORK)
-        if not (isinstance(saved_kind, str) and saved_kind in NETWORK_TYPES):
-            diffs.append(
-                f"group {name!r} is a network of type {str(saved_kind)[:40]!r}, which this "
-                f"version does not know (it knows {', '.join(NETWORK_TYPES)})"
-            )
-        for kind, have, want in (
-            ("joints", gm.get("joints"), list(g.joints)),
-            ("muscles", gm.get("muscles"), list(g.muscles)),
-        ):
-            if have != want:
-                only_file = [x for x in have or [] if x not in want]
-                only_robot = [x for x in want if x not in (have or [])]
-                detail = (
-                    f"only in file {excerpt(only_file)}, only in robot {only_robot}"
-                    if only_file or only_robot
-                    else f"same names in another order: file {excerpt(have, 400)}, robot {want}"
-                )
-                diffs.append(f"group {name!r} {kind} differ: {detail}")
-                specific = True
-        if gm.get("joints") == list(g.joints):
-            saved = np.asarray(gm.get("joint_limits"), dtype=float)
-            now = robot.joint_limits(g.joints)
-            if saved.shape != now.shape:
-                diffs.append(
-                    f"group {name!r} has {len(saved)} joint ranges in the file, {len(now)} joints"
-                )
-                specific = True
-            elif not np.allclose(saved, now, atol=1e-9):
-                for j, a, b in zip(g.joints, saved.tolist(), now.tolist(), strict=False):
-                    if not np.allclose(a, b, atol=1e-9):
-                        diffs.append(
-                            f"joint range of {j!r} differs: file [{np.degrees(a[0]):.2f}°, "
-                            f"{np.degrees(a[1]):.2f}°], robot [{np.degrees(b[0]):.2f}°, "
-                            f"{np.degrees(b[1]):.2f}°]"
-                        )
-                specific = True
-        if gm.get("muscles") == list(g.muscles):
-            saved = np.asarray(gm.get("geometric_lengths_initial"), dtype=float)
-            now = np.array([fp["lengths_initial"][m] for m in g.muscles])
-            if saved.shape != now.shape:
-                diffs.append(
-                    f"group {name!r} has {len(saved)} geometric lengths in the file, "
-                    f"{len(now)} muscles"
-                )
-                specific = True
-            else:
-                off = np.abs(saved - now)
-                bad = [
-                    f"{m} ({d * 1e3:.3f} mm)"
-                    for m, d in zip(g.muscles, off, strict=True)
-                    if d > 1e-6
-                ]
-                if bad:
-                    diffs.append(
-                        f"geometric lengths at keyframe 'initial' differ in group {name!r}: "
-                        + ", ".join(bad)
-                    )
-                    specific = True
+        found, said = _group_differences(name, robot.groups[name], groups[name], fp, robot)
+        diffs += found
+        specific = specific or said
     if meta.get("robot_hash") != fp["hash"] and not specific:
         diffs.append(
             f"robot model fingerprint differs (file {str(meta.get('robot_hash'))[:12]}, robot "
