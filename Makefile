@@ -28,7 +28,7 @@ demo: $(STAMP)
 	$(VENV)/bin/bodyimage demo --seed 0 --output out/demo
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks examples docs/hooks
+	$(VENV)/bin/ruff check src tests benchmarks studies examples docs/hooks
 
 test: lint
 	$(PY) -m pytest

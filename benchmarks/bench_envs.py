@@ -5,7 +5,7 @@ simulated time over the wall-clock time of the steps (resets, which build a robo
 initial posture, are timed apart). For comparison across machine loads, the plant alone holding
 its commands is timed in the same run (``plant_holding_real_time_factor``). One core. Writes
 benchmarks/results/bench_envs.json (``--integrator NAME``: the plants built with another MuJoCo
-integrator, as ``benchmarks/chatter_probe.py`` does; then bench_envs_<name>.json).
+integrator, as ``studies/chatter_probe.py`` does; then bench_envs_<name>.json).
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def main() -> None:
     ap.add_argument("--integrator", default=None, help="default: the plant's own")
     args = ap.parse_args()
     if args.integrator:
-        from chatter_probe import use_integrator
+        from common import use_integrator
 
         use_integrator(args.integrator)
     pin_one_core()

@@ -1,4 +1,5 @@
-"""Shared helpers of the benchmark scripts: machine facts and JSON output."""
+"""Shared helpers of the benchmark scripts and the studies (``studies/common.py`` loads this file):
+machine facts, JSON output under ``benchmarks/results``, the plant's integrator."""
 
 from __future__ import annotations
 
@@ -58,3 +59,20 @@ def write_result(name: str, result: dict) -> Path:
 
     result = {"benchmark": name, "machine": machine(), **result}
     return atomic_write_json(RESULTS / f"{name}.json", result)
+
+
+def use_integrator(name: str) -> None:
+    """Build every plant of this process with MuJoCo's integrator ``name``."""
+    import mujoco
+
+    import bodyimage.sim.plant as plant_module
+
+    integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{name.upper()}")
+    build = plant_module.build_plant_spec
+
+    def build_with(*args, **kwargs):
+        spec, report = build(*args, **kwargs)
+        spec.option.integrator = integrator
+        return spec, report
+
+    plant_module.build_plant_spec = build_with

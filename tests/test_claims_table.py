@@ -1,4 +1,4 @@
-"""benchmarks/claims_table.py: the README's claims table built from a sweep's summary.json, and
+"""studies/claims_table.py: the README's claims table built from a sweep's summary.json, and
 the marked block of a file replaced by it (and refused where the markers are missing)."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-sys.path.insert(0, str(BENCHMARKS))
+STUDIES = Path(__file__).resolve().parents[1] / "studies"
+sys.path.insert(0, str(STUDIES))
 from claims_table import END, START, load, replace_between_markers, rows, table  # noqa: E402
 
 
@@ -131,7 +131,7 @@ def test_missing_or_misplaced_markers_are_an_error(text):
 def test_the_command_writes_the_file_or_refuses(summary_path, tmp_path):
     readme = tmp_path / "README.md"
     readme.write_text(f"intro\n{START}\n{END}\noutro\n")
-    script = [sys.executable, str(BENCHMARKS / "claims_table.py"), str(summary_path)]
+    script = [sys.executable, str(STUDIES / "claims_table.py"), str(summary_path)]
     done = subprocess.run([*script, "--write", str(readme)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     written = readme.read_text()

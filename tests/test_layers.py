@@ -194,7 +194,7 @@ def _called(call: ast.Call) -> str:
 
 def test_no_private_attribute_of_another_modules_class_is_read():
     """Issue 13's floor: a class's private state is read only by its own module (the package,
-    the tests, the benchmarks and the examples alike). A name that the reading file's own classes
+    the tests, the benchmarks, the studies and the examples alike). A name that the reading file's own classes
     also define is let through (the check cannot tell the objects apart)."""
     package = Path(bodyimage.__file__).resolve().parent
     root = package.parents[1]
@@ -204,6 +204,7 @@ def test_no_private_attribute_of_another_modules_class_is_read():
         *package.rglob("*.py"),
         *(root / "tests").glob("*.py"),
         *(root / "benchmarks").glob("*.py"),
+        *(root / "studies").glob("*.py"),
         *(root / "examples").glob("*.py"),
     ]
     bad = []

@@ -97,7 +97,7 @@ def test_a_co_contracted_robot_holds_still():
     the 300 N limit): no joint moves faster than 5°/s once it has settled. With semi-implicit
     Euler at the same 2 ms step, which integrates the wires' damping explicitly, this test saw
     392°/s: a numerical vibration (the scapula and shoulder roll, at the step's stability limit,
-    ~160 Hz, in ``benchmarks/chatter_probe.py``)."""
+    ~160 Hz, in ``studies/chatter_probe.py``)."""
     plant = Plant(4, wheel="removed")
     oracle = Oracle(plant)
     plant.initial_posture()

@@ -19,7 +19,7 @@ disagreed with one reference are counted per reference (``disagreed_with_one``).
 either check alone, in 300 clean postures of robot 0 the screening threw away 22 estimates whose
 hands were as accurate as the accepted ones, 2.4–4.1 mm from the true hand against 3.3 mm median,
 13 of them within 20 postures where the body image had not learned the left arm yet:
-``benchmarks/screening_probe.py --seed 0`` at 176d13f, before this rule.)
+``studies/screening_probe.py --seed 0`` at 176d13f, before this rule.)
 
 The residual of each check is the largest absolute difference over the arm's joints (rad). It
 is compared with a threshold that adapts to the running residuals, robustly: the median plus

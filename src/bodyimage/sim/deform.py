@@ -818,7 +818,7 @@ def build_plant_spec(
     # Euler treats only joint damping implicitly; with it, under strong co-contraction (the
     # stiffening wires at ~300 N) an arm's scapula and shoulder roll counter-rotated at ~160 Hz,
     # the stability limit 1 / (pi dt) of a 2 ms step: a numerical vibration, not the robot's
-    # (``benchmarks/chatter_probe.py --count 100 --integrator euler``; the plant test
+    # (``studies/chatter_probe.py --count 100 --integrator euler``; the plant test
     # ``test_a_co_contracted_robot_holds_still``). It costs ~5 us a step holding still and about
     # a quarter of the environments' speed under random actions (docs/experiments.md, "Speed").
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST

@@ -14,7 +14,7 @@ from bodyimage.exceptions import InvalidInputError
 #: Kengoro-class robot and is what severity 1 means; the severity scales them together
 #: (docs/architecture.md, 'Severity'). The scale was meant to be identified from the paper's
 #: one observation of the real robot (with its geometric body image Kengoro's hand came off
-#: the wheel soon after the start of the ±10° protocol; benchmarks/identify_severity.py). It is
+#: the wheel soon after the start of the ±10° protocol; studies/identify_severity.py). It is
 #: NOT identified: on this robot no plausible severity reproduces that observation on most
 #: robots (docs/experiments.md, "Older results"), so the default stays at the physical estimates.
 DEFAULT_SEVERITY = 1.0

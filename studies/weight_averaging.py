@@ -1,7 +1,7 @@
 """Would averaging the body image's weights make one robot's runs agree? A probe, not a setting.
 
 Two runs per seed that differ only in how often they evaluate themselves (every 25 postures,
-the default, and every 30: the yardstick of ``benchmarks/fault_injection.py``) end with body
+the default, and every 30: the yardstick of ``studies/fault_injection.py``) end with body
 images several mm apart. Each run here records the body image after every network update
 (``LearningRun(after_update=...)``; the runs are the default ones, unchanged); afterwards the
 final image and the averages of the last K updates' weights (Polyak averaging) are evaluated on
@@ -9,7 +9,7 @@ one freshly built robot of the seed (the seed's evaluation postures; hand error,
 Reported per seed and K: both runs' errors and their gap; summed up: the mean gap and the mean
 error over the runs.
 
-Run: python benchmarks/weight_averaging.py [--seeds 0 1 2 3 4] [--k 10 33] [--jobs 2]
+Run: python studies/weight_averaging.py [--seeds 0 1 2 3 4] [--k 10 33] [--jobs 2]
 A run whose snapshots are saved in benchmarks/results/weight_averaging/ is not run again. Writes
 benchmarks/results/weight_averaging.json.
 """

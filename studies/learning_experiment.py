@@ -2,7 +2,7 @@
 
 Modes: ``object`` (the method), ``camera`` (camera-relative teacher data) and
 ``object-no-servo`` (the method without the servo-offset calibration, an ablation).
-Run: python benchmarks/learning_experiment.py [--seeds 0 1 2 3 4] [--modes ...] [--jobs 2]
+Run: python studies/learning_experiment.py [--seeds 0 1 2 3 4] [--modes ...] [--jobs 2]
 Writes benchmarks/results/learning.json and each run's folder under benchmarks/results/learning/.
 """
 

@@ -8,7 +8,7 @@ one's (evaluation set of the learning run), the calibration error of the initial
 procedure (RMS over the muscle-driven joints, from the oracle), for each steering run whether and
 when a hand came off, peak grip force, reached wheel angles, tracking RMS and tension range.
 
-Run: python benchmarks/severity_sweep.py [--severities 0 0.5 1 1.5 2] [--seeds 0 ... 9]
+Run: python studies/severity_sweep.py [--severities 0 0.5 1 1.5 2] [--seeds 0 ... 9]
      [--postures 300] [--workers 2] [--name severity_sweep]
 Cells already in benchmarks/results/<name>/cells/ are kept (the sweep resumes); a failed cell is
 recorded with its error. Writes benchmarks/results/<name>.json (every cell and, per severity, the

@@ -14,7 +14,7 @@ roll joint moves faster than 50°/s when the frames are taken. ``--integrator`` 
 with another MuJoCo integrator than its own (implicitfast), to tell a numerical vibration
 from a physical one (semi-implicit Euler, ``euler``, vibrates).
 
-Run: python benchmarks/chatter_probe.py [--seed 4] [--posture 27]
+Run: python studies/chatter_probe.py [--seed 4] [--posture 27]
      [--joints right_scapula_roll right_shoulder_roll] [--steps 200]
      [--count N] [--integrator euler|implicitfast|implicit|rk4]
 """
@@ -26,7 +26,7 @@ import os
 
 import numpy as np
 
-from common import RESULTS, write_result
+from common import RESULTS, use_integrator, write_result
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -38,23 +38,6 @@ class Reached(Exception):
 #: Joints whose speed ``--count`` watches.
 WATCHED = ("left_scapula_roll", "right_scapula_roll", "left_shoulder_roll", "right_shoulder_roll")
 FAST_DEG_S = 50.0
-
-
-def use_integrator(name: str) -> None:
-    """Build every plant of this process with MuJoCo's integrator ``name``."""
-    import mujoco
-
-    import bodyimage.sim.plant as plant_module
-
-    integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{name.upper()}")
-    build = plant_module.build_plant_spec
-
-    def build_with(*args, **kwargs):
-        spec, report = build(*args, **kwargs)
-        spec.option.integrator = integrator
-        return spec, report
-
-    plant_module.build_plant_spec = build_with
 
 
 def main() -> None:

@@ -7,7 +7,7 @@ refinements of 0.5 s), wait ``--wait`` s more, then take three head-camera frame
 pose that vision gives moved (object-relative, mm) and how far the true hand moved (truth, for
 the analysis). Two frames count as agreeing within 1.5 mm (``ConsensusConfig``).
 
-Run: python benchmarks/stillness_probe.py [--seed 614919] [--severity 1 3] [--wait 0 3]
+Run: python studies/stillness_probe.py [--seed 614919] [--severity 1 3] [--wait 0 3]
 Writes benchmarks/results/stillness_probe.json.
 """
 

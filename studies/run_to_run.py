@@ -1,7 +1,7 @@
 """Why two learning runs of one robot end apart: the robot, or the learning?
 
 Reads two finished learning runs of the same seed (folders of ``bodyimage learn`` or of
-``benchmarks/fault_injection.py``, e.g. its ``clean`` and ``corrupted`` runs) and measures:
+``studies/fault_injection.py``, e.g. its ``clean`` and ``corrupted`` runs) and measures:
 
 - ``fresh_plant``: each run's final body image on the same freshly built robot (the seed's
   evaluation postures): hand error per arm, median mm, and the mean hand offset (mm, body frame);
@@ -23,7 +23,7 @@ Reads two finished learning runs of the same seed (folders of ``bodyimage learn`
 
 Truth is read from the traces and the simulator for this analysis only.
 
-Run: python benchmarks/run_to_run.py RUN_A RUN_B [--seed S] [--last 100] [--window 60]
+Run: python studies/run_to_run.py RUN_A RUN_B [--seed S] [--last 100] [--window 60]
      [--name run_to_run]
 Writes benchmarks/results/<name>.json.
 """

@@ -5,9 +5,9 @@ Ray that the sweep starts itself (as ``bodyimage sweep --backend ray`` does with
 times both, and compares every cell: its record without ``elapsed_s`` and the learned body
 image's files, byte for byte. The pretraining cache is filled before either is timed.
 
-Run: python benchmarks/sweep_backends.py [--seeds 0-19] [-c paper ...] [--workers 2]
+Run: python studies/sweep_backends.py [--seeds 0-19] [-c paper ...] [--workers 2]
      [--backends local ray] [--keep]
-     python benchmarks/sweep_backends.py --compare FOLDER_A FOLDER_B
+     python studies/sweep_backends.py --compare FOLDER_A FOLDER_B
 The second form runs nothing: it compares the tasks two existing sweep folders share (e.g. a
 ``bodyimage sweep`` on the pool and the same with ``--backend ray``) and writes
 benchmarks/results/sweep_compare.json.

@@ -14,7 +14,7 @@ only):
 
 and how far the weights moved over the window (RMS over the parameters, relative to their RMS).
 
-Run: python benchmarks/averaging_probe.py [--seed 3036] [--postures 150] [--window 30]
+Run: python studies/averaging_probe.py [--seed 3036] [--postures 150] [--window 30]
 Writes benchmarks/results/averaging_probe.json.
 """
 

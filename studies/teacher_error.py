@@ -8,7 +8,7 @@ the learned hand error, and whether the re-run's final hand error equals the swe
 (it must: the same seed gives the same run). The learned hand error over the teacher's is the
 issue's floor (≤ 1.5, and ≤ 5 mm).
 
-Run: python benchmarks/teacher_error.py SWEEP_FOLDER [--condition paper] [--jobs 2]
+Run: python studies/teacher_error.py SWEEP_FOLDER [--condition paper] [--jobs 2]
 Writes benchmarks/results/teacher_error.json (runs kept in benchmarks/results/teacher_error/).
 """
 

@@ -13,7 +13,7 @@ With ``--write FILE`` the text between the lines ``<!-- claims-table:start -->``
 rename); a file without exactly one pair of markers is an error, not a silent no-op. With
 ``--marker NAME`` the block is ``<!-- NAME:start -->`` … ``<!-- NAME:end -->`` (a second table).
 
-Run: python benchmarks/claims_table.py [SUMMARY] [--write README.md] [--marker NAME]
+Run: python studies/claims_table.py [SUMMARY] [--write README.md] [--marker NAME]
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ forward kinematics, then the command line's rhythm IK (``bodyimage --robot FILE 
 result's joint angles go through forward kinematics again and count as reached within 0.1 mm
 and 0.1 deg. Writes ``benchmarks/results/robot_ik_reach_<robot>.json``::
 
-    python benchmarks/robot_ik_reach.py --robot tests/data/other_robot/other.toml --targets 1000
+    python studies/robot_ik_reach.py --robot tests/data/other_robot/other.toml --targets 1000
 """
 
 from __future__ import annotations

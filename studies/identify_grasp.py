@@ -13,7 +13,7 @@ identified squeeze is the largest at which the geometric body image loses the wh
 80 % of the robots at the default severity (the paper's observation); the squeezes whose Wilson
 interval contains 80 % are reported beside it.
 
-Run: python benchmarks/identify_grasp.py [--seeds ...] [--squeezes 8 10 12 15 20 25 30]
+Run: python studies/identify_grasp.py [--seeds ...] [--squeezes 8 10 12 15 20 25 30]
      [--severities 0.5 1 2] [--learned] [--jobs 2]
 Resumable: each finished cell is kept in benchmarks/results/identify_grasp/.
 Writes benchmarks/results/identify_grasp.json and identify_grasp.png.

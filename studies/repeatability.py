@@ -8,7 +8,7 @@ the same vision. Reported per seed: each run's final hand error (the learning ru
 evaluation, median mm), the largest over the smallest (floor: ≤ 1.25 on each robot), and the
 same for the final image on one freshly built robot (``learning_budget.measure``).
 
-Run: python benchmarks/repeatability.py [--seeds ...] [--method closed-loop] [--jobs 2]
+Run: python studies/repeatability.py [--seeds ...] [--method closed-loop] [--jobs 2]
 Resumable: each finished run is kept in benchmarks/results/repeatability_<method>/.
 Writes benchmarks/results/repeatability_<method>.json.
 """
@@ -40,12 +40,13 @@ def one(job: tuple[int, int, int, str, str]) -> dict:
     torch.set_num_threads(1)
     from dataclasses import replace
 
+    from learning_budget import measure
+
     from bodyimage.experiments.demo import demo_configs
     from bodyimage.experiments.learning import LearningRun
     from bodyimage.experiments.sweep import CONDITIONS
     from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.body_image import BodyImage
-    from learning_budget import measure
 
     config, _ = demo_configs(False)
     if method != "default":

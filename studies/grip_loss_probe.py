@@ -13,7 +13,7 @@ names the mechanism.
 Before that, for the severity sweep's ten robots at severities 1, 2 and ``--severity``: how far
 each hand's grip site sits from the rim's centre line when the initial posture has been set up.
 
-Run: python benchmarks/grip_loss_probe.py --seeds 227083 514269 614919 --severity 3
+Run: python studies/grip_loss_probe.py --seeds 227083 514269 614919 --severity 3
 Writes benchmarks/results/grip_loss_probe.json.
 """
 

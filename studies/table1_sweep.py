@@ -8,7 +8,7 @@ takes a share of the motion) and the holding tensions of the arm muscles (the te
 geometric moment arms, gravity only: sum and largest, N). Targets any stage misses are counted
 and left out. The paper reports one posture (GH 4.9°/8.9° → 2.5°/5.8°, elbow −102.2° → −95.4°).
 
-Run: python benchmarks/table1_sweep.py [--targets 200] [--ratios 0.2857 0.3704 0.4348 0.5]
+Run: python studies/table1_sweep.py [--targets 200] [--ratios 0.2857 0.3704 0.4348 0.5]
 Writes benchmarks/results/table1_sweep.json and table1_sweep.png.
 """
 

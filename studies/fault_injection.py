@@ -21,7 +21,7 @@ rejected (``experiments.frame_faults``). Floors: hand error within 20 % of the c
 >= 95 % of harmful frames rejected, <= 5 % of clean frames rejected; outliers: no worse than
 clean + 1 mm.
 
-Run: python benchmarks/fault_injection.py [--seeds 0 1 2 3 4] [--modes ...] [--jobs 2]
+Run: python studies/fault_injection.py [--seeds 0 1 2 3 4] [--modes ...] [--jobs 2]
 Resumable: each run keeps its checkpoint in benchmarks/results/fault_injection/. Writes
 benchmarks/results/fault_injection.json.
 """

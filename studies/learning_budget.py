@@ -24,7 +24,7 @@ L-BFGS on all the labels with a prior (the weights' squared distance to the geom
 and stop early on held-out labels (the last 20 % of postures). Truth is read here for the
 analysis only.
 
-Run: python benchmarks/learning_budget.py [--seeds 0,1] [--postures 100,300,1000]
+Run: python studies/learning_budget.py [--seeds 0,1] [--postures 100,300,1000]
      [--teacher-postures 3000] [--closed-loop] [--name learning_budget]
 Writes benchmarks/results/<name>.json and <name>.png.
 """
@@ -154,12 +154,13 @@ def true_qpos(folder: Path, robot) -> np.ndarray:
 
 
 def budget_of_seed(seed: int, args, work: Path, progress) -> dict:
+    from run_to_run import same_commands
+
     from bodyimage.experiments.learning import TEACHER_FILE, LearningConfig, LearningRun
     from bodyimage.robot.model import RobotModel
     from bodyimage.selfimage.body_image import BodyImage
     from bodyimage.selfimage.learning import TeacherData
     from bodyimage.selfimage.pretrain import pretrain
-    from run_to_run import same_commands
 
     robot = RobotModel()
     config = LearningConfig(

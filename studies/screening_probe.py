@@ -9,7 +9,7 @@ against the simulator's truth: for this probe only; the screening never sees it)
 true errors of the accepted and of the rejected estimates. Writes
 benchmarks/results/screening_probe_seed<seed>.json.
 
-Run: python benchmarks/screening_probe.py [--seed 2] [--postures 300]
+Run: python studies/screening_probe.py [--seed 2] [--postures 300]
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ start (a robot that loses it during the initial posture does not count as the ob
 magnitudes of ``sim/deform.py`` are physical estimates; this says how far the real robot was from
 its geometric model in their units, and is what ``DEFAULT_SEVERITY`` records.
 
-Run: python benchmarks/identify_severity.py [--severities 0.5 1 1.5 2 3] [--seeds 100 ... 109]
+Run: python studies/identify_severity.py [--severities 0.5 1 1.5 2 3] [--seeds 100 ... 109]
      [--share 0.8] [--workers 2]
 Writes benchmarks/results/identify_severity.json.
 """

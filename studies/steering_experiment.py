@@ -1,7 +1,7 @@
 """Issue-7 experiment: steering on seeds 0-4 with the geometric and the learned body image.
 
-Needs the learned body images of benchmarks/learning_experiment.py (object-relative runs).
-Run: python benchmarks/steering_experiment.py [--seeds 0 1 2 3 4] [--jobs 2]
+Needs the learned body images of studies/learning_experiment.py (object-relative runs).
+Run: python studies/steering_experiment.py [--seeds 0 1 2 3 4] [--jobs 2]
 Writes benchmarks/results/steering.json (amplitude 10 deg before and after learning, and 30 deg
 after learning) and each run's metrics and plot under benchmarks/results/steering/.
 """

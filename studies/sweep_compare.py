@@ -8,7 +8,7 @@ bootstrap 95 % intervals, the median paired difference b − a with its interval
 signed-rank p), the share of robots that lost the wheel with the learned body image (Wilson 95 %
 intervals) and the geometric runs' hand errors (which a change of control alone also moves).
 
-Run: python benchmarks/sweep_compare.py FOLDER_A FOLDER_B [--a-condition paper]
+Run: python studies/sweep_compare.py FOLDER_A FOLDER_B [--a-condition paper]
      [--b-condition paper] [--name sweep_compare]
 Writes benchmarks/results/<name>.json.
 """

@@ -6,8 +6,8 @@ being written, caught by watching the folder), then runs it with ``--resume`` to
 compares every output file and every file of the committed checkpoint with the reference, byte
 for byte.
 
-    python benchmarks/resume_check.py                      # seed 7, 120 postures, 5 trials
-    python benchmarks/resume_check.py --postures 30 --per-round 10 --trials 3   # smaller
+    python studies/resume_check.py                      # seed 7, 120 postures, 5 trials
+    python studies/resume_check.py --postures 30 --per-round 10 --trials 3   # smaller
 
 Writes ``benchmarks/results/resume_check.json``.
 """
