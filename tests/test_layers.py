@@ -51,7 +51,17 @@ LAYERS = (
     "cli",
     "__main__",
 )
-BASE = ("exceptions", "io", "transforms", "formats", "trace", "checkpoint", "compiled", "__init__")
+BASE = (
+    "exceptions",
+    "io",
+    "transforms",
+    "formats",
+    "trace",
+    "checkpoint",
+    "compiled",
+    "caches",
+    "__init__",
+)
 
 
 def layer_of(parts: tuple[str, ...]) -> int:

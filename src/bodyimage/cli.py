@@ -329,9 +329,11 @@ def main_options(
 
     Every command works on the robot of --robot FILE (docs/robot.md), Kengoro by default."""
     ctx.meta[ROBOT_KEY] = robot
+    from bodyimage.caches import use_user_numba_cache
     from bodyimage.report.render import select_offscreen_gl
 
     select_offscreen_gl()  # before any command imports mujoco
+    use_user_numba_cache()  # before any command imports a module compiled with Numba
 
 
 def severity_option():
@@ -843,10 +845,11 @@ def _column_label(name: str) -> str:
 
 
 def default_cache_dir() -> Path:
-    """Where pretrained body images are cached (``$BODYIMAGE_CACHE`` or ~/.cache/bodyimage)."""
-    import os
+    """Where pretrained body images are cached: ``$BODYIMAGE_CACHE``, else
+    ``$XDG_CACHE_HOME/bodyimage`` or ``~/.cache/bodyimage`` (:mod:`bodyimage.caches`)."""
+    from bodyimage.caches import pretraining_cache_dir
 
-    return Path(os.environ.get("BODYIMAGE_CACHE", Path.home() / ".cache" / "bodyimage"))
+    return pretraining_cache_dir()
 
 
 def pretraining_cache(cache: Path | None, robot) -> Path:
