@@ -1,12 +1,16 @@
 # The two commands of the README:
 #   make demo   - the main job (creates or reuses .venv, installs what is missing, runs it)
 #   make test   - lint and the test suite (same set-up)
+# and for CI (.ci/run runs it after `make test`):
+#   make test-install - build the sdist and wheel, install the wheel in a fresh virtual
+#                       environment outside the tree, make it read-only, run five commands from
+#                       it (tests/test_wheel_install.py; minutes, so not part of `make test`)
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test test-install lint bench clean
 
 # torch is installed first, so that the project's range (torch>=2.3,<3) is already satisfied
 # when the project is installed. The pin alone does not choose the build: which wheel of
@@ -30,6 +34,10 @@ lint: $(STAMP)
 
 test: lint
 	$(PY) -m pytest
+
+# -rP prints the wheel's size, the read-only method and each step's time.
+test-install: $(STAMP)
+	$(PY) -m pytest tests/test_wheel_install.py --slow-install -rP
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
