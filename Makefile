@@ -3,12 +3,16 @@
 #   make test   - lint and the test suite (same set-up)
 #   make docs   - the documentation site into site/ (same set-up; strict: a broken link or
 #                 reference fails). The set-up installs the docs extra: the test suite builds it.
+# and for CI (.ci/run runs it after `make test`):
+#   make test-install - build the sdist and wheel, install the wheel in a fresh virtual
+#                       environment outside the tree, make it read-only, run five commands from
+#                       it (tests/test_wheel_install.py; minutes, so not part of `make test`)
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: demo test lint docs bench clean
+.PHONY: demo test test-install lint docs bench clean
 
 # torch is installed first, so that the project's range (torch>=2.3,<3) is already satisfied
 # when the project is installed. The pin alone does not choose the build: which wheel of
@@ -36,6 +40,10 @@ test: lint
 # NO_MKDOCS_2_WARNING quiets a banner Material prints on every build about its own future.
 docs: $(STAMP)
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir site
+
+# -rP prints the wheel's size, the read-only method and each step's time.
+test-install: $(STAMP)
+	$(PY) -m pytest tests/test_wheel_install.py --slow-install -rP
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done

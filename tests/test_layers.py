@@ -51,7 +51,17 @@ LAYERS = (
     "cli",
     "__main__",
 )
-BASE = ("exceptions", "io", "transforms", "formats", "trace", "checkpoint", "compiled", "__init__")
+BASE = (
+    "exceptions",
+    "io",
+    "transforms",
+    "formats",
+    "trace",
+    "checkpoint",
+    "compiled",
+    "caches",
+    "__init__",
+)
 
 
 def layer_of(parts: tuple[str, ...]) -> int:
@@ -194,8 +204,8 @@ def _called(call: ast.Call) -> str:
 
 def test_no_private_attribute_of_another_modules_class_is_read():
     """Issue 13's floor: a class's private state is read only by its own module (the package,
-    the tests, the benchmarks, the studies and the examples alike). A name that the reading file's own classes
-    also define is let through (the check cannot tell the objects apart)."""
+    the tests, the benchmarks, the studies and the examples alike). A name that the reading
+    file's own classes also define is let through (the check cannot tell the objects apart)."""
     package = Path(bodyimage.__file__).resolve().parent
     root = package.parents[1]
     defined = {path: _class_privates(path) for path in package.rglob("*.py")}
