@@ -16,7 +16,9 @@ interval contains 80 % are reported beside it.
 Run: python studies/identify_grasp.py [--seeds ...] [--squeezes 8 10 12 15 20 25 30]
      [--severities 0.5 1 2] [--learned] [--jobs 2]
 Resumable: each finished cell is kept in benchmarks/results/identify_grasp/.
-Writes benchmarks/results/identify_grasp.json and identify_grasp.png.
+Writes benchmarks/results/identify_grasp.json and identify_grasp.png, and copies the figure to
+docs/ (README, the site) and to the package (the demo's report; tests/test_demo.py checks the
+copies are equal).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -33,6 +36,12 @@ from common import RESULTS, write_result
 #: used for evaluation.
 SEEDS = (159514, 234083, 312601, 315124, 553464, 670440, 729939, 791522, 883591, 914039)
 FOLDER = RESULTS / "identify_grasp"
+ROOT = Path(__file__).resolve().parents[1]
+#: Where else the phase diagram is shown: the docs (README, site) and the demo's report.
+FIGURE_COPIES = (
+    ROOT / "docs" / "identify_grasp.png",
+    ROOT / "src" / "bodyimage" / "report" / "assets" / "identify_grasp.png",
+)
 SHARE = 0.8  # the paper: the hands come off (we ask it of 80 % of robots)
 
 
@@ -167,6 +176,8 @@ def main() -> None:
         )
     print(f"identified squeeze: {result['identified_squeeze_N']} N; consistent: {consistent}")
     plot(result, RESULTS / "identify_grasp.png")
+    for copy in FIGURE_COPIES:  # the docs' and the demo report's: the same figure, kept equal
+        shutil.copyfile(RESULTS / "identify_grasp.png", copy)
     print(f"wrote {write_result('identify_grasp', result)}")
 
 

@@ -1,6 +1,7 @@
 """End to end: `bodyimage demo --quick` writes the report, plots, video and metrics."""
 
 import json
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -103,7 +104,8 @@ def test_quick_demo_end_to_end(demo):
     assert result.to_json() == metrics
     assert json.loads((out / "before" / "metrics.json").read_text()) == metrics["before"]
     assert result.after.trace == "trace.csv" and result.learning.final is not None
-    for png in ("before/wheel_angle.png", "after/wheel_angle.png", "learning/learning_curve.png"):
+    pngs = ("before/wheel_angle.png", "after/wheel_angle.png", "learning/learning_curve.png")
+    for png in (*pngs, "identify_grasp.png"):
         img = cv2.imread(str(out / png))
         assert img is not None and img.std() > 5, png
     video = cv2.VideoCapture(str(out / "steering.mp4"))
@@ -118,6 +120,8 @@ def test_quick_demo_end_to_end(demo):
         "a hand came off the wheel",
         "hand error: target to reached hand, median",
         "the camera cannot see the scapula",
+        "identify_grasp.png",
+        "picture holds: squeeze × severity (not this run)",
     ):
         assert text in page, text
     # Human names only: no raw metric key, no unit pasted onto a key.
@@ -135,7 +139,7 @@ def test_demo_report_plays_in_chromium(demo):
     out, result = demo
     assert result.exit_code == 0, result.output
     seen = run_in_page((out / "report.html").as_uri(), CHECK_MEDIA)
-    assert len(seen["images"]) == 3 and all(i["decoded"] for i in seen["images"]), seen
+    assert len(seen["images"]) == 4 and all(i["decoded"] for i in seen["images"]), seen
     (video,) = seen["videos"]
     assert video["error"] is None and video["played"] is True, video
     frames = int(cv2.VideoCapture(str(out / "steering.mp4")).get(cv2.CAP_PROP_FRAME_COUNT))
@@ -154,3 +158,14 @@ def test_a_second_demo_reuses_the_folder(demo):
     assert result.exit_code == 0, result.output
     assert {p.name for p in out.iterdir()} == DEMO_OUTPUTS
     assert holds_a_demo(out)
+
+
+def test_the_phase_diagram_the_report_ships_is_the_docs_one():
+    """One figure in three places (studies/identify_grasp.py writes them all): the package's copy,
+    which the demo's report shows, is the docs' (README, site) and the recorded result's."""
+    from bodyimage.experiments.demo import PHASE_DIAGRAM
+
+    root = Path(__file__).resolve().parents[1]
+    shipped = PHASE_DIAGRAM.read_bytes()
+    assert shipped == (root / "docs" / "identify_grasp.png").read_bytes()
+    assert shipped == (root / "benchmarks" / "results" / "identify_grasp.png").read_bytes()

@@ -18,7 +18,7 @@ import numpy as np
 from bodyimage.experiments.learning import LearningConfig, LearningRun
 from bodyimage.experiments.results import DemoResult, SteeringResult
 from bodyimage.experiments.steering import SteeringConfig, SteeringTrace, run_steering
-from bodyimage.io import atomic_write_json, relative_path
+from bodyimage.io import atomic_write_bytes, atomic_write_json, relative_path
 from bodyimage.posture.ik import HandIK
 from bodyimage.posture.rhythm import RhythmIK
 from bodyimage.posture.table1 import table1
@@ -115,8 +115,11 @@ def _at(trace: SteeringTrace, series: list[float]) -> list[float]:
 #: What ``bodyimage demo`` writes in its output folder (:func:`run_demo`); table1.json comes first,
 #: before anything else is written there.
 DEMO_OUTPUTS = frozenset(
-    {"table1.json", "steering.mp4", "before", "learning", "after", "metrics.json", "report.html"}
-)
+    {
+        "table1.json", "steering.mp4", "before", "learning", "after", "metrics.json",
+        "report.html", "identify_grasp.png",
+    }
+)  # fmt: skip
 
 
 def holds_a_demo(folder: Path) -> bool:
@@ -191,6 +194,24 @@ def run_demo(
     return result
 
 
+#: The identification's phase diagram, shipped with the package (``studies/identify_grasp.py``
+#: writes it and its copies).
+PHASE_DIAGRAM = Path(__file__).resolve().parents[1] / "report" / "assets" / "identify_grasp.png"
+PHASE_DIAGRAM_NOTE = (
+    "The share of robots that lost the wheel, with the geometric and with the learned body "
+    "image, over the hands' squeeze and the severity, on ten identification robots "
+    "(studies/identify_grasp.py, docs/experiments.md). The paper saw the hands come off with "
+    "the geometric image: that happens at about 8 N (marked), where the learned image loses "
+    "the wheel too; the demo's default is 25 N (--grip-squeeze)."
+)
+
+
+def _phase_diagram(out: Path) -> str:
+    """Copy the phase diagram beside the report; its path relative to the report."""
+    atomic_write_bytes(out / PHASE_DIAGRAM.name, PHASE_DIAGRAM.read_bytes())
+    return PHASE_DIAGRAM.name
+
+
 def _write_demo_report(
     out: Path,
     seed: int,
@@ -220,6 +241,10 @@ def _write_demo_report(
             "Wheel angle with the geometric body image": "before/wheel_angle.png",
             "Wheel angle with the learned body image": "after/wheel_angle.png",
             "Learning curve": ("learning/learning_curve.png", LEARNING_CURVE_NOTE),
+            "Where the paper's picture holds: squeeze × severity (not this run)": (
+                _phase_diagram(out),
+                PHASE_DIAGRAM_NOTE,
+            ),
         },
         table1=t1,
         videos={
