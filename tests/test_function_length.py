@@ -7,15 +7,9 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "bodyimage"
 MAX_LINES = 80
-#: Functions allowed over the limit for now: (file relative to src/bodyimage, qualified name).
-#: The command line's two longest commands are split by another change (issue 27); that change
-#: removes them from here (the last test below fails once they are short).
-ALLOWED = frozenset(
-    {
-        ("cli.py", "learn_command"),
-        ("cli.py", "sweep_command"),
-    }
-)
+#: Functions allowed over the limit: (file relative to src/bodyimage, qualified name). None: a
+#: name put here must be one still over it (the last test below fails once it is short).
+ALLOWED: frozenset[tuple[str, str]] = frozenset()
 
 
 def long_functions(source: str, limit: int = MAX_LINES) -> list[tuple[str, int]]:

@@ -953,20 +953,11 @@ def learn_command(
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
-    from bodyimage.checkpoint import has_checkpoint
     from bodyimage.experiments.learning import LearningConfig, LearningRun
     from bodyimage.io import output_folder
 
     robot = plant_robot(ctx, robot_file, "learn")
-    if resume and overwrite:
-        fail("--resume and --overwrite contradict each other; choose one.")
-    if resume and not has_checkpoint(output):
-        why = "it holds no checkpoint (a run saves one after each round)"
-        why = "it is a file, not a folder" if output.is_file() else why
-        why = why if output.exists() else "the folder does not exist"
-        fail(f"nothing to resume in {output}: {why}; run without --resume to start a new run.")
-    if not resume:
-        refuse_used_folder(output, overwrite, "--resume continues the run saved there, ")
+    _check_learning_folder(output, resume, overwrite)
     config = LearningConfig(
         postures=postures,
         postures_per_round=per_round,
@@ -989,6 +980,26 @@ def learn_command(
             robot=robot,
         )
         result = run.run(resume=resume)
+    _say_learned(result, output, corrupt_frames > 0)
+
+
+def _check_learning_folder(output: Path, resume: bool, overwrite: bool) -> None:
+    """Refuse contradictory options, a resume with nothing to resume, a used folder."""
+    from bodyimage.checkpoint import has_checkpoint
+
+    if resume and overwrite:
+        fail("--resume and --overwrite contradict each other; choose one.")
+    if resume and not has_checkpoint(output):
+        why = "it holds no checkpoint (a run saves one after each round)"
+        why = "it is a file, not a folder" if output.is_file() else why
+        why = why if output.exists() else "the folder does not exist"
+        fail(f"nothing to resume in {output}: {why}; run without --resume to start a new run.")
+    if not resume:
+        refuse_used_folder(output, overwrite, "--resume continues the run saved there, ")
+
+
+def _say_learned(result, output: Path, corrupted: bool) -> None:
+    """What a learning run did, in three lines: the errors, the corrupted frames, the files."""
     geo, fin = result.geometric, result.final
     say(
         f"hand error (median): geometric {geo.hand_error_mm_median:.1f} mm -> learned "
@@ -996,7 +1007,7 @@ def learn_command(
         f"{geo.joint_error_deg_rms:.2f} -> {fin.joint_error_deg_rms:.2f} deg"
     )
     fr = result.frames
-    if corrupt_frames:
+    if corrupted:
         say(
             f"corrupted frames: {fr['corrupted']} arm-frames, {fr['harmful']} harmful "
             f"(> {fr['harm_threshold_mm']:.0f} mm), {fr['harmful_rejected']} of them rejected; "
@@ -1221,8 +1232,6 @@ def sweep_command(
 
     Resumable: tasks finished in the output folder with the same settings are kept.
     """
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
     from bodyimage.experiments.sweep import (
         CONDITIONS,
         SweepSettings,
@@ -1232,11 +1241,7 @@ def sweep_command(
         write_outputs,
     )
 
-    if workers > MAX_SWEEP_WORKERS:  # checked before anything is built
-        raise InvalidInputError(
-            f"--workers {workers} is too many: a sweep runs at most {MAX_SWEEP_WORKERS} tasks at "
-            "once (each is a process with its own robot model and learner)."
-        )
+    _check_workers(workers)  # before anything is built
     if list_conditions:
         for c in CONDITIONS.values():
             say(f"{c.name}: {c.description}")
@@ -1257,6 +1262,19 @@ def sweep_command(
         network=network,
     )
     cache = pretraining_cache(cache, robot)
+    bars, show = _sweep_progress(workers)
+    with output_folder(output), bars:
+        records = run_sweep(settings, output, workers, backend, address, cache, show)
+        summary = write_outputs(output, settings, records)
+    if _say_swept(summary, records, output):
+        raise typer.Exit(code=1)
+
+
+def _sweep_progress(workers: int):
+    """A sweep's progress bar and the callback that moves it (tasks done, running, failed,
+    kept, and the time left at ``workers`` in parallel)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
     bars = Progress(
         TextColumn("[bold]sweep"),
         BarColumn(),
@@ -1264,23 +1282,31 @@ def sweep_command(
         TextColumn("{task.fields[note]}"),
         console=console,
     )
-    with output_folder(output), bars:
-        bar = bars.add_task("sweep", total=None, note="")
+    bar = bars.add_task("sweep", total=None, note="")
 
-        def show(state) -> None:
-            eta = state.eta_s(workers)
-            note = f"{state.running} running, {state.failed} failed, {state.kept} kept" + (
-                "" if eta is None else f", ~{eta / 60:.0f} min left"
-            )
-            bars.update(
-                bar,
-                total=state.total,
-                completed=state.kept + state.done + state.failed,
-                note=note,
-            )
+    def show(state) -> None:
+        eta = state.eta_s(workers)
+        note = f"{state.running} running, {state.failed} failed, {state.kept} kept" + (
+            "" if eta is None else f", ~{eta / 60:.0f} min left"
+        )
+        bars.update(
+            bar, total=state.total, completed=state.kept + state.done + state.failed, note=note
+        )
 
-        records = run_sweep(settings, output, workers, backend, address, cache, show)
-        summary = write_outputs(output, settings, records)
+    return bars, show
+
+
+def _check_workers(workers: int) -> None:
+    """Refuse more parallel sweep tasks than :data:`MAX_SWEEP_WORKERS`."""
+    if workers > MAX_SWEEP_WORKERS:
+        raise InvalidInputError(
+            f"--workers {workers} is too many: a sweep runs at most {MAX_SWEEP_WORKERS} tasks at "
+            "once (each is a process with its own robot model and learner)."
+        )
+
+
+def _say_swept(summary: dict, records: list[dict], output: Path) -> bool:
+    """What a sweep found, per condition and severity, and which tasks failed; True if any."""
     failed = [r["task"] for r in records if r["status"] != "ok"]
     for cond, per_sev in summary["conditions"].items():
         for sev, v in per_sev.items():
@@ -1293,8 +1319,7 @@ def sweep_command(
     if failed:
         say(f"{len(failed)} task(s) failed: {', '.join(failed)}")
     say(f"report: {output / 'report.html'}")
-    if failed:
-        raise typer.Exit(code=1)
+    return bool(failed)
 
 
 def main() -> None:  # pragma: no cover - console entry point
