@@ -24,3 +24,24 @@ def muscles(robot: RobotModel) -> GeometricMuscleModel:
 @pytest.fixture()
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+#: The smallest learning run of the command line: one posture, one round.
+SMALLEST_RUN = ["learn", "--seed", "1", "--postures", "1"]
+
+
+@pytest.fixture(scope="session")
+def smallest_learning_run(tmp_path_factory, request):
+    """The output folder of :data:`SMALLEST_RUN`, with its checkpoint: made once per session
+    (~6 s with the pretraining cached), to read, or to copy and damage."""
+    from typer.testing import CliRunner
+
+    from bodyimage.cli import app
+    from selfimage_helpers import cache_dir
+
+    out = tmp_path_factory.mktemp("learning") / "run"
+    result = CliRunner().invoke(
+        app, [*SMALLEST_RUN, "--cache", str(cache_dir(request)), "-o", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    return out

@@ -30,12 +30,9 @@ RUN = ["learn", "--seed", "1", "--postures", "1"]
 
 
 @pytest.fixture(scope="module")
-def finished(tmp_path_factory, request) -> Path:
-    """A learning folder of :data:`RUN`, with its checkpoint."""
-    out = tmp_path_factory.mktemp("learning") / "run"
-    result = runner.invoke(app, [*RUN, "--cache", str(cache_dir(request)), "-o", str(out)])
-    assert result.exit_code == 0, result.output
-    return out
+def finished(smallest_learning_run) -> Path:
+    """A learning folder of :data:`RUN` (conftest.SMALLEST_RUN), with its checkpoint."""
+    return smallest_learning_run
 
 
 @pytest.fixture()

@@ -10,39 +10,24 @@ line has been checked: only parsing and validation are fuzzed, not the physics.
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
-import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import pytest
-import typer
-import typer.main
-import typer.testing
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from bodyimage.cli import app
+from fuzz_helpers import outcome, ram_folder, stub_long_work, temporaries
 
 IK_CASES = 1100
 OPTION_CASES = 1000
 EXISTING = b'{"keep": "me"}\n'
 
 runner = CliRunner()
-
-
-def _reached(*args, **kwargs):
-    """Stand-in for a command's long work: the command line passed every check."""
-    raise typer.Exit(0)
-
-
-class _ReachedRun:
-    def __init__(self, *args, **kwargs):
-        raise typer.Exit(0)
 
 
 FIXED = {
@@ -61,29 +46,12 @@ def _reset(root: Path) -> None:
 @pytest.fixture(scope="module")
 def sandbox(tmp_path_factory):
     """A folder with an input, an existing output, a folder and a plain file; the work stubbed."""
-    # On a RAM file system where there is one: every write is fsynced, which costs ~4 ms on disk.
-    shm = Path("/dev/shm")
-    if shm.is_dir() and os.access(shm, os.W_OK):
-        root = Path(tempfile.mkdtemp(prefix="bodyimage-fuzz-", dir=shm))
-    else:
-        root = tmp_path_factory.mktemp("fuzz")
+    root = ram_folder(tmp_path_factory, "bodyimage-fuzz-")
     (root / "folder").mkdir()
     _reset(root)
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(root)
-        for module, name, stub in (
-            ("bodyimage.experiments.learning", "LearningRun", _ReachedRun),
-            ("bodyimage.experiments.demo", "steer_and_record", _reached),
-            ("bodyimage.experiments.demo", "run_demo", _reached),
-            ("bodyimage.selfimage.pretrain", "pretrain", _reached),
-            ("bodyimage.posture.table1", "table1", _reached),
-            ("bodyimage.report.render", "render_camera", _reached),
-            ("bodyimage.experiments.sweep", "run_sweep", _reached),
-        ):
-            mp.setattr(importlib.import_module(module), name, stub)
-        # Typer rebuilds the click command at every invocation (~40 ms); build it once.
-        command = typer.main.get_command(app)
-        mp.setattr(typer.testing, "_get_command", lambda _app: command)
+        stub_long_work(mp)
         yield root
     shutil.rmtree(root, ignore_errors=True)
 
@@ -220,18 +188,12 @@ def _read(path: Path) -> bytes | None:
 
 def _invariants(result, root: Path) -> None:
     """What every invocation must satisfy, whatever its input."""
-    assert result.exit_code in (0, 2), (result.exit_code, result.output, result.exception)
-    assert result.exception is None or isinstance(result.exception, SystemExit), repr(
-        result.exception
-    )
-    assert "Traceback" not in result.output
-    if result.exit_code == 2 and not result.output.startswith("Usage:"):  # not the help
-        errors = [line for line in result.stderr.splitlines() if line.strip()]
-        assert len(errors) == 1, result.stderr
+    if result.exit_code == 2 and result.output.startswith("Usage:"):  # the help
+        return
+    if outcome(result) is not None:
         for name, data in FIXED.items():
             assert (root / name).read_bytes() == data, name
-    leftovers = [p for p in root.rglob("*.tmp")]
-    assert leftovers == [], leftovers
+    assert temporaries(root) == []
 
 
 def test_ik_with_random_and_hostile_input(sandbox):

@@ -17,10 +17,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
-import threading
-import time
 import warnings
 from pathlib import Path
 
@@ -36,6 +32,7 @@ from bodyimage.posture import files
 from bodyimage.posture import target as target_module
 from bodyimage.posture.target import HandTarget
 from cli_helpers import failed
+from fuzz_helpers import Zeros, run_watched
 from robot_files import OTHER_TOML
 
 runner = CliRunner()
@@ -116,95 +113,6 @@ def test_the_line_bound_is_exact(tmp_path, monkeypatch):
     assert run_ik(tmp_path, path, "--overwrite")[0].exit_code == 0
     path.write_text(f"{line}\n{line}  ")
     short_failure(run_ik(tmp_path, path, "--overwrite")[0], path, "line 2")
-
-
-class Zeros:
-    """Writes zero bytes into a file descriptor from a thread, without blocking, until the reader
-    is gone or :meth:`stop` is called. ``open_fd`` is retried until it succeeds (a FIFO's write
-    end opens only once a reader has it open)."""
-
-    def __init__(self, open_fd):
-        self.open_fd = open_fd
-        self.written = 0
-        self._stop = threading.Event()
-        self.thread = threading.Thread(target=self._run, daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        fd = None
-        while fd is None and not self._stop.is_set():
-            try:
-                fd = self.open_fd()
-            except OSError:  # ENXIO: no reader yet
-                time.sleep(0.01)
-        if fd is None:
-            return
-        chunk = bytes(1 << 16)
-        try:
-            while not self._stop.is_set():
-                try:
-                    self.written += os.write(fd, chunk)
-                except BlockingIOError:
-                    time.sleep(0.001)
-        except OSError:  # EPIPE: the reader closed its end
-            pass
-        finally:
-            os.close(fd)
-
-    def stop(self) -> None:
-        self._stop.set()
-        self.thread.join(10)
-
-
-def run_watched(argv, cwd: Path, stdin=None, timeout: float = 60.0, rss_limit: int = 1 << 30):
-    """``python -m bodyimage *argv`` in a subprocess, killed after ``timeout`` s or once its
-    resident memory passes ``rss_limit`` bytes; (exit status, stderr, peak resident bytes, why it
-    was killed or None). ``stdin``: a callable given the process, started once it runs."""
-    err_path = cwd / "stderr.txt"
-    with err_path.open("wb") as err:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "bodyimage", *argv],
-            cwd=cwd,
-            stdin=subprocess.PIPE if stdin else subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            stderr=err,
-            env={**os.environ, "MUJOCO_GL": "egl"},
-        )
-    feeder = stdin(proc) if stdin else None
-    deadline, killed = time.monotonic() + timeout, None
-    try:
-        while True:
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-            if pid:
-                break
-            rss = _resident(proc.pid)
-            if killed is None and rss > rss_limit:
-                killed = f"resident memory {rss >> 20} MiB"
-                proc.kill()
-            elif killed is None and time.monotonic() > deadline:
-                killed = f"still running after {timeout} s"
-                proc.kill()
-            time.sleep(0.02)
-    finally:
-        if feeder is not None:
-            feeder.stop()
-        if proc.stdin is not None:
-            try:
-                proc.stdin.close()
-            except OSError:
-                pass
-    proc.returncode = os.waitstatus_to_exitcode(status)  # reaped here, by wait4
-    return proc.returncode, err_path.read_text(errors="replace"), usage.ru_maxrss * 1024, killed
-
-
-def _resident(pid: int) -> int:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return 0
 
 
 @pytest.fixture(scope="module")

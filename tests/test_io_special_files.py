@@ -8,8 +8,6 @@ from __future__ import annotations
 import json
 import os
 import stat
-import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -20,70 +18,17 @@ from bodyimage.exceptions import InvalidInputError
 from bodyimage.io import atomic_write_bytes, atomic_write_json, check_output_file, write_new_file
 from bodyimage.posture.files import open_output
 from cli_helpers import failed
+from fuzz_helpers import FifoReader, char_device, kind
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = ROOT / "examples" / "ik_targets.json"
 runner = CliRunner()
 
 
-class FifoReader:
-    """Reads a FIFO in a thread. The read end is opened (non-blocking) before the writer comes,
-    so the writer's open does not wait, and a test of a writer that never opens it ends too."""
-
-    def __init__(self, path: Path):
-        self.fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
-        self.chunks: list[bytes] = []
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self._drain, daemon=True)
-        self.thread.start()
-
-    def _drain(self) -> None:
-        while True:
-            finished = self.stop.is_set()
-            try:
-                data = os.read(self.fd, 1 << 16)
-            except BlockingIOError:
-                data = b""
-            if data:
-                self.chunks.append(data)
-            elif finished:
-                return
-            else:
-                time.sleep(0.005)
-
-    def received(self) -> bytes:
-        """Everything written so far (call once the writer has closed the FIFO)."""
-        self.stop.set()
-        self.thread.join(10)
-        os.close(self.fd)
-        return b"".join(self.chunks)
-
-
-def _kind(path: Path) -> str:
-    mode = os.lstat(path).st_mode
-    for name in ("LNK", "FIFO", "CHR", "BLK", "SOCK", "DIR", "REG"):
-        if getattr(stat, f"S_IS{name}")(mode):
-            return name
-    return "other"
-
-
 def _no_temporaries(*folders: Path) -> None:
     for folder in folders:
         left = [p.name for p in folder.iterdir() if p.name.startswith(".")]
         assert left == [], left
-
-
-def _char_device(path: Path, minor: int = 3) -> Path:
-    """A character device node of memory device ``minor`` (3: null, 7: full), or a skip."""
-    try:
-        os.mknod(path, stat.S_IFCHR | 0o666, os.makedev(1, minor))
-    except PermissionError:
-        pytest.skip("making a device node needs root (CAP_MKNOD)")
-    try:
-        os.close(os.open(path, os.O_WRONLY))
-    except PermissionError:
-        pytest.skip("the file system of tmp_path does not allow device nodes (nodev)")
-    return path
 
 
 @pytest.fixture()
@@ -129,7 +74,7 @@ def test_a_fifo_is_written_not_replaced(out, write):
         write(fifo, PAYLOAD)
     finally:
         received = reader.received()
-    assert _kind(fifo) == "FIFO"
+    assert kind(fifo) == "FIFO"
     assert received == PAYLOAD
     _no_temporaries(out)
 
@@ -143,8 +88,8 @@ def test_a_symlink_is_written_through(out, elsewhere, write, relative):
     os.symlink(os.path.relpath(target, out) if relative else target, link)
     before = os.readlink(link)
     write(link, PAYLOAD)
-    assert _kind(link) == "LNK" and os.readlink(link) == before
-    assert _kind(target) == "REG" and target.read_bytes() == PAYLOAD
+    assert kind(link) == "LNK" and os.readlink(link) == before
+    assert kind(target) == "REG" and target.read_bytes() == PAYLOAD
     _no_temporaries(out, elsewhere)
 
 
@@ -154,7 +99,7 @@ def test_a_dangling_symlink_creates_its_target(out, elsewhere, write):
     link = out / "result.json"
     os.symlink(target, link)
     write(link, PAYLOAD)
-    assert _kind(link) == "LNK" and target.read_bytes() == PAYLOAD
+    assert kind(link) == "LNK" and target.read_bytes() == PAYLOAD
     _no_temporaries(out, elsewhere)
 
 
@@ -166,17 +111,17 @@ def test_a_chain_of_symlinks_is_followed_to_the_end(out, elsewhere):
     link = out / "result.json"
     os.symlink(middle, link)
     atomic_write_bytes(link, PAYLOAD)
-    assert _kind(link) == _kind(middle) == "LNK"
+    assert kind(link) == kind(middle) == "LNK"
     assert target.read_bytes() == PAYLOAD
     _no_temporaries(out, elsewhere)
 
 
 @pytest.mark.parametrize("write", WRITERS)
 def test_a_character_device_is_written_not_replaced(out, write):
-    node = _char_device(out / "null")
+    node = char_device(out / "null")
     rdev = os.lstat(node).st_rdev
     write(node, PAYLOAD)
-    assert _kind(node) == "CHR" and os.lstat(node).st_rdev == rdev
+    assert kind(node) == "CHR" and os.lstat(node).st_rdev == rdev
     _no_temporaries(out)
 
 
@@ -191,11 +136,11 @@ def test_a_symlink_to_a_fifo_or_a_device_stays_a_link(out, elsewhere):
     finally:
         received = reader.received()
     assert received == PAYLOAD
-    assert _kind(link) == "LNK" and _kind(fifo) == "FIFO"
-    node = _char_device(elsewhere / "null")
+    assert kind(link) == "LNK" and kind(fifo) == "FIFO"
+    node = char_device(elsewhere / "null")
     os.symlink(node, out / "to-null.json")
     atomic_write_bytes(out / "to-null.json", PAYLOAD)
-    assert _kind(out / "to-null.json") == "LNK" and _kind(node) == "CHR"
+    assert kind(out / "to-null.json") == "LNK" and kind(node) == "CHR"
     _no_temporaries(out, elsewhere)
 
 
@@ -210,7 +155,7 @@ def test_a_link_to_a_pipe_without_a_name(out):
         atomic_write_bytes(link, PAYLOAD)
         os.close(write_end)
         write_end = -1
-        assert _kind(link) == "LNK"
+        assert kind(link) == "LNK"
         assert os.read(read_end, 1 << 16) == PAYLOAD
     finally:
         os.close(read_end)
@@ -220,10 +165,10 @@ def test_a_link_to_a_pipe_without_a_name(out):
 
 
 def test_a_full_device_fails_and_stays(out):
-    node = _char_device(out / "full", minor=7)
+    node = char_device(out / "full", minor=7)
     with pytest.raises(OSError, match="No space left"):
         atomic_write_bytes(node, PAYLOAD)
-    assert _kind(node) == "CHR"
+    assert kind(node) == "CHR"
     _no_temporaries(out)
 
 
@@ -236,7 +181,7 @@ def test_a_folder_is_refused(out, elsewhere, write):
     for path in (folder, link):
         with pytest.raises(InvalidInputError, match="is a folder"):
             write(path, PAYLOAD)
-    assert _kind(folder) == "DIR" and _kind(link) == "LNK"
+    assert kind(folder) == "DIR" and kind(link) == "LNK"
     assert list(folder.iterdir()) == [] and list(elsewhere.iterdir()) == []
     _no_temporaries(out)
 
@@ -246,7 +191,7 @@ def test_a_socket_and_a_block_device_are_refused(out):
     os.mknod(sock, stat.S_IFSOCK | 0o666)
     with pytest.raises(InvalidInputError, match="socket"):
         atomic_write_bytes(sock, PAYLOAD)
-    assert _kind(sock) == "SOCK"
+    assert kind(sock) == "SOCK"
     block = out / "block"
     try:  # device 0:0 has no driver: nothing could be written even if it were opened
         os.mknod(block, stat.S_IFBLK | 0o600, os.makedev(0, 0))
@@ -255,7 +200,7 @@ def test_a_socket_and_a_block_device_are_refused(out):
     else:
         with pytest.raises(InvalidInputError, match="block device"):
             atomic_write_bytes(block, PAYLOAD)
-        assert _kind(block) == "BLK"
+        assert kind(block) == "BLK"
     _no_temporaries(out)
 
 
@@ -266,7 +211,7 @@ def test_a_looping_symlink_is_refused(out):
         atomic_write_bytes(loop, PAYLOAD)
     with pytest.raises(InvalidInputError, match=str(loop)):
         check_output_file(loop)
-    assert _kind(loop) == "LNK"
+    assert kind(loop) == "LNK"
     _no_temporaries(out)
 
 
@@ -278,7 +223,7 @@ def test_write_new_file_never_replaces(out):
     for path in (fifo, link):
         with pytest.raises(FileExistsError):
             write_new_file(path, PAYLOAD)
-    assert _kind(fifo) == "FIFO" and _kind(link) == "LNK" and not (out / "absent").exists()
+    assert kind(fifo) == "FIFO" and kind(link) == "LNK" and not (out / "absent").exists()
 
 
 def test_check_output_file_accepts_the_special_outputs(out, elsewhere):
@@ -287,7 +232,7 @@ def test_check_output_file_accepts_the_special_outputs(out, elsewhere):
     os.symlink(elsewhere / "target.json", out / "link.json")
     for path in (fifo, out / "link.json"):
         assert check_output_file(path) == path
-    assert _kind(fifo) == "FIFO" and _kind(out / "link.json") == "LNK"
+    assert kind(fifo) == "FIFO" and kind(out / "link.json") == "LNK"
     _no_temporaries(out, elsewhere)
 
 
@@ -304,12 +249,12 @@ def test_a_video_is_written_through_a_symlink_and_refused_for_a_fifo(out, elsewh
     with VideoRecorder(link, fps=10.0, size=(16, 16)) as video:
         for shade in (0, 128):
             video.add(np.full((16, 16, 3), shade, dtype=np.uint8))
-    assert _kind(link) == "LNK" and target.read_bytes()[4:8] == b"ftyp"
+    assert kind(link) == "LNK" and target.read_bytes()[4:8] == b"ftyp"
     fifo = out / "pipe.mp4"
     os.mkfifo(fifo)
     with pytest.raises(InvalidInputError, match="FIFO or a device"):
         VideoRecorder(fifo, fps=10.0, size=(16, 16))
-    assert _kind(fifo) == "FIFO"
+    assert kind(fifo) == "FIFO"
     _no_temporaries(out, elsewhere)
 
 
@@ -336,7 +281,7 @@ def test_command_writes_a_fifo(out, command):
     finally:
         received = reader.received()
     assert result.exit_code == 0, result.output
-    assert _kind(fifo) == "FIFO"
+    assert kind(fifo) == "FIFO"
     _check_output(command, received)
     _no_temporaries(out)
 
@@ -352,24 +297,24 @@ def test_command_writes_through_a_symlink(out, elsewhere, command):
     assert target.read_bytes() == b"old\n"
     result = runner.invoke(app, [*COMMANDS[command], str(link), "--overwrite"])
     assert result.exit_code == 0, result.output
-    assert _kind(link) == "LNK" and os.readlink(link) == str(target)
+    assert kind(link) == "LNK" and os.readlink(link) == str(target)
     _check_output(command, target.read_bytes())
     _no_temporaries(out, elsewhere)
 
 
 @pytest.mark.parametrize("command", COMMANDS)
 def test_command_writes_a_character_device(out, command):
-    node = _char_device(out / "null")
+    node = char_device(out / "null")
     result = runner.invoke(app, [*COMMANDS[command], str(node)])
     assert result.exit_code == 0, result.output
-    assert _kind(node) == "CHR"
+    assert kind(node) == "CHR"
     _no_temporaries(out)
 
 
 def test_command_on_a_full_device_fails_cleanly(out):
-    node = _char_device(out / "full", minor=7)
+    node = char_device(out / "full", minor=7)
     failed(runner.invoke(app, [*COMMANDS["ik"], str(node)]), str(node), "No space left")
-    assert _kind(node) == "CHR"
+    assert kind(node) == "CHR"
     _no_temporaries(out)
 
 
@@ -378,5 +323,5 @@ def test_command_refuses_a_link_to_a_folder(out, elsewhere, command):
     link = out / "result.json"
     os.symlink(elsewhere, link)
     failed(runner.invoke(app, [*COMMANDS[command], str(link)]), str(link), "is a folder")
-    assert _kind(link) == "LNK" and list(elsewhere.iterdir()) == []
+    assert kind(link) == "LNK" and list(elsewhere.iterdir()) == []
     _no_temporaries(out)
