@@ -16,6 +16,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from typer.testing import CliRunner
@@ -171,3 +172,163 @@ def test_an_untouched_checkpoint_still_resumes(run, request):
         app, [*RUN, "--cache", str(cache_dir(request)), "-o", str(run), "--resume"]
     )
     assert result.exit_code == 0, result.output
+
+
+# ---------------------------------------------------------------------- found by fuzzing
+# (tests/test_fuzz_saved_state.py; issue 30, round two)
+
+
+def npz_edit(edit):
+    """A :func:`tamper` edit of an npz archive by ``edit`` (its arrays by name, changed)."""
+
+    def apply(payload: bytes) -> bytes:
+        with np.load(io.BytesIO(payload), allow_pickle=False) as f:
+            arrays = {k: f[k] for k in f.files}
+        edit(arrays)
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        return buf.getvalue()
+
+    return apply
+
+
+def manifest_edit(folder: Path, edit) -> None:
+    path = folder / "checkpoint" / "manifest.json"
+    manifest = json.loads(path.read_text())
+    edit(manifest)
+    path.write_text(json.dumps(manifest))
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda m: m.update(meta=1.5), "meta is 1.5, not an object"),
+        (lambda m: m.update(files=[]), "files is [], not an object"),
+        (lambda m: m["files"].update({"plant.npz": 3}), "the entry of 'plant.npz' is 3"),
+        (lambda m: m["files"].update({"../x": {}}), "'../x' is not the name of a file"),
+    ],
+)
+def test_a_manifest_of_another_shape_is_refused(run, request, edit, expected):
+    """Was "unexpected AttributeError: 'float' object has no attribute 'get'"; a name with a
+    folder in it would have read a file outside the checkpoint."""
+    manifest_edit(run, edit)
+    line = failed(
+        runner.invoke(app, [*RUN, "--cache", str(cache_dir(request)), "-o", str(run), "--resume"]),
+        "manifest.json is damaged",
+        expected,
+    )
+    assert "unexpected" not in line
+
+
+def test_settings_of_another_shape_are_quoted_by_excerpts_naming_the_manifest(run, request):
+    """The settings' differences were quoted whole (1,358 characters for a config of null)."""
+    manifest_edit(run, lambda m: m["meta"].update(config=None, update="x" * 5000))
+    result = runner.invoke(
+        app, [*RUN, "--cache", str(cache_dir(request)), "-o", str(run), "--resume"]
+    )
+    line = failed(result, "manifest.json records a run with other settings", "config = None")
+    assert len(line) < 500, len(line)
+
+
+def test_a_plant_snapshot_of_another_format_is_refused_naming_the_file(run, request):
+    """The snapshot's refusal did not say which file it was about."""
+    tamper(run, "plant.npz", npz_edit(lambda a: a.update(format=np.array("other"))))
+    resume_refused(run, request, "plant.npz cannot be read as a plant snapshot", "Not a plant")
+
+
+def test_damaged_compressed_data_of_the_plant_is_refused(run, request):
+    """zlib's error was "unexpected error: Error -3 while decompressing data"."""
+
+    def flip(payload: bytes) -> bytes:
+        data = bytearray(payload)
+        data[len(data) // 3] ^= 0x42  # inside the deflated data of some array
+        return bytes(data)
+
+    tamper(run, "plant.npz", flip)
+    resume_refused(run, request, "plant.npz cannot be read as a plant snapshot")
+
+
+def test_an_optimizer_state_whose_structure_is_not_its_own_is_refused(run, request):
+    """Was "unexpected AttributeError: 'float' object has no attribute 'items'"."""
+
+    def edit(payload: bytes) -> bytes:
+        saved = torch.load(io.BytesIO(payload), weights_only=True)
+        saved["meta"] = json.dumps({"dict": [[{"value": "left_arm"}, 1.5]]})
+        buf = io.BytesIO()
+        torch.save(saved, buf)
+        return buf.getvalue()
+
+    tamper(run, "optimizer.pt", edit)
+    resume_refused(run, request, "optimizer.pt cannot be read as an optimizer state")
+
+
+def test_teacher_data_recorded_with_other_joints_is_refused_in_a_bounded_line(run, request):
+    """The names only the robot has were listed whole (690 characters)."""
+    renamed = lambda a: a.update(joints=np.array([f"joint_{i}" for i in range(len(a["joints"]))]))  # noqa: E731
+    tamper(run, "teacher_data.npz", npz_edit(renamed))
+    line = resume_refused(run, request, "teacher_data.npz was recorded with other joints")
+    assert "…" in line
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda a: a["lengths"].__setitem__((0, 3), np.nan), "accepted samples with non-finite"),
+        (lambda a: a.update(tensions=a["tensions"].astype(str)), "another type or shape"),
+        (lambda a: a.update(valid=a["valid"].astype(np.int64)), "valid int64"),
+    ],
+)
+def test_teacher_data_no_run_writes_is_refused(run, request, edit, expected):
+    """An accepted sample with a NaN length was resumed (the next update learns from it), and
+    lengths of text were taken."""
+    tamper(run, "teacher_data.npz", npz_edit(edit))
+    resume_refused(run, request, "teacher_data.npz is damaged", expected)
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda s: s["ledger"].update(harmful=float("-inf")), "-Infinity at ledger.harmful"),
+        (
+            lambda s: s["metrics"]["rounds"][0].update(x=float("nan")),
+            r"NaN at metrics.rounds\[0\].x",
+        ),
+    ],
+)
+def test_a_learning_state_holding_nan_or_infinity_is_refused(run, request, edit, expected):
+    """Python's JSON reader takes NaN and Infinity: the resumed run failed at its first
+    checkpoint, whose writer refuses them ("unexpected ValueError: Out of range float")."""
+
+    def apply(payload: bytes) -> bytes:
+        state = json.loads(payload)
+        edit(state)
+        return json.dumps(state, allow_nan=True).encode()
+
+    tamper(run, "learning_state.json", apply)
+    resume_refused(run, request, "learning_state.json cannot be read as a learning state")
+    with pytest.raises(ValueError, match=expected):
+        from bodyimage.io import json_loads
+
+        json_loads(apply((run / "checkpoint" / "learning_state.json").read_bytes()))
+
+
+@pytest.mark.parametrize(
+    "ledger, expected",
+    [
+        ({"clean_rejected_by": 5}, "ledger.clean_rejected_by = 5, not a table"),
+        ({"harmful": -3}, "ledger.harmful = -3, not a count"),
+        ({"harmful": "3"}, "ledger.harmful = '3', not a count"),
+        ({"more": 1}, "ledger has the keys"),
+    ],
+)
+def test_a_frame_ledger_no_run_counts_is_refused(run, request, ledger, expected):
+    """A ledger of another make was resumed, to fail at the first frame it counted."""
+    tamper(run, "learning_state.json", state_edit(lambda s: s["ledger"].update(ledger)))
+    resume_refused(run, request, "learning_state.json", expected)
+
+
+def test_replay_flags_of_another_type_are_refused(run, request):
+    """Flags saved as text were taken, "False" as true (NumPy's cast of a non-empty string)."""
+    key = "allowed.left_arm"
+    tamper(run, "replay.npz", npz_edit(lambda a: a.update({key: a[key].astype(str)})))
+    resume_refused(run, request, "replay.npz cannot be read as a replay state", "<U5")

@@ -154,3 +154,45 @@ def test_equal_keys_in_different_objects_are_fine(tmp_path):
     path = tmp_path / "t.json"
     path.write_text(json.dumps({"targets": [TARGET, TARGET]}))
     assert len(list(files.read_targets(path, ("left", "right")))) == 2
+
+
+# ---------------------------------------------------------------------- found by fuzzing
+# (tests/test_fuzz_robot_files.py; issue 30, round two)
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        ((r'"scapula_roll", "scapula_yaw"', '"' + "x" * 10_000 + '", "scapula_yaw"'), "10,000"),
+        ((r"^\[groups.left_arm\]", "[groups." + "g" * 5000 + "]"), "groups: must be at most"),
+        ((r"^\[arms.left\]", "[arms." + "l" * 5000 + "]"), "'left' or 'right'; got 'lll"),
+    ],
+)
+def test_a_name_of_thousands_of_characters_is_refused_in_a_bounded_line(tmp_path, edit, expected):
+    """The name was quoted whole: a line of 10,166 characters."""
+    line = _info_refuses(kengoro_copy(tmp_path, edit), expected)
+    assert len(line) < 400
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        (r'^model = "[^"]+"', r'model = "kengoro\\u0000.xml"'),
+        (r'"left_elbow_pitch",', r'"a\\u0000b",'),
+    ],
+    ids=["model", "joint"],
+)
+def test_a_nul_character_in_a_name_or_path_is_refused(tmp_path, edit):
+    """A model path holding a NUL was "unexpected ValueError: embedded null byte"."""
+    _info_refuses(kengoro_copy(tmp_path, edit), "must not hold a NUL character")
+
+
+def test_a_robot_file_larger_than_the_bound_is_refused_before_it_is_read(tmp_path):
+    from bodyimage.io import MAX_ROBOT_FILE_BYTES
+
+    path = tmp_path / "robot.toml"
+    with path.open("wb") as f:  # sparse: nothing is written to disk
+        f.truncate(MAX_ROBOT_FILE_BYTES + 1)
+    _info_refuses(path, "holds more than 1 MiB")
+    path.write_bytes(kengoro_copy(tmp_path).read_bytes().ljust(MAX_ROBOT_FILE_BYTES, b"\n"))
+    assert runner.invoke(app, ["--robot", str(path), "model", "info", "--json"]).exit_code == 0

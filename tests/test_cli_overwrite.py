@@ -215,9 +215,13 @@ def test_learn_resume_refuses_a_folder_with_nothing_to_resume(tmp_path, work):
 
 
 def test_learn_resume_goes_on_where_there_is_a_checkpoint(tmp_path, work):
+    from bodyimage.checkpoint import write_checkpoint
+
     out = tmp_path / "run"
-    (out / ".checkpoints" / "00000050-abcd").mkdir(parents=True)
-    os.symlink(os.path.join(".checkpoints", "00000050-abcd"), out / "checkpoint")
+    out.mkdir()
+    # A checkpoint whose files match its manifest: the command checks them before it loads the
+    # learning code (what they hold, the stubbed run would read).
+    write_checkpoint(out, lambda folder: None, {"postures_seen": 50})
     result = runner.invoke(app, ["learn", "--resume", "-o", str(out)])
     assert result.exit_code == 0, result.output
     assert work == ["learn"]

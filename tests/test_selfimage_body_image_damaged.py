@@ -239,3 +239,32 @@ def test_several_differences_are_separated(saved, robot):
         BodyImage.load(saved, robot)
     assert "this code reads 1;\n  - body_image.pt" in str(err.value)
     assert str(err.value).count(".\nPretrain a new body image") == 1
+
+
+# ---------------------------------------------------------------------- found by fuzzing
+# (tests/test_fuzz_saved_state.py; issue 30, round two)
+
+
+@pytest.mark.parametrize(
+    "edit, expected",
+    [
+        (lambda meta: meta.pop("format"), "format is None"),
+        (lambda meta: meta.update(groups={}), "groups are []"),
+    ],
+)
+def test_metadata_that_does_not_match_names_the_metadata_file(saved, robot, edit, expected):
+    """The differences named the folder only: which of its files was wrong went unsaid."""
+    _edit_metadata(saved, edit)
+    _refused(saved, robot, str(saved / "body_image.json"), "does not match this robot", expected)
+
+
+@pytest.mark.parametrize("token", ["NaN", "Infinity", "-Infinity", "1e999"])
+def test_metadata_holding_a_number_json_does_not_have_is_refused(saved, robot, tmp_path, token):
+    """Python's JSON reader takes NaN and Infinity (and 1e999 as infinity), which a body image
+    never holds: a NaN in its info was loaded, and failed the next save ("Out of range float")."""
+    js = saved / "body_image.json"
+    meta = json.loads(js.read_text())
+    meta["info"] = {"loss": "TOKEN"}
+    js.write_text(json.dumps(meta).replace('"TOKEN"', token))
+    _refused(saved, robot, str(js), f"holds {token} at info.loss, a number that is not finite")
+    _steer_refuses(saved, tmp_path, str(js), "not finite")

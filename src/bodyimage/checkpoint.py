@@ -8,26 +8,33 @@ moment, the output folder holds either the previous checkpoint or the new one, n
 checkpoint that cannot be written (a full disk: :class:`~bodyimage.exceptions.OutputError`) or
 that is stopped (Ctrl-C, SIGTERM) before the swap is removed again, the previous one kept.
 Loading checks every file against the manifest and names the file that does not match
-(docs/architecture.md, "Files and failures").
+(docs/architecture.md, "Files and failures"); a file whose size is not the manifest's is refused
+before it is read, and no file is read beyond ``io.MAX_CHECKPOINT_FILE_BYTES`` (a JSON file
+beyond ``io.MAX_JSON_BYTES``).
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import secrets
 import shutil
+import stat
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from bodyimage.exceptions import InvalidInputError, OutputError
+from bodyimage.formats import excerpt
 from bodyimage.io import (
+    MAX_CHECKPOINT_FILE_BYTES,
+    MAX_JSON_BYTES,
     WRITE_FAILURES,
     fsync_dir,
     json_bytes,
+    json_loads,
     make_folders,
+    read_limited,
     remove_empty_folders,
     write_new_file,
     writing_error,
@@ -137,24 +144,69 @@ def read_checkpoint(folder: str | Path) -> tuple[dict[str, Any], dict[str, bytes
         return None
     manifest_path = link / MANIFEST
     try:
-        manifest = json.loads(manifest_path.read_bytes())
+        manifest = json_loads(
+            read_limited(manifest_path, "checkpoint manifest", MAX_JSON_BYTES, regular_only=True)
+        )
     except FileNotFoundError as exc:
         raise InvalidInputError(f"checkpoint manifest {manifest_path} is missing.") from exc
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError) as exc:  # an InvalidInputError too: it says what it is
+        if isinstance(exc, InvalidInputError):
+            raise
         raise InvalidInputError(f"checkpoint manifest {manifest_path} is damaged: {exc}") from exc
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise InvalidInputError(f"{manifest_path} is not a checkpoint manifest ({FORMAT}).")
+    problem = _manifest_problem(manifest)
+    if problem:
+        raise InvalidInputError(f"checkpoint manifest {manifest_path} is damaged: {problem}.")
     contents = {}
-    for name, entry in manifest.get("files", {}).items():
+    for name, entry in manifest["files"].items():
         path = link / name
+        size = _size(path)
+        if size is not None and size != entry.get("bytes"):  # refused before it is read
+            raise _damaged(path, size, entry)
+        # A JSON file is parsed whole (Python's objects take ~10 times its size): its own bound.
+        limit = MAX_JSON_BYTES if name.endswith(".json") else MAX_CHECKPOINT_FILE_BYTES
         try:
-            data = path.read_bytes()
+            data = read_limited(path, "checkpoint file", limit, regular_only=True)
         except OSError as exc:
             raise InvalidInputError(f"checkpoint file {path}: {exc.strerror}.") from exc
         if len(data) != entry.get("bytes") or _sha256(data) != entry.get("sha256"):
-            raise InvalidInputError(
-                f"checkpoint file {path} is damaged: its {len(data)} bytes do not match its "
-                f"manifest ({entry.get('bytes')} bytes, SHA-256 {str(entry.get('sha256'))[:12]}…)."
-            )
+            raise _damaged(path, len(data), entry)
         contents[name] = data
-    return manifest.get("meta", {}), contents
+    return manifest["meta"], contents
+
+
+def _manifest_problem(manifest: dict[str, Any]) -> str | None:
+    """What makes a manifest's ``meta`` and ``files`` unusable (None: nothing): the meta is an
+    object; the files an object of plain file names (no folder, nothing outside the checkpoint)
+    and each ``{"bytes": size, "sha256": hex}``."""
+    meta, files = manifest.get("meta"), manifest.get("files")
+    if not isinstance(meta, dict):
+        return f"meta is {excerpt(meta)}, not an object"
+    if not isinstance(files, dict):
+        return f"files is {excerpt(files)}, not an object"
+    for name, entry in files.items():
+        if not name or name in (".", "..") or "/" in name or "\\" in name or "\x00" in name:
+            return f"the file name {excerpt(name)} is not the name of a file in the checkpoint"
+        size = entry.get("bytes") if isinstance(entry, dict) else None
+        sha = entry.get("sha256") if isinstance(entry, dict) else None
+        sized = isinstance(size, int) and not isinstance(size, bool) and size >= 0
+        if not (sized and isinstance(sha, str)):
+            return f"the entry of {excerpt(name)} is {excerpt(entry)}, not its size and SHA-256"
+    return None
+
+
+def _size(path: Path) -> int | None:
+    """The size of the regular file ``path``, None for anything else (its reader refuses it)."""
+    try:
+        info = os.stat(path)
+    except OSError:
+        return None
+    return info.st_size if stat.S_ISREG(info.st_mode) else None
+
+
+def _damaged(path: Path, size: int, entry: dict) -> InvalidInputError:
+    return InvalidInputError(
+        f"checkpoint file {path} is damaged: its {size} bytes do not match its manifest "
+        f"({entry.get('bytes')} bytes, SHA-256 {str(entry.get('sha256'))[:12]}…)."
+    )

@@ -932,8 +932,7 @@ def learn_command(
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
-    from bodyimage.checkpoint import has_checkpoint
-    from bodyimage.experiments.learning import LearningConfig, LearningRun
+    from bodyimage.checkpoint import has_checkpoint, read_checkpoint
     from bodyimage.io import output_folder
 
     robot = plant_robot(ctx, robot_file, "learn")
@@ -944,8 +943,14 @@ def learn_command(
         why = "it is a file, not a folder" if output.is_file() else why
         why = why if output.exists() else "the folder does not exist"
         fail(f"nothing to resume in {output}: {why}; run without --resume to start a new run.")
-    if not resume:
+    if resume:
+        # Every file of the checkpoint checked against its manifest (in bounded memory) before
+        # the learning code and its pretraining are loaded: a damaged one is refused at once.
+        read_checkpoint(output)
+    else:
         refuse_used_folder(output, overwrite, "--resume continues the run saved there, ")
+    from bodyimage.experiments.learning import LearningConfig, LearningRun
+
     config = LearningConfig(
         postures=postures,
         postures_per_round=per_round,
@@ -987,6 +992,29 @@ def learn_command(
     )
 
 
+#: A saved body image's files, what its reader calls them, and the most bytes it reads of each
+#: (``selfimage.body_image``: ``WEIGHTS_FILE``, ``METADATA_FILE``; not imported here, it imports
+#: torch).
+BODY_IMAGE_FILES = {
+    "body_image.json": ("Body image metadata", "MAX_JSON_BYTES"),
+    "body_image.pt": ("Body image weights", "MAX_WEIGHTS_BYTES"),
+}
+
+
+def check_body_image_sizes(name: str) -> None:
+    """Refuse, before the learning code (and torch) is loaded, a body image folder ``name``
+    (``--body-image``) whose files are larger than their reader reads (``io.check_input_size``):
+    a huge file costs no memory. ``geometric`` and everything else is left to the reader."""
+    from bodyimage import io
+
+    if name == "geometric":
+        return
+    folder = Path(name)
+    folder = folder.parent if folder.suffix in (".pt", ".json") else folder
+    for file, (what, limit) in BODY_IMAGE_FILES.items():
+        io.check_input_size(folder / file, what, getattr(io, limit))
+
+
 def load_body_image(name: str, robot, cache: Path | None):
     """``geometric`` (pretrained on the geometric model, cached) or a learning folder's image."""
     from bodyimage.selfimage.body_image import BodyImage
@@ -1019,12 +1047,14 @@ def steer_command(
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
-    from bodyimage.experiments.demo import steer_and_record
-    from bodyimage.experiments.steering import SteeringConfig
     from bodyimage.io import check_output_dir, output_folder
 
     robot = plant_robot(ctx, robot_file, "steer")
     refuse_used_folder(output, overwrite)
+    check_body_image_sizes(body_image)
+    from bodyimage.experiments.demo import steer_and_record
+    from bodyimage.experiments.steering import SteeringConfig
+
     config = SteeringConfig(
         amplitude_deg=amplitude_deg, cycles=cycles, severity=severity, grip_squeeze=grip_squeeze
     )
@@ -1079,6 +1109,7 @@ def view_command(
     from bodyimage.sim.viewer import PlantViewer, ViewerClosed, display_available
 
     robot = plant_robot(ctx, robot_file, "view")
+    check_body_image_sizes(body_image)
     if not display_available():
         fail(
             "no display: the viewer needs a screen (DISPLAY or WAYLAND_DISPLAY is not set); "

@@ -19,6 +19,13 @@ A write that fails for want of room or of rights (a full disk or quota, a read-o
 a permission denied: :data:`WRITE_FAILURES`) raises :class:`~bodyimage.exceptions.OutputError`,
 one line naming the output and what was removed; every other error of a write names the output
 too (:func:`writing_error`).
+
+Inputs that are read whole (a robot description, a body image, a checkpoint's files, a JSON
+document) are read with :func:`read_limited`, up to a bound far above any real file of the kind
+(:data:`MAX_ROBOT_FILE_BYTES`, :data:`MAX_JSON_BYTES`, :data:`MAX_WEIGHTS_BYTES`,
+:data:`MAX_CHECKPOINT_FILE_BYTES`): a larger regular file is refused before a byte of it is read,
+an endless FIFO or device (/dev/zero) at the first byte beyond the bound, in one line naming it,
+so that no input, however large, fills the memory.
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ from __future__ import annotations
 import errno
 import io
 import json
+import math
 import os
 import secrets
 import stat
@@ -53,6 +61,26 @@ WRITE_FAILURES = {
     )
     if hasattr(errno, name)
 }
+# The bounds on the inputs read whole (:func:`read_limited`). Each is far above the largest file
+# of its kind a run writes, and far below what would strain a machine's memory once read (and, for
+# JSON, parsed: Python's objects take up to about ten times the text's size).
+#: A robot description (TOML): Kengoro's is 6 KB; 1 MiB would describe thousands of joints and
+#: muscles.
+MAX_ROBOT_FILE_BYTES = 1 << 20
+#: A JSON document read whole: a body image's ``body_image.json`` (Kengoro's: 40 KB), a
+#: checkpoint's ``learning_state.json`` (6 KB, and about 1 KB more a round of 50 postures) and
+#: ``manifest.json`` (3 KB), a sweep task's record. 16 MiB, parsed, is at most ~200 MB.
+MAX_JSON_BYTES = 16 << 20
+#: Network weights (``body_image.pt``, a checkpoint's ``optimizer.pt`` and fast weights): 64 KB
+#: for the paper's networks of 64 hidden units; 64 MiB holds networks of some 60 000 units.
+MAX_WEIGHTS_BYTES = 64 << 20
+#: Any file of a learning checkpoint (its manifest names each and its size): the teacher data and
+#: the trace grow by about 2 KB a posture (0.6 MB for the paper's 300); 256 MiB is over 100 000
+#: postures.
+MAX_CHECKPOINT_FILE_BYTES = 256 << 20
+#: Bytes read at a time by :func:`read_limited`.
+_READ_CHUNK = 1 << 20
+
 #: What :func:`output_stream` says it removed when writing a regular file fails.
 PARTIAL_FILE = "the partial file was removed"
 
@@ -341,18 +369,152 @@ def open_text(path: Path, what: str) -> IO[str]:
         raise reading_error(exc, what, path) from exc
 
 
-def read_json(path: Path, what: str) -> Any:
-    """Parse the JSON file ``path``; an unreadable or malformed file raises an error naming it.
+def size_text(n: int) -> str:
+    """A size in bytes as a message says it: ``16 MiB``, ``64 KiB``, else ``1,000 bytes``."""
+    for unit, shift in (("GiB", 30), ("MiB", 20), ("KiB", 10)):
+        if n >= 1 << shift and n % (1 << shift) == 0:
+            return f"{n >> shift} {unit}"
+    return f"{n:,} bytes"
+
+
+def too_large(path: Path, what: str, limit: int) -> InvalidInputError:
+    """The refusal of the input ``path`` (a ``what``) for holding more than ``limit`` bytes."""
+    return InvalidInputError(
+        f"{what} {path} holds more than {size_text(limit)}, far more than such a file does; "
+        "refused without reading it whole."
+    )
+
+
+def check_input_size(path: Path, what: str, limit: int) -> None:
+    """Refuse, before anything is read or loaded, the input ``path`` (a ``what``) where it is a
+    regular file of more than ``limit`` bytes (:func:`too_large`, the message of
+    :func:`read_limited`); anything else (missing, a folder, a FIFO) is left to its reader."""
+    try:
+        info = os.stat(_no_nul(Path(path)))
+    except OSError:
+        return
+    if stat.S_ISREG(info.st_mode) and info.st_size > limit:
+        raise too_large(Path(path), what, limit)
+
+
+def read_limited(path: Path, what: str, limit: int, regular_only: bool = False) -> bytes:
+    """The bytes of the input file ``path`` (a ``what``, for the messages), at most ``limit``.
+
+    A regular file larger than ``limit`` is refused before any of it is read; a FIFO or a
+    device (a pipe of a shell's ``<(...)``, /dev/zero) is read in chunks and refused at the
+    first byte beyond ``limit``, so that memory stays bounded whatever the input. With
+    ``regular_only`` (saved state, which is always a regular file), anything but a regular file
+    is refused without opening it for reading (a FIFO would wait for a writer).
+
+    Raises:
+        InvalidInputError: ``path`` holds more than ``limit`` bytes, or is not a regular file
+            where one is required.
+        OSError: ``path`` cannot be read (missing, a folder: :class:`IsADirectoryError`, no
+            permission), for the caller to name as it does (:func:`reading_error`).
+    """
+    path = _no_nul(Path(path))
+    flags = os.O_RDONLY | getattr(os, "O_BINARY", 0) | (os.O_NONBLOCK if regular_only else 0)
+    fd = os.open(path, flags)
+    try:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(path))
+        regular = stat.S_ISREG(info.st_mode)
+        if regular_only and not regular:
+            raise InvalidInputError(f"{what} {path} is not a regular file; refused.")
+        if regular and info.st_size > limit:
+            raise too_large(path, what, limit)
+        if regular_only:
+            os.set_blocking(fd, True)
+        chunks: list[bytes] = []
+        size = 0
+        while chunk := os.read(fd, min(_READ_CHUNK, limit + 1 - size)):
+            size += len(chunk)
+            if size > limit:
+                raise too_large(path, what, limit)
+            chunks.append(chunk)
+    finally:
+        os.close(fd)
+    return b"".join(chunks)
+
+
+class NotAJSONNumber(ValueError):
+    """NaN, Infinity or a number beyond a float's range in a JSON text: Python's reader takes them
+    (as ``float("nan")``, ``float("inf")``), standard JSON has no such numbers, and bodyimage never
+    writes one (:func:`json_bytes`). The message says which and where (``groups.a.b[2]``)."""
+
+
+class _NotFinite:
+    """Where :func:`_not_finite_at` parses a number JSON does not have."""
+
+    def __init__(self, text: str):
+        self.text = text if len(text) <= 40 else text[:39] + "…"
+
+
+def _constant(name: str) -> Any:
+    raise NotAJSONNumber(name)
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise NotAJSONNumber(text)
+    return value
+
+
+def _not_finite_at(data: bytes | str) -> tuple[str, str] | None:
+    """The first number JSON does not have in ``data``, and its place (``key.key[index]``)."""
+    marked = json.loads(
+        data,
+        parse_constant=_NotFinite,
+        parse_float=lambda t: float(t) if math.isfinite(float(t)) else _NotFinite(t),
+    )
+    todo: list[tuple[Any, str]] = [(marked, "")]  # depth first, in the text's order
+    while todo:
+        node, where = todo.pop()
+        if isinstance(node, _NotFinite):
+            return node.text, where or "the top"
+        if isinstance(node, dict):
+            todo += reversed([(v, f"{where}.{k}" if where else str(k)) for k, v in node.items()])
+        elif isinstance(node, list):
+            todo += reversed([(v, f"{where}[{i}]") for i, v in enumerate(node)])
+    return None
+
+
+def json_loads(data: bytes | str) -> Any:
+    """``json.loads`` of a file bodyimage wrote (standard JSON): NaN, Infinity and numbers beyond
+    a float's range (``1e999``) raise :class:`NotAJSONNumber`, saying where, where Python's reader
+    would give a non-finite float; every other error is ``json.loads``'."""
+    try:
+        return json.loads(data, parse_constant=_constant, parse_float=_finite_float)
+    except NotAJSONNumber as exc:
+        found = _not_finite_at(data)
+        token, where = found if found is not None else (str(exc), "")
+        where = where if len(where) <= 120 else where[:119] + "…"
+        at = f" at {where}" if where else ""
+        raise NotAJSONNumber(
+            f"{token}{at}, a number that is not finite (standard JSON has none, and bodyimage "
+            "writes none)"
+        ) from None
+
+
+def read_json(path: Path, what: str, limit: int = MAX_JSON_BYTES) -> Any:
+    """Parse the JSON file ``path``, of at most ``limit`` bytes (:func:`read_limited`); an
+    unreadable, oversized or malformed file, or one holding a number that is not finite
+    (:func:`json_loads`), raises an error naming it.
 
     Args:
         path: the file.
         what: what the file is, for the message (e.g. ``"targets file"``).
+        limit: the most bytes read (default :data:`MAX_JSON_BYTES`).
     """
     path = _no_nul(path)
     try:
-        return json.loads(path.read_bytes().decode("utf-8"))
+        return json_loads(read_limited(path, what, limit).decode("utf-8"))
     except OSError as exc:
         raise reading_error(exc, what, path) from exc
+    except NotAJSONNumber as exc:
+        raise InvalidInputError(f"{what} {path} holds {exc}.") from exc
     except UnicodeDecodeError as exc:
         raise InvalidInputError(f"{what} {path} is not UTF-8 text ({exc.reason}).") from exc
     except (json.JSONDecodeError, RecursionError) as exc:

@@ -20,6 +20,7 @@ import io
 import json
 import warnings
 import zipfile
+import zlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
@@ -29,15 +30,15 @@ import numpy as np
 import torch
 
 from bodyimage.checkpoint import LINK as CHECKPOINT_LINK
-from bodyimage.checkpoint import read_checkpoint, write_checkpoint
+from bodyimage.checkpoint import MANIFEST, read_checkpoint, write_checkpoint
 from bodyimage.control.controller import BodyImageController
 from bodyimage.exceptions import BodyImageError, InvalidInputError, UnknownNameError
 from bodyimage.experiments.frame_faults import FrameLedger
 from bodyimage.experiments.posture_error import JointErrorSplit
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.experiments.results import LearningResult
-from bodyimage.formats import FORMAT_VERSION, excerpt
-from bodyimage.io import atomic_write_json, json_bytes, write_new_file
+from bodyimage.formats import FORMAT_VERSION, cut, excerpt
+from bodyimage.io import atomic_write_json, json_bytes, json_loads, write_new_file
 from bodyimage.loop import PostureSolver, look, move_to
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel, robot_or_default
@@ -262,6 +263,7 @@ def _npz_arrays(payload: bytes) -> dict[str, np.ndarray]:
 _DECODING_ERRORS = (
     ValueError,
     TypeError,
+    AttributeError,
     KeyError,
     IndexError,
     EOFError,
@@ -269,17 +271,22 @@ _DECODING_ERRORS = (
     RecursionError,
     RuntimeError,
     zipfile.BadZipFile,
+    zlib.error,  # a compressed archive (the plant's) whose data is damaged
 )
 
 
 @contextmanager
 def _decoding(path: Path | str, what: str) -> Iterator[None]:
     """Within the block, what decoding the checkpoint file ``path`` (a ``what``) raises on bytes
-    it cannot use becomes one line naming the file; bodyimage's own errors pass as they are."""
+    it cannot use becomes one line naming the file; bodyimage's own errors pass as they are
+    where they name it, and are prefixed by its name where they do not (the plant snapshot's
+    and the replay's readers know no file)."""
     try:
         yield
-    except BodyImageError:
-        raise
+    except BodyImageError as exc:
+        if Path(path).name in str(exc):
+            raise
+        raise InvalidInputError(f"{path} cannot be read as {what}: {exc}") from exc
     except _DECODING_ERRORS as exc:
         raise InvalidInputError(
             f"{path} cannot be read as {what}: it is truncated or damaged."
@@ -302,7 +309,7 @@ def _read_state(payload: bytes, path: Path | str) -> dict:
     """The learning state of a checkpoint: a JSON object with every part of :data:`_STATE_PARTS`,
     each of its type, and metrics with a list of rounds; else one line naming the file."""
     with _decoding(path, "a learning state (JSON)"):
-        state = json.loads(payload)
+        state = json_loads(payload)  # NaN or Infinity: damage (a run writes none)
     if not isinstance(state, dict):
         raise InvalidInputError(f"{path} holds {excerpt(state)}, not a learning state (an object).")
     wrong = [
@@ -357,7 +364,7 @@ def _optimizer_from(payload: bytes, path: Path | str) -> dict:
             return items if kind == "list" else tuple(items)
         return value
 
-    return back(json.loads(saved["meta"]))
+    return back(json_loads(saved["meta"]))
 
 
 #: What :meth:`LearningRun.evaluate` measures (the geometric and the final rows carry them all).
@@ -370,14 +377,39 @@ EVALUATION_KEYS = (
 
 
 def _settings_differences(saved: dict, current: dict, prefix: str = "") -> list[str]:
-    """``name = saved, not current`` for every setting that differs (nested dicts flattened)."""
+    """``name = saved there, current here`` for every setting that differs (nested dicts
+    flattened), each value quoted by an excerpt (a manifest's value can be anything)."""
     out = []
-    for key in sorted(set(saved) | set(current)):
+    for key in sorted(set(saved) | set(current), key=str):
         a, b = saved.get(key, "(none)"), current.get(key, "(none)")
         if isinstance(a, dict) and isinstance(b, dict):
             out += _settings_differences(a, b, f"{prefix}{key}.")
         elif a != b:
-            out.append(f"{prefix}{key} = {a!r} there, {b!r} here")
+            out.append(
+                f"{prefix}{cut(str(key), 40)} = {excerpt(a, 40)} there, {excerpt(b, 40)} here"
+            )
+    return out
+
+
+def _ledger_problems(saved: dict, fresh: dict, prefix: str = "ledger.") -> list[str]:
+    """What keeps the frame ledger of a learning state from being one a run counts (one line
+    each; empty if nothing): the keys of a fresh ledger's, each a count (a whole number of at
+    least 0) where a fresh one has a count, a number of at least 0 where it has a number, and of
+    the same make where it has a table."""
+    if sorted(saved, key=str) != sorted(fresh):
+        keys = excerpt(sorted(saved, key=str))
+        return [f"{prefix[:-1]} has the keys {keys}, not {excerpt(sorted(fresh))}"]
+    out = []
+    for key, template in fresh.items():
+        value = saved[key]
+        if isinstance(template, dict):
+            out += (
+                _ledger_problems(value, template, f"{prefix}{key}.")
+                if isinstance(value, dict)
+                else [f"{prefix}{key} = {excerpt(value)}, not a table"]
+            )
+        elif isinstance(value, bool) or not isinstance(value, type(template) | int) or value < 0:
+            out.append(f"{prefix}{key} = {excerpt(value)}, not a count")
     return out
 
 
@@ -673,9 +705,16 @@ class LearningRun:
             {k: meta.get(k) for k in self.identity()}, self.identity()
         )
         if differences:
+            shown = [differences[0]]  # as many as fit in 200 characters, and how many more
+            for item in differences[1:]:
+                if len("; ".join([*shown, item])) > 200:
+                    break
+                shown.append(item)
+            more = len(differences) - len(shown)
             raise InvalidInputError(
-                f"{self.output} holds a run with other settings ({'; '.join(differences)}); use "
-                "the same settings, a new --output, or drop --resume."
+                f"{where / MANIFEST} records a run with other settings ({'; '.join(shown)}"
+                f"{f'; and {more} more' if more else ''}); use the same settings, a new --output, "
+                "or drop --resume."
             )
         for name in (STATE_FILE, OPTIMIZER_FILE, PLANT_FILE, REPLAY_FILE, TEACHER_FILE):
             if name not in files:
@@ -697,6 +736,7 @@ class LearningRun:
             if trace is not None and not files[TRACE_FILE].endswith(b"\n"):
                 raise InvalidInputError(f"{TRACE_FILE} is truncated: its last row has no end.")
             problems = self._counter_problems(state, meta, teacher, trace)
+            problems += _ledger_problems(state["ledger"], FrameLedger().counts)
             if problems:
                 more = f"; and {len(problems) - 3} more" if len(problems) > 3 else ""
                 raise InvalidInputError(

@@ -16,7 +16,6 @@ cluster (``pip install bodyimage[ray]``).
 from __future__ import annotations
 
 import importlib.util
-import json
 import re
 import shutil
 import time
@@ -30,7 +29,7 @@ from typing import Any
 
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.experiments.results import SteeringResult
-from bodyimage.io import atomic_write_json
+from bodyimage.io import atomic_write_json, read_json
 from bodyimage.selfimage.network import DEFAULT_NETWORK, network_type
 from bodyimage.sim.severity import check_severity
 from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
@@ -344,9 +343,11 @@ def load_kept(folder: Path, settings: SweepSettings, task: Task) -> dict | None:
     if not path.is_file():
         return None
     try:
-        record = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
-        return None  # a damaged record is run again
+        record = read_json(path, "sweep record")
+    except InvalidInputError:
+        return None  # a damaged record (unreadable, not JSON, oversized) is run again
+    if not isinstance(record, dict):
+        return None
     if record.get("status") != "ok" or record.get("settings") != settings.key():
         return None
     return record
@@ -499,13 +500,20 @@ def _joint_error_split(folder: Path | None, task: Task) -> dict[str, float | Non
     if path is None or not path.is_file():
         return out
     try:
-        metrics = json.loads(path.read_text())
-    except (OSError, ValueError):
+        metrics = read_json(path, "learning metrics")
+    except InvalidInputError:
         return out
-    for prefix, part in (("geometric", "geometric"), ("learned", "final")):
+    if not isinstance(metrics, dict):
+        return out
+
+    def part(key: str) -> dict:
+        value = metrics.get(key)
+        return value if isinstance(value, dict) else {}
+
+    for prefix, source_part in (("geometric", "geometric"), ("learned", "final")):
         for key, source in _SPLIT.items():
-            out[f"{prefix}_{key}"] = (metrics.get(part) or {}).get(source)
-    out["teacher_hand_error_mm"] = (metrics.get("teacher_hand_error_mm") or {}).get("median")
+            out[f"{prefix}_{key}"] = part(source_part).get(source)
+    out["teacher_hand_error_mm"] = part("teacher_hand_error_mm").get("median")
     return out
 
 

@@ -21,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from bodyimage.exceptions import InvalidInputError
+from bodyimage.formats import cut, excerpt
+from bodyimage.io import MAX_ROBOT_FILE_BYTES, read_limited
 
 FORMAT_VERSION = 1
 #: Arms are named by the side of the body they are on (the body frame's +y is left).
@@ -30,6 +32,11 @@ DOC = "docs/robot.md"
 #: Table I's hand target: the steering wheel's grip point (``robot/wheel.py``) or the hand at
 #: keyframe ``initial``; a table ``{position, quaternion}`` gives any other pose.
 TABLE1_TARGETS = ("wheel", "initial")
+#: The longest name (of a joint, muscle, site, body, camera, group or robot) a description may
+#: give, characters: Kengoro's longest is 23; a longer one is no name (and a message quotes it).
+MAX_NAME_CHARS = 100
+#: The longest path of a model file (``model``, ``scene``): Linux's PATH_MAX.
+MAX_PATH_CHARS = 4096
 
 
 @dataclass(frozen=True)
@@ -160,13 +167,14 @@ def load_description(path: str | Path) -> RobotDescription:
     """Read and check a robot description (TOML; docs/robot.md).
 
     Raises:
-        InvalidInputError: the file is missing, not TOML, or an entry is wrong; the message names
-            the file and the key.
+        InvalidInputError: the file is missing, larger than ``io.MAX_ROBOT_FILE_BYTES`` (refused
+            before it is read), not TOML, or an entry is wrong; the message names the file and
+            the key.
     """
     path = Path(path)
     where = f"robot file {path}"
     try:
-        raw = path.read_bytes()
+        raw = read_limited(path, "robot file", MAX_ROBOT_FILE_BYTES)
     except FileNotFoundError:
         raise InvalidInputError(f"{where} not found ({DOC} describes the format).") from None
     except IsADirectoryError:
@@ -197,7 +205,8 @@ class _Parser:
         self.folder = path.resolve().parent
 
     def fail(self, key: str, message: str) -> InvalidInputError:
-        return InvalidInputError(f"robot file {self.path}: {key}: {message} ({DOC}).")
+        # A key is made of the file's own keys, of any length: an excerpt of it is shown.
+        return InvalidInputError(f"robot file {self.path}: {cut(key, 120)}: {message} ({DOC}).")
 
     # ------------------------------------------------------------------ typed values
     def table(
@@ -214,9 +223,13 @@ class _Parser:
                 raise self.fail(_join(key, k), "missing")
         return value
 
-    def text(self, value: Any, key: str) -> str:
+    def text(self, value: Any, key: str, limit: int = MAX_NAME_CHARS) -> str:
         if not isinstance(value, str) or not value:
             raise self.fail(key, f"must be a non-empty string; got {_shown(value)}")
+        if len(value) > limit:
+            raise self.fail(key, f"must be at most {limit} characters; got {len(value):,}")
+        if "\x00" in value:  # no name of a model holds one (XML cannot), no path either
+            raise self.fail(key, f"must not hold a NUL character; got {excerpt(value, 40)}")
         return value
 
     def names(self, value: Any, key: str, allow_empty: bool = False) -> tuple[str, ...]:
@@ -252,7 +265,7 @@ class _Parser:
         return lo, hi
 
     def file(self, value: Any, key: str) -> Path:
-        name = self.text(value, key)
+        name = self.text(value, key, MAX_PATH_CHARS)
         path = (self.folder / name).resolve()
         if path.is_dir():
             raise self.fail(key, f"{path} is a folder, not a model file")
@@ -303,7 +316,9 @@ class _Parser:
             key = f"arms.{side}"
             if side not in ARM_NAMES:
                 raise self.fail(
-                    key, f"an arm is named by its side of the body, 'left' or 'right'; got {side!r}"
+                    key,
+                    "an arm is named by its side of the body, 'left' or 'right'; got "
+                    f"{excerpt(side, 40)}",
                 )
             arm = self.table(entry, key, ("joints", "hand_site"), ("scapula", "rhythm", "servos"))
             joints = self.names(arm["joints"], f"{key}.joints")
@@ -329,7 +344,7 @@ class _Parser:
                 pkey = f"{key}.rhythm.{scap}"
                 partner = self.text(partner, pkey)
                 if scap not in scapula:
-                    raise self.fail(pkey, f"{scap!r} is not one of {key}.scapula")
+                    raise self.fail(pkey, f"{excerpt(scap, 40)} is not one of {key}.scapula")
                 if partner not in joints or partner in scapula or partner in servos:
                     raise self.fail(
                         pkey,
@@ -356,7 +371,7 @@ class _Parser:
         owner: dict[str, str] = {}  # joint or muscle -> the group that has it
         out = []
         for name, entry in value.items():
-            key = f"groups.{name}"
+            key = f"groups.{self.text(name, 'groups')}"  # a group's name: its key
             group = self.table(entry, key, ("arm", "joints", "muscles"))
             side = self.text(group["arm"], f"{key}.arm")
             arm = by_side.get(side)
@@ -432,7 +447,9 @@ class _Parser:
         key = "table1.target"
         if isinstance(value, str):
             if value not in TABLE1_TARGETS:
-                raise self.fail(key, f"must be 'wheel', 'initial' or a pose; got {value!r}")
+                raise self.fail(
+                    key, f"must be 'wheel', 'initial' or a pose; got {excerpt(value, 40)}"
+                )
             return value
         pose = self.table(value, key, ("position",), ("quaternion",))
         position = self.vector(pose["position"], f"{key}.position", 3)

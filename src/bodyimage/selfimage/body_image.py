@@ -24,7 +24,13 @@ import torch
 
 from bodyimage.exceptions import BodyImageMismatchError, InvalidInputError, UnknownNameError
 from bodyimage.formats import excerpt
-from bodyimage.io import atomic_write_bytes, read_json
+from bodyimage.io import (
+    MAX_WEIGHTS_BYTES,
+    atomic_write_bytes,
+    read_json,
+    read_limited,
+    reading_error,
+)
 from bodyimage.robot.model import MuscleGroup, RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
 from bodyimage.selfimage.network import (
@@ -293,7 +299,8 @@ class BodyImage:
 
         Raises:
             BodyImageMismatchError: listing every difference found.
-            InvalidInputError: a file is missing or unreadable, or its numbers cannot be used
+            InvalidInputError: a file is missing, unreadable or larger than any body image's
+                (``io.MAX_JSON_BYTES``, ``io.MAX_WEIGHTS_BYTES``), or its numbers cannot be used
                 (non-finite weights, non-finite or zero normalisation constants, servo offsets
                 that are not finite or exceed their joint's range), listing every problem.
         """
@@ -308,10 +315,13 @@ class BodyImage:
                     "image into FOLDER."
                 )
         meta = _read_metadata(js)
-        payload = pt.read_bytes()
+        try:
+            payload = read_limited(pt, "Body image weights", MAX_WEIGHTS_BYTES)
+        except OSError as exc:
+            raise reading_error(exc, "Body image weights", pt) from exc
         diffs = _metadata_differences(meta, payload, robot)
-        if diffs:
-            raise BodyImageMismatchError(str(directory), diffs)
+        if diffs:  # what the metadata says against the robot (and the weights' checksum)
+            raise BodyImageMismatchError(str(js), diffs)
         state = load_tensors(payload, pt)
         problems = _weights_problems(state, meta, robot)
         if problems:
@@ -329,7 +339,7 @@ class BodyImage:
                 net.load_state_dict(sub)
             except RuntimeError as exc:
                 raise BodyImageMismatchError(
-                    str(directory), [f"weights of group {name!r} do not fit its network: {exc}"]
+                    str(pt), [f"weights of group {name!r} do not fit its network: {exc}"]
                 ) from exc
             nets[name] = net
         problems = _content_problems(meta, nets, robot)

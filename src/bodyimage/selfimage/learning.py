@@ -32,6 +32,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from bodyimage.exceptions import InvalidInputError
+from bodyimage.formats import excerpt
 from bodyimage.io import atomic_write_bytes
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
@@ -168,9 +169,41 @@ class TeacherData:
         )
         return atomic_write_bytes(Path(path), buf.getvalue())
 
+    def _problems(self) -> list[str]:
+        """What no teacher data that :meth:`append` built can hold (empty if nothing): arrays of
+        another type or shape than one row a sample, an accepted sample that is not finite."""
+        n = len(self.rounds) if self.rounds.ndim == 1 else -1
+        shapes = {
+            "lengths": ("f", (n, len(self.muscles))),
+            "tensions": ("f", (n, len(self.muscles))),
+            "qpos": ("f", (n, len(self.joints))),
+            "valid": ("b", (n, len(self.groups))),
+            "rounds": ("iu", (n,)),
+        }
+        wrong = [
+            f"{key} {a.dtype} {a.shape}"
+            for key, (kinds, shape) in shapes.items()
+            if (a := getattr(self, key)).dtype.kind not in kinds or a.shape != shape
+        ]
+        if wrong:
+            return [f"arrays of another type or shape than one row a sample: {', '.join(wrong)}"]
+        used = self.valid.any(axis=1)
+        bad = [
+            key
+            for key in ("lengths", "tensions", "qpos")
+            if not np.isfinite(getattr(self, key)[used]).all()
+        ]
+        return [f"accepted samples with non-finite {', '.join(bad)}"] if bad else []
+
     @classmethod
     def load(cls, path: str | Path, robot: RobotModel | None = None) -> TeacherData:
-        """Read teacher data saved by :meth:`save`; with ``robot``, check the names match."""
+        """Read teacher data saved by :meth:`save`; with ``robot``, check the names match.
+
+        Raises:
+            InvalidInputError: naming the file, if it is not teacher data, its arrays are not
+                one row a sample of the right type, an accepted sample is not finite (a sample
+                with a non-finite value is never accepted), or the names differ from the robot's.
+        """
         path = Path(path)
         if not path.is_file():
             raise InvalidInputError(f"Teacher data file {path} not found.")
@@ -184,6 +217,9 @@ class TeacherData:
             )
             data.lengths, data.tensions, data.qpos = f["lengths"], f["tensions"], f["qpos"]
             data.valid, data.rounds = f["valid"], f["rounds"]
+        problems = data._problems()
+        if problems:
+            raise InvalidInputError(f"Teacher data {path} is damaged: {'; '.join(problems)}.")
         if robot is not None:
             for kind, have, want in (
                 ("muscles", data.muscles, robot.muscle_names),
@@ -193,8 +229,8 @@ class TeacherData:
                 if have != want:
                     raise InvalidInputError(
                         f"Teacher data {path} was recorded with other {kind}: only in file "
-                        f"{sorted(set(have) - set(want))}, only in robot "
-                        f"{sorted(set(want) - set(have))} (or a different order)."
+                        f"{excerpt(sorted(set(have) - set(want)))}, only in robot "
+                        f"{excerpt(sorted(set(want) - set(have)))} (or a different order)."
                     )
         return data
 
@@ -278,8 +314,14 @@ class Replay:
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """Continue from :meth:`state` (of a replay built from the same pretraining samples)."""
         for g in self.geometric:
-            if state[f"allowed.{g}"].shape != self._allowed[g].shape:
+            allowed, seen = state[f"allowed.{g}"], state[f"seen.{g}"]
+            if allowed.shape != self._allowed[g].shape:
                 raise InvalidInputError(f"Replay state of group {g} is for other samples.")
+            if allowed.dtype != bool or seen.ndim != 1 or seen.dtype.kind not in "iu":
+                raise InvalidInputError(
+                    f"Replay state of group {g} holds {allowed.dtype} and {seen.dtype} "
+                    f"{seen.shape}, not the flags and sample numbers a replay saves."
+                )
             self._allowed[g][:] = state[f"allowed.{g}"]
             self._seen[g] = {int(i) for i in state[f"seen.{g}"]}
         self.rng.bit_generator.state = json.loads(str(state["rng"]))
