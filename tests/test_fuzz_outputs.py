@@ -104,21 +104,23 @@ def _blank(model, data, camera, width, height):
 @pytest.fixture(scope="module")
 def sandbox(tmp_path_factory):
     root = ram_folder(tmp_path_factory, "bodyimage-output-fuzz-")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.chdir(root)
-        stub_long_work(
-            mp,
-            LearningRun=_WritingRun,
-            steer_and_record=_writes("metrics.json"),
-            run_demo=_writes("report.html"),
-            run_sweep=_writes("cells/task.json"),
-            pretrain=lambda *args, **kwargs: (None, None),
-            # The real Table I: fast once the solver is built.
-            table1=importlib.import_module("bodyimage.posture.table1").table1,
-            render_camera=_blank,
-        )
-        yield root
-    shutil.rmtree(root, ignore_errors=True)
+    try:
+        with pytest.MonkeyPatch.context() as mp:
+            mp.chdir(root)
+            stub_long_work(
+                mp,
+                LearningRun=_WritingRun,
+                steer_and_record=_writes("metrics.json"),
+                run_demo=_writes("report.html"),
+                run_sweep=_writes("cells/task.json"),
+                pretrain=lambda *args, **kwargs: (None, None),
+                # The real Table I: fast once the solver is built.
+                table1=importlib.import_module("bodyimage.posture.table1").table1,
+                render_camera=_blank,
+            )
+            yield root
+    finally:  # also when the setup fails
+        shutil.rmtree(root, ignore_errors=True)
 
 
 # ---------------------------------------------------------------------- the outputs

@@ -184,10 +184,12 @@ def folder(tmp_path_factory):
     root = ram_folder(tmp_path_factory, "bodyimage-robot-fuzz-")
     for name in ("kengoro.xml", "scene.xml"):
         shutil.copy(SOURCE.parent / name, root / name)
-    with pytest.MonkeyPatch.context() as mp:
-        fast_invocations(mp)
-        yield root
-    shutil.rmtree(root, ignore_errors=True)
+    try:
+        with pytest.MonkeyPatch.context() as mp:
+            fast_invocations(mp)
+            yield root
+    finally:  # also when the setup fails
+        shutil.rmtree(root, ignore_errors=True)
 
 
 def test_the_pristine_copy_is_read(folder):

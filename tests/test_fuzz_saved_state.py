@@ -113,15 +113,17 @@ def sandbox(smallest_learning_run, tmp_path_factory, request):
             except Exception:  # noqa: BLE001 - damaged beyond its pristine state: build anew
                 built.pop("plant").close()
 
-    with pytest.MonkeyPatch.context() as mp:
-        stub_long_work(mp, LearningRun=learning.LearningRun, steer_and_record=_steer_stub)
-        mp.setattr(learning.LearningRun, "run", _resume_only)
-        mp.setattr(learning.LearningRun, "new_plant", shared_plant)
-        mp.setattr(learning.LearningRun, "_new_replay", fresh_replay)
-        yield root, smallest_learning_run, cache_dir(request), reset
-    if "plant" in built:
-        built["plant"].close()
-    shutil.rmtree(root, ignore_errors=True)
+    try:
+        with pytest.MonkeyPatch.context() as mp:
+            stub_long_work(mp, LearningRun=learning.LearningRun, steer_and_record=_steer_stub)
+            mp.setattr(learning.LearningRun, "run", _resume_only)
+            mp.setattr(learning.LearningRun, "new_plant", shared_plant)
+            mp.setattr(learning.LearningRun, "_new_replay", fresh_replay)
+            yield root, smallest_learning_run, cache_dir(request), reset
+        if "plant" in built:
+            built["plant"].close()
+    finally:  # also when the setup fails
+        shutil.rmtree(root, ignore_errors=True)
 
 
 # ---------------------------------------------------------------------- the damage
