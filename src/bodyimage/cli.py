@@ -953,11 +953,12 @@ def learn_command(
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
-    from bodyimage.experiments.learning import LearningConfig, LearningRun
     from bodyimage.io import output_folder
 
     robot = plant_robot(ctx, robot_file, "learn")
     _check_learning_folder(output, resume, overwrite)
+    from bodyimage.experiments.learning import LearningConfig, LearningRun
+
     config = LearningConfig(
         postures=postures,
         postures_per_round=per_round,
@@ -984,8 +985,9 @@ def learn_command(
 
 
 def _check_learning_folder(output: Path, resume: bool, overwrite: bool) -> None:
-    """Refuse contradictory options, a resume with nothing to resume, a used folder."""
-    from bodyimage.checkpoint import has_checkpoint
+    """Refuse contradictory options, a resume with nothing to resume or a damaged checkpoint,
+    a used folder."""
+    from bodyimage.checkpoint import has_checkpoint, read_checkpoint
 
     if resume and overwrite:
         fail("--resume and --overwrite contradict each other; choose one.")
@@ -994,7 +996,11 @@ def _check_learning_folder(output: Path, resume: bool, overwrite: bool) -> None:
         why = "it is a file, not a folder" if output.is_file() else why
         why = why if output.exists() else "the folder does not exist"
         fail(f"nothing to resume in {output}: {why}; run without --resume to start a new run.")
-    if not resume:
+    if resume:
+        # Every file of the checkpoint checked against its manifest (in bounded memory) before
+        # the learning code and its pretraining are loaded: a damaged one is refused at once.
+        read_checkpoint(output)
+    else:
         refuse_used_folder(output, overwrite, "--resume continues the run saved there, ")
 
 
@@ -1017,6 +1023,29 @@ def _say_learned(result, output: Path, corrupted: bool) -> None:
         f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, trace.csv, "
         "learning_curve.png"
     )
+
+
+#: A saved body image's files, what its reader calls them, and the most bytes it reads of each
+#: (``selfimage.body_image``: ``WEIGHTS_FILE``, ``METADATA_FILE``; not imported here, it imports
+#: torch).
+BODY_IMAGE_FILES = {
+    "body_image.json": ("Body image metadata", "MAX_JSON_BYTES"),
+    "body_image.pt": ("Body image weights", "MAX_WEIGHTS_BYTES"),
+}
+
+
+def check_body_image_sizes(name: str) -> None:
+    """Refuse, before the learning code (and torch) is loaded, a body image folder ``name``
+    (``--body-image``) whose files are larger than their reader reads (``io.check_input_size``):
+    a huge file costs no memory. ``geometric`` and everything else is left to the reader."""
+    from bodyimage import io
+
+    if name == "geometric":
+        return
+    folder = Path(name)
+    folder = folder.parent if folder.suffix in (".pt", ".json") else folder
+    for file, (what, limit) in BODY_IMAGE_FILES.items():
+        io.check_input_size(folder / file, what, getattr(io, limit))
 
 
 def load_body_image(name: str, robot, cache: Path | None):
@@ -1051,12 +1080,14 @@ def steer_command(
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
-    from bodyimage.experiments.demo import steer_and_record
-    from bodyimage.experiments.steering import SteeringConfig
     from bodyimage.io import check_output_dir, output_folder
 
     robot = plant_robot(ctx, robot_file, "steer")
     refuse_used_folder(output, overwrite)
+    check_body_image_sizes(body_image)
+    from bodyimage.experiments.demo import steer_and_record
+    from bodyimage.experiments.steering import SteeringConfig
+
     config = SteeringConfig(
         amplitude_deg=amplitude_deg, cycles=cycles, severity=severity, grip_squeeze=grip_squeeze
     )
@@ -1111,6 +1142,7 @@ def view_command(
     from bodyimage.sim.viewer import PlantViewer, ViewerClosed, display_available
 
     robot = plant_robot(ctx, robot_file, "view")
+    check_body_image_sizes(body_image)
     if not display_available():
         fail(
             "no display: the viewer needs a screen (DISPLAY or WAYLAND_DISPLAY is not set); "
