@@ -38,7 +38,7 @@ from robot_files import OTHER_TOML
 runner = CliRunner()
 GOOD = {"arm": "left", "position": [0.3, 0.2, -0.2]}
 #: The documented bounds (docs/formats.md): a JSON targets file's size, a JSON Lines line's length.
-DOCUMENT_BYTES = 64 << 20
+DOCUMENT_BYTES = 16 << 20
 LINE_CHARS = 65536
 #: An error line is at most this much longer than the input's name (each quoted value is an
 #: excerpt of at most formats.EXCERPT_CHARS).
@@ -65,9 +65,9 @@ def test_bounds_are_far_above_real_targets():
     assert len(one) < 250
     assert (files.MAX_DOCUMENT_BYTES, files.MAX_LINE_CHARS) == (DOCUMENT_BYTES, LINE_CHARS)
     assert files.MAX_LINE_CHARS >= 100 * len(one)
-    # More targets than a single process solves in an hour (~20 ms each), pretty-printed.
+    # More targets than a single process solves in a quarter of an hour (~20 ms each), indented.
     pretty = json.dumps({"targets": [json.loads(one)]}, indent=2)
-    assert files.MAX_DOCUMENT_BYTES >= (3600 / 0.02) * len(pretty)
+    assert files.MAX_DOCUMENT_BYTES >= (900 / 0.02) * len(pretty)
     assert files.MAX_DOCUMENT_BYTES <= 256 << 20  # and held in memory, parsed, stays < ~1 GB
 
 
@@ -76,7 +76,7 @@ def test_a_json_file_over_the_bound_is_refused_before_it_is_read(tmp_path):
     with path.open("wb") as f:  # sparse: no time or disk spent on it
         f.truncate(DOCUMENT_BYTES + 1)
     res, out = run_ik(tmp_path, path)
-    short_failure(res, path, "64 MiB", "JSON Lines")
+    short_failure(res, path, "16 MiB", "JSON Lines")
     assert not out.exists()
 
 
@@ -136,7 +136,7 @@ needs_proc = pytest.mark.skipif(
 @pytest.mark.parametrize(
     ("name", "bound", "words"),
     [
-        ("zeros", "MAX_DOCUMENT_BYTES", ["64 MiB"]),
+        ("zeros", "MAX_DOCUMENT_BYTES", ["16 MiB"]),
         ("zeros.jsonl", "MAX_LINE_CHARS", ["line 1", "characters"]),
     ],
 )
@@ -180,7 +180,7 @@ def test_dev_zero_as_in_the_issue(tmp_path, baseline):
         ["ik", "--input", "/dev/zero", "-o", "r.json"], tmp_path
     )
     assert killed is None, (killed, err)
-    assert status == 2 and "/dev/zero" in err and "64 MiB" in err, err
+    assert status == 2 and "/dev/zero" in err and "16 MiB" in err, err
     assert peak - baseline < files.MAX_DOCUMENT_BYTES + (64 << 20)
 
 

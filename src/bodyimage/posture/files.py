@@ -52,12 +52,14 @@ IN_FLIGHT_PER_WORKER = 4
 # "position": [3 numbers], "quaternion": [4 numbers]}`` at full precision), 300 indented as
 # ``json.dump(..., indent=2)`` writes it; parsed, it takes about 1 kB of Python objects, and one
 # solve takes about 20 ms.
-#: The largest JSON targets document read, bytes: 64 MiB is about 220 000 targets indented, 340 000
-#: compact, hours of solving on one process and 200-350 MB once parsed. No hand-written file or
-#: generated batch of one experiment comes near it; more targets belong in JSON Lines, which is
-#: read a line at a time in constant memory. Reading stops, and the file is refused, at the first
-#: byte beyond it (before reading when the file's size says so).
-MAX_DOCUMENT_BYTES = 64 << 20
+#: The largest JSON targets document read, bytes: 16 MiB is about 55 000 targets indented, 85 000
+#: compact, a quarter of an hour of solving on one process or more, and 50-90 MB once parsed. No
+#: hand-written file or generated batch of one experiment comes near it; more targets belong in
+#: JSON Lines, which is read a line at a time in constant memory. Reading stops, and the file is
+#: refused, at the first byte beyond it (before reading when the file's size says so). Bounded
+#: so that an endless stream (/dev/zero, a FIFO) is refused with the command's whole footprint
+#: under 300 MB: its imports take some 270 MB, so 64 MiB took it to 334 MB.
+MAX_DOCUMENT_BYTES = 16 << 20
 #: The longest JSON Lines line read, characters, its newline included: a target's line takes
 #: about 200, 65 536 is 300 times that (room for any spacing or digits a writer gives it). A
 #: longer line, or an input with no newline (a binary file, /dev/zero), is refused there.
