@@ -267,9 +267,11 @@ def test_excerpt_is_bounded():
     assert len(formats.excerpt({"k" * 500: ["v" * 500] * 500})) <= formats.EXCERPT_CHARS
 
 
-def test_a_20_mb_position_string_gives_a_short_error(tmp_path):
+def test_a_10_mb_position_string_gives_a_short_error(tmp_path):
+    # Issue 30's row 8 was a 20 MB string; a document that large is now refused by its size
+    # (above), so the string that reaches the field's check is 10 MB.
     path = tmp_path / "t.json"
-    path.write_text(json.dumps({"targets": [{"arm": "left", "position": "x" * 20_000_000}]}))
+    path.write_text(json.dumps({"targets": [{"arm": "left", "position": "x" * 10_000_000}]}))
     res, _ = run_ik(tmp_path, path)
     line = short_failure(res, path, "target 0", "position", "…")
     assert "x" * formats.EXCERPT_CHARS not in line
