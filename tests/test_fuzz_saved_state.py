@@ -88,7 +88,7 @@ def _resume_only(self, resume: bool = False):
 def sandbox(smallest_learning_run, tmp_path_factory, request):
     root = ram_folder(tmp_path_factory, "bodyimage-state-fuzz-")
     built: dict = {}
-    new_plant, new_replay = learning.LearningRun.new_plant, learning.LearningRun._new_replay
+    new_plant, new_replay = learning.LearningRun.new_plant, learning.LearningRun.new_replay
 
     def shared_plant(self):
         if "plant" not in built:
@@ -100,11 +100,7 @@ def sandbox(smallest_learning_run, tmp_path_factory, request):
     def fresh_replay(self):
         if "replay" not in built:
             built["replay"] = new_replay(self)
-        replay = copy.copy(built["replay"])  # the samples and their trees are not changed
-        replay._allowed = {g: a.copy() for g, a in replay._allowed.items()}
-        replay._seen = {g: set(s) for g, s in replay._seen.items()}
-        replay.rng = np.random.default_rng(0)
-        return replay
+        return built["replay"].fresh_copy(0)  # the samples and their trees are not changed
 
     def reset() -> None:
         if built.pop("used", False):
@@ -118,7 +114,7 @@ def sandbox(smallest_learning_run, tmp_path_factory, request):
             stub_long_work(mp, LearningRun=learning.LearningRun, steer_and_record=_steer_stub)
             mp.setattr(learning.LearningRun, "run", _resume_only)
             mp.setattr(learning.LearningRun, "new_plant", shared_plant)
-            mp.setattr(learning.LearningRun, "_new_replay", fresh_replay)
+            mp.setattr(learning.LearningRun, "new_replay", fresh_replay)
             yield root, smallest_learning_run, cache_dir(request), reset
         if "plant" in built:
             built["plant"].close()

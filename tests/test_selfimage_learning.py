@@ -284,3 +284,15 @@ def test_a_deeper_network_learns_online_and_keeps_its_adam_state(robot):
         assert second.rms_after_deg[name] < first.rms_after_deg[name]
         assert memory[name]["step"] == 40.0
         assert len(memory[name]["exp_avg"]) == 6  # three layers' weights and biases
+
+
+def test_a_fresh_copy_of_a_replay_excludes_nothing_and_draws_on_its_own(robot):
+    replay = Replay.from_pretraining(robot, seed=1)
+    group = next(iter(robot.groups))
+    replay.exclude_near(group, replay.geometric[group].angles[:50], np.arange(50))
+    assert replay.state()[f"allowed.{group}"].mean() < 1.0
+    copy = replay.fresh_copy(seed=4)
+    assert copy.geometric[group] is replay.geometric[group]  # the samples are shared
+    assert copy.state()[f"allowed.{group}"].all() and not len(copy.state()[f"seen.{group}"])
+    np.testing.assert_array_equal(copy.draw(group, 8), replay.fresh_copy(4).draw(group, 8))
+    assert replay.state()[f"allowed.{group}"].mean() < 1.0  # the original keeps its exclusions

@@ -270,6 +270,7 @@ _DECODING_ERRORS = (
     EOFError,
     OSError,
     RecursionError,
+    OverflowError,
     RuntimeError,
     zipfile.BadZipFile,
     zlib.error,  # a compressed archive (the plant's) whose data is damaged
@@ -655,7 +656,7 @@ class LearningRun:
             "pretrain": json.loads(json.dumps(asdict(self.pretrain_config), default=str)),
         }
 
-    def _new_replay(self) -> Replay:
+    def new_replay(self) -> Replay:
         """The replay of the pretraining samples, as a run starts it."""
         return Replay.from_pretraining(self.robot, self.pretrain_config, seed=self._replay_seed)
 
@@ -710,7 +711,7 @@ class LearningRun:
             servo={"counts": {}, "history": {}},
             screen={},
             rng=np.random.default_rng([self.seed, 17]),
-            replay=self._new_replay(),
+            replay=self.new_replay(),
             plant=self.new_plant(),
             trace=Trace(),
             faults=np.random.default_rng([self.seed, 29]),
@@ -782,7 +783,7 @@ class LearningRun:
                     f"{OPTIMIZER_FILE} holds the optimizer state of {unknown}, no group of this "
                     "robot (a checkpoint of another version or robot)"
                 )
-            replay = self._new_replay()
+            replay = self.new_replay()
             with _decoding(REPLAY_FILE, "a replay state"):
                 replay.set_state(_npz_arrays(files[REPLAY_FILE]))
             plant = self.new_plant()

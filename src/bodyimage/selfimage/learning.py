@@ -303,6 +303,16 @@ class Replay:
             self._allowed[group][h] = False
         self._seen[group].update(int(ids[k]) for k in new)
 
+    def fresh_copy(self, seed: int = 0) -> Replay:
+        """A replay of the same samples as this one was built with, none of them excluded yet,
+        drawing with ``seed``: a new replay without rebuilding the samples' trees (they are
+        shared, never changed)."""
+        out = copy.copy(self)
+        out.rng = np.random.default_rng(seed)
+        out._allowed = {g: np.ones(len(s), dtype=bool) for g, s in self.geometric.items()}
+        out._seen = {g: set() for g in self.geometric}
+        return out
+
     def state(self) -> dict[str, np.ndarray]:
         """What changes as the replay is used (random generator, exclusions), to checkpoint."""
         out = {"rng": np.array(json.dumps(self.rng.bit_generator.state))}
