@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from bodyimage.envs.robot import RobotEnv
-from bodyimage.experiments.learning import LearningConfig, task_targets
 from bodyimage.experiments.steering import SteeringConfig, target_angle
+from bodyimage.loop.targets import wheel_targets
 
 
 class SteeringEnv(RobotEnv):
@@ -87,7 +87,7 @@ class ReachEnv(RobotEnv):
         return tuple(f"hand_target_m.{s}_{axis}" for s in self.robot.arms for axis in "xyz")
 
     def task_reset(self) -> None:
-        pair = task_targets(self.np_random, 1, LearningConfig(), sides=self.robot.arms)[0]
+        pair = wheel_targets(self.np_random, 1, sides=self.robot.arms)[0]
         self._targets = np.array([pair[s].position for s in self.robot.arms])
 
     def task_observation(self) -> np.ndarray:

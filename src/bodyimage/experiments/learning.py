@@ -40,6 +40,7 @@ from bodyimage.experiments.results import LearningResult
 from bodyimage.formats import FORMAT_VERSION, cut, excerpt
 from bodyimage.io import atomic_write_json, json_bytes, json_loads, write_new_file
 from bodyimage.loop import MuscleSensors, PostureSolver, look, move_to
+from bodyimage.loop.targets import TargetSpread, wheel_targets
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.robot.wheel import WheelGeometry
@@ -61,7 +62,6 @@ from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
 from bodyimage.trace import TRACE_FILE, Trace, as_written
-from bodyimage.transforms import rotation_about
 from bodyimage.vision.consensus import ConsensusConfig, FrameConsensus
 from bodyimage.vision.estimator import (
     ANCHORED_SOLVERS,
@@ -167,9 +167,9 @@ class LearningConfig:
     refine_s: float = 0.5
     closed_loop: bool = False
     servo_calibration: bool = True
-    wheel_range_deg: float = 30.0
-    offset_m: float = 0.025
-    tilt_deg: float = 8.0
+    wheel_range_deg: float = TargetSpread.wheel_range_deg
+    offset_m: float = TargetSpread.offset_m
+    tilt_deg: float = TargetSpread.tilt_deg
     relative_to: str = "object"
     estimator_ik: str = "rhythm"
     width: int = 960
@@ -218,11 +218,6 @@ class LearningConfig:
         return ConsensusConfig(min_frames=self.min_frames, max_frames=self.max_frames)
 
 
-def _small_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
-    axis = rng.normal(size=3)
-    return rotation_about(axis / np.linalg.norm(axis), rng.uniform(-max_angle, max_angle))
-
-
 def task_targets(
     rng: np.random.Generator,
     n: int,
@@ -230,21 +225,10 @@ def task_targets(
     wheel: WheelGeometry | None = None,
     sides: tuple[str, ...] = ("left", "right"),
 ) -> list[dict[str, HandTarget]]:
-    """``n`` sets of hand targets (one per side in ``sides``) around the grip points of the
-    wheel turned to random angles."""
-    wheel = wheel or WheelGeometry()
-    out = []
-    for _ in range(n):
-        angle = np.radians(rng.uniform(-config.wheel_range_deg, config.wheel_range_deg))
-        pair = {}
-        for side in sides:
-            pos = wheel.grip_point(side, angle) + rng.uniform(-config.offset_m, config.offset_m, 3)
-            rot = _small_rotation(rng, np.radians(config.tilt_deg)) @ wheel.grip_rotation(
-                side, angle
-            )
-            pair[side] = HandTarget.from_pose(side, pos, rot)
-        out.append(pair)
-    return out
+    """``n`` sets of hand targets around the rim as ``config`` spreads them
+    (:func:`bodyimage.loop.targets.wheel_targets`)."""
+    spread = TargetSpread(config.wheel_range_deg, config.offset_m, config.tilt_deg)
+    return wheel_targets(rng, n, spread, wheel, sides)
 
 
 def _npz_bytes(arrays: dict[str, np.ndarray], compressed: bool = False) -> bytes:
