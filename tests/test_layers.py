@@ -60,6 +60,7 @@ BASE = (
     "checkpoint",
     "compiled",
     "caches",
+    "lazy",
     "__init__",
 )
 

@@ -1,7 +1,8 @@
 """Experiments: Table I, learning, steering, the demo and sweeps; each returns its metrics."""
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from bodyimage.lazy import lazy_names
 
 if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
     from bodyimage.experiments.demo import demo_configs, run_demo, steer_and_record
@@ -77,7 +78,4 @@ _HOME = {
 }
 
 
-def __getattr__(name: str):
-    if name in _HOME:
-        return getattr(import_module(_HOME[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_names(__name__, _HOME)

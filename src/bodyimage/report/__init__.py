@@ -1,7 +1,8 @@
 """Rendering, plots, HTML report and video."""
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from bodyimage.lazy import lazy_names
 
 if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
     from bodyimage.report.html import write_report
@@ -34,7 +35,4 @@ _HOME = {
 }
 
 
-def __getattr__(name: str):
-    if name in _HOME:
-        return getattr(import_module(_HOME[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_names(__name__, _HOME)

@@ -4,8 +4,9 @@ A robot is an MJCF model and a robot description (docs/robot.md) read together i
 :class:`RobotModel`; without one, the robot is Kengoro (the packaged model).
 """
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from bodyimage.lazy import lazy_names
 
 if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
     from bodyimage.robot.description import (
@@ -55,7 +56,4 @@ _HOME = {
 }
 
 
-def __getattr__(name: str):
-    if name in _HOME:
-        return getattr(import_module(_HOME[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_names(__name__, _HOME)

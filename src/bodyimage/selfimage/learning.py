@@ -605,13 +605,7 @@ def _train_autograd(
     losses = []
     for step in range(plan.n_steps):
         diff = work.forward_normalised(z[step]) * scale + centre - y[step]
-        if huber_delta is None:
-            err = diff**2
-        else:  # 2 × torch's Huber: e² inside ±delta, as the squared error
-            err = 2.0 * torch.nn.functional.huber_loss(
-                diff, torch.zeros_like(diff), reduction="none", delta=huber_delta
-            )
-        loss = (w[step] * err).sum()
+        loss = (w[step] * _joint_loss(diff, huber_delta)).sum()
         grads = torch.autograd.grad(loss, params)
         if step == 0 or step == plan.n_steps - 1:
             losses.append(np.array([loss.item()]))
@@ -668,14 +662,18 @@ def _loss_gradients(
     ]
     per_group = None
     if loss:
-        if huber_delta is None:
-            err = diff**2
-        else:  # 2 × torch's Huber: e² inside ±delta, as the squared error
-            err = 2.0 * torch.nn.functional.huber_loss(
-                diff, torch.zeros_like(diff), reduction="none", delta=huber_delta
-            )
-        per_group = (w * err).sum(dim=(1, 2))
+        per_group = (w * _joint_loss(diff, huber_delta)).sum(dim=(1, 2))
     return grads, per_group
+
+
+def _joint_loss(diff: torch.Tensor, huber_delta: float | None) -> torch.Tensor:
+    """Each joint error's loss: its square, or with ``huber_delta`` 2 × torch's Huber (e²
+    inside ±delta, as the squared error, linear beyond)."""
+    if huber_delta is None:
+        return diff**2
+    return 2.0 * torch.nn.functional.huber_loss(
+        diff, torch.zeros_like(diff), reduction="none", delta=huber_delta
+    )
 
 
 def adam_state(step: float, exp_avg: list, exp_avg_sq: list) -> dict:

@@ -345,8 +345,38 @@ class NumpyNetwork(Protocol):
         ...
 
 
+class _SplitFirstLayer:
+    """What the NumPy snapshots share: the first layer's weights ``w1`` (hidden, 2 n_muscles)
+    split into contiguous length and tension blocks (small matmuls on views are slower), the
+    tension part of its pre-activation, and the Jacobian for given tensions."""
+
+    w1: np.ndarray
+    b1: np.ndarray
+    n_muscles: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_w1l", np.ascontiguousarray(self.w1[:, : self.n_muscles]))
+        object.__setattr__(self, "_w1t", np.ascontiguousarray(self.w1[:, self.n_muscles :]))
+
+    def angles_and_jacobian(
+        self, lengths: np.ndarray, tensions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles (n_joints,) in rad and ∂θ/∂l (n_joints, n_muscles) in rad/m, one sample."""
+        return self.angles_and_jacobian_at(lengths, self.tension_offset(tensions))
+
+    def tension_offset(self, tensions: np.ndarray) -> np.ndarray:
+        """The first layer's pre-activation's tension part plus bias, (hidden,): fixed while t
+        is."""
+        return self._w1t @ tensions + self.b1
+
+    def angles_and_jacobian_at(
+        self, lengths: np.ndarray, offset: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+
 @dataclass(frozen=True)
-class NumpyGroupNetwork:
+class NumpyGroupNetwork(_SplitFirstLayer):
     """θ = W2 tanh(W1 [l, t] + b1) + b2: :func:`one_hidden_layer` with the normalisation folded
     into the weights, in NumPy, for fast single evaluations in control (a
     :class:`NumpyNetwork`).
@@ -362,25 +392,10 @@ class NumpyGroupNetwork:
     b2: np.ndarray
     n_muscles: int
 
-    def __post_init__(self) -> None:
-        # Contiguous length and tension blocks of W1: small matmuls on views are slower.
-        object.__setattr__(self, "_w1l", np.ascontiguousarray(self.w1[:, : self.n_muscles]))
-        object.__setattr__(self, "_w1t", np.ascontiguousarray(self.w1[:, self.n_muscles :]))
-
     def angles(self, lengths: np.ndarray, tensions: np.ndarray) -> np.ndarray:
         """Joint angles (rad), shape (..., n_joints), from lengths (m) and tensions (N)."""
         x = np.concatenate([lengths, tensions], axis=-1)
         return np.tanh(x @ self.w1.T + self.b1) @ self.w2.T + self.b2
-
-    def angles_and_jacobian(
-        self, lengths: np.ndarray, tensions: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Joint angles (n_joints,) in rad and ∂θ/∂l (n_joints, n_muscles) in rad/m, one sample."""
-        return self.angles_and_jacobian_at(lengths, self.tension_offset(tensions))
-
-    def tension_offset(self, tensions: np.ndarray) -> np.ndarray:
-        """The hidden pre-activation's tension part plus bias, (hidden,): fixed while t is."""
-        return self._w1t @ tensions + self.b1
 
     def angles_and_jacobian_at(
         self, lengths: np.ndarray, offset: np.ndarray
@@ -391,7 +406,7 @@ class NumpyGroupNetwork:
 
 
 @dataclass(frozen=True)
-class NumpyTwoHiddenLayers:
+class NumpyTwoHiddenLayers(_SplitFirstLayer):
     """θ = W3 tanh(W2 tanh(W1 [l, t] + b1) + b2) + b3: :class:`TwoHiddenLayers` with the
     normalisation folded in, in NumPy (a :class:`NumpyNetwork`).
 
@@ -409,22 +424,11 @@ class NumpyTwoHiddenLayers:
     b3: np.ndarray
     n_muscles: int
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_w1l", np.ascontiguousarray(self.w1[:, : self.n_muscles]))
-        object.__setattr__(self, "_w1t", np.ascontiguousarray(self.w1[:, self.n_muscles :]))
-
     def angles(self, lengths: np.ndarray, tensions: np.ndarray) -> np.ndarray:
+        """Joint angles (rad), shape (..., n_joints), from lengths (m) and tensions (N)."""
         x = np.concatenate([lengths, tensions], axis=-1)
         h1 = np.tanh(x @ self.w1.T + self.b1)
         return np.tanh(h1 @ self.w2.T + self.b2) @ self.w3.T + self.b3
-
-    def angles_and_jacobian(
-        self, lengths: np.ndarray, tensions: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        return self.angles_and_jacobian_at(lengths, self.tension_offset(tensions))
-
-    def tension_offset(self, tensions: np.ndarray) -> np.ndarray:
-        return self._w1t @ tensions + self.b1
 
     def angles_and_jacobian_at(
         self, lengths: np.ndarray, offset: np.ndarray

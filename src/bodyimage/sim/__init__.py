@@ -6,8 +6,9 @@ Import :class:`Plant` for commands and sensors. Ground truth lives in :mod:`body
 and is for tests and experiment metrics only.
 """
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from bodyimage.lazy import lazy_names
 
 if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
     from bodyimage.loop.interface import MuscleSensors
@@ -25,7 +26,4 @@ _HOME = {
 }
 
 
-def __getattr__(name: str):
-    if name in _HOME:
-        return getattr(import_module(_HOME[name]), name)
-    raise AttributeError(f"module 'bodyimage.sim' has no attribute {name!r}")
+__getattr__ = lazy_names(__name__, _HOME)

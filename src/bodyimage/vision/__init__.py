@@ -1,7 +1,8 @@
 """Vision: marker detection, object-relative joint-angle estimation, the wheel angle."""
 
-from importlib import import_module
 from typing import TYPE_CHECKING
+
+from bodyimage.lazy import lazy_names
 
 if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
     from bodyimage.vision.consensus import ConsensusConfig, FrameConsensus
@@ -57,7 +58,4 @@ _HOME = {
 }
 
 
-def __getattr__(name: str):
-    if name in _HOME:
-        return getattr(import_module(_HOME[name]), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_names(__name__, _HOME)
