@@ -50,6 +50,17 @@ LABELS: dict[str, tuple[str, str]] = {
     "calibration_error_deg": ("calibration error, RMS over the joints", "deg"),
     "hand_error_mm_median": ("hand error: target to reached hand, median", "mm"),
     "joint_error_deg_rms": ("joint error: true minus target angle, RMS", "deg"),
+    "arm_joint_error_moving_hand_deg_rms": (
+        "…the arms' part of it that moves the hand, RMS",
+        "deg",
+    ),
+    "arm_joint_error_null_space_deg_rms": (
+        "…the arms' part in the hand's null space (the teacher cannot see it), RMS",
+        "deg",
+    ),
+    "grip_peak_opening_pull_N.left": ("left hand's peak pull along its opening direction", "N"),
+    "grip_peak_opening_pull_N.right": ("right hand's peak pull along its opening direction", "N"),
+    "grip_squeeze_N": ("the fingers' squeeze on the rim (--grip-squeeze)", "N"),
     "postures": ("postures collected", ""),
     "postures_seen": ("postures collected", ""),
     "accepted": ("teacher samples accepted (both arms)", ""),
