@@ -38,3 +38,13 @@ def test_corrupt_frames_and_frames_are_checked_by_the_options(tmp_path):
         assert result.exit_code == 2, (option, value)
         assert option in " ".join(result.output.split())
     assert not (tmp_path / "run").exists()
+
+
+def test_an_unknown_network_type_is_refused_by_name_before_anything_is_made(tmp_path):
+    out = tmp_path / "new"
+    for command in (["learn", "-o", str(out)], ["sweep", "--seeds", "0", "-o", str(out)]):
+        result = runner.invoke(app, [*command, "--network", "transformer"])
+        said = " ".join(result.output.split())
+        assert result.exit_code == 2, said
+        assert "'transformer'" in said and "one-hidden-layer, two-hidden-layers" in said
+        assert not out.exists()
