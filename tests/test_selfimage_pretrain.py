@@ -55,3 +55,15 @@ def test_domain_keeps_away_from_the_shoulder_singularity(robot):
     task = sample_group_postures(robot, robot.groups["left_arm"], 2000, "task")
     dist = np.abs(task - robot.keyframe("initial"))
     assert np.median(dist[:, i]) < 0.2  # dense around the task posture
+
+
+def test_a_network_that_cannot_fit_its_group_is_warned_about(robot):
+    from bodyimage.selfimage.pretrain import FIT_WARNING_DEG, PretrainConfig, pretrain
+
+    tiny = PretrainConfig.for_robot(
+        robot, hidden=1, range_samples=300, task_samples=100, adam_epochs=1, lbfgs_iterations=0
+    )
+    with pytest.warns(UserWarning, match="left_arm .*worse than 0.5°") as caught:
+        _, report = pretrain(robot, tiny)
+    assert len(caught) == 1  # one warning naming every poor group
+    assert all(rms > FIT_WARNING_DEG for rms in report.train_rms_deg.values())

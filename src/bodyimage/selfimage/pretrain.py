@@ -25,6 +25,7 @@ import dataclasses
 import hashlib
 import json
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -47,6 +48,13 @@ from bodyimage.selfimage.network import (
 from bodyimage.selfimage.samples import GroupSamples
 
 REGIONS = ("range", "task")
+
+#: A group network fit to its own geometric training data worse than this (RMS, deg) is warned
+#: about. Kengoro's groups fit to 0.05-0.17°; the teacher's labels are good to about 0.3-1°
+#: (docs/experiments.md), so a network that cannot even fit the geometric model to 0.5° starts
+#: learning from a body image that is wrong by the teacher's whole resolution: too few hidden
+#: units for the group, or too short a fit.
+FIT_WARNING_DEG = 0.5
 
 
 @dataclass(frozen=True)
@@ -307,6 +315,20 @@ def cache_key(robot: RobotModel, config: PretrainConfig) -> str:
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def warn_poor_fits(report: PretrainReport) -> None:
+    """Warn about every group fit worse than :data:`FIT_WARNING_DEG` (one warning, all of
+    them named)."""
+    poor = {g: rms for g, rms in report.train_rms_deg.items() if rms > FIT_WARNING_DEG}
+    if poor:
+        listed = ", ".join(f"{g} {rms:.2f}°" for g, rms in poor.items())
+        warnings.warn(
+            f"pretraining fit {listed} RMS on the geometric model's own samples, worse than "
+            f"{FIT_WARNING_DEG}°: give the networks more hidden units (PretrainConfig.hidden) "
+            "or a longer fit (lbfgs_iterations)",
+            stacklevel=3,
+        )
+
+
 def pretrain(
     robot: RobotModel,
     config: PretrainConfig | None = None,
@@ -353,6 +375,7 @@ def pretrain(
             done[key] = name
         report.seconds[name] = time.perf_counter() - start
     image.mark_changed()
+    warn_poor_fits(report)
     image.info = {"pretrain_config": config.as_dict(), "pretrain_report": report.as_dict()}
     if cache is not None:
         image.save(cache)
