@@ -333,14 +333,6 @@ class RobotModel:
         """At keyframe ``initial``: every group's muscles move only joints of the group (so
         none a joint of another arm), and positively span the group's joints."""
         m = self.model
-        for t in range(m.ntendon):
-            adr, num = m.tendon_adr[t], m.tendon_num[t]
-            if any(m.wrap_type[w] != mujoco.mjtWrap.mjWRAP_SITE for w in range(adr, adr + num)):
-                raise self._fail(
-                    "groups",
-                    f"the muscle {self.muscle_names[t]!r} wraps; the geometric model draws "
-                    "straight lines between via-point sites only",
-                )
         arms = moment_arms_at(m, self.keyframe("initial"))
         side_of = {j: a.side for a in self.description.arms for j in a.joints}
         for g in self.description.groups:

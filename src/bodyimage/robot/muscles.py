@@ -1,7 +1,8 @@
 """Geometric muscle model: lengths l_geo(θ) and moment arms R(θ) = −∂l/∂θ, batched.
 
-Computed through MuJoCo on the nominal model (straight-line spatial tendons through via-point
-sites). Lengths in m, angles in rad, moment arms in m (m per rad). Convention: a muscle with a
+Computed through MuJoCo on the nominal model: spatial tendons through via-point sites, and
+over wrapping spheres and cylinders (with their side sites) where a model has them. Lengths in
+m, angles in rad, moment arms in m (m per rad). Convention: a muscle with a
 positive moment arm about a joint drives that joint's angle up when it pulls; joint torque is
 τ = Rᵀ t for tensions t ≥ 0.
 """
@@ -31,21 +32,15 @@ class GeometricMuscleModel:
         m = self.model
         # Straight spatial tendons: the length is the sum of site-to-site segment lengths. The
         # segment table lets lengths come from mj_kinematics' site positions alone (the fast path),
-        # checked against mj_tendon in the tests.
+        # checked against mj_tendon in the tests. A model whose tendons wrap over geometry takes
+        # every length from MuJoCo's own tendon computation (mj_tendon) instead.
+        self.wraps = bool(np.any(m.wrap_type[: m.nwrap] != mujoco.mjtWrap.mjWRAP_SITE))
         seg_a, seg_b, seg_t = [], [], []
-        for t in range(m.ntendon):
+        for t in range(m.ntendon if not self.wraps else 0):
             adr, num = m.tendon_adr[t], m.tendon_num[t]
             for k in range(num - 1):
-                w0, w1 = adr + k, adr + k + 1
-                if m.wrap_type[w0] != mujoco.mjtWrap.mjWRAP_SITE or (
-                    m.wrap_type[w1] != mujoco.mjtWrap.mjWRAP_SITE
-                ):
-                    raise ValueError(
-                        f"Muscle {robot.muscle_names[t]!r} wraps; the geometric model draws "
-                        "straight lines between via-point sites only."
-                    )
-                seg_a.append(m.wrap_objid[w0])
-                seg_b.append(m.wrap_objid[w1])
+                seg_a.append(m.wrap_objid[adr + k])
+                seg_b.append(m.wrap_objid[adr + k + 1])
                 seg_t.append(t)
         self._seg_a = np.array(seg_a)
         self._seg_b = np.array(seg_b)
@@ -67,6 +62,11 @@ class GeometricMuscleModel:
         single = np.ndim(qpos) == 1
         q = self.robot.check_qpos(qpos)
         m, d = self.model, self.data
+        if self.wraps:
+            out = self._tendon_lengths(q)
+            if muscles is not None:
+                out = out[:, self.robot.muscle_index(muscles)]
+            return out[0] if single else out
         out = np.zeros((len(q), m.ntendon))
         chunk = 2048  # keeps the site buffer in cache
         sites = np.empty((chunk, m.nsite, 3))
@@ -83,6 +83,18 @@ class GeometricMuscleModel:
         if muscles is not None:
             out = out[:, self.robot.muscle_index(muscles)]
         return out[0] if single else out
+
+    def _tendon_lengths(self, q: np.ndarray) -> np.ndarray:
+        """MuJoCo's tendon lengths (wrapping included) at postures ``q`` (N, nq), (N, ntendon) m."""
+        m, d = self.model, self.data
+        out = np.empty((len(q), m.ntendon))
+        for i in range(len(q)):
+            d.qpos[:] = q[i]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_tendon(m, d)
+            out[i] = d.ten_length
+        return out
 
     # ------------------------------------------------------------------------------ moment arms
     def lengths_and_moment_arms(

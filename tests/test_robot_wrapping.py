@@ -1,0 +1,106 @@
+"""A robot whose muscles wrap over geometry: the geometric muscle model takes MuJoCo's own tendon
+lengths and Jacobian (spheres, cylinders, side sites), checked against mj_tendon and finite
+differences (issue 28, part 1). Kengoro's straight tendons keep their fast path."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from bodyimage.robot.model import RobotModel
+from bodyimage.robot.muscles import GeometricMuscleModel
+
+OTHER = Path(__file__).resolve().parent / "data" / "other_robot"
+
+#: The second test robot with its elbow extensor wrapped over a cylinder at the elbow (on the
+#: elbow's axis, radius 2 cm, a side site behind it) instead of its via point, and its flexor
+#: over a sphere on the upper arm.
+WRAPS = [
+    (
+        '<site name="extensor_via" pos="-0.024 0 -0.25"/>',
+        '<geom name="elbow_wrap" type="cylinder" size="0.02 0.03" pos="0 0 -0.26" '
+        'zaxis="0 1 0" contype="0" conaffinity="0" mass="0"/>\n'
+        '          <site name="extensor_side" pos="-0.04 0 -0.26"/>\n'
+        '          <geom name="biceps_wrap" type="sphere" size="0.015" pos="0.02 0 -0.2" '
+        'contype="0" conaffinity="0" mass="0"/>\n'
+        '          <site name="flexor_side" pos="0.05 0 -0.2"/>',
+    ),
+    (
+        '<site site="extensor_origin"/><site site="extensor_via"/>',
+        '<site site="extensor_origin"/><geom geom="elbow_wrap" sidesite="extensor_side"/>',
+    ),
+    (
+        '<site site="flexor_origin"/><site site="flexor_insertion"/>',
+        '<site site="flexor_origin"/><geom geom="biceps_wrap" sidesite="flexor_side"/>'
+        '<site site="flexor_insertion"/>',
+    ),
+]
+
+
+@pytest.fixture(scope="module")
+def wrapped(tmp_path_factory) -> RobotModel:
+    folder = tmp_path_factory.mktemp("wrapped")
+    shutil.copy(OTHER / "other.toml", folder / "other.toml")
+    xml = (OTHER / "other.xml").read_text()
+    for old, new in WRAPS:
+        assert xml.count(old) == 1, old
+        xml = xml.replace(old, new)
+    (folder / "other.xml").write_text(xml)
+    return RobotModel.from_file(folder / "other.toml")
+
+
+def _postures(robot: RobotModel, n: int, seed: int) -> np.ndarray:
+    lim = robot.joint_limits()
+    rng = np.random.default_rng(seed)
+    return rng.uniform(lim[:, 0] + 0.05, lim[:, 1] - 0.05, (n, len(lim)))
+
+
+def test_a_wrapping_robot_is_accepted_and_its_lengths_are_mujocos(wrapped):
+    geo = GeometricMuscleModel(wrapped)
+    assert geo.wraps
+    q = _postures(wrapped, 20, 0)
+    lengths = geo.lengths(q)
+    m, d = wrapped.model, mujoco.MjData(wrapped.model)
+    for i in range(len(q)):
+        d.qpos[:] = q[i]
+        mujoco.mj_forward(m, d)
+        np.testing.assert_allclose(lengths[i], d.ten_length, rtol=0, atol=1e-12)
+    # The wraps are active: the extensor is longer than its straight line over the elbow.
+    t = wrapped.muscle_index(("extensor",))[0]
+    straight = np.empty(len(q))
+    for i in range(len(q)):
+        d.qpos[:] = q[i]
+        mujoco.mj_kinematics(m, d)
+        a = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "extensor_origin")]
+        b = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "extensor_insertion")]
+        straight[i] = np.linalg.norm(a - b)
+    assert np.any(lengths[:, t] > straight + 1e-3)
+
+
+def test_moment_arms_over_wraps_are_the_lengths_derivative(wrapped):
+    geo = GeometricMuscleModel(wrapped)
+    eps = 1e-6
+    for q in _postures(wrapped, 5, 1):
+        _, arms = geo.lengths_and_moment_arms(q)
+        fd = np.stack(
+            [
+                -(geo.lengths(q + eps * e) - geo.lengths(q - eps * e)) / (2 * eps)
+                for e in np.eye(len(q))
+            ],
+            axis=1,
+        )
+        np.testing.assert_allclose(arms, fd, atol=1e-6)
+
+
+def test_kengoros_straight_tendons_keep_the_fast_path(robot):
+    geo = GeometricMuscleModel(robot)
+    assert not geo.wraps  # site-to-site segments from the sites' positions alone
+    d = mujoco.MjData(robot.model)
+    for q in _postures(robot, 5, 2):
+        d.qpos[:] = q
+        mujoco.mj_forward(robot.model, d)
+        np.testing.assert_allclose(geo.lengths(q), d.ten_length, atol=1e-12)
