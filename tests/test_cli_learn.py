@@ -48,3 +48,12 @@ def test_an_unknown_network_type_is_refused_by_name_before_anything_is_made(tmp_
         assert result.exit_code == 2, said
         assert "'transformer'" in said and "one-hidden-layer, two-hidden-layers" in said
         assert not out.exists()
+
+
+def test_a_long_unknown_name_is_quoted_cut_short(tmp_path):
+    from bodyimage.exceptions import NAME_CHARS
+
+    result = runner.invoke(app, ["sweep", "-c", "x" * 5000, "-o", str(tmp_path / "s")])
+    said = " ".join(result.output.split())
+    assert result.exit_code == 2 and "Unknown condition" in said
+    assert "x" * (NAME_CHARS + 1) not in said and len(said) < 400, len(said)

@@ -10,15 +10,21 @@ class BodyImageError(Exception):
     """Base class of every error raised on purpose by bodyimage."""
 
 
+#: The longest unknown name an error quotes whole, characters; a longer one is cut (a message
+#: stays one bounded line).
+NAME_CHARS = 80
+
+
 class UnknownNameError(BodyImageError, KeyError):
     """A joint, muscle, group, site, keyframe or other name does not exist."""
 
     def __init__(self, kind: str, name: str, known: Iterable[str]):
         known = sorted(known)
-        close = difflib.get_close_matches(name, known, n=3)
+        close = difflib.get_close_matches(name, known, n=3) if len(name) <= NAME_CHARS else []
         hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
         shown = ", ".join(known[:12]) + (", ..." if len(known) > 12 else "")
-        super().__init__(f"Unknown {kind} {name!r}.{hint} Known {kind}s: {shown}")
+        quoted = repr(name) if len(name) <= NAME_CHARS else repr(name[:NAME_CHARS]) + "…"
+        super().__init__(f"Unknown {kind} {quoted}.{hint} Known {kind}s: {shown}")
         self.kind = kind
         self.name = name
 
