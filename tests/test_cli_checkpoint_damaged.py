@@ -155,6 +155,8 @@ def test_a_negative_posture_count_is_refused_before_any_posture(run, request):
         ({"updates": 2}, "updates = 2, more than the postures seen"),
         ({"unusable_in_a_row": 30}, "unusable_in_a_row = 30"),
         ({"restarts": 0}, "the counters are"),
+        # An integer of 400 digits is quoted cut short (the line stays bounded).
+        ({"postures_seen": 10**400}, "postures_seen = 1000000"),
     ],
 )
 def test_impossible_counters_are_refused(run, request, counters, expected):

@@ -419,12 +419,13 @@ def _one_case(data, sandbox, folder_files: tuple[str, ...] | None, argv) -> None
         reset()
 
 
-def test_a_damaged_body_image_is_refused_or_finite(sandbox):
+def _fuzz(sandbox, cases: int, files, argv) -> None:
+    """``cases`` damaged copies of the sandbox's files (``files``; None: the checkpoint's),
+    each given to the command ``argv(case folder)``; every one is run."""
     ran = 0
-    out = sandbox[0] / "steer-out"
 
     @settings(
-        max_examples=BODY_IMAGE_CASES,
+        max_examples=cases,
         derandomize=True,
         deadline=None,
         database=None,
@@ -434,35 +435,29 @@ def test_a_damaged_body_image_is_refused_or_finite(sandbox):
     def one(data):
         nonlocal ran
         ran += 1
-        _one_case(
-            data,
-            sandbox,
-            BODY_IMAGE_FILES,
-            lambda case: ["steer", "--body-image", str(case), "-o", str(out)],
-        )
+        _one_case(data, sandbox, files, argv)
 
     one()
-    assert ran >= BODY_IMAGE_CASES
+    assert ran >= cases
+
+
+def test_a_damaged_body_image_is_refused_or_finite(sandbox):
+    out = sandbox[0] / "steer-out"
+    _fuzz(
+        sandbox,
+        BODY_IMAGE_CASES,
+        BODY_IMAGE_FILES,
+        lambda case: ["steer", "--body-image", str(case), "-o", str(out)],
+    )
 
 
 def test_a_damaged_checkpoint_is_refused_or_finite(sandbox):
-    ran = 0
-
-    @settings(
-        max_examples=CHECKPOINT_CASES,
-        derandomize=True,
-        deadline=None,
-        database=None,
-        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    _fuzz(
+        sandbox,
+        CHECKPOINT_CASES,
+        None,
+        lambda case: [*SMALLEST_RUN, "-o", str(case), "--resume"],
     )
-    @given(data=st.data())
-    def one(data):
-        nonlocal ran
-        ran += 1
-        _one_case(data, sandbox, None, lambda case: [*SMALLEST_RUN, "-o", str(case), "--resume"])
-
-    one()
-    assert ran >= CHECKPOINT_CASES
 
 
 def test_the_pristine_copy_loads(sandbox):

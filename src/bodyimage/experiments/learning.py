@@ -859,24 +859,29 @@ class LearningRun:
         if bad:
             return [f"{', '.join(bad)}: a counter is a whole number of at least 0"]
         seen, updates, unusable = (counters[k] for k in names)
+        # Quoted cut short: a tampered counter may be an integer of any length.
+        said_seen, said_updates, said_unusable = (excerpt(counters[k], 24) for k in names)
         per_round = cfg.postures_per_round
         problems = []
         if seen > cfg.postures:
-            problems.append(f"postures_seen = {seen}, more than the run's {cfg.postures}")
+            problems.append(f"postures_seen = {said_seen}, more than the run's {cfg.postures}")
         elif seen % per_round and seen != cfg.postures:
-            problems.append(f"postures_seen = {seen} ends no round ({per_round} postures each)")
+            problems.append(
+                f"postures_seen = {said_seen} ends no round ({per_round} postures each)"
+            )
         if seen != meta.get("postures_seen"):
             problems.append(
-                f"postures_seen = {seen}, the manifest says {excerpt(meta.get('postures_seen'))}"
+                f"postures_seen = {said_seen}, the manifest says "
+                f"{excerpt(meta.get('postures_seen'))}"
             )
         rounds = len(state["metrics"]["rounds"])
         if rounds != -(-seen // per_round):
-            problems.append(f"{rounds} rounds in the metrics after {seen} postures")
+            problems.append(f"{rounds} rounds in the metrics after {said_seen} postures")
         if updates > seen:
-            problems.append(f"updates = {updates}, more than the postures seen")
+            problems.append(f"updates = {said_updates}, more than the postures seen")
         if unusable > seen or unusable >= cfg.max_unusable:
             problems.append(
-                f"unusable_in_a_row = {unusable}, more than the postures seen or the "
+                f"unusable_in_a_row = {said_unusable}, more than the postures seen or the "
                 f"{cfg.max_unusable} that stop the run"
             )
         muscles, joints, groups = len(teacher.muscles), len(teacher.joints), len(teacher.groups)

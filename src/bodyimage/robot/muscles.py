@@ -13,7 +13,11 @@ import mujoco
 import numpy as np
 
 from bodyimage.robot.model import MuscleGroup, RobotModel
-from bodyimage.robot.tendons import positively_spans, tendon_jacobian_scatter
+from bodyimage.robot.tendons import (
+    compute_tendons,
+    positively_spans,
+    tendon_jacobian_scatter,
+)
 
 __all__ = ["GeometricMuscleModel", "positively_spans", "tendon_jacobian_scatter"]
 
@@ -89,10 +93,7 @@ class GeometricMuscleModel:
         m, d = self.model, self.data
         out = np.empty((len(q), m.ntendon))
         for i in range(len(q)):
-            d.qpos[:] = q[i]
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_tendon(m, d)
+            compute_tendons(m, d, q[i])
             out[i] = d.ten_length
         return out
 
@@ -119,10 +120,7 @@ class GeometricMuscleModel:
         lengths = np.empty((len(q), m.ntendon))
         jac = np.zeros((len(q), m.ntendon * m.nv))
         for i in range(len(q)):
-            d.qpos[:] = q[i]
-            mujoco.mj_kinematics(m, d)
-            mujoco.mj_comPos(m, d)
-            mujoco.mj_tendon(m, d)
+            compute_tendons(m, d, q[i])
             lengths[i] = d.ten_length
             jac[i, self._jac_flat] = d.ten_J[self._jac_src]
         arms = -jac.reshape(len(q), m.ntendon, m.nv)

@@ -26,13 +26,20 @@ def tendon_jacobian_scatter(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarr
     return rows * m.nv + cols, src
 
 
-def moment_arms_at(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
-    """Moment arms R = −∂l/∂q of every tendon at one posture, (ntendon, nv) in m."""
-    data = mujoco.MjData(model)
+def compute_tendons(model: mujoco.MjModel, data: mujoco.MjData, qpos: np.ndarray) -> None:
+    """MuJoCo's tendon lengths and Jacobian at ``qpos`` (rad) into ``data.ten_length`` and
+    ``data.ten_J`` (wrapping over spheres and cylinders included): the position stages they
+    need, and no more."""
     data.qpos[:] = qpos
     mujoco.mj_kinematics(model, data)
     mujoco.mj_comPos(model, data)
     mujoco.mj_tendon(model, data)
+
+
+def moment_arms_at(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
+    """Moment arms R = −∂l/∂q of every tendon at one posture, (ntendon, nv) in m."""
+    data = mujoco.MjData(model)
+    compute_tendons(model, data, qpos)
     flat, src = tendon_jacobian_scatter(model)
     jac = np.zeros(model.ntendon * model.nv)
     jac[flat] = data.ten_J[src]

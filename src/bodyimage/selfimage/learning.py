@@ -411,12 +411,13 @@ def update(
     # network types train group by group through autograd.
     memory = optimizer_state
     done = {} if memory is None else {g: memory[g]["step"] for g in memory}
-    stackable = [p for p in plans if type(body_image.networks[p.group]) is OneHiddenLayer]
+    paper = [type(body_image.networks[p.group]) is OneHiddenLayer for p in plans]
+    stackable = [p for p, fast in zip(plans, paper, strict=True) if fast]
     keys = sorted({(p.n_steps, done.get(p.group, 0)) for p in stackable})
     batches = [
         (_train_stacked, [p for p in stackable if (p.n_steps, done.get(p.group, 0)) == key])
         for key in keys
-    ] + [(_train_autograd, [p]) for p in plans if all(p is not q for q in stackable)]
+    ] + [(_train_autograd, [p]) for p, fast in zip(plans, paper, strict=True) if not fast]
     for train, stack in batches:
         first, last = train(body_image, stack, config.lr, optimizer_state, config.huber_delta)
         for k, plan in enumerate(stack):
