@@ -2,7 +2,8 @@
 #   make demo   - the main job (creates or reuses .venv, installs what is missing, runs it)
 #   make test   - lint and the test suite (same set-up)
 #   make docs   - the documentation site into site/ (same set-up; strict: a broken link or
-#                 reference fails). The set-up installs the docs extra: the test suite builds it.
+#                 reference fails). The set-up installs the docs extra: the test suite builds it,
+#                 and the rerun extra: the tests read and serve a recording.
 # and for CI (.ci/run runs it after `make test`):
 #   make test-install - build the sdist and wheel, install the wheel in a fresh virtual
 #                       environment outside the tree, make it read-only, run five commands from
@@ -25,7 +26,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e '.[test,docs]'
+	$(PY) -m pip install --quiet -e '.[test,docs,rerun]'
 	touch $(STAMP)
 
 demo: $(STAMP)

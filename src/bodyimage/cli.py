@@ -279,6 +279,17 @@ DEBUG_OPTION = typer.Option(
 )
 
 
+#: The ``--record`` option of the commands that run the simulated robot (docs/architecture.md,
+#: "Recordings").
+RECORD_OPTION = typer.Option(
+    None,
+    "--record",
+    help="Also write a Rerun recording of the run (a .rrd file: the robot in 3-D, the head "
+    "camera, the hands' poses, time series, learning events; `bodyimage view --recording "
+    "FILE` opens it). Needs pip install 'bodyimage[rerun]'.",
+)
+
+
 def robot_path(ctx: typer.Context | None, path: Path | None = None) -> Path | None:
     """The robot description a command was given (its ``--robot``, else the group's), None for
     Kengoro."""
@@ -367,6 +378,32 @@ def network_option():
         help="The body image's network type: one-hidden-layer (the paper's, 64 tanh units) or "
         "two-hidden-layers (32 and 32); its geometric pretraining is of that type.",
     )
+
+
+def check_record(record: Path | None, overwrite: bool) -> None:
+    """Before any work: the Rerun SDK is there and the recording ``record`` can be written (an
+    existing one only with ``overwrite``); nothing of Rerun is imported without ``record``."""
+    if record is None:
+        return
+    from bodyimage.report.rerun import check_recording_path, rerun_module
+
+    rerun_module()
+    check_recording_path(record)
+    refuse_existing_file(record, overwrite)
+
+
+@contextmanager
+def recorders(record: Path | None, name: str, robot):
+    """The run's observers that write the recording ``record`` (none without one), written
+    when the block ends without an error."""
+    if record is None:
+        yield []
+        return
+    from bodyimage.experiments.rerun_recording import RerunRecorder
+    from bodyimage.report.rerun import RecordingFile
+
+    with RecordingFile(record, name) as recording:
+        yield [RerunRecorder(recording, robot)]
 
 
 def fail(message: str) -> None:
@@ -949,6 +986,7 @@ def learn_command(
         "swapped marker, blur, noise) before the software sees them.",
     ),
     network: str = network_option(),
+    record: Path | None = RECORD_OPTION,
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
@@ -957,6 +995,7 @@ def learn_command(
 
     robot = plant_robot(ctx, robot_file, "learn")
     _check_learning_folder(output, resume, overwrite)
+    check_record(record, overwrite)
     from bodyimage.experiments.learning import LearningConfig, LearningRun
 
     config = LearningConfig(
@@ -970,7 +1009,8 @@ def learn_command(
     )
     cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()
-    with output_folder(output), bars:
+    name = f"bodyimage learn, seed {seed}"
+    with output_folder(output), bars, recorders(record, name, robot) as watch:
         run = LearningRun(
             seed,
             output,
@@ -979,9 +1019,12 @@ def learn_command(
             progress=lambda done, total, note: update(f"learning, seed {seed}", done, total, note),
             warn=lambda message: say(f"warning: {message}"),
             robot=robot,
+            observers=watch,
         )
         result = run.run(resume=resume)
     _say_learned(result, output, corrupt_frames > 0)
+    if record is not None:
+        say(f"wrote {record} (bodyimage view --recording {record})")
 
 
 def _check_learning_folder(output: Path, resume: bool, overwrite: bool) -> None:
@@ -1076,6 +1119,7 @@ def steer_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     grip_squeeze: float = grip_squeeze_option(),
+    record: Path | None = RECORD_OPTION,
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
@@ -1085,6 +1129,7 @@ def steer_command(
     robot = plant_robot(ctx, robot_file, "steer")
     refuse_used_folder(output, overwrite)
     check_body_image_sizes(body_image)
+    check_record(record, overwrite)
     from bodyimage.experiments.demo import steer_and_record
     from bodyimage.experiments.steering import SteeringConfig
 
@@ -1096,7 +1141,8 @@ def steer_command(
         pretraining_cache(cache, robot)
     image = load_body_image(body_image, robot, cache)
     bars, update = progress_bars()
-    with output_folder(output), bars:
+    name = f"bodyimage steer, seed {seed}, {body_image} body image"
+    with output_folder(output), bars, recorders(record, name, robot) as watch:
         result, _ = steer_and_record(
             seed,
             image,
@@ -1105,6 +1151,7 @@ def steer_command(
             output,
             None,
             lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
+            watch,
         )
     lost = (
         f"{result.grip_lost.side} hand came off at {result.grip_lost.at_s:.2f} s"
@@ -1121,6 +1168,8 @@ def steer_command(
         )
     )
     say(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
+    if record is not None:
+        say(f"wrote {record} (bodyimage view --recording {record})")
 
 
 @app.command("view")
@@ -1135,12 +1184,21 @@ def view_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     grip_squeeze: float = grip_squeeze_option(),
+    recording: Path | None = typer.Option(
+        None,
+        "--recording",
+        help="Open this Rerun recording (.rrd, from --record) in Rerun's viewer instead.",
+    ),
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """Watch the steering protocol in MuJoCo's interactive viewer (space pauses)."""
+    """Watch the steering protocol in MuJoCo's interactive viewer (space pauses), or open a
+    recording in Rerun's viewer (--recording)."""
     from bodyimage.sim.viewer import PlantViewer, ViewerClosed, display_available
 
+    if recording is not None:
+        _view_recording(recording, display_available())
+        return
     robot = plant_robot(ctx, robot_file, "view")
     check_body_image_sizes(body_image)
     if not display_available():
@@ -1177,6 +1235,21 @@ def view_command(
     )
 
 
+def _view_recording(recording: Path, display: bool) -> None:
+    """Open ``recording`` in Rerun's viewer (with a ``display``) until the viewer is closed."""
+    from bodyimage.report.rerun import check_recording_file, view_recording
+
+    check_recording_file(recording)
+    if not display:
+        fail(
+            "no display: Rerun's viewer needs a screen (DISPLAY or WAYLAND_DISPLAY is not set); "
+            f"`python -m rerun_cli --web-viewer {recording}` serves it to a browser instead."
+        )
+    status = view_recording(recording)
+    if status != 0:
+        fail(f"Rerun's viewer ended with status {status}.")
+
+
 @app.command("demo")
 def demo_command(
     ctx: typer.Context,
@@ -1192,6 +1265,7 @@ def demo_command(
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
     grip_squeeze: float = grip_squeeze_option(),
+    record: Path | None = RECORD_OPTION,
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
@@ -1203,6 +1277,7 @@ def demo_command(
 
     robot = plant_robot(ctx, robot_file, "demo")
     refuse_used_folder(output, overwrite or holds_a_demo(output))
+    check_record(record, overwrite or holds_a_demo(output))
     check_severity(severity)
     check_squeeze(grip_squeeze)
     cache = pretraining_cache(cache, robot)
@@ -1217,6 +1292,7 @@ def demo_command(
             severity=severity,
             robot=robot,
             grip_squeeze=grip_squeeze,
+            record=record,
         )
     b, a = result.before, result.after
     say(

@@ -9,7 +9,8 @@ curve and Table I, and a video of both runs from an outside camera.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import replace
 from pathlib import Path
 
@@ -17,7 +18,12 @@ import numpy as np
 
 from bodyimage.experiments.learning import LearningConfig, LearningRun
 from bodyimage.experiments.results import DemoResult, SteeringResult
-from bodyimage.experiments.steering import SteeringConfig, SteeringTrace, run_steering
+from bodyimage.experiments.steering import (
+    SteeringConfig,
+    SteeringObserver,
+    SteeringTrace,
+    run_steering,
+)
 from bodyimage.io import atomic_write_bytes, atomic_write_json, relative_path
 from bodyimage.posture.ik import HandIK
 from bodyimage.posture.rhythm import RhythmIK
@@ -68,10 +74,11 @@ def steer_and_record(
     folder: Path,
     video: VideoRecorder | None,
     progress: Callable[[int, int, str], None] | None = None,
+    observers: Sequence[SteeringObserver] = (),
 ) -> tuple[SteeringResult, SteeringTrace]:
     """One steering run: metrics.json, trace.csv and wheel_angle.png in ``folder``, frames into
     ``video``. ``name`` is ``geometric`` or the body image's folder (recorded relative to
-    ``folder``)."""
+    ``folder``); ``observers``: the run's :class:`SteeringObserver` hooks (a recorder)."""
     callback = None
     if video is not None:
         which = "geometric" if name == "geometric" else "learned"
@@ -88,7 +95,7 @@ def steer_and_record(
     folder = Path(folder)
     if name != "geometric":
         name = relative_path(Path(name), folder)
-    result, trace = run_steering(seed, image, config, name, callback, progress)
+    result, trace = run_steering(seed, image, config, name, callback, progress, observers)
     result = result.with_trace(TRACE_FILE)
     folder.mkdir(parents=True, exist_ok=True)
     trace.table.write(folder / TRACE_FILE)
@@ -124,14 +131,16 @@ DEMO_OUTPUTS = frozenset(
 
 def holds_a_demo(folder: Path) -> bool:
     """Whether ``folder`` holds a previous demo's output and nothing else (the temporary files
-    of a run that was killed aside), which the demo replaces without ``--overwrite``."""
+    of a run that was killed aside, and its Rerun recordings, ``.rrd``), which the demo replaces
+    without ``--overwrite``."""
     try:
         with os.scandir(folder) as entries:
             names = {entry.name for entry in entries}
     except (OSError, ValueError):
         return False
     temporary = {n for n in names if n.startswith(".") and n.endswith((".tmp", ".partial.mp4"))}
-    return "table1.json" in names and names - temporary <= DEMO_OUTPUTS
+    recordings = {n for n in names if n.endswith(".rrd")}
+    return "table1.json" in names and names - temporary - recordings <= DEMO_OUTPUTS
 
 
 def run_demo(
@@ -143,10 +152,13 @@ def run_demo(
     severity: float = DEFAULT_SEVERITY,
     robot: RobotModel | None = None,
     grip_squeeze: float = FINGER_SQUEEZE,
+    record: str | Path | None = None,
 ) -> DemoResult:
     """Run the whole demo; returns its result (also metrics.json).
     ``robot``: the nominal robot (default Kengoro, the only one the plant is built for);
-    ``grip_squeeze``: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``)."""
+    ``grip_squeeze``: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``);
+    ``record``: a Rerun recording (``.rrd``) of the three runs, under the entity paths of
+    :data:`RECORDING_PARTS` (``experiments.rerun_recording``), linked from the report."""
     learning_cfg, steering_cfg = demo_configs(quick, severity, grip_squeeze)  # checks first
     robot = robot_or_default(robot).require_kengoro("The demo")
     out = Path(output)
@@ -160,7 +172,9 @@ def run_demo(
     atomic_write_json(out / "table1.json", t1)
 
     video = VideoRecorder(out / "steering.mp4", fps=1.0 / steering_cfg.camera_dt, size=VIDEO_SIZE)
-    with video:
+    with ExitStack() as stack:
+        stack.enter_context(video)
+        watch = _recorders(stack, record, robot, f"bodyimage demo, seed {seed}")
         before, _ = steer_and_record(
             seed,
             geometric,
@@ -169,6 +183,7 @@ def run_demo(
             out / "before",
             video,
             lambda d, n, m: say("steering, geometric body image", d, n, m),
+            watch[:1],
         )
         learning = LearningRun(
             seed,
@@ -177,6 +192,7 @@ def run_demo(
             cache_dir=cache_dir,
             progress=lambda d, n, m: say("learning from vision", d, n, m),
             robot=robot,
+            observers=watch[1:2],
         ).run()
         learned = BodyImage.load(out / "learning", robot)
         after, _ = steer_and_record(
@@ -187,11 +203,29 @@ def run_demo(
             out / "after",
             video,
             lambda d, n, m: say("steering, learned body image", d, n, m),
+            watch[2:],
         )
     result = DemoResult(before, learning, after)
     atomic_write_json(out / "metrics.json", result.to_json())
-    _write_demo_report(out, seed, severity, quick, result, learning_cfg, steering_cfg, t1)
+    link = None if record is None else relative_path(Path(record), out)
+    _write_demo_report(out, seed, severity, quick, result, learning_cfg, steering_cfg, t1, link)
     return result
+
+
+#: The entity-path prefixes of the demo's three runs in its recording, in order.
+RECORDING_PARTS = ("steering_geometric/", "learning/", "steering_learned/")
+
+
+def _recorders(stack: ExitStack, record: str | Path | None, robot: RobotModel, name: str) -> list:
+    """One recorder per run of the demo (:data:`RECORDING_PARTS`) into the recording
+    ``record``, opened on ``stack``; none without a recording (Rerun is not imported)."""
+    if record is None:
+        return []
+    from bodyimage.experiments.rerun_recording import RerunRecorder
+    from bodyimage.report.rerun import RecordingFile
+
+    recording = stack.enter_context(RecordingFile(record, name))
+    return [RerunRecorder(recording, robot, prefix) for prefix in RECORDING_PARTS]
 
 
 #: The identification's phase diagram, shipped with the package (``studies/identify_grasp.py``
@@ -221,9 +255,11 @@ def _write_demo_report(
     learning_cfg: LearningConfig,
     steering_cfg: SteeringConfig,
     t1: dict,
+    recording: str | None = None,
 ) -> None:
     """``report.html`` in ``out``: the summary in words, both runs' metrics, the wheel-angle
-    plots, the learning curve, Table I ``t1`` and the video, all from the demo's files."""
+    plots, the learning curve, Table I ``t1``, the video and the link to the Rerun recording
+    (``recording``, relative to ``out``; None: none), all from the demo's files."""
     before, learning, after = result.before, result.learning, result.after
     summary = (
         f"Seed {seed}, severity {severity:g}. Geometric body image: {before.in_words()}. "
@@ -252,6 +288,16 @@ def _write_demo_report(
                 "steering.mp4"
             )
         },
+        links={
+            "The three runs in 3-D (a Rerun recording)": (
+                recording,
+                "Open it with `bodyimage view --recording FILE` (or Rerun's viewer): the robot, "
+                "its muscles coloured by tension, the wheel, the markers, the head camera's "
+                "frames, the hands' poses and the time series, on the simulator's clock.",
+            )
+        }
+        if recording
+        else None,
         tables={
             "Learning (evaluation targets the learning never sees)": (
                 {

@@ -507,6 +507,10 @@ class LearningObserver:
     def before_look(self, plant: Plant, posture: int) -> None:
         """The robot holds posture ``posture`` and is about to take its frames."""
 
+    def frame_seen(self, image: np.ndarray, posture: int) -> None:
+        """A head-camera frame (RGB, as the software sees it: after any injected fault) taken
+        at posture ``posture``; it must not be changed."""
+
     def after_look(self, estimate: Estimate, posture: int) -> Estimate:
         """What vision estimated; the estimate returned is what the run uses (a fault
         injector returns a changed one)."""
@@ -906,17 +910,21 @@ class LearningRun:
         consensus: FrameConsensus,
         corruptor: FrameCorruptor,
         anchor: np.ndarray | None = None,
+        posture: int = 0,
     ):
         """The estimate of the posture the robot holds, from frames ``FRAME_INTERVAL`` apart
         (the robot holds its commands meanwhile): the estimate, each frame's hand poses, and
         per frame its fault (None: clean) and, for a corrupted one, the clean image (for the
-        metrics only). ``anchor``: the robot's belief, for the ``anchored`` estimation IK."""
+        metrics only). ``anchor``: the robot's belief, for the ``anchored`` estimation IK;
+        ``posture``: the posture's index, for the observers' ``frame_seen``."""
         cfg = self.config
         faults: list = []
 
         def corrupt(clean: np.ndarray) -> np.ndarray:
             image, fault = corruptor(clean)
             faults.append((fault, None if fault is None else clean))
+            for observer in self.observers:
+                observer.frame_seen(image, posture)
             return image
 
         est, frames = look(
@@ -1031,7 +1039,7 @@ class LearningRun:
             anchor = run.image.joint_angles_qpos(sensors.lengths, sensors.tensions, base=theta)
         for observer in self.observers:
             observer.before_look(plant, posture)
-        est, frames, faults = self._look(plant, tools.consensus, tools.corruptor, anchor)
+        est, frames, faults = self._look(plant, tools.consensus, tools.corruptor, anchor, posture)
         for observer in self.observers:
             est = observer.after_look(est, posture)
         q_est = self.robot.keyframe("initial")

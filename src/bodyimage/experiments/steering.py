@@ -11,7 +11,7 @@ angle against the wheel's resistance; the simulator's angle (truth) is used for 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -219,10 +219,52 @@ class _Rig:
         grips = grip_poses(first, wheel=WheelGeometry(), sides=robot.arms)
         return cls(plant, Oracle(plant), estimator, meter, grips)
 
-    def wheel_angle(self, config: SteeringConfig) -> float | None:
-        """The wheel angle from the hub marker in a new frame, rad (None: not seen)."""
-        det = self.estimator.detector.detect(self.plant.camera_image(config.width, config.height))
-        return self.meter.angle(det)
+    def wheel_angle(self, config: SteeringConfig) -> tuple[float | None, np.ndarray, object]:
+        """The wheel angle from the hub marker in a new frame, rad (None: not seen), with the
+        frame and its detections."""
+        image = self.plant.camera_image(config.width, config.height)
+        det = self.estimator.detector.detect(image)
+        return self.meter.angle(det), image, det
+
+
+@dataclass(frozen=True)
+class SteeringTick:
+    """One control tick of a steering run, for observers (:class:`SteeringObserver`).
+
+    Attributes:
+        time_s: the plant's clock after the tick, s.
+        target_angle: the protocol's wheel angle φ(t), rad.
+        measured_angle: the wheel angle from the hub marker, rad (None: no frame this tick, or
+            the marker not seen).
+        targets: the hand targets commanded (body frame), per side.
+        theta: the target posture θ*, full nominal qpos, rad.
+        sensors: the plant's reading after the tick.
+        body_image: the body image that commands.
+        image: this tick's head-camera frame (RGB; None: no frame this tick).
+        detections: its marker detections (``vision.detection.Detections``; None without one).
+        oracle: the simulator's truth (grip, wheel, hands): for metrics and views marked as
+            truth only.
+    """
+
+    time_s: float
+    target_angle: float
+    measured_angle: float | None
+    targets: dict[str, HandTarget]
+    theta: np.ndarray
+    sensors: object
+    body_image: BodyImage
+    image: np.ndarray | None
+    detections: object
+    oracle: Oracle
+
+
+class SteeringObserver:
+    """Public hook into :func:`run_steering` (as :class:`~bodyimage.experiments.learning.
+    LearningObserver` is into learning): ``tick`` is called after every control tick. A hook
+    that raises stops the run; it must not command the plant."""
+
+    def tick(self, event: SteeringTick) -> None:
+        """One control tick ended."""
 
 
 def run_steering(
@@ -232,6 +274,7 @@ def run_steering(
     body_image_name: str = "geometric",
     frame_callback: Callable[[Plant], None] | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    observers: Sequence[SteeringObserver] = (),
 ) -> tuple[SteeringResult, SteeringTrace]:
     """Run the protocol on seed ``seed`` with ``body_image``; return (result, trace).
 
@@ -243,6 +286,7 @@ def run_steering(
         body_image_name: how the metrics name the body image (``geometric`` or a path).
         frame_callback: called with the plant at every camera tick (for a video).
         progress: called with (ticks done, ticks in all, message).
+        observers: :class:`SteeringObserver` hooks, called in order after every tick.
     """
     robot = body_image.robot.require_kengoro("Steering")
     sides = robot.arms
@@ -262,7 +306,8 @@ def run_steering(
     for k in range(ticks):
         t = k * config.control_dt
         phi = target_angle(t, config)
-        theta = posture.solve(hand_targets(wheel, rig.grips_at_zero, phi + correction))
+        targets = hand_targets(wheel, rig.grips_at_zero, phi + correction)
+        theta = posture.solve(targets)
         theta = theta_prev if theta is None else theta
         theta_prev = theta
         cmd = controller.command(theta)
@@ -276,9 +321,9 @@ def run_steering(
         trace.time_s.append(plant.time)
         trace.target_deg.append(float(np.degrees(phi)))
         trace.true_deg.append(float(np.degrees(oracle.wheel_angle())))
-        measured = None
+        measured, image, det = None, None, None
         if k % cam_every == 0:
-            measured = rig.wheel_angle(config)
+            measured, image, det = rig.wheel_angle(config)
             if measured is not None and config.angle_gain > 0:
                 dt = cam_every * config.control_dt
                 correction += config.angle_gain * (phi - measured) * dt
@@ -290,6 +335,12 @@ def run_steering(
                 frame_callback(plant)
         row = _wheel_and_grip_columns(plant.time, trace, measured, grips, sides)
         trace.table.append(record.row(row, lengths, cmd.servo_angles, sensors, theta, oracle))
+        if observers:
+            event = SteeringTick(
+                plant.time, phi, measured, targets, theta, sensors, body_image, image, det, oracle
+            )
+            for observer in observers:
+                observer.tick(event)
         if progress is not None:
             progress(k + 1, ticks, f"target {np.degrees(phi):+.1f} deg")
     grips = oracle.grip_state()

@@ -1,4 +1,4 @@
-"""Rendering, plots, HTML report and video."""
+"""Rendering, plots, HTML report, video and Rerun recordings."""
 
 from typing import TYPE_CHECKING
 
@@ -8,16 +8,19 @@ if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
     from bodyimage.report.html import write_report
     from bodyimage.report.plots import plot_learning_curve, plot_wheel_angle
     from bodyimage.report.render import render_camera, save_png, select_offscreen_gl
+    from bodyimage.report.rerun import RecordingFile, view_recording
     from bodyimage.report.sweep import write_sweep_page
     from bodyimage.report.video import VideoRecorder
 
 __all__ = [
+    "RecordingFile",
     "VideoRecorder",
     "plot_learning_curve",
     "plot_wheel_angle",
     "render_camera",
     "save_png",
     "select_offscreen_gl",
+    "view_recording",
     "write_report",
     "write_sweep_page",
 ]
@@ -32,6 +35,8 @@ _HOME = {
     "select_offscreen_gl": "bodyimage.report.render",
     "write_sweep_page": "bodyimage.report.sweep",
     "VideoRecorder": "bodyimage.report.video",
+    "RecordingFile": "bodyimage.report.rerun",
+    "view_recording": "bodyimage.report.rerun",
 }
 
 

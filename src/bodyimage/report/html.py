@@ -170,6 +170,7 @@ def write_report(
     videos: Mapping[str, str] | None = None,
     notes: str = "",
     tables: Mapping[str, tuple[Mapping[str, Mapping[str, Any]], str]] | None = None,
+    links: Mapping[str, tuple[str, str]] | None = None,
 ) -> Path:
     """Write a self-contained HTML report next to its figures (paths relative to ``path``).
 
@@ -185,6 +186,8 @@ def write_report(
         notes: plain-text notes shown at the end.
         tables: further metrics tables after the first: caption -> (columns as for
             ``metrics``, a sentence on what they mean).
+        links: files beside the report to open with another program (a Rerun recording):
+            caption -> (path relative to the report, a sentence on how to open it).
     """
     parts = [
         "<!doctype html><html lang='en'><head><meta charset='utf-8'>",
@@ -215,6 +218,11 @@ def write_report(
             f"<h2>{html.escape(caption)}</h2>"
             f"<video controls preload='metadata' src='{html.escape(vid)}'></video>"
             f"<p class='note'><a href='{html.escape(vid)}'>{html.escape(vid)}</a> (H.264)</p>"
+        )
+    for caption, (href, text) in (links or {}).items():
+        parts.append(
+            f"<h2>{html.escape(caption)}</h2><p><a href='{html.escape(href)}'>"
+            f"{html.escape(href)}</a></p><p class='note'>{html.escape(text)}</p>"
         )
     if notes:
         parts.append(f"<h2>Notes</h2><p class='note'>{html.escape(notes)}</p>")

@@ -182,3 +182,58 @@ class Oracle:
     def path_lengths(self) -> np.ndarray:
         """MuJoCo path lengths of the muscles, m."""
         return self._d.ten_length.copy()
+
+    # ------------------------------------------------------------------ the scene, drawn
+    def bones(self) -> np.ndarray:
+        """The skeleton as drawn: a segment (2, 3) from each body's parent origin to the body's
+        origin, body frame, m; shape (n, 2, 3). Bodies whose parent is the world (the pelvis,
+        the wheel) start no segment."""
+        m, d = self._m, self._d
+        r_wb, p_wb = d.xmat[self._torso].reshape(3, 3), d.xpos[self._torso]
+        bodies = [b for b in range(1, m.nbody) if m.body_parentid[b] > 0]
+        ends = np.stack([d.xpos[m.body_parentid[bodies]], d.xpos[bodies]], axis=1)
+        return (ends - p_wb) @ r_wb
+
+    def muscle_paths(self) -> list[np.ndarray]:
+        """Each muscle's path as MuJoCo computed it at the last step (its via points, and the
+        tangent points where it wraps), body frame, m; one (k, 3) array per muscle, muscle
+        order."""
+        m, d = self._m, self._d
+        r_wb, p_wb = d.xmat[self._torso].reshape(3, 3), d.xpos[self._torso]
+        points, objects = d.wrap_xpos.reshape(-1, 3), d.wrap_obj.reshape(-1)
+        paths = []
+        for i in range(m.ntendon):
+            span = slice(d.ten_wrapadr[i], d.ten_wrapadr[i] + d.ten_wrapnum[i])
+            path = points[span][objects[span] != -2]  # -2: a pulley's break, not a point
+            paths.append((path - p_wb) @ r_wb)
+        return paths
+
+    def rim(self, points: int = 64) -> np.ndarray | None:
+        """The wheel's rim (its tube's centre circle) as a closed line of ``points`` + 1 points,
+        body frame, m, at the wheel's true angle; None where the wheel is not mounted."""
+        from bodyimage.sim.wheel import rim_radius
+
+        if self.plant.wheel != "mounted" or self._wheel_body < 0:
+            return None
+        d = self._d
+        phi = np.linspace(0.0, 2.0 * np.pi, points + 1)
+        local = rim_radius(self._m) * np.stack([np.cos(phi), np.sin(phi), 0.0 * phi], axis=1)
+        r, p = d.xmat[self._wheel_body].reshape(3, 3), d.xpos[self._wheel_body]
+        world = local @ r.T + p
+        r_wb, p_wb = d.xmat[self._torso].reshape(3, 3), d.xpos[self._torso]
+        return (world - p_wb) @ r_wb
+
+    def marker_names(self) -> tuple[str, ...]:
+        """The markers this plant carries (``marker_pose``'s names)."""
+        hands = tuple(f"{side}_hand" for side in self.robot.arms)
+        return hands if self.plant.wheel == "none" else ("object", *hands)
+
+    def marker_corners(self, name: str) -> np.ndarray:
+        """The true corners (4, 3) of marker ``name``'s black square, body frame, m, in OpenCV's
+        order (top-left, top-right, bottom-right, bottom-left, seen from the front)."""
+        from bodyimage.robot.markers import HAND_MARKER_SIZE, HUB_MARKER_SIZE
+
+        pos, rot = self.marker_pose(name)
+        half = 0.5 * (HUB_MARKER_SIZE if name == "object" else HAND_MARKER_SIZE)
+        square = half * np.array([[-1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, -1.0, 0.0], [-1, -1, 0]])
+        return square @ rot.T + pos
