@@ -6,6 +6,7 @@ only outside CI when it is absent; in CI (``CI`` set) a missing Chromium fails t
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 import re
@@ -66,8 +67,25 @@ def chromium() -> str:
     pytest.skip("Chromium is not installed (apt-get install chromium)")
 
 
-def run_in_page(url: str, script: str, timeout: float = 120.0) -> dict:
-    """Load ``url`` in headless Chromium, evaluate ``script`` (a promise) and return its value."""
+#: Flags that give headless Chromium WebGL without a GPU (SwiftShader's software renderer), as
+#: Rerun's web viewer needs.
+SOFTWARE_WEBGL = ("--use-angle=swiftshader", "--enable-unsafe-swiftshader")
+
+
+def run_in_page(
+    url: str,
+    script: str,
+    timeout: float = 120.0,
+    flags: tuple[str, ...] = ("--disable-gpu",),
+    screenshot: Path | None = None,
+    console: list | None = None,
+    size: tuple[int, int] = (1280, 800),
+) -> dict:
+    """Load ``url`` in headless Chromium, evaluate ``script`` (a promise) and return its value.
+
+    ``flags``: Chromium's further flags; ``screenshot``: a PNG of the page after the script;
+    ``console``: filled with the page's console messages and uncaught exceptions, as
+    ``(level, text)``; ``size``: the window, px."""
     from websockets.sync.client import connect
 
     exe = chromium()
@@ -77,7 +95,8 @@ def run_in_page(url: str, script: str, timeout: float = 120.0) -> dict:
                 exe,
                 "--headless=new",
                 "--no-sandbox",
-                "--disable-gpu",
+                *flags,
+                f"--window-size={size[0]},{size[1]}",
                 "--no-first-run",
                 "--mute-audio",
                 "--autoplay-policy=no-user-gesture-required",
@@ -96,11 +115,18 @@ def run_in_page(url: str, script: str, timeout: float = 120.0) -> dict:
             with connect(page["webSocketDebuggerUrl"], max_size=None, open_timeout=10) as ws:
                 session = _Session(ws, time.monotonic() + timeout)
                 session.call("Page.enable")
+                if console is not None:
+                    session.call("Runtime.enable")
                 session.call("Page.navigate", url=url)
                 session.wait_event("Page.loadEventFired")
                 reply = session.call(
                     "Runtime.evaluate", expression=script, awaitPromise=True, returnByValue=True
                 )
+                if screenshot is not None:
+                    shot = session.call("Page.captureScreenshot", format="png")
+                    Path(screenshot).write_bytes(base64.b64decode(shot["data"]))
+                if console is not None:
+                    console.extend(_console_messages(session.events))
         finally:
             proc.terminate()
             try:
@@ -111,6 +137,20 @@ def run_in_page(url: str, script: str, timeout: float = 120.0) -> dict:
     if "exceptionDetails" in reply:
         raise AssertionError(f"page script failed: {reply['exceptionDetails']}")
     return reply["result"]["value"]
+
+
+def _console_messages(events: list[dict]) -> list[tuple[str, str]]:
+    """The console messages and uncaught exceptions among DevTools ``events``: (level, text)."""
+    out = []
+    for msg in events:
+        params = msg.get("params", {})
+        if msg.get("method") == "Runtime.consoleAPICalled":
+            text = " ".join(str(a.get("value", a.get("description", ""))) for a in params["args"])
+            out.append((params.get("type", "log"), text))
+        elif msg.get("method") == "Runtime.exceptionThrown":
+            details = params.get("exceptionDetails", {})
+            out.append(("exception", str(details.get("exception", {}).get("description", details))))
+    return out
 
 
 def _devtools_port(profile: Path, proc: subprocess.Popen, deadline: float) -> int:
@@ -156,3 +196,108 @@ class _Session:
                 if msg.get("method") == method:
                     return self.events.pop(i)
             self.events.append(self._receive())
+
+
+#: The script of :func:`rerun_viewer_state`: waits (up to 150 s) for Rerun's web viewer to
+#: start and to hold a recording that has stopped growing for 3 s, lets it draw for ``WAIT`` ms
+#: more, then returns whether it panicked and the recording it holds (its .rrd bytes, base64):
+#: what the viewer loaded, to read back. (Under Chromium's software renderer the viewer takes
+#: half a minute or more to load.)
+_RERUN_VIEWER_STATE = """
+(async () => {
+  const sleep = ms => new Promise(resolve => setTimeout(resolve, ms));
+  const until = Date.now() + 150000;
+  let bytes = null, error = null, size = 0, stable = 0;
+  while (Date.now() < until && stable < 6) {
+    const handle = window._handle;
+    if (handle) {
+      try { bytes = handle.save_recording(); } catch (e) { error = String(e); }
+      const now = bytes ? bytes.length : 0;
+      stable = now > 0 && now === size ? stable + 1 : 0;
+      size = now;
+    }
+    await sleep(500);
+  }
+  await sleep(WAIT);
+  const handle = window._handle;
+  let text = '';
+  if (bytes) {
+    for (let i = 0; i < bytes.length; i += 0x8000) {
+      text += String.fromCharCode.apply(null, bytes.subarray(i, i + 0x8000));
+    }
+  }
+  return {
+    started: Boolean(handle),
+    panicked: handle ? handle.has_panicked() : null,
+    panic: handle && handle.has_panicked() ? handle.panic_message() : null,
+    error,
+    recording: btoa(text),
+    canvas: Boolean(document.getElementById('the_canvas_id')),
+  };
+})()
+"""
+
+
+def rerun_viewer_state(wait_ms: int = 2000) -> str:
+    """The page script of :data:`_RERUN_VIEWER_STATE`, drawing ``wait_ms`` after loading."""
+    return _RERUN_VIEWER_STATE.replace("WAIT", str(int(wait_ms)))
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class RerunWebViewer:
+    """Rerun's bundled web viewer serving a recording (``rerun --web-viewer FILE``, the program
+    of the Rerun SDK's package) on this machine's loopback, while the ``with`` block runs;
+    ``url`` opens it."""
+
+    def __init__(self, recording: Path):
+        self.recording = Path(recording)
+
+    def __enter__(self) -> RerunWebViewer:
+        import sys
+        import urllib.parse
+
+        web, grpc = _free_port(), _free_port()
+        self.log = tempfile.TemporaryFile()
+        env = dict(os.environ, RERUN_ANALYTICS="0")
+        self.proc = subprocess.Popen(
+            [
+                sys.executable, "-m", "rerun_cli", "--web-viewer", "--bind", "127.0.0.1",
+                "--web-viewer-port", str(web), "--port", str(grpc), "--hide-welcome-screen",
+                str(self.recording),
+            ],
+            stdout=self.log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+        )  # fmt: skip
+        relay = urllib.parse.quote(f"rerun+http://127.0.0.1:{grpc}/relay", safe="")
+        self.url = f"http://127.0.0.1:{web}/?url={relay}"
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{web}/", timeout=5):
+                    break
+            except OSError as exc:
+                if self.proc.poll() is not None or time.monotonic() > deadline:
+                    self.__exit__(None, None, None)
+                    failure = f"Rerun's web viewer did not start: {self.output()}"
+                    raise AssertionError(failure) from exc
+                time.sleep(0.2)
+        return self
+
+    def output(self) -> str:
+        """What the viewer's program printed so far."""
+        self.log.seek(0)
+        return self.log.read().decode(errors="replace")
+
+    def __exit__(self, *exc) -> None:
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()

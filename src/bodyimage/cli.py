@@ -385,25 +385,28 @@ def check_record(record: Path | None, overwrite: bool) -> None:
     existing one only with ``overwrite``); nothing of Rerun is imported without ``record``."""
     if record is None:
         return
+    from bodyimage.io import existing_output
     from bodyimage.report.rerun import check_recording_path, rerun_module
 
     rerun_module()
     check_recording_path(record)
-    refuse_existing_file(record, overwrite)
+    if not overwrite and existing_output(record) is not None:
+        fail(f"recording {record} exists; --overwrite replaces it, or choose another --record.")
 
 
 @contextmanager
-def recorders(record: Path | None, name: str, robot):
-    """The run's observers that write the recording ``record`` (none without one), written
-    when the block ends without an error."""
+def recorders(record: Path | None, name: str, robot, kind: str):
+    """The observers of a run (``kind``: ``learning`` or ``steering``) that write the
+    recording ``record`` (none without one; Rerun is not imported then), written when the
+    block ends without an error."""
     if record is None:
         yield []
         return
-    from bodyimage.experiments.rerun_recording import RerunRecorder
+    from bodyimage.experiments.rerun_recording import recorders as run_recorders
     from bodyimage.report.rerun import RecordingFile
 
     with RecordingFile(record, name) as recording:
-        yield [RerunRecorder(recording, robot)]
+        yield run_recorders(recording, robot, [("", kind, name)])
 
 
 def fail(message: str) -> None:
@@ -1010,7 +1013,7 @@ def learn_command(
     cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()
     name = f"bodyimage learn, seed {seed}"
-    with output_folder(output), bars, recorders(record, name, robot) as watch:
+    with output_folder(output), bars, recorders(record, name, robot, "learning") as watch:
         run = LearningRun(
             seed,
             output,
@@ -1142,7 +1145,7 @@ def steer_command(
     image = load_body_image(body_image, robot, cache)
     bars, update = progress_bars()
     name = f"bodyimage steer, seed {seed}, {body_image} body image"
-    with output_folder(output), bars, recorders(record, name, robot) as watch:
+    with output_folder(output), bars, recorders(record, name, robot, "steering") as watch:
         result, _ = steer_and_record(
             seed,
             image,

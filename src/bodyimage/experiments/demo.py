@@ -212,8 +212,12 @@ def run_demo(
     return result
 
 
-#: The entity-path prefixes of the demo's three runs in its recording, in order.
-RECORDING_PARTS = ("steering_geometric/", "learning/", "steering_learned/")
+#: The demo's three runs in its recording, in order: (entity path prefix, kind, title).
+RECORDING_PARTS = (
+    ("steering_geometric/", "steering", "steering, geometric body image"),
+    ("learning/", "learning", "learning from vision"),
+    ("steering_learned/", "steering", "steering, learned body image"),
+)
 
 
 def _recorders(stack: ExitStack, record: str | Path | None, robot: RobotModel, name: str) -> list:
@@ -221,11 +225,11 @@ def _recorders(stack: ExitStack, record: str | Path | None, robot: RobotModel, n
     ``record``, opened on ``stack``; none without a recording (Rerun is not imported)."""
     if record is None:
         return []
-    from bodyimage.experiments.rerun_recording import RerunRecorder
+    from bodyimage.experiments.rerun_recording import recorders
     from bodyimage.report.rerun import RecordingFile
 
     recording = stack.enter_context(RecordingFile(record, name))
-    return [RerunRecorder(recording, robot, prefix) for prefix in RECORDING_PARTS]
+    return recorders(recording, robot, RECORDING_PARTS)
 
 
 #: The identification's phase diagram, shipped with the package (``studies/identify_grasp.py``

@@ -18,6 +18,8 @@ made (``bodyimage.report.rerun``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import mujoco
 import numpy as np
 
@@ -31,9 +33,10 @@ from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.vision.estimator import Estimate
 
-#: Tensions (N) mapped to the ends of the muscles' colour scale (blue: slack, red: taut): the
-#: range the muscles are kept in (docs/architecture.md, "The robot").
-TENSION_COLOUR_RANGE_N = (10.0, 300.0)
+#: Tensions (N) mapped to the ends of the muscles' colour scale (blue: slack, red: taut): from
+#: the lowest tension kept in normal use (docs/architecture.md, "The robot") to about the highest
+#: a steering run reaches (its metrics' ``tension_max_N``).
+TENSION_COLOUR_RANGE_N = (10.0, 200.0)
 #: Colours of the hand poses' kinds (RGB).
 HAND_COLOURS = {
     "commanded": (80, 160, 255),
@@ -45,6 +48,56 @@ HAND_COLOURS = {
 AXIS_LENGTH = 0.05
 #: JPEG quality of the logged head-camera frames (a 960×720 frame: about 60 kB).
 JPEG_QUALITY = 80
+
+#: The entities of a learning run's recording (under its prefix): docs/formats.md, "Recordings".
+LEARNING_ENTITIES = (
+    "truth/robot/bones",
+    "truth/robot/muscles",
+    "truth/markers",
+    "truth/hands/{side}",
+    "truth/hand_error_mm/{side}",
+    "robot/hands/{side}/commanded",
+    "robot/hands/{side}/believed",
+    "robot/hands/{side}/seen",
+    "robot/camera/image",
+    "robot/camera/image/markers",
+    "robot/camera/image/corners",
+    "robot/tension_N",
+    "robot/learning/accepted/{side}",
+    "robot/learning/training_rms_deg/{group}",
+    "events",
+)
+#: The entities of a steering run's recording (``truth/events`` only once a hand came off).
+STEERING_ENTITIES = (
+    "truth/robot/bones",
+    "truth/robot/muscles",
+    "truth/wheel",
+    "truth/markers",
+    "truth/hands/{side}",
+    "truth/hand_error_mm/{side}",
+    "truth/wheel_angle_deg",
+    "truth/grip_opening_pull_N/{side}",
+    "robot/hands/{side}/commanded",
+    "robot/hands/{side}/believed",
+    "robot/camera/image",
+    "robot/camera/image/markers",
+    "robot/camera/image/corners",
+    "robot/tension_N",
+    "robot/wheel_angle_deg/target",
+    "robot/wheel_angle_deg/measured",
+)
+
+
+def entity_paths(kind: str, robot: RobotModel, prefix: str = "") -> set[str]:
+    """The entity paths (``/``-rooted) a ``learning`` or ``steering`` run's recording holds
+    under ``prefix``, for ``robot``'s arms and muscle groups."""
+    names = LEARNING_ENTITIES if kind == "learning" else STEERING_ENTITIES
+    out = set()
+    for name in names:
+        for side in robot.arms if "{side}" in name else ("",):
+            groups = robot.groups if "{group}" in name else ("",)
+            out.update("/" + prefix + name.format(side=side, group=g) for g in groups)
+    return out
 
 
 def tension_colours(tensions: np.ndarray) -> np.ndarray:
@@ -94,10 +147,9 @@ class RerunRecorder(LearningObserver, SteeringObserver):
         self.stream.log(self.path(parts), archetype, static=static)
 
     def _log_static(self) -> None:
-        """The series' names and styles, and the body frame's axes (static)."""
+        """The series' names, and the body frame's axes (static): x forward, y left, z up."""
         rr = self.rr
-        self._log("truth", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        self._log("robot", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self.stream.log(self.prefix or "/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         names = list(self.robot.muscle_names)
         self._log("robot/tension_N", rr.SeriesLines(names=names), static=True)
 
@@ -269,3 +321,49 @@ class RerunRecorder(LearningObserver, SteeringObserver):
             self._gripping[side] = bool(grip["gripping"])
         if event.image is not None:
             self.log_camera(event.image, event.detections)
+
+
+def layout(parts: Sequence[tuple[str, str, str]]):
+    """The recording's default layout in Rerun's viewer (a blueprint), one tab a run: its 3-D
+    scene (the truth's and the software's poses together, body frame), the head camera, the
+    time series and the event log.
+
+    Args:
+        parts: per run, (its entity path prefix, ``learning`` or ``steering``, its title).
+    """
+    import rerun.blueprint as rrb
+
+    tabs = []
+    for prefix, kind, title in parts:
+        root = "/" + prefix
+        series = rrb.TimeSeriesView
+        views = [
+            rrb.Spatial2DView(name="head camera", origin=f"{root}robot/camera/image"),
+            series(name="muscle tensions, N", origin=f"{root}robot/tension_N"),
+            series(name="hand error, mm (truth)", origin=f"{root}truth/hand_error_mm"),
+        ]
+        if kind == "steering":
+            angles = [f"+ {root}robot/wheel_angle_deg/**", f"+ {root}truth/wheel_angle_deg"]
+            views.insert(1, series(name="wheel angle, deg", contents=angles))
+            pulls = f"{root}truth/grip_opening_pull_N"
+            views.append(series(name="grip opening pull, N (truth)", origin=pulls))
+        else:
+            views.append(series(name="learning", origin=f"{root}robot/learning"))
+        events = [f"+ {root}events", f"+ {root}truth/events"]
+        views.append(rrb.TextLogView(name="events", contents=events))
+        scene = rrb.Spatial3DView(
+            name="robot, body frame (truth: bones, muscles, wheel, markers)",
+            origin=root,
+            contents=["+ $origin/truth/**", "+ $origin/robot/hands/**"],
+        )
+        tabs.append(rrb.Horizontal(scene, rrb.Vertical(*views), column_shares=[3, 2], name=title))
+    return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=False)
+
+
+def recorders(
+    recording: RecordingFile, robot: RobotModel, parts: Sequence[tuple[str, str, str]]
+) -> list[RerunRecorder]:
+    """One recorder a run of ``parts`` (entity path prefix, ``learning`` or ``steering``,
+    title) into ``recording``, whose default layout is sent first (:func:`layout`)."""
+    recording.stream.send_blueprint(layout(parts))
+    return [RerunRecorder(recording, robot, prefix) for prefix, _, _ in parts]
