@@ -25,7 +25,7 @@ import numpy as np
 
 from bodyimage.experiments.learning import LearningObserver, ScreenEvent
 from bodyimage.experiments.steering import SteeringObserver, SteeringTick
-from bodyimage.report.rerun import RecordingFile, rerun_module
+from bodyimage.report.rerun import TIMELINE, RecordingFile, rerun_module
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.learning import UpdateReport
@@ -48,6 +48,8 @@ HAND_COLOURS = {
 AXIS_LENGTH = 0.05
 #: JPEG quality of the logged head-camera frames (a 960×720 frame: about 60 kB).
 JPEG_QUALITY = 80
+#: Samples of a time series kept before they are sent as columns.
+SERIES_BATCH = 500
 
 #: The entities of a learning run's recording (under its prefix): docs/formats.md, "Recordings".
 LEARNING_ENTITIES = (
@@ -113,6 +115,11 @@ class RerunRecorder(LearningObserver, SteeringObserver):
     """Logs a learning run (as its observer) or a steering run (as its observer) into
     ``recording``.
 
+    A learning run is logged once a posture is held; a steering run's time series at every
+    control tick (50 Hz) and its scene, hand poses and camera frame at every camera tick
+    (10 Hz, as the video has them). Time series are kept and sent in columns (Rerun's
+    ``send_columns``), every :data:`SERIES_BATCH` samples and when the recording closes.
+
     Args:
         recording: an open :class:`~bodyimage.report.rerun.RecordingFile`.
         robot: the nominal robot (names, the nominal model's forward kinematics).
@@ -132,6 +139,8 @@ class RerunRecorder(LearningObserver, SteeringObserver):
         self._framed: int | None = None  # the posture whose first frame was logged
         self._time = 0.0
         self._gripping: dict[str, bool] = {}
+        self._series: dict[str, tuple[list[float], list]] = {}
+        recording.on_close.append(self.flush)
         self._log_static()
 
     # ------------------------------------------------------------------ helpers
@@ -143,8 +152,8 @@ class RerunRecorder(LearningObserver, SteeringObserver):
         self._time = float(seconds)
         self.recording.set_time(self._time)
 
-    def _log(self, parts: str, archetype, static: bool = False) -> None:
-        self.stream.log(self.path(parts), archetype, static=static)
+    def _log(self, parts: str, *archetypes, static: bool = False) -> None:
+        self.stream.log(self.path(parts), *archetypes, static=static)
 
     def _log_static(self) -> None:
         """The series' names, and the body frame's axes (static): x forward, y left, z up."""
@@ -152,6 +161,29 @@ class RerunRecorder(LearningObserver, SteeringObserver):
         self.stream.log(self.prefix or "/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         names = list(self.robot.muscle_names)
         self._log("robot/tension_N", rr.SeriesLines(names=names), static=True)
+
+    def scalar(self, parts: str, value) -> None:
+        """A sample (a number, or one a series: a muscle's tension) of the time series
+        ``parts`` at the current time, kept until :meth:`flush`."""
+        times, values = self._series.setdefault(parts, ([], []))
+        times.append(self._time)
+        values.append(np.asarray(value, float))
+        if len(times) >= SERIES_BATCH:
+            self._send(parts)
+
+    def _send(self, parts: str) -> None:
+        rr = self.rr
+        times, values = self._series.pop(parts)
+        self.stream.send_columns(
+            self.path(parts),
+            indexes=[rr.TimeColumn(TIMELINE, duration=np.asarray(times))],
+            columns=rr.Scalars.columns(scalars=np.stack(values)),
+        )
+
+    def flush(self) -> None:
+        """Send the time series kept so far."""
+        for parts in list(self._series):
+            self._send(parts)
 
     def hand_poses(self, qpos: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Each hand site's pose at ``qpos`` (full nominal qpos, rad) on the nominal model:
@@ -168,16 +200,15 @@ class RerunRecorder(LearningObserver, SteeringObserver):
         return out
 
     def _log_hand(self, where: str, kind: str, pose: tuple[np.ndarray, np.ndarray]) -> None:
-        """A hand pose as a frame with axes, and a point coloured by its kind."""
+        """A hand pose as a frame with axes and a dot coloured by its kind, at the frame."""
         rr = self.rr
         pos, rot = pose
-        self.stream.log(
-            self.path(where),
+        self._log(
+            where,
             rr.Transform3D(translation=pos, mat3x3=rot),
             rr.TransformAxes3D(AXIS_LENGTH),
+            rr.Points3D([[0.0, 0.0, 0.0]], colors=[HAND_COLOURS[kind]], radii=0.008),
         )
-        dot = rr.Points3D([[0.0, 0.0, 0.0]], colors=[HAND_COLOURS[kind]], radii=0.008)
-        self._log(f"{where}/point", dot)
 
     def _oracle(self, plant: Plant) -> Oracle:
         oracle = self._oracles.get(id(plant))
@@ -190,13 +221,11 @@ class RerunRecorder(LearningObserver, SteeringObserver):
         """The simulator's scene (truth): bones, muscles coloured by their true tension, the
         rim, the markers and the true hand poses."""
         rr = self.rr
-        bones = rr.LineStrips3D(oracle.bones(), radii=0.006, colors=[(200, 200, 200)])
+        bones = rr.LineStrips3D(oracle.bones(), radii=0.005, colors=[(190, 190, 190)])
         self._log("truth/robot/bones", bones)
-        tensions = oracle.true_tensions()
-        self._log(
-            "truth/robot/muscles",
-            rr.LineStrips3D(oracle.muscle_paths(), radii=0.002, colors=tension_colours(tensions)),
-        )
+        colours = tension_colours(oracle.true_tensions())
+        muscles = rr.LineStrips3D(oracle.muscle_paths(), radii=0.002, colors=colours)
+        self._log("truth/robot/muscles", muscles)
         rim = oracle.rim()
         if rim is not None:
             self._log("truth/wheel", rr.LineStrips3D([rim], radii=0.015, colors=[(90, 90, 90)]))
@@ -209,8 +238,8 @@ class RerunRecorder(LearningObserver, SteeringObserver):
 
     def log_camera(self, image: np.ndarray, detections) -> None:
         """A head-camera frame (RGB) as JPEG, with its detected markers' corners (px)."""
-        rr = self.rr
-        self._log("robot/camera/image", rr.Image(image).compress(jpeg_quality=JPEG_QUALITY))
+        frame = self.rr.Image(image).compress(jpeg_quality=JPEG_QUALITY)
+        self._log("robot/camera/image", frame)
         self.log_detections(detections)
 
     def log_detections(self, detections) -> None:
@@ -226,18 +255,19 @@ class RerunRecorder(LearningObserver, SteeringObserver):
         dots = rr.Points2D(points, radii=2.0, colors=[(255, 0, 0)])
         self._log("robot/camera/image/corners", dots)
 
-    def log_hands(self, theta: np.ndarray, believed: np.ndarray, oracle: Oracle) -> None:
-        """The commanded (θ*) and believed (the body image's joint angles from the sensors)
-        hand poses on the nominal model, and each hand's true distance from the commanded
-        pose (mm, truth)."""
-        commanded = self.hand_poses(theta)
+    def hand_errors(self, commanded: dict, oracle: Oracle) -> None:
+        """Each hand's true distance from its commanded pose (mm, truth), a sample each."""
+        for side, (pos, _) in commanded.items():
+            error = 1000.0 * float(np.linalg.norm(oracle.hand_pose(side)[0] - pos))
+            self.scalar(f"truth/hand_error_mm/{side}", error)
+
+    def log_hand_poses(self, commanded: dict, believed: np.ndarray) -> None:
+        """The commanded hand poses (of θ*) and the believed ones (of the body image's joint
+        angles from the sensors, full qpos, rad), on the nominal model."""
         for side, pose in commanded.items():
             self._log_hand(f"robot/hands/{side}/commanded", "commanded", pose)
         for side, pose in self.hand_poses(believed).items():
             self._log_hand(f"robot/hands/{side}/believed", "believed", pose)
-        for side, (pos, _) in commanded.items():
-            error = 1000.0 * float(np.linalg.norm(oracle.hand_pose(side)[0] - pos))
-            self._log(f"truth/hand_error_mm/{side}", self.rr.Scalars(error))
 
     def log_event(self, text: str, level: str = "INFO") -> None:
         """A line of the run's event log."""
@@ -269,27 +299,29 @@ class RerunRecorder(LearningObserver, SteeringObserver):
 
     def screened(self, event: ScreenEvent) -> None:
         """The arm's estimate accepted or rejected; with the posture's first arm, the hands'
-        poses and the tensions."""
+        poses, their errors and the tensions."""
         if event.side == self.robot.arms[0]:
             sensors = event.sensors
             image = event.screen.body_image
             believed = image.joint_angles_qpos(sensors.lengths, sensors.tensions, base=event.theta)
-            self.log_hands(event.theta, believed, event.oracle)
-            self._log("robot/tension_N", self.rr.Scalars(sensors.tensions))
+            commanded = self.hand_poses(event.theta)
+            self.log_hand_poses(commanded, believed)
+            self.hand_errors(commanded, event.oracle)
+            self.scalar("robot/tension_N", sensors.tensions)
         if event.accepted:
             text, level = "accepted", "INFO"
         else:
             text = "rejected by the screening" if event.estimated else "rejected: no estimate"
             level = "WARN"
         self.log_event(f"posture {event.posture}, {event.side} arm: estimate {text}", level)
-        self._log(f"robot/learning/accepted/{event.side}", self.rr.Scalars(float(event.accepted)))
+        self.scalar(f"robot/learning/accepted/{event.side}", float(event.accepted))
 
     def after_update(self, image: BodyImage, report: UpdateReport) -> None:
         """An update: its training error per group (RMS, deg) and a line of the log."""
         if not report.new_samples:
             return
         for group, rms in report.rms_after_deg.items():
-            self._log(f"robot/learning/training_rms_deg/{group}", self.rr.Scalars(float(rms)))
+            self.scalar(f"robot/learning/training_rms_deg/{group}", float(rms))
         groups = ", ".join(
             f"{g} {report.rms_before_deg[g]:.2f} -> {report.rms_after_deg[g]:.2f} deg"
             for g in report.rms_after_deg
@@ -298,28 +330,30 @@ class RerunRecorder(LearningObserver, SteeringObserver):
 
     # ------------------------------------------------------------------ steering's hook
     def tick(self, event: SteeringTick) -> None:
-        """One control tick: the scene, the hands, the wheel angles, tensions and grip pulls,
-        and the camera frame where there is one."""
-        rr, oracle = self.rr, event.oracle
+        """One control tick: the wheel angles, tensions, hand errors and grip pulls; at a
+        camera tick also the scene, the hand poses and the frame."""
         self._at(event.time_s)
-        self.log_scene(oracle)
-        sensors = event.sensors
-        believed = event.body_image.joint_angles_qpos(
-            sensors.lengths, sensors.tensions, base=event.theta
-        )
-        self.log_hands(event.theta, believed, oracle)
-        self._log("robot/tension_N", rr.Scalars(sensors.tensions))
-        self._log("robot/wheel_angle_deg/target", rr.Scalars(np.degrees(event.target_angle)))
+        oracle = event.oracle
+        commanded = self.hand_poses(event.theta)
+        self.hand_errors(commanded, oracle)
+        self.scalar("robot/tension_N", event.sensors.tensions)
+        self.scalar("robot/wheel_angle_deg/target", np.degrees(event.target_angle))
         if event.measured_angle is not None:
-            measured = np.degrees(event.measured_angle)
-            self._log("robot/wheel_angle_deg/measured", rr.Scalars(measured))
-        self._log("truth/wheel_angle_deg", rr.Scalars(np.degrees(oracle.wheel_angle())))
+            self.scalar("robot/wheel_angle_deg/measured", np.degrees(event.measured_angle))
+        self.scalar("truth/wheel_angle_deg", np.degrees(oracle.wheel_angle()))
         for side, grip in oracle.grip_state().items():
-            self._log(f"truth/grip_opening_pull_N/{side}", rr.Scalars(grip["opening_pull_N"]))
+            self.scalar(f"truth/grip_opening_pull_N/{side}", grip["opening_pull_N"])
             if self._gripping.get(side, False) and not grip["gripping"]:
-                self._log("truth/events", rr.TextLog(f"the {side} hand came off", level="WARN"))
+                text = self.rr.TextLog(f"the {side} hand came off", level="WARN")
+                self._log("truth/events", text)
             self._gripping[side] = bool(grip["gripping"])
         if event.image is not None:
+            sensors = event.sensors
+            believed = event.body_image.joint_angles_qpos(
+                sensors.lengths, sensors.tensions, base=event.theta
+            )
+            self.log_scene(oracle)
+            self.log_hand_poses(commanded, believed)
             self.log_camera(event.image, event.detections)
 
 

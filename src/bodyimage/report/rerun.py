@@ -78,6 +78,9 @@ class RecordingFile:
         self.path = Path(path)
         self.name = name
         self.stream = None
+        #: Called, in order, when the block ends without an error, before the file is closed
+        #: (a recorder sends what it kept).
+        self.on_close: list = []
         self._tmp: Path | None = None
         self._made: list[Path] = []
 
@@ -106,25 +109,29 @@ class RecordingFile:
         self.stream.set_time(TIMELINE, duration=float(seconds))
 
     def __exit__(self, kind, exc, tb) -> None:
-        stream, tmp = self.stream, self._tmp
+        stream, tmp, failed = self.stream, self._tmp, kind is not None
         self.stream = None
         try:
-            stream.flush()
-            stream.disconnect()
-            if kind is not None:
-                raise exc
             try:
-                with open(tmp, "rb+") as f:
-                    os.fsync(f.fileno())
-                replace_file(tmp, self._target)
-            except OSError as error:
-                raise writing_error(error, self.path, PARTIAL_FILE) from error
+                for close in () if failed else self.on_close:
+                    close()
+            finally:
+                stream.flush()
+                stream.disconnect()
+            if not failed:
+                try:
+                    with open(tmp, "rb+") as f:
+                        os.fsync(f.fileno())
+                    replace_file(tmp, self._target)
+                except OSError as error:
+                    raise writing_error(error, self.path, PARTIAL_FILE) from error
         except BaseException:
-            tmp.unlink(missing_ok=True)
-            remove_empty_folders(self._made)
-            if kind is None:
-                raise
-            return
+            failed = True
+            raise
+        finally:
+            if failed:  # the run's error, or the recording's own: no half file is left
+                tmp.unlink(missing_ok=True)
+                remove_empty_folders(self._made)
         fsync_dir(self._target.parent)
 
 
