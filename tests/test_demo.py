@@ -38,12 +38,18 @@ STEER_KEYS = {
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory, request):
-    """One quick demo for the module's tests: (its output folder, the command's result)."""
+    """One quick demo for the module's tests, recorded (beside its folder, demo.rrd): (its
+    output folder, the command's result)."""
     out = tmp_path_factory.mktemp("demo") / "demo"
-    result = CliRunner().invoke(
-        app, ["demo", "--quick", "--seed", "0", "-o", str(out), "--cache", str(cache_dir(request))]
-    )
+    options = ["-o", str(out), "--cache", str(cache_dir(request)), "--record", str(RECORDING)]
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(out.parent)  # the recording's path relative to the working folder
+        result = CliRunner().invoke(app, ["demo", "--quick", "--seed", "0", *options])
     return out, result
+
+
+#: The demo's recording, beside its output folder (the working folder of :func:`demo`).
+RECORDING = Path("demo.rrd")
 
 
 def test_quick_demo_end_to_end(demo):
@@ -158,6 +164,27 @@ def test_a_second_demo_reuses_the_folder(demo):
     assert result.exit_code == 0, result.output
     assert {p.name for p in out.iterdir()} == DEMO_OUTPUTS
     assert holds_a_demo(out)
+
+
+def test_the_demo_records_its_three_runs_and_its_report_links_the_recording(demo, robot):
+    """`demo --record` logs the three runs into one recording, each under its prefix and each
+    on its own plant's clock; the report links the file (relative to the report)."""
+    rerun = pytest.importorskip("rerun")
+    from bodyimage.experiments.demo import RECORDING_PARTS
+    from bodyimage.experiments.rerun_recording import entity_paths
+
+    out, result = demo
+    assert result.exit_code == 0, result.output
+    entities, timelines = set(), set()
+    for chunk in rerun.chunk.RrdReader(out.parent / RECORDING).stream():
+        entities.add(chunk.entity_path)
+        timelines.update(chunk.timeline_names)
+    assert timelines == {"sim_time"}
+    for prefix, kind, _ in RECORDING_PARTS:
+        expected = entity_paths(kind, robot, prefix)
+        assert expected <= entities, expected - entities
+    page = (out / "report.html").read_text()
+    assert "href='../demo.rrd'" in page and "bodyimage view --recording" in page
 
 
 def test_the_phase_diagram_the_report_ships_is_the_docs_one():

@@ -6,7 +6,14 @@ from bodyimage.lazy import lazy_names
 
 if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
     from bodyimage.experiments.demo import demo_configs, run_demo, steer_and_record
-    from bodyimage.experiments.learning import LearningConfig, LearningRun, task_targets
+    from bodyimage.experiments.learning import (
+        LearningConfig,
+        LearningObserver,
+        LearningRun,
+        ScreenEvent,
+        task_targets,
+    )
+    from bodyimage.experiments.rerun_recording import RerunRecorder
     from bodyimage.experiments.results import (
         DemoResult,
         Evaluation,
@@ -19,7 +26,12 @@ if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
         paired_difference,
         wilson_interval,
     )
-    from bodyimage.experiments.steering import SteeringConfig, run_steering
+    from bodyimage.experiments.steering import (
+        SteeringConfig,
+        SteeringObserver,
+        SteeringTick,
+        run_steering,
+    )
     from bodyimage.experiments.sweep import (
         CONDITIONS,
         Condition,
@@ -35,10 +47,15 @@ __all__ = [
     "Evaluation",
     "GripLoss",
     "LearningConfig",
+    "LearningObserver",
     "LearningResult",
     "LearningRun",
+    "RerunRecorder",
+    "ScreenEvent",
     "SteeringConfig",
+    "SteeringObserver",
     "SteeringResult",
+    "SteeringTick",
     "SweepSettings",
     "bootstrap_median_interval",
     "demo_configs",
@@ -59,6 +76,9 @@ _HOME = {
     "steer_and_record": "bodyimage.experiments.demo",
     "LearningConfig": "bodyimage.experiments.learning",
     "LearningRun": "bodyimage.experiments.learning",
+    "LearningObserver": "bodyimage.experiments.learning",
+    "ScreenEvent": "bodyimage.experiments.learning",
+    "RerunRecorder": "bodyimage.experiments.rerun_recording",
     "task_targets": "bodyimage.experiments.learning",
     "DemoResult": "bodyimage.experiments.results",
     "Evaluation": "bodyimage.experiments.results",
@@ -70,6 +90,8 @@ _HOME = {
     "wilson_interval": "bodyimage.experiments.statistics",
     "SteeringConfig": "bodyimage.experiments.steering",
     "run_steering": "bodyimage.experiments.steering",
+    "SteeringObserver": "bodyimage.experiments.steering",
+    "SteeringTick": "bodyimage.experiments.steering",
     "CONDITIONS": "bodyimage.experiments.sweep",
     "Condition": "bodyimage.experiments.sweep",
     "SweepSettings": "bodyimage.experiments.sweep",

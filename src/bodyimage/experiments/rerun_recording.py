@@ -48,6 +48,9 @@ HAND_COLOURS = {
 AXIS_LENGTH = 0.05
 #: JPEG quality of the logged head-camera frames (a 960×720 frame: about 60 kB).
 JPEG_QUALITY = 80
+#: Where the 3-D view looks from at first (body frame, m): in front of the robot, to its
+#: left and above, at the arms and the wheel.
+EYE = {"position": (1.3, 0.9, 0.5), "look_target": (0.25, 0.0, -0.1), "eye_up": (0.0, 0.0, 1.0)}
 #: Samples of a time series kept before they are sent as columns.
 SERIES_BATCH = 500
 
@@ -294,7 +297,7 @@ class RerunRecorder(LearningObserver, SteeringObserver):
                 pose = (hand.hand_in_body[:3, 3], hand.hand_in_body[:3, :3])
                 self._log_hand(f"robot/hands/{side}/seen", "seen", pose)
             else:
-                self._log(f"robot/hands/{side}/seen", self.rr.Clear(recursive=True))
+                self._log(f"robot/hands/{side}/seen", self.rr.Clear(recursive=False))
         return estimate
 
     def screened(self, event: ScreenEvent) -> None:
@@ -372,13 +375,12 @@ def layout(parts: Sequence[tuple[str, str, str]]):
         root = "/" + prefix
         series = rrb.TimeSeriesView
         views = [
-            rrb.Spatial2DView(name="head camera", origin=f"{root}robot/camera/image"),
             series(name="muscle tensions, N", origin=f"{root}robot/tension_N"),
             series(name="hand error, mm (truth)", origin=f"{root}truth/hand_error_mm"),
         ]
         if kind == "steering":
             angles = [f"+ {root}robot/wheel_angle_deg/**", f"+ {root}truth/wheel_angle_deg"]
-            views.insert(1, series(name="wheel angle, deg", contents=angles))
+            views.insert(0, series(name="wheel angle, deg", contents=angles))
             pulls = f"{root}truth/grip_opening_pull_N"
             views.append(series(name="grip opening pull, N (truth)", origin=pulls))
         else:
@@ -389,9 +391,12 @@ def layout(parts: Sequence[tuple[str, str, str]]):
             name="robot, body frame (truth: bones, muscles, wheel, markers)",
             origin=root,
             contents=["+ $origin/truth/**", "+ $origin/robot/hands/**"],
+            eye_controls=rrb.EyeControls3D(**EYE),
         )
-        tabs.append(rrb.Horizontal(scene, rrb.Vertical(*views), column_shares=[3, 2], name=title))
-    return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=False)
+        camera = rrb.Spatial2DView(name="head camera", origin=f"{root}robot/camera/image")
+        left = rrb.Vertical(scene, camera, row_shares=[3, 2])
+        tabs.append(rrb.Horizontal(left, rrb.Vertical(*views), column_shares=[3, 2], name=title))
+    return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=True)
 
 
 def recorders(
