@@ -228,3 +228,13 @@ def test_the_formats_page_lists_every_entity():
 
     for name in {*LEARNING_ENTITIES, *STEERING_ENTITIES, "truth/events"}:
         assert f"`{name}`" in page, name
+
+
+def test_the_readme_shows_a_recording_and_stays_short():
+    import cv2
+
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 250
+    assert "](docs/recording.png)" in readme and "--record" in readme
+    picture = cv2.imread(str(ROOT / "docs" / "recording.png"))
+    assert picture is not None and picture.shape[1] >= 1200 and picture.std() > 20

@@ -50,9 +50,9 @@ AXIS_LENGTH = 0.05
 JPEG_QUALITY = 80
 #: Where the 3-D view looks from at first (body frame, m): in front of the robot, to its
 #: left and above, at the arms and the wheel.
-EYE = {"position": (1.3, 0.9, 0.5), "look_target": (0.25, 0.0, -0.1), "eye_up": (0.0, 0.0, 1.0)}
+EYE = {"position": (0.95, 0.6, 0.3), "look_target": (0.2, 0.0, -0.1), "eye_up": (0.0, 0.0, 1.0)}
 #: Samples of a time series kept before they are sent as columns.
-SERIES_BATCH = 500
+SERIES_BATCH = 50
 
 #: The entities of a learning run's recording (under its prefix): docs/formats.md, "Recordings".
 LEARNING_ENTITIES = (
@@ -121,7 +121,8 @@ class RerunRecorder(LearningObserver, SteeringObserver):
     A learning run is logged once a posture is held; a steering run's time series at every
     control tick (50 Hz) and its scene, hand poses and camera frame at every camera tick
     (10 Hz, as the video has them). Time series are kept and sent in columns (Rerun's
-    ``send_columns``), every :data:`SERIES_BATCH` samples and when the recording closes.
+    ``send_columns``), every :data:`SERIES_BATCH` samples (a second of steering: a viewer that
+    reads the file as it goes has them with the scene) and when the recording closes.
 
     Args:
         recording: an open :class:`~bodyimage.report.rerun.RecordingFile`.
@@ -161,7 +162,8 @@ class RerunRecorder(LearningObserver, SteeringObserver):
     def _log_static(self) -> None:
         """The series' names, and the body frame's axes (static): x forward, y left, z up."""
         rr = self.rr
-        self.stream.log(self.prefix or "/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for space in ("truth", "robot/hands"):  # not the root: the camera's images are 2-D
+            self._log(space, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         names = list(self.robot.muscle_names)
         self._log("robot/tension_N", rr.SeriesLines(names=names), static=True)
 
