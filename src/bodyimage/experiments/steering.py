@@ -335,12 +335,8 @@ def run_steering(
                 frame_callback(plant)
         row = _wheel_and_grip_columns(plant.time, trace, measured, grips, sides)
         trace.table.append(record.row(row, lengths, cmd.servo_angles, sensors, theta, oracle))
-        if observers:
-            event = SteeringTick(
-                plant.time, phi, measured, targets, theta, sensors, body_image, image, det, oracle
-            )
-            for observer in observers:
-                observer.tick(event)
+        seen = (plant.time, phi, measured, targets, theta, sensors, body_image, image, det)
+        _notify(observers, *seen, oracle)
         if progress is not None:
             progress(k + 1, ticks, f"target {np.degrees(phi):+.1f} deg")
     grips = oracle.grip_state()
@@ -349,6 +345,14 @@ def run_steering(
     result = _result(seed, body_image, body_image_name, config, rig, tally, trace, grips, t0)
     _shift_times(trace, t0)
     return result, trace
+
+
+def _notify(observers: Sequence[SteeringObserver], *fields) -> None:
+    """Tell ``observers`` of a tick: ``fields`` are a :class:`SteeringTick`'s, in order."""
+    if observers:
+        event = SteeringTick(*fields)
+        for observer in observers:
+            observer.tick(event)
 
 
 def _wheel_and_grip_columns(
