@@ -260,19 +260,22 @@ class RerunWebViewer:
         self.recording = Path(recording)
 
     def __enter__(self) -> RerunWebViewer:
-        import sys
+        import importlib
         import urllib.parse
 
         web, grpc = _free_port(), _free_port()
         self.log = tempfile.TemporaryFile()
         env = dict(os.environ, RERUN_ANALYTICS="0")
+        # The program itself, not `python -m rerun_cli` (a wrapper whose child would outlive
+        # it), in a process group of its own, which __exit__ ends whole.
+        program = Path(importlib.import_module("rerun_cli").__file__).parent / "rerun"
         self.proc = subprocess.Popen(
             [
-                sys.executable, "-m", "rerun_cli", "--web-viewer", "--bind", "127.0.0.1",
-                "--web-viewer-port", str(web), "--port", str(grpc), "--hide-welcome-screen",
-                str(self.recording),
+                str(program), "--web-viewer", "--bind", "127.0.0.1", "--web-viewer-port",
+                str(web), "--port", str(grpc), "--hide-welcome-screen", str(self.recording),
             ],
             stdout=self.log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+            start_new_session=True,
         )  # fmt: skip
         relay = urllib.parse.quote(f"rerun+http://127.0.0.1:{grpc}/relay", safe="")
         self.url = f"http://127.0.0.1:{web}/?url={relay}"
@@ -283,8 +286,8 @@ class RerunWebViewer:
                     break
             except OSError as exc:
                 if self.proc.poll() is not None or time.monotonic() > deadline:
-                    self.__exit__(None, None, None)
                     failure = f"Rerun's web viewer did not start: {self.output()}"
+                    self.__exit__(None, None, None)
                     raise AssertionError(failure) from exc
                 time.sleep(0.2)
         return self
@@ -295,9 +298,17 @@ class RerunWebViewer:
         return self.log.read().decode(errors="replace")
 
     def __exit__(self, *exc) -> None:
-        self.proc.terminate()
-        try:
-            self.proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
+        import signal
+
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            try:
+                os.killpg(self.proc.pid, sig)  # its own group: the program and any child
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(timeout=10)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        self.proc.wait()
+        self.log.close()

@@ -33,9 +33,9 @@ from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.vision.estimator import Estimate
 
-#: Tensions (N) mapped to the ends of the muscles' colour scale (blue: slack, red: taut): from
-#: the lowest tension kept in normal use (docs/architecture.md, "The robot") to about the highest
-#: a steering run reaches (its metrics' ``tension_max_N``).
+#: Tensions (N) mapped to the ends of the muscles' colour scale (blue: slack, red: taut; above
+#: the range, red): from the lowest tension kept in normal use (docs/architecture.md, "The
+#: robot") to where few muscles of a steering run go (most stay below 100 N).
 TENSION_COLOUR_RANGE_N = (10.0, 200.0)
 #: Colours of the hand poses' kinds (RGB).
 HAND_COLOURS = {
@@ -50,7 +50,7 @@ AXIS_LENGTH = 0.05
 JPEG_QUALITY = 80
 #: Where the 3-D view looks from at first (body frame, m): in front of the robot, to its
 #: left and above, at the arms and the wheel.
-EYE = {"position": (0.95, 0.6, 0.3), "look_target": (0.2, 0.0, -0.1), "eye_up": (0.0, 0.0, 1.0)}
+EYE = {"position": (0.65, 0.4, 0.12), "look_target": (0.2, 0.0, -0.1), "eye_up": (0.0, 0.0, 1.0)}
 #: Samples of a time series kept before they are sent as columns.
 SERIES_BATCH = 50
 
