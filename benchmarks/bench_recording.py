@@ -67,7 +67,8 @@ def main() -> None:
 
         return run
 
-    steer(None)()  # compiles and warms up
+    steer(None)()  # compiles and warms up, as does a first learning run
+    learn(None, -1)()
     result: dict = {
         "steering": {"protocol_s": steering.duration, "frames": "960x720"},
         "learning": {"postures": learning.postures},
