@@ -166,6 +166,7 @@ class RerunRecorder(LearningObserver, SteeringObserver):
             self._log(space, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         names = list(self.robot.muscle_names)
         self._log("robot/tension_N", rr.SeriesLines(names=names), static=True)
+        self._log("truth/wheel_angle_deg", rr.SeriesLines(names=["true"]), static=True)
 
     def scalar(self, parts: str, value) -> None:
         """A sample (a number, or one a series: a muscle's tension) of the time series
