@@ -1,5 +1,6 @@
 """End to end: `bodyimage demo --quick` writes the report, plots, video and metrics."""
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -41,7 +42,9 @@ def demo(tmp_path_factory, request):
     """One quick demo for the module's tests, recorded (beside its folder, demo.rrd): (its
     output folder, the command's result)."""
     out = tmp_path_factory.mktemp("demo") / "demo"
-    options = ["-o", str(out), "--cache", str(cache_dir(request)), "--record", str(RECORDING)]
+    options = ["-o", str(out), "--cache", str(cache_dir(request))]
+    if importlib.util.find_spec("rerun") is not None:  # the rerun extra (`make` installs it)
+        options += ["--record", str(RECORDING)]
     with pytest.MonkeyPatch.context() as patch:
         patch.chdir(out.parent)  # the recording's path relative to the working folder
         result = CliRunner().invoke(app, ["demo", "--quick", "--seed", "0", *options])
