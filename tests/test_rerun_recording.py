@@ -238,3 +238,29 @@ def test_the_readme_shows_a_recording_and_stays_short():
     assert "](docs/recording.png)" in readme and "--record" in readme
     picture = cv2.imread(str(ROOT / "docs" / "recording.png"))
     assert picture is not None and picture.shape[1] >= 1200 and picture.std() > 20
+
+
+def test_the_oracle_draws_the_scene_as_the_simulator_has_it():
+    """The scene a recording draws is the simulator's: each muscle's drawn path is as long as
+    MuJoCo's tendon (to 0.1 mm), each marker's square has the marker's side, the rim its
+    radius."""
+    from bodyimage.robot.markers import HAND_MARKER_SIZE, HUB_MARKER_SIZE
+    from bodyimage.sim.oracle import Oracle
+    from bodyimage.sim.plant import Plant
+
+    plant = Plant(0, wheel="mounted")
+    plant.step(0.01)
+    oracle = Oracle(plant)
+    paths = oracle.muscle_paths()
+    drawn = [np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in paths]
+    # Kengoro's muscles are straight; drawn and MuJoCo's lengths agree to 0.02 mm here.
+    assert np.allclose(drawn, oracle.path_lengths(), rtol=0, atol=1e-4)
+    for name in oracle.marker_names():
+        corners = oracle.marker_corners(name)
+        sides = np.linalg.norm(corners - np.roll(corners, 1, axis=0), axis=1)
+        size = HUB_MARKER_SIZE if name == "object" else HAND_MARKER_SIZE
+        assert np.allclose(sides, size), name
+    rim = oracle.rim()
+    assert np.allclose(np.linalg.norm(rim - rim[:-1].mean(axis=0), axis=1), 0.185, atol=1e-3)
+    assert oracle.bones().shape[1:] == (2, 3)
+    plant.close()
