@@ -132,7 +132,6 @@ def test_table1_of_the_second_robot(tmp_path):
 @pytest.mark.parametrize(
     "command",
     [
-        ["learn", "-o", "{tmp}/o"],
         ["steer", "-o", "{tmp}/o"],
         ["demo", "-o", "{tmp}/o"],
         ["view"],
@@ -148,6 +147,17 @@ def test_the_simulated_robot_is_kengoros(tmp_path, command):
         "docs/robot.md",
         str(OTHER_TOML),
     )
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_wheel_task_is_kengoros(tmp_path):
+    """Another robot learns on the reach task (its default); asking it for the wheel is refused
+    by name before anything is written."""
+    result = runner.invoke(
+        app, ["--robot", str(OTHER_TOML), "learn", "--task", "wheel", "-o", str(tmp_path / "o")]
+    )
+    line = failed(result, "wheel task", "Kengoro", "'tern'", "--task reach")
+    assert "Traceback" not in line
     assert not (tmp_path / "o").exists()
 
 

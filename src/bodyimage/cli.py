@@ -302,10 +302,36 @@ def load_robot(ctx: typer.Context | None, path: Path | None = None):
 
 
 def plant_robot(ctx: typer.Context, path: Path | None, command: str):
-    """:func:`load_robot` for a command that runs the simulated robot: Kengoro only (a clear
-    error for any other robot, docs/robot.md, "What needs Kengoro")."""
-    what = f"`bodyimage {command}` runs the simulated robot, which"
+    """:func:`load_robot` for a command that runs the simulated robot on the wheel: Kengoro only
+    (a clear error for any other robot, docs/robot.md, "What needs Kengoro")."""
+    what = f"`bodyimage {command}` runs the simulated robot on the wheel, which"
     return load_robot(ctx, path).require_kengoro(what)
+
+
+def task_robot(ctx: typer.Context, path: Path | None, command: str, task: str | None):
+    """(robot, task) for a command that runs the simulated robot on a task (robot/reach.py,
+    TASKS): the wheel by default for Kengoro, reach for any other robot; the wheel on another
+    robot is a clear error."""
+    robot = load_robot(ctx, path)
+    task = task or ("wheel" if robot.is_kengoro else "reach")
+    if task not in ("wheel", "reach"):
+        fail(f"unknown task {task!r}; choose wheel or reach.")
+    if task == "wheel" and not robot.is_kengoro:
+        fail(
+            f"the wheel task is Kengoro's (docs/robot.md, 'What needs Kengoro'); "
+            f"{robot.name!r} runs --task reach."
+        )
+    return robot, task
+
+
+def task_option():
+    """--task: what the simulated robot does (docs/architecture.md, "Tasks")."""
+    return typer.Option(
+        None,
+        help="wheel (Kengoro's steering wheel; its default) or reach (any robot: hand targets "
+        "around the initial posture, a marker board as the object; the default for a robot "
+        "other than Kengoro).",
+    )
 
 
 def _version(value: bool) -> None:
@@ -949,13 +975,15 @@ def learn_command(
         "swapped marker, blur, noise) before the software sees them.",
     ),
     network: str = network_option(),
+    task: str | None = task_option(),
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
+    """Online self-body-image learning from vision on the simulated robot (the wheel task: with
+    the wheel removed; the reach task: with the marker board)."""
     from bodyimage.io import output_folder
 
-    robot = plant_robot(ctx, robot_file, "learn")
+    robot, task = task_robot(ctx, robot_file, "learn", task)
     _check_learning_folder(output, resume, overwrite)
     from bodyimage.experiments.learning import LearningConfig, LearningRun
 
@@ -979,6 +1007,7 @@ def learn_command(
             progress=lambda done, total, note: update(f"learning, seed {seed}", done, total, note),
             warn=lambda message: say(f"warning: {message}"),
             robot=robot,
+            task=task,
         )
         result = run.run(resume=resume)
     _say_learned(result, output, corrupt_frames > 0)

@@ -40,9 +40,10 @@ from bodyimage.experiments.results import LearningResult
 from bodyimage.formats import FORMAT_VERSION, cut, excerpt
 from bodyimage.io import atomic_write_json, json_bytes, json_loads, write_new_file
 from bodyimage.loop import MuscleSensors, PostureSolver, look, move_to
-from bodyimage.loop.targets import TargetSpread, wheel_targets
+from bodyimage.loop.targets import TargetSpread, reach_targets, wheel_targets
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel, robot_or_default
+from bodyimage.robot.reach import check_task
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.averaging import (
     average_into,
@@ -441,13 +442,13 @@ class _Tools:
     oracle: Oracle
 
 
-def _outcomes(est, valid: dict[str, bool]) -> dict[str, str | None]:
+def _outcomes(est, usable: dict[str, bool]) -> dict[str, str | None]:
     """Per arm, why its sample was not used (``experiments.frame_faults.OUTCOMES``; None: it
     was). An arm without agreeing frames either had a pose in some frame (no agreement) or in
     none (not in view, which the ledger skips)."""
     out: dict[str, str | None] = {}
     for side, hand in est.hands.items():
-        if valid[f"{side}_arm"]:
+        if usable[side]:
             out[side] = None
         elif hand.joints is not None:
             out[side] = "screening"
@@ -536,6 +537,10 @@ class LearningRun:
         after_update: called with the body image and the update's report after every network
             update (e.g. to record the weights as they evolve); it must not change the image.
         observers: :class:`LearningObserver` hooks, called in order.
+        task: ``wheel`` (Kengoro's: the initial posture on the wheel, which is then removed, its
+            marker on a stand; targets around the rim) or ``reach`` (any robot: the marker board
+            of ``robot.reach`` as the object; targets from postures around ``initial``,
+            ``loop.targets.reach_targets``).
     """
 
     def __init__(
@@ -551,8 +556,12 @@ class LearningRun:
         robot: RobotModel | None = None,
         after_update: Callable[[BodyImage, UpdateReport], None] | None = None,
         observers: Sequence[LearningObserver] = (),
+        task: str = "wheel",
     ):
-        self.robot = robot_or_default(robot).require_kengoro("Learning")
+        self.task = check_task(task)
+        self.robot = robot_or_default(robot)
+        if self.task == "wheel":
+            self.robot.require_kengoro("Learning on the wheel task")
         self.after_update = after_update
         self.observers = tuple(observers)
         self.seed = int(seed)
@@ -584,9 +593,10 @@ class LearningRun:
         plant = Plant(
             self.seed,
             severity=self.config.severity,
-            wheel="removed",
+            wheel="removed" if self.task == "wheel" else "none",
             robot=self.robot,
             grip_squeeze=self.config.grip_squeeze,
+            task=self.task,
         )
         plant.initial_posture()
         return plant
@@ -632,13 +642,23 @@ class LearningRun:
 
     # ------------------------------------------------------------------ the run
     def identity(self) -> dict:
-        """What a checkpoint must have been made with to be resumed by this run."""
-        return {
+        """What a checkpoint must have been made with to be resumed by this run (the task only
+        where it is not the wheel, so that the wheel's checkpoints stay as they were)."""
+        identity = {
             "seed": self.seed,
             "config": asdict(self.config),
             "update": asdict(self.update_config),
             "pretrain": json.loads(json.dumps(asdict(self.pretrain_config), default=str)),
         }
+        if self.task != "wheel":
+            identity["task"] = self.task
+        return identity
+
+    def targets(self, rng: np.random.Generator) -> dict[str, HandTarget]:
+        """One set of hand targets of the run's task (one per arm, body frame)."""
+        if self.task == "reach":
+            return reach_targets(self.robot, rng, 1)[0]
+        return task_targets(rng, 1, self.config, sides=self.robot.arms)[0]
 
     def new_replay(self) -> Replay:
         """The replay of the pretraining samples, as a run starts it."""
@@ -651,7 +671,7 @@ class LearningRun:
         rng_eval = np.random.default_rng([self.seed, 61])
         targets, thetas = [], []
         while len(targets) < cfg.eval_postures:
-            pair = task_targets(rng_eval, 1, cfg, sides=self.robot.arms)[0]
+            pair = self.targets(rng_eval)
             theta = self.posture.solve(pair)
             if theta is not None:
                 targets.append(pair)
@@ -976,7 +996,7 @@ class LearningRun:
             n_round = min(cfg.postures_per_round, cfg.postures - seen)
             done = 0
             while done < n_round:
-                theta = self.posture.solve(task_targets(run.rng, 1, cfg, sides=self.robot.arms)[0])
+                theta = self.posture.solve(self.targets(run.rng))
                 if theta is None:
                     continue
                 self._learn_posture(run, tools, theta, seen + done, round_index)
@@ -999,7 +1019,7 @@ class LearningRun:
         cfg = self.config
         estimator = JointAngleEstimator(
             self.robot,
-            MarkerLayout.nominal(self.robot),
+            MarkerLayout.nominal(self.robot, self.task),
             cfg.width,
             cfg.height,
             posture=self.posture.rhythm,
@@ -1057,7 +1077,7 @@ class LearningRun:
             (f, None if f is None else tools.estimator.observe(c, relative_to=cfg.relative_to))
             for f, c in faults
         ]
-        run.ledger.record(truth, frames, est.frames, _outcomes(est, valid))
+        run.ledger.record(truth, frames, est.frames, _outcomes(est, usable))
         estimate = q_est.copy()
         for side in self.robot.arms:
             if not usable[side]:

@@ -1,7 +1,9 @@
-"""Hand targets around the object: the wheel's grip points, turned, offset and tilted at random.
+"""Hand targets of the tasks (docs/architecture.md, "Tasks"), made by the robot's software.
 
-The object's pose is known (``robot.wheel.WheelGeometry``, body frame), so the robot's software
-can make its own targets: learning postures, evaluation postures, a reach task's goals.
+- The wheel: its grip points, turned, offset and tilted at random. The object's pose is known
+  (``robot.wheel.WheelGeometry``, body frame).
+- Reach: hand poses of postures drawn around keyframe ``initial`` (the task's average posture)
+  with the scapula on the rhythm, so that a rhythm-consistent posture reaches each.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bodyimage.posture.target import HandTarget
+from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.transforms import rotation_about
 
@@ -56,4 +59,35 @@ def wheel_targets(
             )
             pair[side] = HandTarget.from_pose(side, pos, rot)
         out.append(pair)
+    return out
+
+
+def reach_targets(
+    robot: RobotModel, rng: np.random.Generator, n: int, range_deg: float = 15.0
+) -> list[dict[str, HandTarget]]:
+    """``n`` sets of hand targets (one per arm) for the reach task (body frame).
+
+    Each is the hand pose of a posture around keyframe ``initial``: every joint of the arm that
+    is not the scapula's uniform within ±``range_deg`` of ``initial`` (within the joint's
+    limits), each scapula joint at the rhythm ratio times its shoulder partner (the posture the
+    rhythm IK itself makes), a scapula joint without a partner at ``initial``.
+    """
+    q0, lim = robot.keyframe("initial"), robot.joint_limits()
+    half = np.radians(range_deg)
+    out = []
+    for _ in range(n):
+        q = q0.copy()
+        for side in robot.arms:
+            scapula = set(robot.scapula_joints(side))
+            free = robot.qpos_index([j for j in robot.arm_joints(side) if j not in scapula])
+            q[free] = np.clip(q0[free] + rng.uniform(-half, half, len(free)), *lim[free].T)
+            for blade, shoulder in robot.rhythm_pairs(side):
+                i, k = robot.qpos_index([blade, shoulder])
+                q[i] = np.clip(robot.rhythm_ratio * q[k], *lim[i])
+        out.append(
+            {
+                s: HandTarget.from_pose(s, *robot.site_pose(q, robot.hand_site(s)))
+                for s in robot.arms
+            }
+        )
     return out

@@ -44,11 +44,12 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.markers import MarkerSpec, hand_marker
+from bodyimage.robot.markers import MarkerSpec
 from bodyimage.robot.model import SIDES, RobotModel, default_scene_path, robot_or_default
+from bodyimage.robot.reach import board_in_body, check_task, task_hand_marker
 from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
 from bodyimage.sim.joint_play import add_joint_play
-from bodyimage.sim.markers import add_marker
+from bodyimage.sim.markers import add_marker, add_marker_board
 from bodyimage.sim.routes import GuideParams, draw_guides, guide_sites
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.wheel import WHEEL_MODES, add_wheel
@@ -185,7 +186,6 @@ DRY_FRICTION_SOLIMP = [0.99, 0.99, 0.001, 0.5, 2.0]
 
 # 6. Masses: arm segments and head ±3 % (cables, screws, electronics).
 MASS_STD = 0.03
-MASS_BODIES = ("scapula", "upper_arm", "forearm", "radius", "hand")
 
 # 7. Camera mount: the head camera is screwed to a printed bracket: ±2 mm per axis, ±1° per axis.
 CAMERA_POS_STD = 0.002  # m
@@ -537,30 +537,64 @@ def _add_compliance(
             report.compliance[name] = {"stiffness": k, "damping": damping, "springref": 0.0}
 
 
-def _joint_kind(name: str) -> str:
-    for kind in ("scapula", "shoulder", "elbow"):
-        if f"_{kind}_" in name:
-            return kind
-    return "servo"
+def _joint_kinds(robot: RobotModel) -> dict[str, str]:
+    """Each joint's friction kind (FRICTION), from the description: the scapula's joints
+    (``scapula``), the servos' (``servo``), the joints of the first body past the scapula
+    (``shoulder``: the glenohumeral joint) and the rest of the muscle-driven arm (``elbow``)."""
+    m, kinds = robot.model, {}
+    for side in robot.arms:
+        scapula, servos = set(robot.scapula_joints(side)), set(robot.servo_joints(side))
+        shoulder_body = None
+        for name in robot.arm_joints(side):
+            body = int(m.jnt_bodyid[robot.joint_id(name)])
+            if name in scapula or name in servos:
+                kinds[name] = "scapula" if name in scapula else "servo"
+                continue
+            shoulder_body = body if shoulder_body is None else shoulder_body
+            kinds[name] = "shoulder" if body == shoulder_body else "elbow"
+    for name in robot.joint_names:  # a joint outside the arms (none on Kengoro): a servo's
+        kinds.setdefault(name, "servo")
+    return kinds
 
 
 def _add_friction(spec: mujoco.MjSpec, robot: RobotModel, rng, ideal, report, severity) -> None:
+    kinds = _joint_kinds(robot)
     for name in robot.joint_names:
         draw = rng.uniform(-0.5, 0.5)
-        value = 0.0 if ideal else severity * FRICTION[_joint_kind(name)] * (1.0 + draw)
+        value = 0.0 if ideal else severity * FRICTION[kinds[name]] * (1.0 + draw)
         joint = spec.joint(name)
         joint.frictionloss = value
         joint.solimp_friction = DRY_FRICTION_SOLIMP
         report.frictionloss[name] = float(value)
 
 
+def _mass_bodies(robot: RobotModel) -> list[str]:
+    """The bodies whose masses vary: each arm's segments (the bodies of its joints, from the
+    body outward, arm by arm) and the head (the camera's body)."""
+    m, names = robot.model, []
+    for side in robot.arms:
+        for joint in robot.arm_joints(side):
+            body = mujoco.mj_id2name(
+                m, mujoco.mjtObj.mjOBJ_BODY, m.jnt_bodyid[robot.joint_id(joint)]
+            )
+            if body not in names:
+                names.append(body)
+    camera = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, robot.head_camera)
+    head = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.cam_bodyid[camera])
+    return names + ([head] if head not in names else [])
+
+
 def _scale_masses(
-    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float
+    spec: mujoco.MjSpec,
+    robot: RobotModel,
+    rng,
+    ideal: bool,
+    report: DeformationReport,
+    severity: float,
 ) -> None:
     if ideal:
         return
-    names = [f"{side}_{b}" for side in SIDES for b in MASS_BODIES] + ["head"]
-    for name in names:
+    for name in _mass_bodies(robot):
         factor = float(np.exp(severity * rng.normal(0.0, MASS_STD)))
         for g in spec.body(name).geoms:
             if not np.isnan(g.mass):
@@ -684,18 +718,25 @@ def _muscle_actuators(spec: mujoco.MjSpec, names: list[str], units: MuscleUnitPa
 
 
 def _add_hand_markers(
-    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float
+    spec: mujoco.MjSpec,
+    robot: RobotModel,
+    rng,
+    ideal: bool,
+    report: DeformationReport,
+    severity: float,
 ) -> None:
     """Hand markers on their brackets, each mounted with its error (see MARKER_POS_STD)."""
-    for side in SIDES:
+    for side in robot.arms:
         dpos = severity * rng.normal(0.0, MARKER_POS_STD, 3)
         drot = severity * rng.normal(0.0, MARKER_ROT_STD, 3)
         report.marker_pos_error[side] = np.zeros(3) if ideal else dpos
         report.marker_rot_error[side] = np.zeros(3) if ideal else drot
-        marker = mounted_hand_marker(report, side)
+        marker = mounted_hand_marker(report, side, robot)
         body = spec.body(marker.body)
-        # Bracket from the back of the fist (thumb side) to the plate.
-        base = np.array([0.04, 0.0, -0.03])
+        if robot.is_kengoro:  # from the back of the fist (thumb side) to the plate
+            base = np.array([0.04, 0.0, -0.03])
+        else:  # from the hand site (robot.reach)
+            base = np.array(spec.site(robot.hand_site(side)).pos, dtype=float)
         tip = marker.pos - marker.rotation[:, 2] * 0.009  # capsule end stays behind the plate
         body.add_geom(
             name=f"{side}_marker_bracket",
@@ -711,9 +752,11 @@ def _add_hand_markers(
         add_marker(spec, marker, body)
 
 
-def mounted_hand_marker(report: DeformationReport, side: str) -> MarkerSpec:
+def mounted_hand_marker(
+    report: DeformationReport, side: str, robot: RobotModel | None = None
+) -> MarkerSpec:
     """``side``'s hand marker as this robot has it mounted (nominal pose plus its error)."""
-    nominal = hand_marker(side)
+    nominal = task_hand_marker(robot_or_default(robot), side)
     return replace(
         nominal,
         pos=nominal.pos + report.marker_pos_error.get(side, np.zeros(3)),
@@ -749,6 +792,17 @@ def _set_spine_reference(spec: mujoco.MjSpec, robot: RobotModel, report: Deforma
         report.compliance[name]["springref"] = ref
 
 
+def _robot_for_task(robot: RobotModel, task: str, wheel: str) -> RobotModel:
+    """``robot`` if the simulator can run ``task`` on it, else a clear error."""
+    if check_task(task) == "wheel":
+        return robot.require_kengoro("The wheel task")
+    if wheel != "none":
+        raise InvalidInputError(
+            f"The reach task has no wheel: its wheel mode is 'none', not {wheel!r}."
+        )
+    return robot
+
+
 def build_plant_spec(
     seed: int = 0,
     ideal: bool = False,
@@ -756,6 +810,7 @@ def build_plant_spec(
     severity: float = DEFAULT_SEVERITY,
     *,
     robot: RobotModel | None = None,
+    task: str = "wheel",
 ) -> tuple[mujoco.MjSpec, DeformationReport]:
     """The actual robot's model for ``seed``, as an editable spec, with what was deformed.
 
@@ -769,7 +824,11 @@ def build_plant_spec(
             wrong.
         wheel: ``mounted`` (steering wheel with hub marker), ``removed`` (marker on a stand at
             the wheel's centre of rotation) or ``none``.
-        robot: the nominal robot (its names; default Kengoro, the only robot this builds).
+        robot: the nominal robot (default Kengoro). Any description builds: the generic
+            mechanisms apply to every robot; Kengoro's own (the wraps over the humeral head and
+            the elbow, the spine and neck, the open shoulder joints) to Kengoro only.
+        task: ``wheel`` (Kengoro's; ``wheel`` says its mode) or ``reach`` (any robot: the marker
+            board of ``robot.reach`` as the object, no wheel; ``wheel`` must be ``none``).
 
     Returns:
         (spec, report). Compile with ``spec.compile()``.
@@ -780,8 +839,9 @@ def build_plant_spec(
         raise UnknownNameError("wheel mode", wheel, WHEEL_MODES)
     severity = 0.0 if ideal else check_severity(severity)
     ideal = severity == 0.0
-    robot = robot_or_default(robot).require_kengoro("The plant builder")
-    spec = mujoco.MjSpec.from_file(str(default_scene_path()))
+    robot = _robot_for_task(robot_or_default(robot), task, wheel)
+    kengoro = robot.is_kengoro
+    spec = mujoco.MjSpec.from_file(str(default_scene_path() if kengoro else robot.scene_path))
     report = DeformationReport(seed=int(seed), ideal=ideal, wheel=wheel, severity=severity)
     # Keyframes are in the nominal qpos layout, which the added joints change: the plant maps
     # nominal postures by joint name instead.
@@ -797,22 +857,27 @@ def build_plant_spec(
         raise InvalidInputError("The nominal model's muscles are not in the expected order.")
     if not ideal:
         _via_point_errors(spec, paths, _rng(seed, "via"), report, severity)
-        new_paths = _add_wraps(spec, _rng(seed, "wrap"), report, severity)
+        new_paths = _add_wraps(spec, _rng(seed, "wrap"), report, severity) if kengoro else {}
         _rebuild_tendons(spec, paths, new_paths)
         _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
-    _add_compliance(spec, _rng(seed, "compliance"), ideal, report, severity, robot.body_frame)
+    if kengoro:
+        _add_compliance(spec, _rng(seed, "compliance"), ideal, report, severity, robot.body_frame)
     if not ideal:
-        report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
-        sites = guide_sites([s.name for s in spec.sites])
+        if kengoro:
+            report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
+        sites = guide_sites([p[1] for p in paths])
         report.guides = draw_guides(sites, _rng(seed, "routes"), severity)
     _add_friction(spec, robot, _rng(seed, "friction"), ideal, report, severity)
-    _scale_masses(spec, _rng(seed, "mass"), ideal, report, severity)
+    _scale_masses(spec, robot, _rng(seed, "mass"), ideal, report, severity)
     _camera_error(spec, _rng(seed, "camera"), ideal, report, severity, robot.head_camera)
     report.muscle_units = _muscle_units(seed, ideal, len(paths), scale=severity)
     _muscle_actuators(spec, [p[0] for p in paths], report.muscle_units)
-    _add_hand_markers(spec, _rng(seed, "marker"), ideal, report, severity)
+    _add_hand_markers(spec, robot, _rng(seed, "marker"), ideal, report, severity)
     _set_spine_reference(spec, robot, report)
-    add_wheel(spec, wheel, torso_pos, torso_rot)
+    if task == "wheel":
+        add_wheel(spec, wheel, torso_pos, torso_rot)
+    else:
+        add_marker_board(spec, board_in_body(robot), torso_pos, torso_rot)
     # Integrator: implicitfast, which integrates the muscle units' velocity terms (the wires'
     # damping, on the tendon velocities) implicitly along with the joints' damping. Semi-implicit
     # Euler treats only joint damping implicitly; with it, under strong co-contraction (the

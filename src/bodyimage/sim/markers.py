@@ -71,3 +71,45 @@ def add_marker(spec: mujoco.MjSpec, marker: MarkerSpec, body: mujoco.MjsBody | N
         group=1,
         mass=0.005,
     )
+
+
+def add_marker_board(
+    spec: mujoco.MjSpec, board_in_body: np.ndarray, torso_pos: np.ndarray, torso_rot: np.ndarray
+) -> None:
+    """The reach task's marker board (``robot.reach``), fixed in the world where the body frame's
+    nominal pose (``torso_pos``, ``torso_rot``: world ← body) puts ``board_in_body``, on a thin
+    post that nothing touches."""
+    from bodyimage.robot.reach import BOARD_BODY, board_marker
+    from bodyimage.transforms import quaternion
+
+    rot = torso_rot @ board_in_body[:3, :3]
+    body = spec.worldbody.add_body(
+        name=BOARD_BODY, pos=torso_pos + torso_rot @ board_in_body[:3, 3], quat=quaternion(rot)
+    )
+    marker = board_marker()
+    # The post: 10 mm thick, 0.3 m down from behind the plate (world −z), visual only.
+    down = rot.T @ np.array([0.0, 0.0, -0.3])
+    back = -marker.rotation[:, 2] * 0.01
+    body.add_geom(
+        name="marker_board_post",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        size=[0.005, 0.0, 0.0],
+        fromto=[*back, *(back + down)],
+        rgba=[0.35, 0.35, 0.38, 1.0],
+        contype=0,
+        conaffinity=0,
+        group=1,
+        mass=0.1,
+    )
+    add_marker(spec, marker, body)
+    # The room's lamp over the robot's head, toward the board: the markers are lit as they are
+    # under Kengoro's scene lights (a robot model without a scene may bring no light of its own).
+    lamp = torso_pos + torso_rot @ np.array([-0.3, 0.0, 0.8])
+    direction = body.pos - lamp
+    spec.worldbody.add_light(
+        name="reach_lamp",
+        pos=lamp,
+        dir=direction / np.linalg.norm(direction),
+        diffuse=[0.7, 0.7, 0.7],
+        ambient=[0.25, 0.25, 0.25],
+    )

@@ -12,6 +12,7 @@ import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.markers import object_marker
+from bodyimage.robot.reach import board_marker
 from bodyimage.sim.deform import mounted_hand_marker
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.wheel import WHEEL_BODY, WHEEL_JOINT
@@ -99,17 +100,21 @@ class Oracle:
         return self._in_torso(pos, rot)
 
     def marker_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """True marker-frame pose, body frame (``object``, ``left_hand``, ``right_hand``)."""
+        """True marker-frame pose, body frame (``object``, or ``{side}_hand`` for an arm)."""
+        hands = [f"{side}_hand" for side in self.plant.robot.arms]
         if name == "object":
-            if self.plant.wheel == "none":
+            if self.plant.task == "reach":
+                marker = board_marker()
+            elif self.plant.wheel == "none":
                 raise InvalidInputError("This plant has no object marker (wheel='none').")
-            marker = object_marker(self.plant.wheel)
-        elif name in ("left_hand", "right_hand"):
-            marker = mounted_hand_marker(self.plant.deformation, name.split("_")[0])
+            else:
+                marker = object_marker(self.plant.wheel)
+        elif name in hands:
+            side = name.removesuffix("_hand")
+            marker = mounted_hand_marker(self.plant.deformation, side, self.plant.robot)
         else:
-            raise InvalidInputError(
-                f"Unknown marker {name!r}; known: 'object', 'left_hand', 'right_hand'."
-            )
+            known = ", ".join(repr(n) for n in ["object", *hands])
+            raise InvalidInputError(f"Unknown marker {name!r}; known: {known}.")
         d = self._d
         b = mujoco.mj_name2id(self._m, mujoco.mjtObj.mjOBJ_BODY, marker.body)
         r = d.xmat[b].reshape(3, 3)

@@ -34,6 +34,7 @@ def placement_posture(
     geometry: WheelGeometry | None = None,
     iterations: int = 30,
     severity: float = 1.0,
+    on_wheel: bool = True,
 ) -> np.ndarray:
     """The posture the person places, as a nominal qpos (rad).
 
@@ -43,6 +44,8 @@ def placement_posture(
         severity: scale of the person's errors (0 places exactly).
         geometry: the wheel.
         iterations: damped least-squares iterations per arm.
+        on_wheel: the hands close on the rim (the wheel task); False: the arms stay where the
+            person's errors put them (the reach task, which has no rim to close on).
     """
     q0 = robot.keyframe("initial")
     if rng is None or severity == 0.0:
@@ -57,6 +60,8 @@ def placement_posture(
         idx = robot.qpos_index(robot.arm_joints(side))
         dq0 = severity * rng.normal(0.0, JOINT_STD, len(idx))
         q[idx] = np.clip(q0[idx] + dq0, lim[idx, 0], lim[idx, 1])
+        if not on_wheel:
+            continue
         _, rot = g.pose(0.0)
         radial = g.grip_point(side) - g.centre
         radial /= np.linalg.norm(radial)

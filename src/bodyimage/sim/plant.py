@@ -5,9 +5,9 @@ units, and angles for the 6 forearm and wrist servos. Sensors: measured muscle l
 tensions (load cells), saturation, and the head-camera image. Nothing else: the truth (joint
 angles, hand poses, wheel angle, grip) is read only through :class:`bodyimage.sim.oracle.Oracle`.
 
-The plant is Kengoro's: it is built from the packaged scene by Kengoro-specific builders
-(``sim/deform.py``: via points, wraps, masses and markers by Kengoro's names), so it takes only
-the packaged Kengoro as its robot (docs/robot.md, "What needs Kengoro").
+The plant is built from any robot description (``sim/deform.py``): the generic deformations for
+every robot, Kengoro's own for Kengoro. The task is Kengoro's wheel or, for any robot, the reach
+task's marker board (``robot.reach``; docs/architecture.md, "Tasks").
 
 Physics rate: each 2 ms step computes the wire tensions from MuJoCo's tendon path lengths and the
 motors' states (``actuator.MuscleUnits``) between ``mj_step1`` and ``mj_step2``, so the tension
@@ -87,8 +87,9 @@ class Plant:
             ``removed`` (the initial posture is taken on the wheel, which is then removed and the
             object marker put on a stand at its centre of rotation: paper §IV-B) or ``none``.
         robot: the nominal robot the software believes in (its names and its geometric model);
-            default Kengoro, the only robot the plant is built for
-            (:meth:`RobotModel.require_kengoro`).
+            default Kengoro.
+        task: ``wheel`` (Kengoro only) or ``reach`` (any robot; ``wheel`` must be ``none``: the
+            person holds the arms at the initial posture, the marker board is the object).
         grip_squeeze: the hands' squeeze, N at the finger pad: the finger motor's current limit,
             an operator's setting (``sim.squeeze.GRIP_SQUEEZE_RANGE``; default ``FINGER_SQUEEZE``).
 
@@ -105,6 +106,7 @@ class Plant:
         wheel: str = "mounted",
         robot: RobotModel | None = None,
         grip_squeeze: float = FINGER_SQUEEZE,
+        task: str = "wheel",
     ):
         check_squeeze(grip_squeeze)  # in the finger motor's range
         self.grip_squeeze = float(grip_squeeze)
@@ -112,10 +114,11 @@ class Plant:
         self.severity = 0.0 if ideal else check_severity(severity)
         self.ideal = self.severity == 0.0
         self.wheel = wheel
-        self.robot = robot_or_default(robot).require_kengoro()
+        self.task = task
+        self.robot = robot_or_default(robot)
         self.muscle_names: tuple[str, ...] = self.robot.muscle_names
         spec, report = build_plant_spec(
-            self.seed, self.ideal, wheel, self.severity, robot=self.robot
+            self.seed, self.ideal, wheel, self.severity, robot=self.robot, task=task
         )
         self._report: DeformationReport = report
         self._model = spec.compile()
@@ -151,9 +154,12 @@ class Plant:
             if report.guides is None
             else CompliantGuides(report.guides, m, self._data, self._n)
         )
-        # Every plant takes its initial posture on the wheel (docs/architecture.md, "Initial
-        # posture"); ``_grips`` is None once the wheel is removed.
-        self._grips: Grips | None = Grips(m, check_steps=REFRESH_STEPS, squeeze=grip_squeeze)
+        # Every wheel plant takes its initial posture on the wheel (docs/architecture.md,
+        # "Initial posture"); ``_grips`` is None once the wheel is removed, and for reaching.
+        self._grips: Grips | None = (
+            Grips(m, check_steps=REFRESH_STEPS, squeeze=grip_squeeze) if task == "wheel" else None
+        )
+        self._procedure_done = False
         self._sensor_rng = np.random.default_rng([self.seed, 100])
         self._geometric = GeometricMuscleModel(self.robot)
         self._renderers: dict[tuple[int, int, int | None], mujoco.Renderer] = {}
@@ -261,7 +267,8 @@ class Plant:
         1. A person places the arms near keyframe ``initial`` (the task's average posture) with
            the hands on the rim, with a person's errors if ``rng_placement`` (seeded by the
            plant's seed, scaled by its severity), and holds them like a spring
-           (:data:`PERSON_STIFFNESS`; no kinematic hold); the hands close on the rim.
+           (:data:`PERSON_STIFFNESS`; no kinematic hold); the hands close on the rim. For the
+           reach task there is no rim: the person places the arms by eye and holds them.
         2. Every muscle goes to 39.2 N (4 kgf) in tension control "to prevent the muscles from
            slackening" and the robot settles under gravity, the wires, friction, the compliant
            spine and neck and the person's hands, the hands on the rim. The stable state is the
@@ -278,15 +285,23 @@ class Plant:
         Args:
             rng_placement: whether the person's placement errors apply.
         """
-        if self._grips is None:
+        if self.task == "wheel" and self._grips is None:
             raise InvalidInputError(
                 "The initial-posture procedure runs once per plant, on the wheel, and this "
                 "plant's wheel has been removed: build a new Plant."
             )
+        if self.task == "reach" and self._procedure_done:
+            raise InvalidInputError(
+                "The initial-posture procedure runs once per plant, and this plant's has run: "
+                "build a new Plant."
+            )
+        self._procedure_done = True
         rng = np.random.default_rng([self.seed, 200]) if rng_placement else None
-        q_place = placement_posture(self.robot, rng, severity=self.severity)
+        q_place = placement_posture(
+            self.robot, rng, severity=self.severity, on_wheel=self._grips is not None
+        )
         self._place(q_place)
-        for side in self.robot.arms:
+        for side in self.robot.arms if self._grips is not None else ():
             self._grips.take_hold(self._data, side)
         self._person_holds(True)
         for k in range(1, TENSION_RAMP_STEPS + 1):  # the operator's software ramps the tensions
@@ -301,7 +316,7 @@ class Plant:
         self._units.calibrate(self._geometric.lengths(self.robot.keyframe("initial")))
         self._units.command_lengths(self._units.rest + self._units.offset)
         self._person_holds(False)
-        if self.wheel != "mounted":
+        if self.task == "wheel" and self.wheel != "mounted":
             self._remove_wheel()
         self.step(RELEASE_SETTLE)
         self._units.saturated_latch[:] = False
@@ -334,23 +349,24 @@ class Plant:
     # ------------------------------------------------------------------ commands
     def command_lengths(self, lengths: np.ndarray) -> None:
         """Length control of every muscle toward ``lengths`` (m, measured-length coordinates)."""
-        self._units.command_lengths(self._check(lengths, "lengths", (self._n,)))
+        self._units.command_lengths(self._check(lengths, "muscle lengths", (self._n,)))
 
     def command_tensions(self, tensions: np.ndarray) -> None:
         """Tension control of every muscle toward sensed ``tensions`` (N, clipped to 0..300)."""
-        self._units.command_tensions(self._check(tensions, "tensions", (self._n,)))
+        self._units.command_tensions(self._check(tensions, "muscle tensions", (self._n,)))
 
     def command_servos(self, angles: np.ndarray) -> None:
-        """Servo targets (rad): left forearm_yaw, wrist_roll, wrist_pitch, then the right's."""
-        self._servo_target[:] = self._check(angles, "servo angles", (6,))
+        """Servo targets (rad), in ``robot.servo_joint_names`` order (Kengoro: left forearm_yaw,
+        wrist_roll, wrist_pitch, then the right's)."""
+        self._servo_target[:] = self._check(angles, "servo angles", self._servo_target.shape)
 
     @staticmethod
     def _check(value: np.ndarray, what: str, shape: tuple[int, ...]) -> np.ndarray:
         a = np.asarray(value, dtype=float)
         if a.shape != shape:
-            raise InvalidInputError(f"Muscle {what} must have shape {shape}; got {a.shape}.")
+            raise InvalidInputError(f"The {what} must have shape {shape}; got {a.shape}.")
         if not np.all(np.isfinite(a)):
-            raise InvalidInputError(f"Muscle {what} contain NaN or infinite values.")
+            raise InvalidInputError(f"The {what} contain NaN or infinite values.")
         return a
 
     # ------------------------------------------------------------------ stepping

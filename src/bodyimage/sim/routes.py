@@ -57,9 +57,10 @@ class GuideParams:
     stop: float = GUIDE_STOP
 
 
-def guide_sites(model_site_names: list[str]) -> tuple[str, ...]:
-    """The muscles' guides: every via-point site (``*_via*``), sorted."""
-    return tuple(sorted(n for n in model_site_names if "_via" in n and "_wrap" not in n))
+def guide_sites(paths: list[list[str]]) -> tuple[str, ...]:
+    """The muscles' guides: every site inside a muscle's nominal path (its via points: neither
+    origin nor insertion), sorted."""
+    return tuple(sorted({s for path in paths for s in path[1:-1]}))
 
 
 def draw_guides(sites: tuple[str, ...], rng: np.random.Generator, severity: float) -> GuideParams:

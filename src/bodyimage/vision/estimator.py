@@ -62,28 +62,33 @@ class MarkerLayout:
     object_in_body: np.ndarray
 
     @classmethod
-    def nominal(cls, robot: RobotModel) -> MarkerLayout:
-        """The layout of :mod:`bodyimage.vision.markers` on the nominal robot and wheel.
+    def nominal(cls, robot: RobotModel, task: str = "wheel") -> MarkerLayout:
+        """The markers of ``task`` (``robot.reach.TASKS``) on the nominal robot.
 
-        The object marker is the hub marker at wheel angle 0, which is also where the stand puts
-        it when the wheel is removed. Kengoro's markers (on its hands, the wheel's hub): Kengoro
-        only (docs/robot.md, "What needs Kengoro").
+        ``wheel``: Kengoro's markers (on its hands, the wheel's hub; Kengoro only, docs/robot.md,
+        "What needs Kengoro"); the object marker is the hub marker at wheel angle 0, which is
+        also where the stand puts it when the wheel is removed. ``reach``: any robot's hand
+        markers and the marker board of :mod:`bodyimage.robot.reach`.
         """
-        from bodyimage.robot import markers
+        from bodyimage.robot import markers, reach
 
-        robot.require_kengoro("The marker layout")
-
-        ids = dict(markers.HAND_MARKER_IDS)
-        sizes = {markers.OBJECT_MARKER_ID: markers.HUB_MARKER_SIZE}
+        if reach.check_task(task) == "reach":
+            ids = {s: reach.hand_marker_id(robot, s) for s in robot.arms}
+            grips = {s: reach.grip_in_task_hand_marker(robot, s) for s in robot.arms}
+            obj, obj_size = reach.board_in_body(robot), reach.board_marker().size
+        else:
+            robot.require_kengoro("The wheel task's marker layout")
+            ids = dict(markers.HAND_MARKER_IDS)
+            grips = {s: markers.grip_in_hand_marker(robot.model, s) for s in robot.arms}
+            obj, obj_size = markers.object_marker_in_body(0.0), markers.HUB_MARKER_SIZE
+        sizes = {markers.OBJECT_MARKER_ID: obj_size}
         sizes.update({i: markers.HAND_MARKER_SIZE for i in ids.values()})
         return cls(
             hand_marker_id=ids,
             object_marker_id=markers.OBJECT_MARKER_ID,
             sizes=sizes,
-            grip_from_hand_marker={
-                s: markers.grip_in_hand_marker(robot.model, s) for s in robot.arms
-            },
-            object_in_body=markers.object_marker_in_body(0.0),
+            grip_from_hand_marker=grips,
+            object_in_body=obj,
         )
 
 
