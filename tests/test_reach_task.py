@@ -1,0 +1,107 @@
+"""The reach task on a robot that is not Kengoro (tests/data/other_robot, "tern"): the simulator
+built from its description, the marker board and hand markers derived from it, vision that sees
+them, targets the rhythm IK reaches, and online learning that corrects the geometric image
+(docs/architecture.md, "Tasks")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bodyimage.exceptions import ModelError
+from bodyimage.experiments.learning import LearningConfig, LearningRun
+from bodyimage.loop import PostureSolver
+from bodyimage.loop.targets import reach_targets
+from bodyimage.robot.model import RobotModel
+from bodyimage.robot.reach import board_in_body, task_hand_marker
+from bodyimage.selfimage import PretrainConfig
+from bodyimage.sim.oracle import Oracle
+from bodyimage.sim.plant import Plant
+from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
+from robot_files import OTHER_TOML
+from selfimage_helpers import cache_dir
+
+#: A small pretraining (seconds): what the tests need of it, not the default's accuracy.
+SMALL = {"range_samples": 3000, "task_samples": 1500, "hidden": 32, "lbfgs_iterations": 300}
+
+
+@pytest.fixture(scope="module")
+def tern() -> RobotModel:
+    return RobotModel.from_file(OTHER_TOML)
+
+
+@pytest.fixture(scope="module")
+def placed(tern) -> Plant:
+    plant = Plant(4, robot=tern, task="reach", wheel="none")
+    plant.initial_posture()
+    return plant
+
+
+def test_any_robot_gets_the_generic_deformations_and_not_kengoros_own(tern, placed):
+    report = placed.deformation
+    sites = {s for path in ("cap_rear", "dorsal", "extensor") for s in (f"{path}_via",)}
+    assert set(report.guides.sites) == sites  # the via points inside the muscles' paths
+    assert "levator_origin" in report.via_point_offsets
+    assert max(np.abs(v).max() for v in report.via_point_offsets.values()) > 0.0
+    assert set(report.mass_scale) == {"girdle", "humerus", "ulna", "palm", "head"}
+    assert set(report.frictionloss) == set(tern.joint_names)
+    assert set(report.marker_pos_error) == {"right"}
+    # Kengoro's own parts (its wraps, spine and neck, open shoulder joints) are not invented.
+    assert report.wraps == {} and report.compliance == {} and report.joint_play == {}
+    # The person's placement and the settling leave a calibration error, as on Kengoro.
+    truth = placed.calibration_truth
+    assert truth is not None and truth["speed"] < 0.05
+
+
+def test_the_wheel_task_is_refused_for_another_robot(tern):
+    with pytest.raises(ModelError, match="wheel task.*Kengoro only"):
+        Plant(0, robot=tern)
+
+
+def test_the_markers_are_derived_from_the_description(tern):
+    board = board_in_body(tern)
+    marker = task_hand_marker(tern, "right")
+    assert marker.body == "palm" and marker.marker_id == 1
+    # The board is across the image from the hand, at the hand's distance from the camera.
+    hand = tern.site_pose(tern.keyframe("initial"), "grip")[0]
+    assert board[1, 3] > 0.0 > hand[1]
+    assert np.allclose(board[:3, :3] @ board[:3, :3].T, np.eye(3), atol=1e-12)
+
+
+def test_the_head_camera_sees_the_hand_relative_to_the_board(tern, placed):
+    estimator = JointAngleEstimator(tern, MarkerLayout.nominal(tern, "reach"), 960, 720)
+    estimate = estimator.estimate(placed.camera_image(960, 720))
+    hand = estimate.hands["right"]
+    assert hand.reason is None and hand.joints is not None
+    true_pos, _ = Oracle(placed).hand_pose("right")
+    assert np.linalg.norm(hand.hand_in_body[:3, 3] - true_pos) < 0.004  # m
+
+
+def test_reach_targets_are_reached_by_the_rhythm_ik(tern):
+    solver = PostureSolver(tern)
+    targets = reach_targets(tern, np.random.default_rng(0), 20)
+    solved = [solver.solve(pair) for pair in targets]
+    assert sum(q is not None for q in solved) >= 18
+    for pair, q in zip(targets, solved, strict=True):
+        if q is not None:
+            pos, _ = tern.site_pose(q, "grip")
+            assert np.linalg.norm(pos - pair["right"].position) < 1e-3
+
+
+def test_learning_on_the_reach_task_corrects_the_geometric_image(tern, tmp_path, request):
+    config = LearningConfig(postures=30, postures_per_round=15, eval_postures=8)
+    run = LearningRun(
+        2,
+        tmp_path,
+        config,
+        pretrain_config=PretrainConfig.for_robot(tern, **SMALL),
+        cache_dir=cache_dir(request),
+        robot=tern,
+        task="reach",
+        warn=lambda message: None,  # the small pretraining's fit warning
+    )
+    result = run.run()
+    assert run.identity()["task"] == "reach"  # a wheel checkpoint is not resumed as reach
+    assert result.teacher_screening["accepted"] >= 20
+    assert result.final.hand_error_mm_median < 0.8 * result.geometric.hand_error_mm_median
+    assert (tmp_path / "metrics.json").is_file() and (tmp_path / "body_image.pt").is_file()
