@@ -5,11 +5,27 @@ import numpy as np
 import pytest
 
 from bodyimage.control.controller import BodyImageController
-from bodyimage.experiments.learning import LearningConfig, task_targets
-from bodyimage.loop import MuscleSensors, PostureSolver, RobotInterface, look, move_to
+from bodyimage.experiments.learning import (
+    LR_DECAY_UPDATES,
+    ONLINE_UPDATE,
+    LearningConfig,
+    task_targets,
+)
+from bodyimage.loop import (
+    MuscleSensors,
+    OnlineUpdater,
+    PostureSolver,
+    RobotInterface,
+    TeacherCollector,
+    look,
+    move_to,
+)
 from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.selfimage import PretrainConfig, Replay, TeacherData
+from bodyimage.selfimage.screening import TeacherScreen
+from bodyimage.selfimage.servo import ServoCalibration
 from bodyimage.vision.consensus import FRAME_INTERVAL, ConsensusConfig, FrameConsensus
-from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
+from bodyimage.vision.estimator import Estimate, HandEstimate, JointAngleEstimator, MarkerLayout
 from selfimage_helpers import cache_dir, pretrained
 
 
@@ -108,3 +124,44 @@ def test_what_the_software_sees_goes_through_on_frame(robot, software):
     look(fake, consensus, 320, 240, on_frame=record)
     assert seen == [128.0, 128.0]
 
+
+
+def test_the_loop_learns_from_what_the_robot_senses(robot, software):
+    """The estimate → screen → teacher data → update cycle, on the fake robot's sensors and an
+    estimate as vision would give it: nothing of the simulator is needed."""
+    image = software[0].copy()
+    controller = BodyImageController(image, robot)
+    fake = FakeRobot(robot.model.ntendon)
+    rng = np.random.default_rng(1)
+    (targets,) = task_targets(rng, 1, LearningConfig(offset_m=0.01, wheel_range_deg=10))
+    theta = PostureSolver(robot).solve(targets)
+    move_to(fake, controller, theta, 1.0)
+    sensors = fake.sensors()
+    # Vision saw the left arm where the body image says it is; the right arm not at all.
+    believed = image.joint_angles_qpos(sensors.lengths, sensors.tensions, base=theta)
+    left = {j: float(believed[robot.qpos_index([j])[0]]) for j in robot.arm_joints("left")}
+    estimate = Estimate(
+        hands={
+            "left": HandEstimate("left", None, None, left, None),
+            "right": HandEstimate("right", None, None, None, "marker 2 not seen"),
+        }
+    )
+    teacher = TeacherData.for_robot(robot)
+    screen = TeacherScreen(image, robot)
+    collector = TeacherCollector(robot, teacher, screen, ServoCalibration(image))
+    q_est, usable = collector.keep(estimate, theta, sensors, round_index=0)
+    assert usable == {"left": True, "right": False}
+    assert len(teacher) == 1
+    by_group = dict(zip(teacher.groups, teacher.valid[0], strict=True))
+    assert by_group == {g.name: g.side == "left" for g in robot.groups.values()}
+    left_arm = robot.qpos_index(robot.arm_joints("left"))
+    np.testing.assert_allclose(q_est[left_arm], list(left.values()))
+    # One online update trains on that sample and moves the image (here, barely: it agreed).
+    replay = Replay.from_pretraining(robot, PretrainConfig(range_samples=500, task_samples=500))
+    updater = OnlineUpdater(image, replay, ONLINE_UPDATE, lr_decay=LR_DECAY_UPDATES)
+    report = updater.update(teacher, np.ones(len(teacher), bool))
+    # Only the groups whose estimate was used train.
+    assert {g for g, n in report.new_samples.items() if n} == {
+        g.name for g in robot.groups.values() if g.side == "left"
+    }
+    assert updater.updates == 1 and updater.adam

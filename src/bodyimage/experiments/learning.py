@@ -23,7 +23,7 @@ import zipfile
 import zlib
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -40,19 +40,18 @@ from bodyimage.experiments.results import LearningResult
 from bodyimage.formats import FORMAT_VERSION, cut, excerpt
 from bodyimage.io import atomic_write_json, json_bytes, json_loads, write_new_file
 from bodyimage.loop import MuscleSensors, PostureSolver, look, move_to
+from bodyimage.loop.learning import OnlineUpdater, TeacherCollector
 from bodyimage.loop.targets import TargetSpread, reach_targets, wheel_targets
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.robot.reach import check_task
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.averaging import (
-    average_into,
-    averaging_weight,
     weights_bytes,
     with_weights,
 )
 from bodyimage.selfimage.body_image import BodyImage, load_tensors
-from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport, update
+from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport
 from bodyimage.selfimage.network import DEFAULT_NETWORK, network_type
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
@@ -436,10 +435,18 @@ class _Tools:
     consensus: FrameConsensus
     corruptor: FrameCorruptor
     controller: BodyImageController
-    servo: ServoCalibration
-    screen: TeacherScreen
+    collector: TeacherCollector
+    updater: OnlineUpdater
     record: TraceRecorder
     oracle: Oracle
+
+    @property
+    def servo(self) -> ServoCalibration:
+        return self.collector.servo
+
+    @property
+    def screen(self) -> TeacherScreen:
+        return self.collector.screen
 
 
 def _outcomes(est, usable: dict[str, bool]) -> dict[str, str | None]:
@@ -1002,7 +1009,7 @@ class LearningRun:
                 self._learn_posture(run, tools, theta, seen + done, round_index)
                 done += 1
                 if (seen + done) % cfg.update_every == 0 or done == n_round:
-                    self._update(run, np.arange(len(run.teacher)) >= last_update)
+                    self._update(run, tools, np.arange(len(run.teacher)) >= last_update)
                     last_update = len(run.teacher)
                 self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
             counters["postures_seen"] = seen + n_round
@@ -1025,15 +1032,27 @@ class LearningRun:
             posture=self.posture.rhythm,
             solver=cfg.estimator_ik,
         )
+        screen = TeacherScreen(run.image, self.robot, state=run.screen)
+        counts, history = run.servo["counts"], run.servo["history"]
+        servo = ServoCalibration(run.image, counts=counts, history=history)
         return _Tools(
             estimator=estimator,
             consensus=FrameConsensus(estimator, cfg.consensus()),
             corruptor=FrameCorruptor(cfg.corrupt_frames, run.faults),
             controller=BodyImageController(run.image, self.robot),
-            servo=ServoCalibration(
-                run.image, counts=run.servo["counts"], history=run.servo["history"]
+            collector=TeacherCollector(
+                self.robot, run.teacher, screen, servo, cfg.screening, cfg.servo_calibration
             ),
-            screen=TeacherScreen(run.image, self.robot, state=run.screen),
+            updater=OnlineUpdater(
+                run.image,
+                run.replay,
+                self.update_config,
+                cfg.lr_decay_updates,
+                adam=run.adam,
+                updates=run.counters["updates"],
+                fast=run.fast,
+                average_window=cfg.average_window,
+            ),
             record=TraceRecorder(self.robot, None),
             oracle=Oracle(run.plant),
         )
@@ -1054,25 +1073,18 @@ class LearningRun:
         est, frames, faults = self._look(plant, tools.consensus, tools.corruptor, anchor)
         for observer in self.observers:
             est = observer.after_look(est, posture)
-        q_est = self.robot.keyframe("initial")
-        valid, usable = {}, {}
-        for side in self.robot.arms:
-            hand = est.hands[side]
-            if hand.joints is not None:
-                q_est = self.robot.as_qpos(hand.joints, q_est)
-            before = self._limits(tools.screen) if self.observers else {}
-            usable[side] = self._screen(tools, side, hand.joints is not None, q_est, theta, sensors)
-            if self.observers:
+        on_screened = None
+        if self.observers:
+
+            def on_screened(side, estimated, usable, q_est, theta, sensors, before):
                 event = ScreenEvent(
-                    posture, side, hand.joints is not None, usable[side], q_est.copy(), theta,
-                    sensors, tools.screen, before, tools.oracle,
+                    posture, side, estimated, usable, q_est.copy(), theta, sensors,
+                    tools.screen, before, tools.oracle,
                 )  # fmt: skip
                 for observer in self.observers:
                     observer.screened(event)
-            for group in self.robot.groups.values():
-                if group.side == side:
-                    valid[group.name] = usable[side]
-        run.teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
+
+        q_est, usable = tools.collector.keep(est, theta, sensors, round_index, on_screened)
         truth = [
             (f, None if f is None else tools.estimator.observe(c, relative_to=cfg.relative_to))
             for f, c in faults
@@ -1102,42 +1114,10 @@ class LearningRun:
         )
         self._count_unusable(run, any(usable.values()), tools.screen)
 
-    @staticmethod
-    def _limits(screen: TeacherScreen) -> dict[str, float]:
-        """Each screening check's threshold now, rad."""
-        return {check: t.limit() for check, t in screen.thresholds.items()}
-
-    def _screen(self, tools: _Tools, side: str, estimated: bool, q_est, theta, sensors) -> bool:
-        """Whether one arm's estimate is used (screened when there is one; the servo offsets
-        learn from the ones that are)."""
-        cfg = self.config
-        ok = estimated
-        if ok and cfg.screening:
-            ok = tools.screen.check(side, q_est, theta, sensors.lengths, sensors.tensions) is None
-        elif not ok:
-            tools.screen.check(side, None, theta, sensors.lengths, sensors.tensions)
-        if ok and cfg.servo_calibration:
-            tools.servo.observe(side, q_est, theta)
-        return ok
-
-    def _update(self, run: _RunState, new: np.ndarray) -> None:
+    def _update(self, run: _RunState, tools: _Tools, new: np.ndarray) -> None:
         """One online update of the body image on the teacher samples ``new`` (a mask)."""
-        counters = run.counters
-        lr = self.update_config.lr / (1.0 + counters["updates"] / self.config.lr_decay_updates)
-        trained = run.image if run.fast is None else run.fast
-        report = update(
-            trained,
-            run.teacher,
-            run.replay,
-            replace(self.update_config, lr=lr),
-            new=new,
-            optimizer_state=run.adam,
-        )
-        if report.new_samples:  # the schedule advances only when something trained
-            counters["updates"] += 1
-            if run.fast is not None:
-                weight = averaging_weight(counters["updates"], self.config.average_window)
-                average_into(run.image, run.fast, weight)
+        report = tools.updater.update(run.teacher, new)
+        run.counters["updates"] = tools.updater.updates
         if self.after_update is not None:
             self.after_update(run.image, report)
         for observer in self.observers:

@@ -237,8 +237,9 @@ class RobotModel:
 
     @cached_property
     def is_kengoro(self) -> bool:
-        """Whether this is the packaged Kengoro (its model file and description): the robot the
-        simulated plant is built from (docs/robot.md, "What needs Kengoro")."""
+        """Whether this is the packaged Kengoro (its model file and description): the robot of
+        the wheel task and of the simulator's Kengoro-only parts (docs/robot.md, "What needs
+        Kengoro")."""
         kengoro = kengoro_description()
         files = {"model": kengoro.model, "scene": kengoro.scene}  # compared by content
         if replace(self.description, **files) != kengoro or self.path is None:

@@ -1,10 +1,11 @@
 """The actual robot: the nominal model plus seeded deformations a geometric model does not know.
 
-:func:`build_plant_spec` starts from the packaged scene (``robot/scene.xml``) and edits it with
-``mujoco.MjSpec``. It is Kengoro's: the edits name Kengoro's bodies, sites and muscles (the
-deltoids' wraps, the spine and neck, the masses, the hand markers), so it builds only from the
-packaged Kengoro (docs/robot.md, "What needs Kengoro"). Every magnitude below is a physical
-estimate for a Kengoro-class robot, with its reasoning beside it; none was chosen to make a
+:func:`build_plant_spec` starts from the description's scene (Kengoro's ``robot/scene.xml``) and
+edits it with ``mujoco.MjSpec``. The generic mechanisms find their bodies, sites and joints from
+the description; Kengoro's own parts (the wraps over the humeral head and the elbow, the spine
+and neck, the open shoulder joints, its markers' brackets) are written for its geometry and
+apply to Kengoro only (docs/architecture.md, "The simulated robot"). Every magnitude below is a
+physical estimate for a Kengoro-class robot, with its reasoning beside it; none was chosen to make a
 result look better or worse. The seed selects
 one robot: the same seed gives the same robot bit for bit. ``severity`` scales every spread,
 offset, friction and compliance together (docs/architecture.md, "Severity"); severity 0 (or
@@ -803,6 +804,32 @@ def _robot_for_task(robot: RobotModel, task: str, wheel: str) -> RobotModel:
     return robot
 
 
+def _deform(spec: mujoco.MjSpec, robot: RobotModel, paths, report: DeformationReport) -> None:
+    """Every deformation of robot ``report.seed`` at ``report.severity``: the generic ones, and
+    Kengoro's own on Kengoro (docs/architecture.md, "The simulated robot"); each draws from its
+    own stream, in this order."""
+    seed, ideal, severity, kengoro = report.seed, report.ideal, report.severity, robot.is_kengoro
+    if not ideal:
+        _via_point_errors(spec, paths, _rng(seed, "via"), report, severity)
+        new_paths = _add_wraps(spec, _rng(seed, "wrap"), report, severity) if kengoro else {}
+        _rebuild_tendons(spec, paths, new_paths)
+        _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
+    if kengoro:
+        _add_compliance(spec, _rng(seed, "compliance"), ideal, report, severity, robot.body_frame)
+    if not ideal:
+        if kengoro:
+            report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
+        sites = guide_sites([p[1] for p in paths])
+        report.guides = draw_guides(sites, _rng(seed, "routes"), severity)
+    _add_friction(spec, robot, _rng(seed, "friction"), ideal, report, severity)
+    _scale_masses(spec, robot, _rng(seed, "mass"), ideal, report, severity)
+    _camera_error(spec, _rng(seed, "camera"), ideal, report, severity, robot.head_camera)
+    report.muscle_units = _muscle_units(seed, ideal, len(paths), scale=severity)
+    _muscle_actuators(spec, [p[0] for p in paths], report.muscle_units)
+    _add_hand_markers(spec, robot, _rng(seed, "marker"), ideal, report, severity)
+    _set_spine_reference(spec, robot, report)
+
+
 def build_plant_spec(
     seed: int = 0,
     ideal: bool = False,
@@ -840,8 +867,8 @@ def build_plant_spec(
     severity = 0.0 if ideal else check_severity(severity)
     ideal = severity == 0.0
     robot = _robot_for_task(robot_or_default(robot), task, wheel)
-    kengoro = robot.is_kengoro
-    spec = mujoco.MjSpec.from_file(str(default_scene_path() if kengoro else robot.scene_path))
+    scene = default_scene_path() if robot.is_kengoro else robot.scene_path
+    spec = mujoco.MjSpec.from_file(str(scene))
     report = DeformationReport(seed=int(seed), ideal=ideal, wheel=wheel, severity=severity)
     # Keyframes are in the nominal qpos layout, which the added joints change: the plant maps
     # nominal postures by joint name instead.
@@ -855,25 +882,7 @@ def build_plant_spec(
     paths = _muscle_paths(spec)
     if [p[0] for p in paths] != list(robot.muscle_names):
         raise InvalidInputError("The nominal model's muscles are not in the expected order.")
-    if not ideal:
-        _via_point_errors(spec, paths, _rng(seed, "via"), report, severity)
-        new_paths = _add_wraps(spec, _rng(seed, "wrap"), report, severity) if kengoro else {}
-        _rebuild_tendons(spec, paths, new_paths)
-        _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
-    if kengoro:
-        _add_compliance(spec, _rng(seed, "compliance"), ideal, report, severity, robot.body_frame)
-    if not ideal:
-        if kengoro:
-            report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
-        sites = guide_sites([p[1] for p in paths])
-        report.guides = draw_guides(sites, _rng(seed, "routes"), severity)
-    _add_friction(spec, robot, _rng(seed, "friction"), ideal, report, severity)
-    _scale_masses(spec, robot, _rng(seed, "mass"), ideal, report, severity)
-    _camera_error(spec, _rng(seed, "camera"), ideal, report, severity, robot.head_camera)
-    report.muscle_units = _muscle_units(seed, ideal, len(paths), scale=severity)
-    _muscle_actuators(spec, [p[0] for p in paths], report.muscle_units)
-    _add_hand_markers(spec, robot, _rng(seed, "marker"), ideal, report, severity)
-    _set_spine_reference(spec, robot, report)
+    _deform(spec, robot, paths, report)
     if task == "wheel":
         add_wheel(spec, wheel, torso_pos, torso_rot)
     else:
