@@ -40,7 +40,6 @@ from bodyimage.selfimage import (
     Replay,
     TeacherData,
     evaluate_geometric,
-    learning,
     pretrain,
     pretraining_domain,
     update,
@@ -125,7 +124,7 @@ def main() -> None:
     runs = {
         name: {"image": image.copy(), "replay": Replay.from_pretraining(robot),
                "teacher": TeacherData.for_robot(robot), "adam": {}, "ms": [], "train": train}
-        for name, train in (("update", learning._train_stacked), ("autograd", reference))
+        for name, train in (("update", None), ("autograd", reference))
     }  # fmt: skip
     cold = None
     for r in range(LearningConfig().postures // per_update):
@@ -133,14 +132,12 @@ def main() -> None:
         t = rng.uniform(20.0, 250.0, (per_update, robot.model.ntendon))
         for run in runs.values():
             run["teacher"].append(geo.lengths(q) + 0.003, t, q, round_=r)
-            learning._train_stacked = run["train"]
             ms = timed(update, run["image"], run["teacher"], run["replay"], ONLINE_UPDATE,
-                       optimizer_state=run["adam"])  # fmt: skip
+                       optimizer_state=run["adam"], stacked_trainer=run["train"])  # fmt: skip
             if r == 0 and run["train"] is not reference:
                 cold = ms
             elif r > 0:
                 run["ms"].append(ms)
-    learning._train_stacked = runs["update"]["train"]
     upd = runs["update"]["ms"]
     identical = all(
         torch.equal(a, b)

@@ -99,3 +99,23 @@ def test_camera_observation_and_render():
     assert obs["image"].shape == (120, 160, 3) and obs["image"].std() > 5
     assert env.render().shape == (480, 640, 3)
     env.close()
+
+
+def test_reach_runs_on_any_robot_and_steering_is_kengoros():
+    from bodyimage.exceptions import ModelError
+    from bodyimage.robot.model import RobotModel
+    from robot_files import OTHER_TOML
+
+    tern = RobotModel.from_file(OTHER_TOML)
+    env = ReachEnv(robot=tern)
+    check_env(env, skip_render_check=True)
+    obs, info = env.reset(seed=3)
+    assert env.plant.task == "reach" and env.plant.wheel == "none"
+    n = len(tern.muscle_names)
+    assert obs.shape == (2 * n + len(tern.servo_joint_names) + 3,)
+    assert env.action_space.shape == (n + len(tern.servo_joint_names),)
+    _, reward, terminated, _, info = env.step(np.zeros(env.action_space.shape))
+    assert reward == pytest.approx(-info["hand_distance_m"]["right"]) and not terminated
+    env.close()
+    with pytest.raises(ModelError, match="SteeringEnv, a task on the wheel.*Kengoro only"):
+        SteeringEnv(robot=tern)

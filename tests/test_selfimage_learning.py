@@ -202,20 +202,18 @@ def test_a_group_left_out_of_an_update_keeps_its_adam_state(image, robot):
 
 
 @pytest.mark.parametrize("huber", [True, False])
-def test_the_written_out_backward_is_autograds_bit_for_bit(image, robot, monkeypatch, huber):
+def test_the_written_out_backward_is_autograds_bit_for_bit(image, robot, huber):
     """The update's hand-written backward and its direct fused Adam step give the weights, the
     losses and Adam's state of ``loss.backward()`` with ``torch.optim.Adam(fused=True)``
     (selfimage_learning_reference.py) exactly, over updates that carry Adam's state, with
     geometric replay, teacher replay, and a group left out of one update."""
     import selfimage_learning_reference as reference
     from bodyimage.experiments.learning import ONLINE_UPDATE
-    from bodyimage.selfimage import learning
 
     plant = _Deformed(robot)
     config = ONLINE_UPDATE if huber else dataclasses.replace(ONLINE_UPDATE, huber_delta=None)
     runs = {}
-    for name, train in (("fast", learning._train_stacked), ("autograd", reference.train_stacked)):
-        monkeypatch.setattr(learning, "_train_stacked", train)
+    for name, train in (("fast", None), ("autograd", reference.train_stacked)):
         learned, memory, reports = image.copy(), {}, []
         teacher = TeacherData.for_robot(robot)
         replay = Replay.from_pretraining(robot)
@@ -223,7 +221,11 @@ def test_the_written_out_backward_is_autograds_bit_for_bit(image, robot, monkeyp
             lengths, tensions, q = plant.task(3, seed=50 + r)
             valid = {g: r != 2 or g.startswith("left") for g in robot.groups}
             teacher.append(lengths, tensions, q, valid=valid, round_=r)
-            reports.append(update(learned, teacher, replay, config, optimizer_state=memory))
+            reports.append(
+                update(
+                    learned, teacher, replay, config, optimizer_state=memory, stacked_trainer=train
+                )
+            )
         runs[name] = (learned, memory, reports)
     (fast, fast_memory, fast_reports), (slow, slow_memory, slow_reports) = runs.values()
     for group in robot.groups:

@@ -2,7 +2,7 @@
 
 Observation (``Box``, float64), in this order (names in :attr:`RobotEnv.observation_names`):
 
-- ``length_measured_m`` (34): the encoders' muscle lengths, m, muscle order;
+- ``length_measured_m`` (34 on Kengoro): the encoders' muscle lengths, m, muscle order;
 - ``tension_N`` (34): the load cells' tensions (with their bias and noise), N;
 - ``servo_commanded_rad`` (6): the forearm and wrist servo targets now in force, rad (the servos
   track them to about 0.02 deg; the plant has no other servo reading);
@@ -50,12 +50,15 @@ class RobotEnv(gym.Env):
         width: head-camera image width, px.
         height: head-camera image height, px.
         render_mode: None or ``rgb_array`` (the outside camera, 640 x 480).
-        robot: the nominal robot (default Kengoro, the only one the plant is built for).
+        robot: the nominal robot (default Kengoro); a task on the wheel takes Kengoro only, the
+            reach task any robot (docs/architecture.md, "Tasks").
         grip_squeeze: the hands' squeeze on the rim, N (``sim.squeeze.GRIP_SQUEEZE_RANGE``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
     wheel = "mounted"
+    #: Whether the task can run on a robot other than Kengoro (then on the reach task's plant).
+    any_robot = False
 
     def __init__(
         self,
@@ -84,7 +87,11 @@ class RobotEnv(gym.Env):
         self.servo_range_rad = float(servo_range_rad)
         self.camera, self.width, self.height = bool(camera), int(width), int(height)
         self.render_mode = render_mode
-        self.robot = robot_or_default(robot).require_kengoro("The environment")
+        self.robot = robot_or_default(robot)
+        if not self.robot.is_kengoro:
+            if not self.any_robot:
+                self.robot.require_kengoro(f"{type(self).__name__}, a task on the wheel,")
+            self.wheel = "none"  # the reach task's plant: the marker board, no wheel
         self.servo_joints = list(self.robot.servo_joint_names)
         n_m, n_s = len(self.robot.muscle_names), len(self.servo_joints)
         #: The servo joints' angles in the initial keyframe, rad (servo actions are relative).
@@ -144,6 +151,7 @@ class RobotEnv(gym.Env):
             wheel=self.wheel,
             robot=self.robot,
             grip_squeeze=self.grip_squeeze,
+            task="wheel" if self.robot.is_kengoro else "reach",
         )
         self.plant.initial_posture()
         self.oracle = Oracle(self.plant)

@@ -6,10 +6,12 @@ Rewards and terminations (from the simulator's truth, never observed):
   protocol's target, rad. A hand that comes off the rim ends the episode (``terminated``) with
   ``r = -grip_lost_penalty`` instead. The episode is truncated at the protocol's end (13 s, 650
   steps at the defaults). Task observation: the target wheel angle (rad) and the protocol time (s).
-- ``ReachEnv``: the wheel removed; each episode draws a pair of hand targets around the rim (as
-  the learning experiment does); each step ``r = -(|p_left - t_left| + |p_right - t_right|)``,
-  the true grip sites' distances from their targets, m. Truncated after ``episode_s`` (2 s); no
-  termination. Task observation: the two target positions (body frame, m, left then right).
+- ``ReachEnv``: on Kengoro the wheel removed, each episode drawing a pair of hand targets
+  around the rim (as the learning experiment does); on any other robot the reach task's plant
+  (docs/architecture.md, "Tasks"), the targets drawn by ``loop.targets.reach_targets``. Each
+  step ``r = -Σ |p_side - t_side|``, the true hand sites' distances from their targets, m.
+  Truncated after ``episode_s`` (2 s); no termination. Task observation: the target positions
+  (body frame, m, arm by arm in the description's order).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 
 from bodyimage.envs.robot import RobotEnv
 from bodyimage.experiments.steering import SteeringConfig, target_angle
-from bodyimage.loop.targets import wheel_targets
+from bodyimage.loop.targets import reach_targets, wheel_targets
 
 
 class SteeringEnv(RobotEnv):
@@ -69,7 +71,8 @@ class SteeringEnv(RobotEnv):
 
 
 class ReachEnv(RobotEnv):
-    """``bodyimage/Reach-v0``: both hands to targets around the rim, the wheel removed.
+    """``bodyimage/Reach-v0``: the hands to targets: on Kengoro around the rim, the wheel
+    removed; on any other robot around its initial posture (the reach task).
 
     Args:
         episode_s: episode length, s.
@@ -77,17 +80,21 @@ class ReachEnv(RobotEnv):
     """
 
     wheel = "removed"
+    any_robot = True
 
     def __init__(self, episode_s: float = 2.0, **kwargs: Any):
         super().__init__(**kwargs)
         self.max_steps = max(1, int(round(episode_s / self.control_dt)))
-        self._targets = np.zeros((2, 3))
+        self._targets = np.zeros((len(self.robot.arms), 3))
 
     def task_observation_names(self) -> tuple[str, ...]:
         return tuple(f"hand_target_m.{s}_{axis}" for s in self.robot.arms for axis in "xyz")
 
     def task_reset(self) -> None:
-        pair = wheel_targets(self.np_random, 1, sides=self.robot.arms)[0]
+        if self.robot.is_kengoro:
+            pair = wheel_targets(self.np_random, 1, sides=self.robot.arms)[0]
+        else:
+            pair = reach_targets(self.robot, self.np_random, 1)[0]
         self._targets = np.array([pair[s].position for s in self.robot.arms])
 
     def task_observation(self) -> np.ndarray:

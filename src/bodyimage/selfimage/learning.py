@@ -24,6 +24,7 @@ from __future__ import annotations
 import copy
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -367,6 +368,7 @@ def update(
     config: UpdateConfig = UpdateConfig(),
     new: np.ndarray | None = None,
     optimizer_state: dict | None = None,
+    stacked_trainer: Callable | None = None,
 ) -> UpdateReport:
     """One online-learning update of every group that has new accepted teacher samples.
 
@@ -379,6 +381,9 @@ def update(
         optimizer_state: a dict the caller keeps from one update to the next, one entry per
             group (:func:`adam_state`): each group's Adam moments and step count carry over
             (updated in place), whichever groups the next update trains; None: a fresh Adam.
+        stacked_trainer: what trains the paper's networks stacked, with ``_train_stacked``'s
+            signature (default: it, the backward pass written out); a reference implementation
+            given here is compared with it (``benchmarks/bench_selfimage.py``).
 
     Returns:
         What was done, per group.
@@ -414,8 +419,9 @@ def update(
     paper = [type(body_image.networks[p.group]) is OneHiddenLayer for p in plans]
     stackable = [p for p, fast in zip(plans, paper, strict=True) if fast]
     keys = sorted({(p.n_steps, done.get(p.group, 0)) for p in stackable})
+    stacked = stacked_trainer or _train_stacked
     batches = [
-        (_train_stacked, [p for p in stackable if (p.n_steps, done.get(p.group, 0)) == key])
+        (stacked, [p for p in stackable if (p.n_steps, done.get(p.group, 0)) == key])
         for key in keys
     ] + [(_train_autograd, [p]) for p, fast in zip(plans, paper, strict=True) if not fast]
     for train, stack in batches:
