@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bodyimage.exceptions import ModelError
+from bodyimage.exceptions import InvalidInputError, ModelError
 from bodyimage.experiments.learning import LearningConfig, LearningRun
 from bodyimage.loop import PostureSolver
 from bodyimage.loop.targets import reach_targets
@@ -18,7 +18,7 @@ from bodyimage.selfimage import PretrainConfig
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
-from robot_files import OTHER_TOML
+from robot_files import OTHER_TOML, other_copy
 from selfimage_helpers import cache_dir
 
 #: A small pretraining (seconds): what the tests need of it, not the default's accuracy.
@@ -105,3 +105,38 @@ def test_learning_on_the_reach_task_corrects_the_geometric_image(tern, tmp_path,
     assert result.teacher_screening["accepted"] >= 20
     assert result.final.hand_error_mm_median < 0.8 * result.geometric.hand_error_mm_median
     assert (tmp_path / "metrics.json").is_file() and (tmp_path / "body_image.pt").is_file()
+
+
+def test_a_description_declares_the_compliant_hinges_the_simulator_adds(tmp_path):
+    """Tern's head on a compliant neck, as Kengoro's lumbar spine and neck are declared: the
+    plant adds the hinges with their stiffness drawn about the description's."""
+    neck = (
+        "\n[simulator.compliance.neck]\nbody = \"head\"\n"
+        "stiffness_Nm_per_rad = { pitch = 30.0, yaw = 20.0 }\ndamping_Nms_per_rad = 0.5\n"
+    )
+    path = other_copy(tmp_path, (r"\Z", neck))
+    robot = RobotModel.from_file(path)
+    plant = Plant(1, robot=robot, task="reach", wheel="none")
+    compliance = plant.deformation.compliance
+    assert set(compliance) == {"neck_pitch", "neck_yaw"}
+    assert 20.0 < compliance["neck_pitch"]["stiffness"] < 45.0  # 30 N m/rad, ±20 % per robot
+    m, _ = plant.physics
+    assert m.jnt_stiffness[m.joint("neck_yaw").id] == compliance["neck_yaw"]["stiffness"]
+    plant.close()
+
+
+@pytest.mark.parametrize(
+    ("entry", "named"),
+    [
+        ('body = "tail"\nstiffness_Nm_per_rad = { pitch = 3.0 }\ndamping_Nms_per_rad = 0.5',
+         "simulator.compliance.neck.body: 'tail' is no body"),
+        ('body = "head"\nstiffness_Nm_per_rad = { twist = 3.0 }\ndamping_Nms_per_rad = 0.5',
+         "simulator.compliance.neck.stiffness_Nm_per_rad.twist: unknown key"),
+        ('body = "head"\nstiffness_Nm_per_rad = { pitch = -3.0 }\ndamping_Nms_per_rad = 0.5',
+         "stiffness_Nm_per_rad.pitch: must be > 0"),
+    ],
+)  # fmt: skip
+def test_a_wrong_compliance_entry_is_refused_by_its_key(tmp_path, entry, named):
+    path = other_copy(tmp_path, (r"\Z", f"\n[simulator.compliance.neck]\n{entry}\n"))
+    with pytest.raises((InvalidInputError, ModelError), match=named):
+        Plant(1, robot=RobotModel.from_file(path), task="reach", wheel="none")

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.sim.deform import NECK_STIFFNESS, SPINE_STIFFNESS, build_plant_spec
+from bodyimage.robot.description import kengoro_description
+from bodyimage.sim.deform import build_plant_spec
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 
 
@@ -40,7 +41,12 @@ def test_severity_scales_every_drawn_deviation_of_the_same_robot():
     # Friction doubles; compliance doubles and so does its log-spread.
     for joint, f in one.frictionloss.items():
         assert two.frictionloss[joint] == pytest.approx(2.0 * f)
-    nominal = {**SPINE_STIFFNESS, **NECK_STIFFNESS}
+    nominal = {
+        f"{entry.name}_{axis}": k
+        for entry in kengoro_description().compliance
+        for axis, k in entry.stiffness
+    }
+    assert set(one.compliance) == set(nominal) and len(nominal) == 6
     for joint, c in one.compliance.items():
         z = np.log(c["stiffness"] / nominal[joint])  # k(s) = k0 exp(s z) / s
         want = nominal[joint] * np.exp(2 * z) / 2

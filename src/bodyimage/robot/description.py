@@ -80,6 +80,34 @@ class ArmDescription:
 
 
 @dataclass(frozen=True)
+class ComplianceDescription:
+    """Compliant hinges the simulated robot adds at a body (``[simulator.compliance.NAME]``):
+    a spine, a neck, any joint the nominal model takes as rigid.
+
+    Attributes:
+        name: the entry's name; its hinges are ``{name}_{axis}``.
+        body: the body that moves on them (on its parent).
+        pivot: the hinges' position in the body's frame, m.
+        stiffness: (axis, N m/rad) per hinge, in order; axis ``pitch`` (y), ``roll`` (x) or
+            ``yaw`` (z) of the body's frame.
+        damping: each hinge's damping, N m s/rad.
+        upright: the springs' references cancel the gravity load at keyframe ``initial`` (the
+            body is set up where the nominal model has it); False: it hangs where they put it.
+    """
+
+    name: str
+    body: str
+    pivot: tuple[float, float, float]
+    stiffness: tuple[tuple[str, float], ...]
+    damping: float
+    upright: bool = False
+
+
+#: The axes a compliant hinge may turn about, in its body's frame.
+COMPLIANT_AXES = {"pitch": (0.0, 1.0, 0.0), "roll": (1.0, 0.0, 0.0), "yaw": (0.0, 0.0, 1.0)}
+
+
+@dataclass(frozen=True)
 class Table1Description:
     """What the paper's Table I shows for this robot.
 
@@ -116,6 +144,7 @@ class RobotDescription:
         pretraining_domain: (joint name or ``_``-suffix of joint names, low, high) in rad: joint
             ranges narrowed for the body image's pretraining.
         table1: Table I's arm, columns and target.
+        compliance: the simulated robot's compliant hinges (``[simulator.compliance]``).
         source: the TOML file it was read from (None: built in memory); not compared.
     """
 
@@ -131,6 +160,7 @@ class RobotDescription:
     holding_tensions: tuple[float, float]
     pretraining_domain: tuple[tuple[str, float, float], ...]
     table1: Table1Description
+    compliance: tuple[ComplianceDescription, ...] = ()
     source: Path | None = field(default=None, compare=False)
 
     @property
@@ -281,7 +311,7 @@ class _Parser:
             data,
             "",
             ("name", "model", "body_frame", "head_camera", "tensions", "arms", "groups"),
-            ("format_version", "scene", "rhythm", "body_image", "table1"),
+            ("format_version", "scene", "rhythm", "body_image", "table1", "simulator"),
         )
         version = top.get("format_version", FORMAT_VERSION)
         if isinstance(version, bool) or version != FORMAT_VERSION:
@@ -305,7 +335,46 @@ class _Parser:
             holding_tensions=self.interval(tensions["holding_N"], "tensions.holding_N", 0.0),
             pretraining_domain=self.domain(image.get("domain_deg", {}), arms),
             table1=self.table1(top.get("table1"), arms, groups),
+            compliance=self.simulator(top.get("simulator", {})),
             source=self.path,
+        )
+
+    def simulator(self, value: Any) -> tuple[ComplianceDescription, ...]:
+        """``[simulator]``: what the simulated robot adds to the nominal model."""
+        sim = self.table(value, "simulator", (), ("compliance",))
+        entries = sim.get("compliance", {})
+        if not isinstance(entries, dict):
+            raise self.fail("simulator.compliance", f"must be a table; got {_shown(entries)}")
+        return tuple(self.compliance(name, entry) for name, entry in entries.items())
+
+    def compliance(self, name: str, value: Any) -> ComplianceDescription:
+        key = f"simulator.compliance.{name}"
+        entry = self.table(
+            value, key, ("body", "stiffness_Nm_per_rad", "damping_Nms_per_rad"),
+            ("pivot_m", "upright"),
+        )  # fmt: skip
+        stiffness = self.table(
+            entry["stiffness_Nm_per_rad"], f"{key}.stiffness_Nm_per_rad", (), tuple(COMPLIANT_AXES)
+        )
+        hinges = []
+        for axis, k in stiffness.items():
+            k = self.number(k, f"{key}.stiffness_Nm_per_rad.{axis}")
+            if not k > 0:
+                raise self.fail(f"{key}.stiffness_Nm_per_rad.{axis}", f"must be > 0; got {k}")
+            hinges.append((axis, k))
+        upright = entry.get("upright", False)
+        if not isinstance(upright, bool):
+            raise self.fail(f"{key}.upright", f"must be true or false; got {_shown(upright)}")
+        damping = self.number(entry["damping_Nms_per_rad"], f"{key}.damping_Nms_per_rad")
+        if damping < 0:
+            raise self.fail(f"{key}.damping_Nms_per_rad", f"must be >= 0; got {damping}")
+        return ComplianceDescription(
+            name=self.text(name, key),
+            body=self.text(entry["body"], f"{key}.body"),
+            pivot=self.vector(entry.get("pivot_m", [0.0, 0.0, 0.0]), f"{key}.pivot_m", 3),
+            stiffness=tuple(hinges),
+            damping=damping,
+            upright=upright,
         )
 
     def arms(self, value: Any) -> tuple[ArmDescription, ...]:

@@ -2,9 +2,10 @@
 
 :func:`build_plant_spec` starts from the description's scene (Kengoro's ``robot/scene.xml``) and
 edits it with ``mujoco.MjSpec``. The generic mechanisms find their bodies, sites and joints from
-the description; Kengoro's own parts (the wraps over the humeral head and the elbow, the spine
-and neck, the open shoulder joints, its markers' brackets) are written for its geometry and
-apply to Kengoro only (docs/architecture.md, "The simulated robot"). Every magnitude below is a
+the description (compliant hinges such as Kengoro's spine and neck are the description's data,
+``[simulator.compliance]``); Kengoro's own parts (the wraps over the humeral head and the elbow,
+the open shoulder joints, its markers' brackets) are written for its geometry and apply to
+Kengoro only (docs/architecture.md, "The simulated robot"). Every magnitude below is a
 physical estimate for a Kengoro-class robot, with its reasoning beside it; none was chosen to make a
 result look better or worse. The seed selects
 one robot: the same seed gives the same robot bit for bit. ``severity`` scales every spread,
@@ -21,9 +22,9 @@ lengths are known from CAD), at severity 1:
 3. Elastic wires: a stiffening law with a few mm of stretch between 40 N and 300 N and a
    per-muscle spread (``actuator.WireLaw``), with creep and hysteresis (two relaxing creep
    components); the encoder sees the wound length, not the path.
-4. Spine and neck compliance: three compliant hinges in the lumbar spine (the chest moves on the
-   pelvis) and three at the neck base (the head, with the camera, moves; the upper trapezius
-   pulls on the neck).
+4. Compliant hinges of the description (Kengoro's: three in the lumbar spine, the chest moving
+   on the pelvis, and three at the neck base, the head with the camera moving and the upper
+   trapezius pulling on the neck).
 5. Friction: ``frictionloss`` on every joint; on every wire a constant part plus guide friction
    that grows with tension (capstan, ``actuator``).
 6. Segment masses off by a few percent (cables, screws, electronics not in CAD).
@@ -44,7 +45,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from bodyimage.exceptions import InvalidInputError
+from bodyimage.exceptions import InvalidInputError, ModelError
+from bodyimage.robot.description import COMPLIANT_AXES
 from bodyimage.robot.markers import MarkerSpec
 from bodyimage.robot.model import SIDES, RobotModel, default_scene_path, robot_or_default
 from bodyimage.robot.reach import board_in_body, check_task, task_hand_marker
@@ -158,20 +160,10 @@ TENSION_NOISE = 0.7  # N
 TENSION_BIAS_STD = 1.5  # N
 ENCODER_RESOLUTION = 1e-6  # m
 
-# 4. Spine and neck. Lumbar pivot mid-lumbar, 0.34 m below and 0.15 m behind the jugular notch.
-# A seated robot's lumbar spine held by its own muscles: ~1–2 kN m/rad (a 10 N m change of load
-# tilts the chest by ~0.4°); the neck, a light structure with small muscles: 40–60 N m/rad (the
-# head nods ~2° under its own weight and the trapezius). ±20 % per robot. Damping gives a damping
-# ratio of ~0.3. The chest is set up upright on the seat in the initial posture (the spring
-# reference cancels the gravity load there), so the wheel's pose in the body frame is what the
-# robot's software assumes; the neck is not set up: the head hangs where its springs put it.
-SPINE_PIVOT = np.array([-0.15, 0.0, -0.34])  # m, torso frame
-SPINE_STIFFNESS = {"spine_pitch": 1500.0, "spine_roll": 2000.0, "spine_yaw": 1000.0}  # N m/rad
-SPINE_DAMPING = 40.0  # N m s/rad
-NECK_STIFFNESS = {"neck_pitch": 60.0, "neck_roll": 60.0, "neck_yaw": 40.0}  # N m/rad
-NECK_DAMPING = 1.5  # N m s/rad
+# 4. Compliant hinges (a spine, a neck): the description's ``[simulator.compliance]`` with their
+# reasoning (Kengoro's in robot/kengoro.toml). Each hinge's stiffness ±20 % per robot; the
+# compliance (1 / stiffness) scales with the severity.
 COMPLIANCE_STD = 0.2  # relative
-COMPLIANT_AXES = {"pitch": [0.0, 1.0, 0.0], "roll": [1.0, 0.0, 0.0], "yaw": [0.0, 0.0, 1.0]}
 
 # 5. Joint friction. Ball bearings with seals and the servo gears: 0.02–0.05 N m, ×U(0.5, 1.5).
 FRICTION = {
@@ -229,7 +221,7 @@ class DeformationReport:
         via_point_offsets: {site: offset (3,)} in the site's body frame, m.
         wraps: {muscle: {"geom", "type", "radius"}}.
         muscle_units: wire laws, motor and sensor properties, per muscle in tendon order.
-        compliance: {joint: {"stiffness", "damping", "springref"}} for spine and neck joints.
+        compliance: {joint: {"stiffness", "damping", "springref"}} of the compliant hinges.
         frictionloss: {joint: N m}.
         wire_friction: {muscle: N}, the constant part of the wire's friction (seals and
             preload; the capstan part that grows with tension is in ``muscle_units``).
@@ -511,31 +503,35 @@ def _rebuild_tendons(spec: mujoco.MjSpec, paths, new_paths: dict[str, list]) -> 
 
 
 def _add_compliance(
-    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float, torso: str
-) -> None:
-    """Compliant lumbar and neck hinges (the ``torso`` body on the spine); the compliance
-    (1 / stiffness) and its spread scale with the severity."""
+    spec: mujoco.MjSpec, robot: RobotModel, rng, ideal: bool, report: DeformationReport,
+    severity: float,
+) -> None:  # fmt: skip
+    """The description's compliant hinges (``[simulator.compliance]``: Kengoro's lumbar spine and
+    neck); the compliance (1 / stiffness) and its spread scale with the severity."""
     if ideal:
         return
-    torso, neck = spec.body(torso), spec.body("neck")
-    for body, table, damping, pos in (
-        (torso, SPINE_STIFFNESS, SPINE_DAMPING, SPINE_PIVOT),
-        (neck, NECK_STIFFNESS, NECK_DAMPING, np.zeros(3)),
-    ):
-        for name, k0 in table.items():
+    for entry in robot.description.compliance:
+        body = spec.body(entry.body)
+        if body is None:
+            raise ModelError(
+                f"{robot.description.where}: simulator.compliance.{entry.name}.body: "
+                f"{entry.body!r} is no body of the model (docs/robot.md, 'Simulator')."
+            )
+        for axis, k0 in entry.stiffness:
+            name = f"{entry.name}_{axis}"
             k = float(k0 * np.exp(severity * rng.normal(0.0, COMPLIANCE_STD)) / severity)
             body.add_joint(
                 name=name,
                 type=mujoco.mjtJoint.mjJNT_HINGE,
-                axis=COMPLIANT_AXES[name.split("_")[1]],
-                pos=pos,
+                axis=list(COMPLIANT_AXES[axis]),
+                pos=np.array(entry.pivot),
                 stiffness=[k, 0.0, 0.0],
-                damping=[damping, 0.0, 0.0],
+                damping=[entry.damping, 0.0, 0.0],
                 armature=0.0,
                 range=[-15.0, 15.0],  # the scene compiles angles in degrees
                 limited=mujoco.mjtLimited.mjLIMITED_TRUE,
             )
-            report.compliance[name] = {"stiffness": k, "damping": damping, "springref": 0.0}
+            report.compliance[name] = {"stiffness": k, "damping": entry.damping, "springref": 0.0}
 
 
 def _joint_kinds(robot: RobotModel) -> dict[str, str]:
@@ -773,10 +769,19 @@ def _nominal_torso_pose(spec: mujoco.MjSpec, torso: str) -> tuple[np.ndarray, np
     return d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()
 
 
-def _set_spine_reference(spec: mujoco.MjSpec, robot: RobotModel, report: DeformationReport) -> None:
-    """Spring references of the lumbar joints that put the chest upright at keyframe ``initial``."""
-    spine = [j for j in report.compliance if j.startswith("spine_")]
-    if not spine:
+def _set_upright_references(
+    spec: mujoco.MjSpec, robot: RobotModel, report: DeformationReport
+) -> None:
+    """Spring references of the upright compliant hinges (Kengoro's lumbar spine) that put their
+    body where the nominal model has it at keyframe ``initial``."""
+    upright = [
+        f"{entry.name}_{axis}"
+        for entry in robot.description.compliance
+        if entry.upright
+        for axis, _ in entry.stiffness
+    ]
+    hinges = [name for name in upright if name in report.compliance]
+    if not hinges:
         return
     m = spec.compile()
     d = mujoco.MjData(m)
@@ -784,7 +789,7 @@ def _set_spine_reference(spec: mujoco.MjSpec, robot: RobotModel, report: Deforma
     for name, value in zip(robot.joint_names, q0, strict=True):
         d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = value
     mujoco.mj_forward(m, d)
-    for name in spine:
+    for name in hinges:
         jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
         dof = m.jnt_dofadr[jid]
         k = report.compliance[name]["stiffness"]
@@ -814,8 +819,7 @@ def _deform(spec: mujoco.MjSpec, robot: RobotModel, paths, report: DeformationRe
         new_paths = _add_wraps(spec, _rng(seed, "wrap"), report, severity) if kengoro else {}
         _rebuild_tendons(spec, paths, new_paths)
         _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
-    if kengoro:
-        _add_compliance(spec, _rng(seed, "compliance"), ideal, report, severity, robot.body_frame)
+    _add_compliance(spec, robot, _rng(seed, "compliance"), ideal, report, severity)
     if not ideal:
         if kengoro:
             report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
@@ -827,7 +831,7 @@ def _deform(spec: mujoco.MjSpec, robot: RobotModel, paths, report: DeformationRe
     report.muscle_units = _muscle_units(seed, ideal, len(paths), scale=severity)
     _muscle_actuators(spec, [p[0] for p in paths], report.muscle_units)
     _add_hand_markers(spec, robot, _rng(seed, "marker"), ideal, report, severity)
-    _set_spine_reference(spec, robot, report)
+    _set_upright_references(spec, robot, report)
 
 
 def build_plant_spec(
@@ -852,8 +856,9 @@ def build_plant_spec(
         wheel: ``mounted`` (steering wheel with hub marker), ``removed`` (marker on a stand at
             the wheel's centre of rotation) or ``none``.
         robot: the nominal robot (default Kengoro). Any description builds: the generic
-            mechanisms apply to every robot; Kengoro's own (the wraps over the humeral head and
-            the elbow, the spine and neck, the open shoulder joints) to Kengoro only.
+            mechanisms (with the description's compliant hinges) apply to every robot; Kengoro's
+            own (the wraps over the humeral head and the elbow, the open shoulder joints) to
+            Kengoro only.
         task: ``wheel`` (Kengoro's; ``wheel`` says its mode) or ``reach`` (any robot: the marker
             board of ``robot.reach`` as the object, no wheel; ``wheel`` must be ``none``).
 
