@@ -242,8 +242,17 @@ def test_damaged_compressed_data_of_the_plant_is_refused(run, request):
     """zlib's error was "unexpected error: Error -3 while decompressing data"."""
 
     def flip(payload: bytes) -> bytes:
+        """A byte in the middle of the largest array's deflated data (found from the zip's own
+        headers, so that it stays there whatever else the snapshot holds)."""
+        import io
+        import struct
+        import zipfile
+
+        member = max(zipfile.ZipFile(io.BytesIO(payload)).infolist(), key=lambda i: i.compress_size)
+        name_len, extra_len = struct.unpack("<HH", payload[member.header_offset + 26 :][:4])
+        start = member.header_offset + 30 + name_len + extra_len
         data = bytearray(payload)
-        data[len(data) // 3] ^= 0x42  # inside the deflated data of some array
+        data[start + member.compress_size // 2] ^= 0x42
         return bytes(data)
 
     tamper(run, "plant.npz", flip)

@@ -5,6 +5,7 @@ them, targets the rhythm IK reaches, and online learning that corrects the geome
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -140,3 +141,28 @@ def test_a_wrong_compliance_entry_is_refused_by_its_key(tmp_path, entry, named):
     path = other_copy(tmp_path, (r"\Z", f"\n[simulator.compliance.neck]\n{entry}\n"))
     with pytest.raises((InvalidInputError, ModelError), match=named):
         Plant(1, robot=RobotModel.from_file(path), task="reach", wheel="none")
+
+
+def test_a_description_declares_the_surfaces_its_wires_wrap_over(tmp_path):
+    """Tern's elbow extensor over a cylinder at the elbow, declared as Kengoro's triceps are:
+    the plant's tendon wraps over it; a wrap before a site its path lacks is refused."""
+    wrap = (
+        '\n[simulator.wraps.elbow]\nbody = "humerus"\nshape = "cylinder"\nradius_m = 0.02\n'
+        "pos_m = [0.0, 0.0, -0.26]\nquat = [0.7071067811865476, -0.7071067811865476, 0.0, 0.0]\n"
+        'half_length_m = 0.03\nmuscles = [{ muscle = "extensor", before = "extensor_insertion",'
+        " side_radii = [-2.5, 0.0, 0.0] }]\n"
+    )
+    robot = RobotModel.from_file(other_copy(tmp_path, (r"\Z", wrap)))
+    plant = Plant(1, robot=robot, task="reach", wheel="none")
+    wrapped = plant.deformation.wraps["extensor"]
+    assert (wrapped["geom"], wrapped["type"]) == ("elbow_wrap", "cylinder")
+    assert wrapped["radius"] == 0.02  # no radius_std_m: no spread
+    m, _ = plant.physics
+    t = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "extensor")
+    kinds = m.wrap_type[m.tendon_adr[t] : m.tendon_adr[t] + m.tendon_num[t]]
+    assert list(kinds).count(mujoco.mjtWrap.mjWRAP_CYLINDER) == 1
+    plant.close()
+    bad = wrap.replace('before = "extensor_insertion"', 'before = "flexor_insertion"')
+    with pytest.raises(ModelError, match="simulator.wraps.elbow: muscle 'extensor'.*not a site"):
+        Plant(1, robot=RobotModel.from_file(other_copy(tmp_path, (r"\Z", bad))), task="reach",
+              wheel="none")  # fmt: skip

@@ -103,6 +103,54 @@ class ComplianceDescription:
     upright: bool = False
 
 
+@dataclass(frozen=True)
+class WrapMuscle:
+    """A muscle's path over a wrapping surface (``muscles`` of ``[simulator.wraps.NAME]``).
+
+    Attributes:
+        muscle: the muscle (a spatial tendon of the model).
+        before: the site of its path the wrap goes before (the wire lies on the surface on its
+            way to that site).
+        side_radii: its side site (which side of the surface the wire passes), from the
+            surface's centre in its body's frame, in radii; None: twice the radius toward
+            ``before``, which is then kept at least 1 mm proud of the surface (a guide on it).
+        side_site: the side site's name (muscles may share one).
+    """
+
+    muscle: str
+    before: str
+    side_radii: tuple[float, float, float] | None
+    side_site: str
+
+
+@dataclass(frozen=True)
+class WrapDescription:
+    """A wrapping surface the simulated robot's muscles lie on (``[simulator.wraps.NAME]``):
+    the geometric model draws them straight through their via points.
+
+    Attributes:
+        name: the entry's name; the surface is the geom ``{name}_wrap``.
+        body: the body that carries it.
+        shape: ``sphere`` or ``cylinder``.
+        radius: its nominal radius, m.
+        radius_std: the spread of the radius per robot, m (scaled by the severity).
+        pos: its centre in the body's frame, m.
+        quat: its orientation in the body's frame [w, x, y, z] (a cylinder's axis is its z).
+        half_length: a cylinder's half-length, m.
+        muscles: the muscles that wrap over it, in order.
+    """
+
+    name: str
+    body: str
+    shape: str
+    radius: float
+    radius_std: float
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float]
+    half_length: float
+    muscles: tuple[WrapMuscle, ...]
+
+
 #: The axes a compliant hinge may turn about, in its body's frame.
 COMPLIANT_AXES = {"pitch": (0.0, 1.0, 0.0), "roll": (1.0, 0.0, 0.0), "yaw": (0.0, 0.0, 1.0)}
 
@@ -145,6 +193,7 @@ class RobotDescription:
             ranges narrowed for the body image's pretraining.
         table1: Table I's arm, columns and target.
         compliance: the simulated robot's compliant hinges (``[simulator.compliance]``).
+        wraps: the simulated robot's wrapping surfaces (``[simulator.wraps]``).
         source: the TOML file it was read from (None: built in memory); not compared.
     """
 
@@ -161,6 +210,7 @@ class RobotDescription:
     pretraining_domain: tuple[tuple[str, float, float], ...]
     table1: Table1Description
     compliance: tuple[ComplianceDescription, ...] = ()
+    wraps: tuple[WrapDescription, ...] = ()
     source: Path | None = field(default=None, compare=False)
 
     @property
@@ -335,17 +385,65 @@ class _Parser:
             holding_tensions=self.interval(tensions["holding_N"], "tensions.holding_N", 0.0),
             pretraining_domain=self.domain(image.get("domain_deg", {}), arms),
             table1=self.table1(top.get("table1"), arms, groups),
-            compliance=self.simulator(top.get("simulator", {})),
+            **self.simulator(top.get("simulator", {})),
             source=self.path,
         )
 
-    def simulator(self, value: Any) -> tuple[ComplianceDescription, ...]:
-        """``[simulator]``: what the simulated robot adds to the nominal model."""
-        sim = self.table(value, "simulator", (), ("compliance",))
-        entries = sim.get("compliance", {})
-        if not isinstance(entries, dict):
-            raise self.fail("simulator.compliance", f"must be a table; got {_shown(entries)}")
-        return tuple(self.compliance(name, entry) for name, entry in entries.items())
+    def simulator(self, value: Any) -> dict[str, tuple]:
+        """``[simulator]``: what the simulated robot adds to the nominal model (its
+        ``compliance`` and ``wraps``)."""
+        sim = self.table(value, "simulator", (), ("compliance", "wraps"))
+        out = {}
+        for key, read in (("compliance", self.compliance), ("wraps", self.wrap)):
+            entries = sim.get(key, {})
+            if not isinstance(entries, dict):
+                raise self.fail(f"simulator.{key}", f"must be a table; got {_shown(entries)}")
+            out[key] = tuple(read(name, entry) for name, entry in entries.items())
+        return out
+
+    def wrap(self, name: str, value: Any) -> WrapDescription:
+        key = f"simulator.wraps.{name}"
+        entry = self.table(
+            value, key, ("body", "shape", "radius_m", "muscles"),
+            ("radius_std_m", "pos_m", "quat", "half_length_m"),
+        )  # fmt: skip
+        shape = entry["shape"]
+        if shape not in ("sphere", "cylinder"):
+            raise self.fail(f"{key}.shape", f"must be 'sphere' or 'cylinder'; got {_shown(shape)}")
+        numbers = {}
+        for field_, default in (("radius_m", None), ("radius_std_m", 0.0), ("half_length_m", 0.0)):
+            numbers[field_] = self.number(entry.get(field_, default), f"{key}.{field_}")
+            if numbers[field_] < 0 or (field_ == "radius_m" and numbers[field_] == 0):
+                raise self.fail(f"{key}.{field_}", f"must be > 0; got {numbers[field_]}")
+        if shape == "cylinder" and numbers["half_length_m"] == 0:
+            raise self.fail(f"{key}.half_length_m", "a cylinder needs its half-length (> 0)")
+        muscles = entry["muscles"]
+        if not isinstance(muscles, list) or not muscles:
+            raise self.fail(f"{key}.muscles", f"must be a list of tables; got {_shown(muscles)}")
+        return WrapDescription(
+            name=self.text(name, key),
+            body=self.text(entry["body"], f"{key}.body"),
+            shape=shape,
+            radius=numbers["radius_m"],
+            radius_std=numbers["radius_std_m"],
+            pos=self.vector(entry.get("pos_m", [0.0, 0.0, 0.0]), f"{key}.pos_m", 3),
+            quat=self.vector(entry.get("quat", [1.0, 0.0, 0.0, 0.0]), f"{key}.quat", 4),
+            half_length=numbers["half_length_m"],
+            muscles=tuple(
+                self.wrap_muscle(m, f"{key}.muscles[{i}]") for i, m in enumerate(muscles)
+            ),
+        )
+
+    def wrap_muscle(self, value: Any, key: str) -> WrapMuscle:
+        entry = self.table(value, key, ("muscle", "before"), ("side_radii", "side_site"))
+        muscle = self.text(entry["muscle"], f"{key}.muscle")
+        side = entry.get("side_radii")
+        return WrapMuscle(
+            muscle=muscle,
+            before=self.text(entry["before"], f"{key}.before"),
+            side_radii=None if side is None else self.vector(side, f"{key}.side_radii", 3),
+            side_site=self.text(entry.get("side_site", f"{muscle}_wrap_side"), f"{key}.side_site"),
+        )
 
     def compliance(self, name: str, value: Any) -> ComplianceDescription:
         key = f"simulator.compliance.{name}"

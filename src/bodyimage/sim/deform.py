@@ -2,13 +2,13 @@
 
 :func:`build_plant_spec` starts from the description's scene (Kengoro's ``robot/scene.xml``) and
 edits it with ``mujoco.MjSpec``. The generic mechanisms find their bodies, sites and joints from
-the description (compliant hinges such as Kengoro's spine and neck are the description's data,
-``[simulator.compliance]``); Kengoro's own parts (the wraps over the humeral head and the elbow,
-the open shoulder joints, its markers' brackets) are written for its geometry and apply to
-Kengoro only (docs/architecture.md, "The simulated robot"). Every magnitude below is a
-physical estimate for a Kengoro-class robot, with its reasoning beside it; none was chosen to make a
-result look better or worse. The seed selects
-one robot: the same seed gives the same robot bit for bit. ``severity`` scales every spread,
+the description, the wrapping surfaces and compliant hinges (Kengoro's humeral heads, elbows,
+spine and neck) are the description's data (``[simulator]``, docs/robot.md, "Simulator"); the
+open shoulder joints and the hand markers' brackets are written for Kengoro's geometry and apply
+to Kengoro only (docs/architecture.md, "The simulated robot"). Every magnitude below is a
+physical estimate for a Kengoro-class robot, with its reasoning beside it; none was chosen to
+make a result look better or worse. The seed selects one robot: the same seed gives the same
+robot bit for bit. ``severity`` scales every spread,
 offset, friction and compliance together (docs/architecture.md, "Severity"); severity 0 (or
 ``ideal=True``) switches every deformation off and makes the wires nearly inextensible, to check
 control chains end to end.
@@ -16,9 +16,9 @@ control chains end to end.
 Deformations (all on top of the nominal kinematics, which stay exact: bones are rigid and their
 lengths are known from CAD), at severity 1:
 1. Via-point errors: every muscle site moves by N(0, 2 mm) per axis, clipped at 5 mm.
-2. Wrapping: the deltoids lie on the humeral head on their way to their guides, the
-   supraspinatus wraps over the top of the head, the triceps over the distal humerus at the
-   elbow; the geometric model draws straight lines through via points.
+2. Wrapping surfaces of the description (Kengoro's: the deltoids lie on the humeral head on
+   their way to their guides, the supraspinatus wraps over the top of the head, the triceps over
+   the distal humerus at the elbow); the geometric model draws straight lines through via points.
 3. Elastic wires: a stiffening law with a few mm of stretch between 40 N and 300 N and a
    per-muscle spread (``actuator.WireLaw``), with creep and hysteresis (two relaxing creep
    components); the encoder sees the wound length, not the path.
@@ -48,7 +48,7 @@ import numpy as np
 from bodyimage.exceptions import InvalidInputError, ModelError
 from bodyimage.robot.description import COMPLIANT_AXES
 from bodyimage.robot.markers import MarkerSpec
-from bodyimage.robot.model import SIDES, RobotModel, default_scene_path, robot_or_default
+from bodyimage.robot.model import RobotModel, default_scene_path, robot_or_default
 from bodyimage.robot.reach import board_in_body, check_task, task_hand_marker
 from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
 from bodyimage.sim.joint_play import add_joint_play
@@ -71,16 +71,8 @@ from bodyimage.transforms import quaternion
 VIA_POINT_STD = 0.002  # m per axis
 VIA_POINT_CLIP = 0.005  # m per axis
 
-# 2. Wrapping surfaces. Humeral head: 25 mm radius (the nominal geom) plus ~1 mm of cartilage-like
-# cover; the deltoid wires keep their guides (the nominal via points) and lie on the head on the
-# way to them, the supraspinatus runs over its top. Elbow: the trochlea / olecranon region of the
-# distal humerus, ~20 mm radius. A 1 mm spread stands for the printed part and the wire's own
-# position on it.
-HEAD_WRAP_RADIUS = 0.026  # m
-ELBOW_WRAP_RADIUS = 0.020  # m
-WRAP_RADIUS_STD = 0.001  # m
-DELTOIDS = ("deltoid_anterior", "deltoid_middle", "deltoid_posterior")
-TRICEPS = ("triceps_long", "triceps_lateral")
+# 2. Wrapping surfaces: the description's ``[simulator.wraps]`` with their reasoning (Kengoro's
+# humeral heads and elbows in robot/kengoro.toml).
 
 # 3. Wires. Kengoro's muscles are Dyneema (UHMWPE) wires of ~1.5–2 mm through pulleys, wound on
 # a drum. The bare fibre stretches <1 mm at 300 N over a 0.5 m run (E ~ 100 GPa), but the braid
@@ -347,131 +339,87 @@ def _via_point_errors(
 
 
 def _add_wraps(
-    spec: mujoco.MjSpec, rng, report: DeformationReport, severity: float
+    spec: mujoco.MjSpec, robot: RobotModel, paths, rng, report: DeformationReport, severity: float
 ) -> dict[str, list]:
-    """Add wrapping geoms and side sites; return {muscle: new path} for the wrapped muscles.
+    """The description's wrapping surfaces (``[simulator.wraps]``: Kengoro's humeral heads and
+    elbows) with their side sites; return {muscle: new path} for the wrapped muscles.
 
     The wrapping surfaces are the robot's shape, present at any severity > 0; the severity scales
-    the spread of their radii.
+    the spread of their radii (one draw per surface, in the description's order).
     """
+    nominal = {name: sites for name, sites, _ in paths}
     new_paths: dict[str, list] = {}
-    for side in SIDES:
-        arm = spec.body(f"{side}_upper_arm")
-        r_head = HEAD_WRAP_RADIUS + severity * rng.normal(0.0, WRAP_RADIUS_STD)
-        r_elbow = ELBOW_WRAP_RADIUS + severity * rng.normal(0.0, WRAP_RADIUS_STD)
-        _add_wrap_geoms(arm, side, r_head, r_elbow)
-        new_paths |= _wrap_deltoids(spec, arm, side, r_head, report)
-        new_paths |= _wrap_supraspinatus(arm, side, r_head, report)
-        new_paths |= _wrap_triceps(arm, side, r_elbow, report)
+    for wrap in robot.description.wraps:
+        body = _wrap_body(spec, robot, wrap)
+        radius = wrap.radius + severity * rng.normal(0.0, wrap.radius_std)
+        _add_wrap_geom(body, wrap, radius)
+        for item in wrap.muscles:
+            sites = new_paths.get(item.muscle)
+            sites = sites or [("site", s) for s in nominal.get(item.muscle, [])]
+            where = f"simulator.wraps.{wrap.name}: muscle {item.muscle!r}"
+            if ("site", item.before) not in sites:
+                raise ModelError(
+                    f"{robot.description.where}: {where}: {item.before!r} is not a site of its "
+                    "path (docs/robot.md, 'Simulator')."
+                )
+            _add_side_site(spec, body, wrap, item, radius, report)
+            k = sites.index(("site", item.before))
+            wrapped = ("geom", f"{wrap.name}_wrap", item.side_site)
+            new_paths[item.muscle] = [*sites[:k], wrapped, *sites[k:]]
+            report.wraps[item.muscle] = {
+                "geom": f"{wrap.name}_wrap", "type": wrap.shape, "radius": float(radius),
+            }  # fmt: skip
     return new_paths
 
 
-def _add_wrap_geoms(arm: mujoco.MjsBody, side: str, r_head: float, r_elbow: float) -> None:
-    """The wrapping surfaces on the upper arm (hidden, massless, no contact): a sphere of radius
-    ``r_head`` (m) for the humeral head and a cylinder of radius ``r_elbow`` at the elbow."""
-    arm.add_geom(
-        name=f"{side}_head_wrap",
-        type=mujoco.mjtGeom.mjGEOM_SPHERE,
-        size=[r_head, 0.0, 0.0],
+def _wrap_body(spec: mujoco.MjSpec, robot: RobotModel, wrap) -> mujoco.MjsBody:
+    body = spec.body(wrap.body)
+    if body is None:
+        raise ModelError(
+            f"{robot.description.where}: simulator.wraps.{wrap.name}.body: {wrap.body!r} is no "
+            "body of the model (docs/robot.md, 'Simulator')."
+        )
+    return body
+
+
+def _add_wrap_geom(body: mujoco.MjsBody, wrap, radius: float) -> None:
+    """The wrapping surface on its body (hidden, massless, no contact), radius ``radius`` m."""
+    sphere = wrap.shape == "sphere"
+    body.add_geom(
+        name=f"{wrap.name}_wrap",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE if sphere else mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[radius, 0.0 if sphere else wrap.half_length, 0.0],
+        pos=list(wrap.pos),
+        quat=list(wrap.quat),
         contype=0,
         conaffinity=0,
         group=3,
         mass=0.0,
         rgba=[0.5, 0.5, 0.9, 0.3],
     )
-    # Cylinder axis along the elbow's hinge axis (y): rotate the geom's z onto y.
-    arm.add_geom(
-        name=f"{side}_elbow_wrap",
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[r_elbow, 0.03, 0.0],
-        pos=[0.0, 0.0, -0.28],
-        quat=[np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0],
-        contype=0,
-        conaffinity=0,
-        group=3,
-        mass=0.0,
-        rgba=[0.5, 0.5, 0.9, 0.3],
-    )
 
 
-def _wrap_deltoids(
-    spec: mujoco.MjSpec, arm: mujoco.MjsBody, side: str, r_head: float, report: DeformationReport
-) -> dict[str, list]:
-    """The deltoids' paths over the humeral head (radius ``r_head``, m), with their side sites."""
-    new_paths: dict[str, list] = {}
-    for muscle in DELTOIDS:
-        # The wire runs through its guide on the head (the nominal via point, with its
-        # error) but on the way from the origin it lies on the humeral head whenever the
-        # straight line would cut into it. A guide cannot sit inside the head: keep it at
-        # least 1 mm proud of the wrapping surface.
-        via_site = spec.site(f"{side}_{muscle}_via")
-        via = np.array(via_site.pos)
-        dist = float(np.linalg.norm(via))
-        if dist < r_head + 0.001:
-            via_site.pos = via * (r_head + 0.001) / dist
-            report.via_point_offsets[via_site.name] = (
-                report.via_point_offsets.get(via_site.name, np.zeros(3))
-                + np.array(via_site.pos)
-                - via
-            )
-        side_site = f"{side}_{muscle}_wrap_side"
-        arm.add_site(name=side_site, pos=via / np.linalg.norm(via) * 2.0 * r_head)
-        new_paths[f"{side}_{muscle}"] = [
-            ("site", f"{side}_{muscle}_origin"),
-            ("geom", f"{side}_head_wrap", side_site),
-            ("site", f"{side}_{muscle}_via"),
-            ("site", f"{side}_deltoid_insertion"),
-        ]
-        report.wraps[f"{side}_{muscle}"] = {
-            "geom": f"{side}_head_wrap",
-            "type": "sphere",
-            "radius": float(r_head),
-        }
-    return new_paths
-
-
-def _wrap_supraspinatus(
-    arm: mujoco.MjsBody, side: str, r_head: float, report: DeformationReport
-) -> dict[str, list]:
-    """The supraspinatus's path over the top of the humeral head (radius ``r_head``, m)."""
-    arm.add_site(name=f"{side}_supraspinatus_wrap_side", pos=[0.0, 0.0, 2.0 * r_head])
-    report.wraps[f"{side}_supraspinatus"] = {
-        "geom": f"{side}_head_wrap",
-        "type": "sphere",
-        "radius": float(r_head),
-    }
-    return {
-        f"{side}_supraspinatus": [
-            ("site", f"{side}_supraspinatus_origin"),
-            ("geom", f"{side}_head_wrap", f"{side}_supraspinatus_wrap_side"),
-            ("site", f"{side}_supraspinatus_insertion"),
-        ]
-    }
-
-
-def _wrap_triceps(
-    arm: mujoco.MjsBody, side: str, r_elbow: float, report: DeformationReport
-) -> dict[str, list]:
-    """The triceps' paths over the distal humerus at the elbow (radius ``r_elbow``, m)."""
-    arm.add_site(name=f"{side}_triceps_wrap_side", pos=[-2.5 * r_elbow, 0.0, -0.28])
-    new_paths: dict[str, list] = {}
-    for muscle in TRICEPS:
-        first = "triceps_long_origin" if muscle == "triceps_long" else "triceps_lateral_origin"
-        path = [("site", f"{side}_{first}")]
-        if muscle == "triceps_long":
-            path.append(("site", f"{side}_triceps_long_via"))
-        path += [
-            ("site", f"{side}_triceps_via_distal"),
-            ("geom", f"{side}_elbow_wrap", f"{side}_triceps_wrap_side"),
-            ("site", f"{side}_triceps_insertion"),
-        ]
-        new_paths[f"{side}_{muscle}"] = path
-        report.wraps[f"{side}_{muscle}"] = {
-            "geom": f"{side}_elbow_wrap",
-            "type": "cylinder",
-            "radius": float(r_elbow),
-        }
-    return new_paths
+def _add_side_site(spec, body, wrap, item, radius: float, report: DeformationReport) -> None:
+    """``item``'s side site (once per name). Without ``side_radii`` it lies twice the radius
+    from the centre toward the site the wrap goes before, a guide on the surface, which cannot
+    sit inside it: that site is kept at least 1 mm proud of it."""
+    if spec.site(item.side_site) is not None:
+        return
+    centre = np.array(wrap.pos)
+    if item.side_radii is not None:
+        body.add_site(name=item.side_site, pos=centre + radius * np.array(item.side_radii))
+        return
+    guide = spec.site(item.before)
+    offset = np.array(guide.pos) - centre
+    dist = float(np.linalg.norm(offset))
+    if dist < radius + 0.001:
+        moved = centre + offset * (radius + 0.001) / dist
+        shift = moved - np.array(guide.pos)
+        guide.pos = moved
+        report.via_point_offsets[guide.name] = (
+            report.via_point_offsets.get(guide.name, np.zeros(3)) + shift
+        )
+    body.add_site(name=item.side_site, pos=centre + offset / dist * 2.0 * radius)
 
 
 def _wire_friction(spec: mujoco.MjSpec, rng, report: DeformationReport, scale: float = 1.0) -> None:
@@ -813,15 +761,15 @@ def _deform(spec: mujoco.MjSpec, robot: RobotModel, paths, report: DeformationRe
     """Every deformation of robot ``report.seed`` at ``report.severity``: the generic ones, and
     Kengoro's own on Kengoro (docs/architecture.md, "The simulated robot"); each draws from its
     own stream, in this order."""
-    seed, ideal, severity, kengoro = report.seed, report.ideal, report.severity, robot.is_kengoro
+    seed, ideal, severity = report.seed, report.ideal, report.severity
     if not ideal:
         _via_point_errors(spec, paths, _rng(seed, "via"), report, severity)
-        new_paths = _add_wraps(spec, _rng(seed, "wrap"), report, severity) if kengoro else {}
+        new_paths = _add_wraps(spec, robot, paths, _rng(seed, "wrap"), report, severity)
         _rebuild_tendons(spec, paths, new_paths)
         _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
     _add_compliance(spec, robot, _rng(seed, "compliance"), ideal, report, severity)
     if not ideal:
-        if kengoro:
+        if robot.is_kengoro:
             report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
         sites = guide_sites([p[1] for p in paths])
         report.guides = draw_guides(sites, _rng(seed, "routes"), severity)
@@ -856,9 +804,8 @@ def build_plant_spec(
         wheel: ``mounted`` (steering wheel with hub marker), ``removed`` (marker on a stand at
             the wheel's centre of rotation) or ``none``.
         robot: the nominal robot (default Kengoro). Any description builds: the generic
-            mechanisms (with the description's compliant hinges) apply to every robot; Kengoro's
-            own (the wraps over the humeral head and the elbow, the open shoulder joints) to
-            Kengoro only.
+            mechanisms (with the description's wrapping surfaces and compliant hinges) apply to
+            every robot; Kengoro's own (the open shoulder joints) to Kengoro only.
         task: ``wheel`` (Kengoro's; ``wheel`` says its mode) or ``reach`` (any robot: the marker
             board of ``robot.reach`` as the object, no wheel; ``wheel`` must be ``none``).
 
