@@ -87,13 +87,13 @@ def huge_inputs(work: Path, learning: Path, cache: Path) -> dict[str, Huge]:
         Huge(
             "robot TOML, 1 GiB file",
             ["--robot", str(_sparse(work / "huge.toml", b'name = "huge"\n')), "model", "info"],
-            ["huge.toml", "1 MiB"],
+            ["huge.toml", "4 MiB"],
             baseline=["--robot", str(small / "robot.toml"), "model", "info"],
         ),
         Huge(
             "robot TOML, 1 GiB stream",
             ["--robot", str(_fifo(work / "stream.toml")), "model", "info"],
-            ["stream.toml", "1 MiB"],
+            ["stream.toml", "4 MiB"],
             fifo=work / "stream.toml",
             prefix=b"# a robot\n",
             baseline=["--robot", str(small / "robot.toml"), "model", "info"],

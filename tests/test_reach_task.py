@@ -166,3 +166,23 @@ def test_a_description_declares_the_surfaces_its_wires_wrap_over(tmp_path):
     with pytest.raises(ModelError, match="simulator.wraps.elbow: muscle 'extensor'.*not a site"):
         Plant(1, robot=RobotModel.from_file(other_copy(tmp_path, (r"\Z", bad))), task="reach",
               wheel="none")  # fmt: skip
+
+
+def test_a_description_declares_its_open_joints(tmp_path):
+    """Tern's humerus on a shallow socket, declared as Kengoro's glenohumeral joints are: slides
+    before the shoulder's rotations, and after the initial posture the head has moved on them."""
+    play = (
+        '\n[simulator.joint_play.glenohumeral]\nbody = "humerus"\n'
+        "axes = { x = [1.0, 0.0, 0.0], y = [0.0, 1.0, 0.0], z = [0.0, 0.0, 1.0] }\n"
+        "stiffness_N_per_m = { x = 2.0e4, y = 8.0e4, z = 2.0e4 }\nstop_m = 0.003\n"
+        "moving_mass_kg = 0.8\n"
+    )
+    robot = RobotModel.from_file(other_copy(tmp_path, (r"\Z", play)))
+    plant = Plant(1, robot=robot, task="reach", wheel="none")
+    plant.initial_posture()
+    m, d = plant.physics
+    slides = [f"humerus_slide_{a}" for a in "xyz"]
+    assert set(plant.deformation.joint_play) == set(slides)
+    shift = np.array([d.qpos[m.jnt_qposadr[m.joint(n).id]] for n in slides])
+    assert 1e-5 < np.linalg.norm(shift) < 0.003 * np.sqrt(3)
+    plant.close()

@@ -6,16 +6,17 @@ import mujoco
 import numpy as np
 import pytest
 
+from bodyimage.robot.description import kengoro_description
 from bodyimage.robot.model import SIDES
 from bodyimage.sim.deform import build_plant_spec
-from bodyimage.sim.joint_play import (
-    GLENOHUMERAL_SHEAR,
-    GLENOHUMERAL_STOP,
-    STIFFNESS_LOGSTD,
-    slide_joint_name,
-)
+from bodyimage.sim.joint_play import STIFFNESS_LOGSTD, slide_joint_name
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.routes import GUIDE_STIFFNESS, GUIDE_STIFFNESS_LOGSTD, GUIDE_STOP
+
+#: Kengoro's left glenohumeral joint as its description declares it.
+GLENOHUMERAL = next(e for e in kengoro_description().joint_play if e.body == "left_upper_arm")
+GLENOHUMERAL_SHEAR = GLENOHUMERAL.slides[0][2]  # x: across the glenoid face, N/m
+GLENOHUMERAL_STOP = GLENOHUMERAL.stop
 
 
 def _slides(model: mujoco.MjModel) -> list[str]:
@@ -31,7 +32,10 @@ def test_open_joints_translate_before_they_rotate_and_only_on_a_real_robot():
     spec, report = build_plant_spec(4, wheel="none")
     model = spec.compile()
     want = {
-        slide_joint_name(s, b, a) for s in SIDES for b in ("upper_arm", "scapula") for a in "xyz"
+        slide_joint_name(f"{s}_{b}", a)
+        for s in SIDES
+        for b in ("upper_arm", "scapula")
+        for a in "xyz"
     }
     assert set(_slides(model)) == want == set(report.joint_play)
     # The slides come first in their body: the centre of rotation moves in the parent's frame.
@@ -49,7 +53,7 @@ def test_open_joints_translate_before_they_rotate_and_only_on_a_real_robot():
 def test_joint_play_compliance_scales_with_severity():
     _, one = build_plant_spec(6, severity=1.0, wheel="none")
     _, two = build_plant_spec(6, severity=2.0, wheel="none")
-    name = slide_joint_name("left", "upper_arm", "x")
+    name = slide_joint_name("left_upper_arm", "x")
     k1, k2 = one.joint_play[name]["stiffness"], two.joint_play[name]["stiffness"]
     z = np.log(k1 / GLENOHUMERAL_SHEAR) / STIFFNESS_LOGSTD
     assert abs(z) < 5
@@ -73,7 +77,7 @@ def test_humeral_head_moves_a_few_mm_under_the_muscles_pull(settled_plant):
     for side in SIDES:
         shift = [
             d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]]
-            for n in (slide_joint_name(side, "upper_arm", a) for a in "xyz")
+            for n in (slide_joint_name(f"{side}_upper_arm", a) for a in "xyz")
         ]
         norm = float(np.linalg.norm(shift))
         assert 0.1e-3 < norm < GLENOHUMERAL_STOP * np.sqrt(3), (side, shift)

@@ -64,9 +64,10 @@ WRITE_FAILURES = {
 # The bounds on the inputs read whole (:func:`read_limited`). Each is far above the largest file
 # of its kind a run writes, and far below what would strain a machine's memory once read (and, for
 # JSON, parsed: Python's objects take up to about ten times the text's size).
-#: A robot description (TOML): Kengoro's is 6 KB; 1 MiB would describe thousands of joints and
-#: muscles.
-MAX_ROBOT_FILE_BYTES = 1 << 20
+#: A robot description (TOML): Kengoro's is 11 KB with its simulator's wraps, compliance and open
+#: joints and their reasoning (a published arm's 63 wrapping muscles might take 50 KB); 4 MiB would
+#: describe thousands of joints and muscles, and tomllib holds it in ~40 MB.
+MAX_ROBOT_FILE_BYTES = 4 << 20
 #: A JSON document read whole: a body image's ``body_image.json`` (Kengoro's: 40 KB), a
 #: checkpoint's ``learning_state.json`` (6 KB, and about 1 KB more a round of 50 postures) and
 #: ``manifest.json`` (3 KB), a sweep task's record. 16 MiB, parsed, is at most ~200 MB.

@@ -151,6 +151,26 @@ class WrapDescription:
     muscles: tuple[WrapMuscle, ...]
 
 
+@dataclass(frozen=True)
+class JointPlayDescription:
+    """Translation in an open joint (``[simulator.joint_play.NAME]``): spring-loaded slides
+    before a body's rotations, so that its centre of rotation moves in its parent's frame.
+
+    Attributes:
+        name: the entry's name; its slides are ``{body}_slide_{label}``.
+        body: the body whose rotations get a movable centre.
+        slides: (label, axis (3,) in the parent's frame, stiffness N/m) per slide, in order.
+        stop: each slide's stop, ± m (the socket's rim).
+        moving_mass: the mass the slides carry, kg (their damping ratio is set against it).
+    """
+
+    name: str
+    body: str
+    slides: tuple[tuple[str, tuple[float, float, float], float], ...]
+    stop: float
+    moving_mass: float
+
+
 #: The axes a compliant hinge may turn about, in its body's frame.
 COMPLIANT_AXES = {"pitch": (0.0, 1.0, 0.0), "roll": (1.0, 0.0, 0.0), "yaw": (0.0, 0.0, 1.0)}
 
@@ -194,6 +214,7 @@ class RobotDescription:
         table1: Table I's arm, columns and target.
         compliance: the simulated robot's compliant hinges (``[simulator.compliance]``).
         wraps: the simulated robot's wrapping surfaces (``[simulator.wraps]``).
+        joint_play: the simulated robot's open joints (``[simulator.joint_play]``).
         source: the TOML file it was read from (None: built in memory); not compared.
     """
 
@@ -211,6 +232,7 @@ class RobotDescription:
     table1: Table1Description
     compliance: tuple[ComplianceDescription, ...] = ()
     wraps: tuple[WrapDescription, ...] = ()
+    joint_play: tuple[JointPlayDescription, ...] = ()
     source: Path | None = field(default=None, compare=False)
 
     @property
@@ -391,15 +413,48 @@ class _Parser:
 
     def simulator(self, value: Any) -> dict[str, tuple]:
         """``[simulator]``: what the simulated robot adds to the nominal model (its
-        ``compliance`` and ``wraps``)."""
-        sim = self.table(value, "simulator", (), ("compliance", "wraps"))
+        ``compliance``, ``wraps`` and ``joint_play``)."""
+        readers = {"compliance": self.compliance, "wraps": self.wrap, "joint_play": self.play}
+        sim = self.table(value, "simulator", (), tuple(readers))
         out = {}
-        for key, read in (("compliance", self.compliance), ("wraps", self.wrap)):
+        for key, read in readers.items():
             entries = sim.get(key, {})
             if not isinstance(entries, dict):
                 raise self.fail(f"simulator.{key}", f"must be a table; got {_shown(entries)}")
             out[key] = tuple(read(name, entry) for name, entry in entries.items())
         return out
+
+    def play(self, name: str, value: Any) -> JointPlayDescription:
+        key = f"simulator.joint_play.{name}"
+        entry = self.table(
+            value, key, ("body", "axes", "stiffness_N_per_m", "stop_m", "moving_mass_kg")
+        )
+        axes = entry["axes"]
+        stiffness = entry["stiffness_N_per_m"]
+        for sub, table in (("axes", axes), ("stiffness_N_per_m", stiffness)):
+            if not isinstance(table, dict) or not table:
+                shown = _shown(table)
+                raise self.fail(f"{key}.{sub}", f"must be a table {{label = ...}}; got {shown}")
+        if set(axes) != set(stiffness):
+            raise self.fail(f"{key}.axes", "must name the same slides as stiffness_N_per_m")
+        slides = []
+        for label, k in stiffness.items():
+            k = self.number(k, f"{key}.stiffness_N_per_m.{label}")
+            if not k > 0:
+                raise self.fail(f"{key}.stiffness_N_per_m.{label}", f"must be > 0; got {k}")
+            slides.append((label, self.vector(axes[label], f"{key}.axes.{label}", 3), k))
+        numbers = {}
+        for sub in ("stop_m", "moving_mass_kg"):
+            numbers[sub] = self.number(entry[sub], f"{key}.{sub}")
+            if not numbers[sub] > 0:
+                raise self.fail(f"{key}.{sub}", f"must be > 0; got {numbers[sub]}")
+        return JointPlayDescription(
+            name=self.text(name, key),
+            body=self.text(entry["body"], f"{key}.body"),
+            slides=tuple(slides),
+            stop=numbers["stop_m"],
+            moving_mass=numbers["moving_mass_kg"],
+        )
 
     def wrap(self, name: str, value: Any) -> WrapDescription:
         key = f"simulator.wraps.{name}"

@@ -2,10 +2,10 @@
 
 :func:`build_plant_spec` starts from the description's scene (Kengoro's ``robot/scene.xml``) and
 edits it with ``mujoco.MjSpec``. The generic mechanisms find their bodies, sites and joints from
-the description, the wrapping surfaces and compliant hinges (Kengoro's humeral heads, elbows,
-spine and neck) are the description's data (``[simulator]``, docs/robot.md, "Simulator"); the
-open shoulder joints and the hand markers' brackets are written for Kengoro's geometry and apply
-to Kengoro only (docs/architecture.md, "The simulated robot"). Every magnitude below is a
+the description, the wrapping surfaces, compliant hinges and open joints (Kengoro's humeral
+heads, elbows, spine, neck, glenohumeral joints and scapulae) are the description's data
+(``[simulator]``, docs/robot.md, "Simulator"); the hand markers' brackets are written for
+Kengoro's hands and apply to Kengoro only (docs/architecture.md, "The simulated robot"). Every magnitude below is a
 physical estimate for a Kengoro-class robot, with its reasoning beside it; none was chosen to
 make a result look better or worse. The seed selects one robot: the same seed gives the same
 robot bit for bit. ``severity`` scales every spread,
@@ -31,8 +31,9 @@ lengths are known from CAD), at severity 1:
 7. Camera mounting error in the head.
 8. Hand-marker mounting error on the hands' brackets.
 9. Sensors: tension-sensor bias and noise, encoder resolution; motor lag (``actuator``).
-10. Translation in the open joints: the humeral head in its glenoid and the scapula at its
-   pivot move a few mm against springs as the muscles' pull changes (``joint_play``).
+10. Translation in the description's open joints (Kengoro's: the humeral head in its glenoid
+   and the scapula at its pivot move a few mm against springs as the muscles' pull changes;
+   ``joint_play``).
 11. Routes that shift with posture and load: each wire guide gives under the wire's pull, by up
    to 3 mm (``routes``).
 """
@@ -758,9 +759,9 @@ def _robot_for_task(robot: RobotModel, task: str, wheel: str) -> RobotModel:
 
 
 def _deform(spec: mujoco.MjSpec, robot: RobotModel, paths, report: DeformationReport) -> None:
-    """Every deformation of robot ``report.seed`` at ``report.severity``: the generic ones, and
-    Kengoro's own on Kengoro (docs/architecture.md, "The simulated robot"); each draws from its
-    own stream, in this order."""
+    """Every deformation of robot ``report.seed`` at ``report.severity``, with the description's
+    ``[simulator]`` parts (docs/architecture.md, "The simulated robot"); each draws from its own
+    stream, in this order."""
     seed, ideal, severity = report.seed, report.ideal, report.severity
     if not ideal:
         _via_point_errors(spec, paths, _rng(seed, "via"), report, severity)
@@ -769,8 +770,8 @@ def _deform(spec: mujoco.MjSpec, robot: RobotModel, paths, report: DeformationRe
         _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
     _add_compliance(spec, robot, _rng(seed, "compliance"), ideal, report, severity)
     if not ideal:
-        if robot.is_kengoro:
-            report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
+        open_joints = robot.description.joint_play
+        report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity, open_joints)
         sites = guide_sites([p[1] for p in paths])
         report.guides = draw_guides(sites, _rng(seed, "routes"), severity)
     _add_friction(spec, robot, _rng(seed, "friction"), ideal, report, severity)
@@ -804,8 +805,8 @@ def build_plant_spec(
         wheel: ``mounted`` (steering wheel with hub marker), ``removed`` (marker on a stand at
             the wheel's centre of rotation) or ``none``.
         robot: the nominal robot (default Kengoro). Any description builds: the generic
-            mechanisms (with the description's wrapping surfaces and compliant hinges) apply to
-            every robot; Kengoro's own (the open shoulder joints) to Kengoro only.
+            mechanisms (with the description's wrapping surfaces, compliant hinges and open
+            joints) apply to every robot.
         task: ``wheel`` (Kengoro's; ``wheel`` says its mode) or ``reach`` (any robot: the marker
             board of ``robot.reach`` as the object, no wheel; ``wheel`` must be ``none``).
 
