@@ -5,12 +5,12 @@ edits it with ``mujoco.MjSpec``. The generic mechanisms find their bodies, sites
 the description, the wrapping surfaces, compliant hinges and open joints (Kengoro's humeral
 heads, elbows, spine, neck, glenohumeral joints and scapulae) are the description's data
 (``[simulator]``, docs/robot.md, "Simulator"); the hand markers' brackets are written for
-Kengoro's hands and apply to Kengoro only (docs/architecture.md, "The simulated robot"). Every magnitude below is a
-physical estimate for a Kengoro-class robot, with its reasoning beside it; none was chosen to
-make a result look better or worse. The seed selects one robot: the same seed gives the same
-robot bit for bit. ``severity`` scales every spread,
-offset, friction and compliance together (docs/architecture.md, "Severity"); severity 0 (or
-``ideal=True``) switches every deformation off and makes the wires nearly inextensible, to check
+Kengoro's hands and apply to Kengoro only (docs/architecture.md, "The simulated robot"). Every
+magnitude below is a physical estimate for a Kengoro-class robot, with its reasoning beside it;
+none was chosen to make a result look better or worse. The seed selects one robot: the same
+seed gives the same robot bit for bit. ``severity`` scales every spread, offset, friction and
+compliance together (docs/architecture.md, "Severity"); severity 0 (or ``ideal=True``) switches
+every deformation off and makes the wires nearly inextensible, to check
 control chains end to end.
 
 Deformations (all on top of the nominal kinematics, which stay exact: bones are rigid and their
