@@ -374,15 +374,18 @@ def severity_option():
     )
 
 
-def grip_squeeze_option():
-    """The ``--grip-squeeze`` option of the commands that put the hands on the wheel."""
+def grip_squeeze_option(wheel_only: bool = False):
+    """The ``--grip-squeeze`` option of the commands that put the hands on the wheel; with
+    ``wheel_only`` (a command of either task) its default is None, so that not giving it is
+    told apart, and the help says the task."""
     from bodyimage.sim.squeeze import FINGER_SQUEEZE, GRIP_SQUEEZE_RANGE
 
     lo, hi = GRIP_SQUEEZE_RANGE
+    unset = f"; default {FINGER_SQUEEZE:g} N; the wheel task only" if wheel_only else ""
     return typer.Option(
-        FINGER_SQUEEZE,
+        None if wheel_only else FINGER_SQUEEZE,
         help=f"The hands' squeeze on the rim, N: the finger motors' current limit, an operator's "
-        f"setting ({lo:g} to {hi:g} N; sim/squeeze.py).",
+        f"setting ({lo:g} to {hi:g} N; sim/squeeze.py{unset}).",
     )
 
 
@@ -1094,47 +1097,60 @@ def steer_command(
     body_image: str = typer.Option(
         "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
     ),
-    amplitude_deg: float = typer.Option(10.0, help="Wheel-angle amplitude A (deg)."),
-    cycles: int = typer.Option(1, min=1, help="Cycles of 0 -> +A -> 0 -> -A -> 0."),
+    amplitude_deg: float | None = typer.Option(
+        None, help="The wheel task: wheel-angle amplitude A (deg; default 10). Not for reach."
+    ),
+    amplitude_mm: float | None = typer.Option(
+        None,
+        help="The reach task: how far the hand target moves from the initial hand pose, along "
+        "the body's y, then its z (mm; default 30). Not for the wheel.",
+    ),
+    cycles: int = typer.Option(
+        1, min=1, help="Cycles of 0 -> +A -> 0 -> -A -> 0 (reach: one such sweep per axis)."
+    ),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
     overwrite: bool = typer.Option(
         False,
         help="Write into a non-empty output folder, replacing its metrics.json, trace.csv and "
-        "wheel_angle.png (default: refuse).",
+        "wheel_angle.png or hand_error.png (default: refuse).",
     ),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
-    grip_squeeze: float = grip_squeeze_option(),
+    grip_squeeze: float | None = grip_squeeze_option(wheel_only=True),
+    task: str | None = task_option(),
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
+    """The steering-wheel experiment on the simulated robot (metrics.json, trace.csv and a
+    wheel-angle plot), or with --task reach the hand tracking a moving target (metrics.json,
+    trace.csv and a hand-error plot). --amplitude-deg and --grip-squeeze are the wheel's,
+    --amplitude-mm the reach task's: the other task refuses them."""
     from bodyimage.io import check_output_dir, output_folder
 
-    robot = plant_robot(ctx, robot_file, "steer")
+    robot, task = task_robot(ctx, robot_file, "steer", task)
+    _refuse_other_tasks_options(task, amplitude_deg, amplitude_mm, grip_squeeze)
     refuse_used_folder(output, overwrite)
     check_body_image_sizes(body_image)
-    from bodyimage.experiments.demo import steer_and_record
-    from bodyimage.experiments.steering import SteeringConfig
-
-    config = SteeringConfig(
-        amplitude_deg=amplitude_deg, cycles=cycles, severity=severity, grip_squeeze=grip_squeeze
-    )
+    config = _steer_config(task, amplitude_deg, amplitude_mm, grip_squeeze, cycles, severity)
     if body_image == "geometric":  # before the pretraining, which may take minutes
         check_output_dir(output)
         pretraining_cache(cache, robot)
     image = load_body_image(body_image, robot, cache)
     bars, update = progress_bars()
     with output_folder(output), bars:
-        result, _ = steer_and_record(
+        record = _record_reach if task == "reach" else _record_wheel
+        result = record(
             seed,
             image,
             body_image,
             config,
             output,
-            None,
             lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
         )
+    if task == "reach":
+        say(result.in_words())
+        say(f"wrote {output}/metrics.json, trace.csv, hand_error.png")
+        return
     lost = (
         f"{result.grip_lost.side} hand came off at {result.grip_lost.at_s:.2f} s"
         if result.grip_lost is not None
@@ -1150,6 +1166,62 @@ def steer_command(
         )
     )
     say(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
+
+
+def _refuse_other_tasks_options(
+    task: str, amplitude_deg: float | None, amplitude_mm: float | None, squeeze: float | None
+) -> None:
+    """Refuse, before any work, an option of ``steer`` that belongs to the other task."""
+    if task == "reach":
+        options = (("--amplitude-deg", amplitude_deg), ("--grip-squeeze", squeeze))
+        given = [name for name, value in options if value is not None]
+        if given:
+            fail(
+                f"{' and '.join(given)} belong to the wheel task; the reach task moves the hand "
+                "target by --amplitude-mm."
+            )
+    elif amplitude_mm is not None:
+        fail("--amplitude-mm belongs to the reach task; the wheel turns by --amplitude-deg.")
+
+
+def _steer_config(
+    task: str,
+    amplitude_deg: float | None,
+    amplitude_mm: float | None,
+    grip_squeeze: float | None,
+    cycles: int,
+    severity: float,
+):
+    """The protocol of ``steer``'s task (checked before any work): a ``ReachingConfig`` or a
+    ``SteeringConfig``, the defaults where an option was not given."""
+    if task == "reach":
+        from bodyimage.experiments.reaching import ReachingConfig
+
+        amplitude = ReachingConfig.amplitude_mm if amplitude_mm is None else amplitude_mm
+        return ReachingConfig(amplitude_mm=amplitude, cycles=cycles, severity=severity)
+    from bodyimage.experiments.steering import SteeringConfig
+    from bodyimage.sim.squeeze import FINGER_SQUEEZE
+
+    return SteeringConfig(
+        amplitude_deg=SteeringConfig.amplitude_deg if amplitude_deg is None else amplitude_deg,
+        cycles=cycles,
+        severity=severity,
+        grip_squeeze=FINGER_SQUEEZE if grip_squeeze is None else grip_squeeze,
+    )
+
+
+def _record_wheel(seed: int, image, name: str, config, output: Path, progress):
+    """The steering-wheel run of ``steer``: its files in ``output``; returns its result."""
+    from bodyimage.experiments.demo import steer_and_record
+
+    return steer_and_record(seed, image, name, config, output, None, progress)[0]
+
+
+def _record_reach(seed: int, image, name: str, config, output: Path, progress):
+    """The reach task's run of ``steer``: its files in ``output``; returns its result."""
+    from bodyimage.experiments.reaching import reach_and_record
+
+    return reach_and_record(seed, image, name, config, output, progress)[0]
 
 
 @app.command("view")

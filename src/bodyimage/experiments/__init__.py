@@ -1,4 +1,5 @@
-"""Experiments: Table I, learning, steering, the demo and sweeps; each returns its metrics."""
+"""Experiments: Table I, learning, steering, reaching, the demo and sweeps; each returns its
+metrics."""
 
 from typing import TYPE_CHECKING
 
@@ -7,11 +8,13 @@ from bodyimage.lazy import lazy_names
 if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
     from bodyimage.experiments.demo import demo_configs, run_demo, steer_and_record
     from bodyimage.experiments.learning import LearningConfig, LearningRun, task_targets
+    from bodyimage.experiments.reaching import ReachingConfig, run_reaching
     from bodyimage.experiments.results import (
         DemoResult,
         Evaluation,
         GripLoss,
         LearningResult,
+        ReachingResult,
         SteeringResult,
     )
     from bodyimage.experiments.statistics import (
@@ -37,6 +40,8 @@ __all__ = [
     "LearningConfig",
     "LearningResult",
     "LearningRun",
+    "ReachingConfig",
+    "ReachingResult",
     "SteeringConfig",
     "SteeringResult",
     "SweepSettings",
@@ -45,6 +50,7 @@ __all__ = [
     "paired_difference",
     "parse_seeds",
     "run_demo",
+    "run_reaching",
     "run_steering",
     "run_sweep",
     "steer_and_record",
@@ -64,7 +70,10 @@ _HOME = {
     "Evaluation": "bodyimage.experiments.results",
     "GripLoss": "bodyimage.experiments.results",
     "LearningResult": "bodyimage.experiments.results",
+    "ReachingResult": "bodyimage.experiments.results",
     "SteeringResult": "bodyimage.experiments.results",
+    "ReachingConfig": "bodyimage.experiments.reaching",
+    "run_reaching": "bodyimage.experiments.reaching",
     "bootstrap_median_interval": "bodyimage.experiments.statistics",
     "paired_difference": "bodyimage.experiments.statistics",
     "wilson_interval": "bodyimage.experiments.statistics",

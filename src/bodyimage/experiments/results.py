@@ -1,9 +1,10 @@
 """What the experiments return: frozen records with one ``to_json`` each.
 
-``run_steering`` gives a :class:`SteeringResult`, ``LearningRun.run`` a :class:`LearningResult`,
-``run_demo`` a :class:`DemoResult`. Their ``to_json`` is the metrics.json document of the run
-(schemas ``steer_metrics``, ``learn_metrics``, ``demo_metrics``; docs/formats.md), and
-``from_json`` reads one back, so that a saved run and a fresh one are used the same way. Angles
+``run_steering`` gives a :class:`SteeringResult`, ``run_reaching`` a :class:`ReachingResult`,
+``LearningRun.run`` a :class:`LearningResult`, ``run_demo`` a :class:`DemoResult`. Their
+``to_json`` is the metrics.json document of the run (schemas ``steer_metrics``,
+``reach_metrics``, ``learn_metrics``, ``demo_metrics``; docs/formats.md), and ``from_json`` reads
+one back, so that a saved run and a fresh one are used the same way. Angles
 in degrees and lengths in mm where the field's name says so; times in s.
 """
 
@@ -168,6 +169,91 @@ class SteeringResult:
 
 #: The fields of a steering result, in the order of its metrics.json.
 _STEERING_FIELDS = tuple(f.name for f in fields(SteeringResult))
+
+
+@dataclass(frozen=True)
+class ReachingResult:
+    """One run of the reach task's tracking protocol (``steer --task reach``), measured against
+    the simulator's truth.
+
+    Attributes:
+        robot: the robot description's name.
+        seed, severity: which simulated robot.
+        body_image: ``geometric`` or the learned body image's folder.
+        body_image_learned_on: ``{"seed", "severity", ...}`` of the robot a learned body image
+            was learned on (None: the geometric model).
+        calibration_error_deg: per joint, where the initial-posture procedure left the robot
+            against what the software assumes, deg.
+        amplitude_mm, axes, cycles: the protocol (the targets' sweep, mm, along the body-frame
+            axes in turn).
+        duration_s: the protocol's length, s.
+        hand_error_mm: the true hand site's distance from its target over every control tick and
+            arm: ``{"median", "rms", "max"}``, mm.
+        hand_error_mm_by_arm: the same per arm.
+        hand_orientation_error_deg_by_arm: per arm, the true hand's rotation from its target's
+            orientation, ``{"median", "rms", "max"}``, deg.
+        joint_error_deg_rms: the muscle-driven joints' true angles against θ*, RMS, deg.
+        ik_failures: control ticks whose targets the rhythm IK did not reach (the last θ* held).
+        tension_min_N, tension_max_N: the wires' tension range (the minimum after the first
+            second).
+        tension_saturated: whether a wire hit its tension limit.
+        trace: the run's trace file (relative to metrics.json), when one was written.
+    """
+
+    robot: str
+    seed: int
+    severity: float
+    body_image: str
+    body_image_learned_on: Mapping[str, Any] | None
+    calibration_error_deg: Mapping[str, float]
+    amplitude_mm: float
+    axes: tuple[str, ...]
+    cycles: int
+    duration_s: float
+    hand_error_mm: Mapping[str, float]
+    hand_error_mm_by_arm: Mapping[str, Mapping[str, float]]
+    hand_orientation_error_deg_by_arm: Mapping[str, Mapping[str, float]]
+    joint_error_deg_rms: float
+    ik_failures: int
+    tension_min_N: float
+    tension_max_N: float
+    tension_saturated: bool
+    trace: str | None = None
+
+    def with_trace(self, trace: str) -> ReachingResult:
+        """The same result, naming the trace file written beside its metrics.json."""
+        return replace(self, trace=trace)
+
+    def in_words(self) -> str:
+        """The hand's tracking error, in one line."""
+        e = self.hand_error_mm
+        return (
+            f"hand error {e['median']:.1f} mm median, {e['rms']:.1f} mm RMS, {e['max']:.1f} mm "
+            f"max; joint error {self.joint_error_deg_rms:.2f} deg RMS"
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        """The run's metrics.json (schema ``reach_metrics``): ``format_version`` and
+        ``task`` first, then each field under its own name, in order, ``trace`` only when there
+        is one."""
+        out: dict[str, Any] = {"format_version": FORMAT_VERSION, "task": "reach"}
+        for name in _REACHING_FIELDS:
+            if name != "trace":
+                out[name] = _plain(getattr(self, name))
+        if self.trace is not None:
+            out["trace"] = self.trace
+        return out
+
+    @classmethod
+    def from_json(cls, doc: Mapping[str, Any]) -> ReachingResult:
+        """A result from its metrics.json document."""
+        plain = {n: _plain(doc[n]) for n in _REACHING_FIELDS if n != "trace"}
+        plain["axes"] = tuple(plain["axes"])
+        return cls(**plain, trace=doc.get("trace"))
+
+
+#: The fields of a reaching result, in the order of its metrics.json.
+_REACHING_FIELDS = tuple(f.name for f in fields(ReachingResult))
 
 
 @dataclass(frozen=True)

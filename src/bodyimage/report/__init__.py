@@ -6,13 +6,14 @@ from bodyimage.lazy import lazy_names
 
 if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
     from bodyimage.report.html import write_report
-    from bodyimage.report.plots import plot_learning_curve, plot_wheel_angle
+    from bodyimage.report.plots import plot_hand_tracking, plot_learning_curve, plot_wheel_angle
     from bodyimage.report.render import render_camera, save_png, select_offscreen_gl
     from bodyimage.report.sweep import write_sweep_page
     from bodyimage.report.video import VideoRecorder
 
 __all__ = [
     "VideoRecorder",
+    "plot_hand_tracking",
     "plot_learning_curve",
     "plot_wheel_angle",
     "render_camera",
@@ -26,6 +27,7 @@ __all__ = [
 _HOME = {
     "write_report": "bodyimage.report.html",
     "plot_learning_curve": "bodyimage.report.plots",
+    "plot_hand_tracking": "bodyimage.report.plots",
     "plot_wheel_angle": "bodyimage.report.plots",
     "render_camera": "bodyimage.report.render",
     "save_png": "bodyimage.report.render",

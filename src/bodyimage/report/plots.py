@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import io
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -62,6 +62,47 @@ def plot_wheel_angle(
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower left", fontsize=8)
+    return save_figure(fig, path)
+
+
+def plot_hand_tracking(
+    time_s: Sequence[float],
+    target_mm: Mapping[str, Sequence[float]],
+    true_mm: Mapping[str, Sequence[float]],
+    error_mm: Mapping[str, Sequence[float]],
+    path: Path,
+    title: str = "Hand tracking",
+) -> Path:
+    """A hand tracking a moving target: above, the target's and the true hand's displacement
+    (mm) per named series (e.g. ``right y``), the target dashed; below, each arm's hand error
+    (mm, true hand to its target) over time (s).
+
+    Args:
+        time_s: sample times, s.
+        target_mm: per series, the target's displacement at each time, mm.
+        true_mm: per series (the same names), the true hand's displacement, mm.
+        error_mm: per arm, the hand error at each time, mm.
+        path: PNG file to write.
+    """
+    t = np.asarray(time_s, dtype=float)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 5.6), sharex=True)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, (name, series) in enumerate(target_mm.items()):
+        colour = colours[k % len(colours)]
+        top.plot(t, series, "--", color=colour, lw=1.2, label=f"{name} target")
+        top.plot(t, true_mm[name], color=colour, lw=1.4, label=f"{name} true (simulator)")
+    top.set_ylabel("displacement [mm]")
+    top.set_title(title)
+    top.grid(alpha=0.3)
+    top.legend(loc="upper right", fontsize=7, ncol=2)
+    for side, series in error_mm.items():
+        e = np.asarray(series, dtype=float)
+        bottom.plot(t, e, lw=1.4, label=f"{side} hand, median {np.median(e):.1f} mm")
+    bottom.set_xlabel("time [s]")
+    bottom.set_ylabel("hand error [mm]")
+    bottom.set_ylim(bottom=0.0)
+    bottom.grid(alpha=0.3)
+    bottom.legend(loc="upper right", fontsize=8)
     return save_figure(fig, path)
 
 
