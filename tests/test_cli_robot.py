@@ -1,6 +1,8 @@
 """``--robot FILE`` (docs/robot.md): the second robot through ``model info``, ``model render``,
-``ik`` and ``table1``; the commands that run the simulated robot refuse it; a description that
-is wrong or does not fit its model is refused by name (exit 2, one line, no traceback)."""
+``ik`` and ``table1``; the commands that run the simulated robot on the wheel refuse it
+(``learn`` and ``steer`` run it on the reach task: tests/test_experiments_reaching.py); a
+description that is wrong or does not fit its model is refused by name (exit 2, one line, no
+traceback)."""
 
 from __future__ import annotations
 
@@ -132,7 +134,6 @@ def test_table1_of_the_second_robot(tmp_path):
 @pytest.mark.parametrize(
     "command",
     [
-        ["steer", "-o", "{tmp}/o"],
         ["demo", "-o", "{tmp}/o"],
         ["view"],
         ["sweep", "-o", "{tmp}/o"],
@@ -150,11 +151,12 @@ def test_the_simulated_robot_is_kengoros(tmp_path, command):
     assert not (tmp_path / "o").exists()
 
 
-def test_the_wheel_task_is_kengoros(tmp_path):
-    """Another robot learns on the reach task (its default); asking it for the wheel is refused
-    by name before anything is written."""
+@pytest.mark.parametrize("command", ["learn", "steer"])
+def test_the_wheel_task_is_kengoros(tmp_path, command):
+    """Another robot learns and steers on the reach task (its default); asking it for the wheel
+    is refused by name before anything is written."""
     result = runner.invoke(
-        app, ["--robot", str(OTHER_TOML), "learn", "--task", "wheel", "-o", str(tmp_path / "o")]
+        app, ["--robot", str(OTHER_TOML), command, "--task", "wheel", "-o", str(tmp_path / "o")]
     )
     line = failed(result, "wheel task", "Kengoro", "'tern'", "--task reach")
     assert "Traceback" not in line

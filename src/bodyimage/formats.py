@@ -1,10 +1,10 @@
 """Versioned file formats: the JSON Schemas in ``bodyimage/schemas`` and their validation.
 
 Every JSON file bodyimage reads or writes for a person (``ik`` targets and results, the
-metrics.json of ``learn``, ``steer`` and ``demo``, ``model info --json``, ``table1``'s output)
-has a schema here and a ``format_version``
-field; docs/formats.md describes each field with its unit. A file without ``format_version``
-predates versioning (version 0).
+metrics.json of ``learn``, ``steer`` (either task) and ``demo``, ``model info --json``,
+``table1``'s output) has a schema here and a ``format_version`` field; docs/formats.md
+describes each field with its unit. A file without ``format_version`` predates versioning
+(version 0).
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ SCHEMAS = {
     "ik_targets": "ik_targets.schema.json",
     "ik_result": "ik_result.schema.json",
     "steer_metrics": "steer_metrics.schema.json",
+    "reach_metrics": "reach_metrics.schema.json",
     "learn_metrics": "learn_metrics.schema.json",
     "demo_metrics": "demo_metrics.schema.json",
     "model_info": "model_info.schema.json",

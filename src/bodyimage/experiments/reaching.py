@@ -22,7 +22,7 @@ import numpy as np
 
 from bodyimage.control.controller import BodyImageController, MuscleCommand
 from bodyimage.control.slack import SlackGuard
-from bodyimage.exceptions import InvalidInputError
+from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.experiments.results import ReachingResult
 from bodyimage.io import atomic_write_json, relative_path
@@ -41,6 +41,8 @@ from bodyimage.trace import TRACE_FILE, Trace, columns
 HAND_ERROR_PLOT = "hand_error.png"
 #: The body frame's axes a sweep can go along, and their unit vectors.
 AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+#: What the body image can be inverted at (:attr:`ReachingConfig.tensions`).
+TENSION_SOURCES = ("planned", "measured")
 #: The sweep's levels, in units of the amplitude: 0 → +1 → 0 → −1 → 0.
 _LEVELS = ((0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0))
 
@@ -57,6 +59,9 @@ class ReachingConfig:
         hold_s: duration of each hold, s (also the hold at the initial pose first).
         control_dt: control period (IK, body image, commands), s.
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
+        tensions: what the body image is inverted at each tick: ``planned`` (the holding
+            tensions of the posture, as steering does) or ``measured`` (the load cells' last
+            reading, as the learning run's refinements do).
     """
 
     amplitude_mm: float = 30.0
@@ -66,6 +71,7 @@ class ReachingConfig:
     hold_s: float = 1.0
     control_dt: float = 0.02
     severity: float = DEFAULT_SEVERITY
+    tensions: str = "planned"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "severity", check_severity(self.severity))
@@ -76,6 +82,8 @@ class ReachingConfig:
             raise InvalidInputError(f"amplitude must be in (0, 200] mm; got {self.amplitude_mm}.")
         if not self.axes or any(a not in AXES for a in self.axes):
             raise InvalidInputError(f"axes must be some of x, y, z; got {list(self.axes)}.")
+        if self.tensions not in TENSION_SOURCES:
+            raise UnknownNameError("tension source", self.tensions, TENSION_SOURCES)
         if self.ramp_s <= 0 or self.hold_s < 0 or self.control_dt <= 0:
             raise InvalidInputError("ramp_s and control_dt must be > 0 and hold_s ≥ 0.")
 
@@ -151,7 +159,8 @@ class ReachSoftware:
             self.ik_failures += 1
             theta = self.theta
         self.theta = theta
-        cmd = self.controller.command(theta)
+        measured = sensors.tensions if self.config.tensions == "measured" else None
+        cmd = self.controller.command(theta, measured_tensions=measured)
         dt = self.config.control_dt
         lengths = self.guard.lengths(cmd.lengths, sensors.tensions, dt)
         robot.command_lengths(lengths)
@@ -297,6 +306,7 @@ def _reach_result(
         axes=tuple(config.axes),
         cycles=config.cycles,
         duration_s=config.duration,
+        tensions=config.tensions,
         hand_error_mm=_stats(every),
         hand_error_mm_by_arm={side: _stats(errors[side]) for side in errors},
         hand_orientation_error_deg_by_arm={

@@ -187,6 +187,7 @@ class ReachingResult:
         amplitude_mm, axes, cycles: the protocol (the targets' sweep, mm, along the body-frame
             axes in turn).
         duration_s: the protocol's length, s.
+        tensions: what the body image was inverted at, ``planned`` or ``measured``.
         hand_error_mm: the true hand site's distance from its target over every control tick and
             arm: ``{"median", "rms", "max"}``, mm.
         hand_error_mm_by_arm: the same per arm.
@@ -210,6 +211,7 @@ class ReachingResult:
     axes: tuple[str, ...]
     cycles: int
     duration_s: float
+    tensions: str
     hand_error_mm: Mapping[str, float]
     hand_error_mm_by_arm: Mapping[str, Mapping[str, float]]
     hand_orientation_error_deg_by_arm: Mapping[str, Mapping[str, float]]
