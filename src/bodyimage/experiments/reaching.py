@@ -3,12 +3,13 @@ simulator's truth (docs/architecture.md, "Tasks", "Reaching").
 
 The robot takes its initial posture on the reach plant (no object in the hands: the person
 places the arms by eye). Each hand's target starts at the hand's nominal pose at keyframe
-``initial`` (the posture the encoders were calibrated at) and moves with it, its orientation
-kept: per cycle along the body's y, then along its z (:attr:`ReachingConfig.axes`), each a sweep
+``initial`` (the posture the encoders were calibrated at) and moves, its orientation kept: per
+cycle along the body's y, then along its z (:attr:`ReachingConfig.axes`), each a sweep
 0 → +A → 0 → −A → 0 with smooth ramps and holds, as the steering protocol turns the wheel.
 At every control tick (50 Hz) the software turns the targets (body frame, known to it) into θ*
-by the rhythm IK, the body image turns θ* into muscle lengths and servo angles, and the slack
-guard keeps every wire taut: open loop, sensors only (:class:`ReachSoftware`). The simulator's
+by the rhythm IK, the body image turns θ* into muscle lengths and servo angles (over the first
+hold the lengths go smoothly from what the units hold to that command), and the slack guard
+keeps every wire taut: open loop, sensors only (:class:`ReachSoftware`). The simulator's
 hand pose (``sim.oracle.Oracle.hand_pose``) is read for the metrics and the trace only.
 """
 
@@ -128,7 +129,8 @@ def reach_targets_at(
 
 class ReachSoftware:
     """The robot's software of the reach protocol: hand targets → θ* (rhythm IK) → muscle
-    lengths and servo angles (body image) → the slack guard. It reads the robot's sensors only
+    lengths and servo angles (body image; the lengths reached from the held ones over the first
+    hold) → the slack guard. It reads the robot's sensors only
     (``loop.interface.RobotInterface``), never the simulator's truth.
 
     Args:
@@ -145,6 +147,20 @@ class ReachSoftware:
         self.start = initial_hand_poses(robot)
         self.theta = robot.keyframe("initial")
         self.ik_failures = 0
+        self.held: np.ndarray | None = None  # the measured lengths at the first tick, m
+
+    def _blend_in(self, lengths: np.ndarray, t: float, sensors: MuscleSensors) -> np.ndarray:
+        """``lengths`` (m), reached from the lengths measured at the first tick in a smooth
+        ramp over the first hold (``hold_s``; the target does not move then): the body image's
+        first command differs from what the units hold after the initial posture, and a jump
+        to it jerks the arm (Tern, seed 1, geometric image: a wire at its 300 N limit and the
+        hand error from 99 to 186 mm within 0.1 s)."""
+        if self.held is None:
+            self.held = np.array(sensors.lengths, dtype=float)
+        hold = self.config.hold_s
+        frac = 1.0 if hold <= 0 else min(1.0, (t + self.config.control_dt) / hold)
+        frac = 0.5 - 0.5 * np.cos(np.pi * frac)
+        return self.held + frac * (np.asarray(lengths, dtype=float) - self.held)
 
     def tick(
         self, robot: RobotInterface, t: float, sensors: MuscleSensors
@@ -162,7 +178,7 @@ class ReachSoftware:
         measured = sensors.tensions if self.config.tensions == "measured" else None
         cmd = self.controller.command(theta, measured_tensions=measured)
         dt = self.config.control_dt
-        lengths = self.guard.lengths(cmd.lengths, sensors.tensions, dt)
+        lengths = self.guard.lengths(self._blend_in(cmd.lengths, t, sensors), sensors.tensions, dt)
         robot.command_lengths(lengths)
         robot.command_servos(cmd.servo_angles)
         robot.step(dt)
