@@ -74,6 +74,7 @@ LONG_WORK = (
     ("bodyimage.experiments.learning", "LearningRun"),
     ("bodyimage.experiments.demo", "steer_and_record"),
     ("bodyimage.experiments.demo", "run_demo"),
+    ("bodyimage.experiments.reaching", "reach_and_record"),
     ("bodyimage.selfimage.pretrain", "pretrain"),
     ("bodyimage.posture.table1", "table1"),
     ("bodyimage.report.render", "render_camera"),

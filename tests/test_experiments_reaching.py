@@ -83,6 +83,7 @@ def test_the_targets_move_the_initial_hand_pose(tern):
         ({"axes": ("y", "w")}, "axes"),
         ({"axes": ()}, "axes"),
         ({"ramp_s": 0}, "ramp_s"),
+        ({"camera_dt": -0.1}, "camera_dt"),
         ({"severity": 9}, "Severity"),
     ],
 )
@@ -112,10 +113,13 @@ def test_the_software_commands_through_the_interface_only(tern, geometric):
 
 def test_the_commands_do_not_depend_on_the_truth(tern, geometric, monkeypatch):
     """The same run with an oracle that lies (a hand 1 m off, joints 0.3 rad off) commands the
-    same muscle lengths and servo angles bit for bit: the truth reaches the metrics only."""
+    same muscle lengths and servo angles bit for bit, and vision sees the same hands: the
+    truth reaches the metrics only."""
     from bodyimage.sim.oracle import Oracle
 
-    cfg = ReachingConfig(amplitude_mm=20, axes=("z",), ramp_s=0.3, hold_s=0.1)
+    cfg = ReachingConfig(
+        amplitude_mm=20, axes=("z",), ramp_s=0.3, hold_s=0.1, width=480, height=360
+    )
     honest, honest_trace = run_reaching(3, geometric, cfg)
     hand, qpos = Oracle.hand_pose, Oracle.qpos_nominal_order
     monkeypatch.setattr(Oracle, "hand_pose", lambda o, s: (hand(o, s)[0] + 1.0, hand(o, s)[1]))
@@ -124,7 +128,9 @@ def test_the_commands_do_not_depend_on_the_truth(tern, geometric, monkeypatch):
     commanded = [
         n
         for n in honest_trace.table.names
-        if n.startswith(("length_commanded_m.", "servo_commanded_rad.", "joint_target_rad."))
+        if n.startswith(
+            ("length_commanded_m.", "servo_commanded_rad.", "joint_target_rad.", "hand_measured_m.")
+        )
     ]
     for a, b in zip(honest_trace.table.rows, lied_trace.table.rows, strict=True):
         assert [a[n] for n in commanded] == [b[n] for n in commanded]
@@ -164,6 +170,10 @@ def test_steer_reach_on_tern_writes_its_files_and_metrics(
     ticks = int(round(doc["duration_s"] / 0.02))
     assert len(trace["time_s"]) == ticks
     np.testing.assert_allclose(trace["time_s"][[0, -1]], [0.02, doc["duration_s"]], atol=1e-9)
+    # Vision measured the hand at every fifth tick (10 Hz), to a few mm of the truth.
+    seen = ~np.isnan(trace["hand_measured_m.right_x"])
+    assert seen[::5].all() and not seen[1::5].any()
+    assert doc["camera_dt"] == 0.1 and doc["marker_hand_error_mm_by_arm"]["right"]["median"] < 10.0
     error = trace["hand_error_true_mm.right"]
     assert np.median(error) == pytest.approx(doc["hand_error_mm"]["median"], rel=1e-6)
     assert np.ptp(trace["hand_target_m.right_z"]) == pytest.approx(0.05, abs=1e-6)  # ±25 mm

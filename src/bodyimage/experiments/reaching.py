@@ -37,6 +37,7 @@ from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 from bodyimage.trace import TRACE_FILE, Trace, columns
+from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
 
 #: The plot ``steer --task reach`` writes beside metrics.json.
 HAND_ERROR_PLOT = "hand_error.png"
@@ -59,6 +60,9 @@ class ReachingConfig:
         ramp_s: duration of each ramp, s.
         hold_s: duration of each hold, s (also the hold at the initial pose first).
         control_dt: control period (IK, body image, commands), s.
+        camera_dt: head-camera period for the hand poses vision measures (relative to the
+            marker board; recorded, not used by the control), s (0: no camera).
+        width, height: head-camera image size, px.
         severity: the simulated robot's severity (``sim.deform.DEFAULT_SEVERITY``; 0 = ideal).
         tensions: what the body image is inverted at each tick: ``planned`` (the holding
             tensions of the posture, as steering does) or ``measured`` (the load cells' last
@@ -71,6 +75,9 @@ class ReachingConfig:
     ramp_s: float = 2.0
     hold_s: float = 1.0
     control_dt: float = 0.02
+    camera_dt: float = 0.1
+    width: int = 960
+    height: int = 720
     severity: float = DEFAULT_SEVERITY
     tensions: str = "planned"
 
@@ -85,8 +92,8 @@ class ReachingConfig:
             raise InvalidInputError(f"axes must be some of x, y, z; got {list(self.axes)}.")
         if self.tensions not in TENSION_SOURCES:
             raise UnknownNameError("tension source", self.tensions, TENSION_SOURCES)
-        if self.ramp_s <= 0 or self.hold_s < 0 or self.control_dt <= 0:
-            raise InvalidInputError("ramp_s and control_dt must be > 0 and hold_s ≥ 0.")
+        if self.ramp_s <= 0 or self.hold_s < 0 or self.control_dt <= 0 or self.camera_dt < 0:
+            raise InvalidInputError("ramp_s and control_dt must be > 0, hold_s and camera_dt ≥ 0.")
 
     @property
     def duration(self) -> float:
@@ -148,6 +155,23 @@ class ReachSoftware:
         self.theta = robot.keyframe("initial")
         self.ik_failures = 0
         self.held: np.ndarray | None = None  # the measured lengths at the first tick, m
+        self.estimator = JointAngleEstimator(
+            robot,
+            MarkerLayout.nominal(robot, "reach"),
+            config.width,
+            config.height,
+            self.posture.rhythm,
+        )
+
+    def hands_seen(self, robot: RobotInterface) -> dict[str, np.ndarray | None]:
+        """Each hand site's position (m, body frame) in a new head-camera frame of ``robot``,
+        relative to the marker board (None: a marker it needs was not seen)."""
+        frame = robot.camera_image(self.config.width, self.config.height)
+        seen = self.estimator.observe(frame).hands
+        return {
+            side: None if hand.object_relative is None else hand.object_relative[:3, 3].copy()
+            for side, hand in seen.items()
+        }
 
     def _blend_in(self, lengths: np.ndarray, t: float, sensors: MuscleSensors) -> np.ndarray:
         """``lengths`` (m), reached from the lengths measured at the first tick in a smooth
@@ -189,12 +213,14 @@ class ReachSoftware:
 class ReachingTrace:
     """Time series of one run; ``table`` has every quantity at every control tick
     (docs/formats.md, "Traces"), ``time_s`` and ``hand_error_mm`` (per arm, true hand to its
-    target) are for the plots."""
+    target) are for the plots, ``marker_error_mm`` (per arm, vision's hand position against
+    the true one, at the camera ticks where it saw the hand) for the metrics."""
 
     table: Trace = field(default_factory=Trace)
     time_s: list[float] = field(default_factory=list)
     hand_error_mm: dict[str, list[float]] = field(default_factory=dict)
     orientation_error_deg: dict[str, list[float]] = field(default_factory=dict)
+    marker_error_mm: dict[str, list[float]] = field(default_factory=dict)
 
 
 @dataclass
@@ -219,13 +245,14 @@ class _ReachTally:
 def _hand_columns(
     targets: dict[str, HandTarget],
     rotations: dict[str, np.ndarray],
+    seen: dict[str, np.ndarray | None] | None,
     oracle: Oracle,
     trace: ReachingTrace,
-) -> dict[str, float]:
-    """The trace's hand columns of one tick (target and true position m, position error mm,
-    orientation error deg against the targets' ``rotations``, per arm), the errors also
-    appended to ``trace``'s lists."""
-    row: dict[str, float] = {}
+) -> dict[str, float | None]:
+    """The trace's hand columns of one tick, per arm: target, vision's (``seen``, m; None: no
+    frame this tick) and true position m, position error mm, orientation error deg against
+    the targets' ``rotations``; the errors also appended to ``trace``'s lists."""
+    row: dict[str, float | None] = {}
     for side, target in targets.items():
         pos, rot = oracle.hand_pose(side)
         error = 1000.0 * float(np.linalg.norm(pos - target.position))
@@ -233,8 +260,16 @@ def _hand_columns(
         angle = float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
         trace.hand_error_mm.setdefault(side, []).append(error)
         trace.orientation_error_deg.setdefault(side, []).append(angle)
+        trace.marker_error_mm.setdefault(side, [])
+        measured = None if seen is None else seen.get(side)
+        if measured is not None:
+            trace.marker_error_mm[side].append(1000.0 * float(np.linalg.norm(measured - pos)))
         xyz = [f"{side}_{a}" for a in "xyz"]
         row.update(columns("hand_target_m", xyz, target.position))
+        if measured is None:
+            row.update(dict.fromkeys((f"hand_measured_m.{n}" for n in xyz), None))
+        else:
+            row.update(columns("hand_measured_m", xyz, measured))
         row.update(columns("hand_true_m", xyz, pos))
         row[f"hand_error_true_mm.{side}"] = error
         row[f"hand_orientation_error_true_deg.{side}"] = angle
@@ -269,13 +304,16 @@ def run_reaching(
     sensors = plant.sensors()
     t0 = plant.time
     rotations = {side: rot for side, (_, rot) in software.start.items()}
+    every = 0 if config.camera_dt == 0 else max(1, round(config.camera_dt / config.control_dt))
     for k in range(ticks):
         t = k * config.control_dt
         targets, theta, lengths, cmd = software.tick(plant, t, sensors)
         sensors = plant.sensors()
+        seen = software.hands_seen(plant) if every and k % every == 0 else None
         tally.add(t, sensors, theta, oracle.qpos_nominal_order())  # truth: metrics only
         trace.time_s.append(plant.time - t0)
-        row = {"time_s": plant.time - t0, **_hand_columns(targets, rotations, oracle, trace)}
+        hands = _hand_columns(targets, rotations, seen, oracle, trace)
+        row = {"time_s": plant.time - t0, **hands}
         trace.table.append(record.row(row, lengths, cmd.servo_angles, sensors, theta, oracle))
         if progress is not None:
             offset = 1000.0 * target_offset(t, config)
@@ -322,6 +360,7 @@ def _reach_result(
         axes=tuple(config.axes),
         cycles=config.cycles,
         duration_s=config.duration,
+        camera_dt=config.camera_dt,
         tensions=config.tensions,
         hand_error_mm=_stats(every),
         hand_error_mm_by_arm={side: _stats(errors[side]) for side in errors},
@@ -329,6 +368,9 @@ def _reach_result(
             side: _stats(v) for side, v in trace.orientation_error_deg.items()
         },
         joint_error_deg_rms=float(np.degrees(np.sqrt(np.mean(joint**2)))),
+        marker_hand_error_mm_by_arm={
+            side: _stats(v) if v else None for side, v in trace.marker_error_mm.items()
+        },
         ik_failures=software.ik_failures,
         tension_min_N=tally.tensions_min,
         tension_max_N=tally.tensions_max,
@@ -360,6 +402,7 @@ def reach_and_record(
         _displacements(trace, "hand_target_m"),
         _displacements(trace, "hand_true_m"),
         trace.hand_error_mm,
+        _displacements(trace, "hand_measured_m"),
         folder / HAND_ERROR_PLOT,
         title=f"Reaching, {result.robot}, seed {seed}, {which} body image",
     )
@@ -368,12 +411,12 @@ def reach_and_record(
 
 def _displacements(trace: ReachingTrace, quantity: str) -> dict[str, list[float]]:
     """``quantity``'s (a position column of the trace, m) displacement from its first target
-    position along each swept axis, mm, per ``{side} {axis}``."""
+    position along each body-frame axis, mm, per ``{side} {axis}`` (NaN for an empty cell)."""
     rows = trace.table.rows
     out: dict[str, list[float]] = {}
     for side in trace.hand_error_mm:
         for axis in "xyz":
             start = rows[0][f"hand_target_m.{side}_{axis}"]
-            series = [1000.0 * (row[f"{quantity}.{side}_{axis}"] - start) for row in rows]
-            out[f"{side} {axis}"] = series
+            cells = [row[f"{quantity}.{side}_{axis}"] for row in rows]
+            out[f"{side} {axis}"] = [np.nan if c is None else 1000.0 * (c - start) for c in cells]
     return out

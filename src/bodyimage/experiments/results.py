@@ -187,6 +187,7 @@ class ReachingResult:
         amplitude_mm, axes, cycles: the protocol (the targets' sweep, mm, along the body-frame
             axes in turn).
         duration_s: the protocol's length, s.
+        camera_dt: the head camera's period, s (0: no camera).
         tensions: what the body image was inverted at, ``planned`` or ``measured``.
         hand_error_mm: the true hand site's distance from its target over every control tick and
             arm: ``{"median", "rms", "max"}``, mm.
@@ -194,6 +195,9 @@ class ReachingResult:
         hand_orientation_error_deg_by_arm: per arm, the true hand's rotation from its target's
             orientation, ``{"median", "rms", "max"}``, deg.
         joint_error_deg_rms: the muscle-driven joints' true angles against θ*, RMS, deg.
+        marker_hand_error_mm_by_arm: per arm, the hand position vision measured (relative to
+            the marker board, at the camera ticks) against the true one, ``{"median", "rms",
+            "max"}``, mm (None: never seen, or no camera).
         ik_failures: control ticks whose targets the rhythm IK did not reach (the last θ* held).
         tension_min_N, tension_max_N: the wires' tension range (the minimum after the first
             second).
@@ -211,11 +215,13 @@ class ReachingResult:
     axes: tuple[str, ...]
     cycles: int
     duration_s: float
+    camera_dt: float
     tensions: str
     hand_error_mm: Mapping[str, float]
     hand_error_mm_by_arm: Mapping[str, Mapping[str, float]]
     hand_orientation_error_deg_by_arm: Mapping[str, Mapping[str, float]]
     joint_error_deg_rms: float
+    marker_hand_error_mm_by_arm: Mapping[str, Mapping[str, float] | None]
     ik_failures: int
     tension_min_N: float
     tension_max_N: float

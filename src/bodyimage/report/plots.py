@@ -70,18 +70,22 @@ def plot_hand_tracking(
     target_mm: Mapping[str, Sequence[float]],
     true_mm: Mapping[str, Sequence[float]],
     error_mm: Mapping[str, Sequence[float]],
+    measured_mm: Mapping[str, Sequence[float]] | None,
     path: Path,
     title: str = "Hand tracking",
 ) -> Path:
-    """A hand tracking a moving target: above, the target's and the true hand's displacement
-    (mm) per named series (e.g. ``right y``), the target dashed; below, each arm's hand error
-    (mm, true hand to its target) over time (s).
+    """A hand tracking a moving target: above, the target's, the true hand's and the
+    marker-measured hand's displacement (mm) per named series (e.g. ``right y``), the target
+    dashed, the markers' as dots; below, each arm's hand error (mm, true hand to its target)
+    over time (s).
 
     Args:
         time_s: sample times, s.
         target_mm: per series, the target's displacement at each time, mm.
         true_mm: per series (the same names), the true hand's displacement, mm.
         error_mm: per arm, the hand error at each time, mm.
+        measured_mm: per series, the displacement the AR markers measured, mm, NaN where
+            none (None: no markers).
         path: PNG file to write.
     """
     t = np.asarray(time_s, dtype=float)
@@ -91,10 +95,12 @@ def plot_hand_tracking(
         colour = colours[k % len(colours)]
         top.plot(t, series, "--", color=colour, lw=1.2, label=f"{name} target")
         top.plot(t, true_mm[name], color=colour, lw=1.4, label=f"{name} true (simulator)")
+        if measured_mm is not None:
+            top.plot(t, measured_mm[name], ".", color=colour, ms=2.5, label=f"{name} AR marker")
     top.set_ylabel("displacement [mm]")
     top.set_title(title)
     top.grid(alpha=0.3)
-    top.legend(loc="upper right", fontsize=7, ncol=2)
+    top.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     for side, series in error_mm.items():
         e = np.asarray(series, dtype=float)
         bottom.plot(t, e, lw=1.4, label=f"{side} hand, median {np.median(e):.1f} mm")
@@ -102,7 +108,7 @@ def plot_hand_tracking(
     bottom.set_ylabel("hand error [mm]")
     bottom.set_ylim(bottom=0.0)
     bottom.grid(alpha=0.3)
-    bottom.legend(loc="upper right", fontsize=8)
+    bottom.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     return save_figure(fig, path)
 
 
