@@ -195,3 +195,11 @@ def test_the_other_tasks_options_are_refused_first(tmp_path, robot, argv, named)
     task = "reach task" if named == "--amplitude-mm" else "wheel task"
     failed(result, named, task)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("amplitude", ["0", "500", "nan"])
+def test_an_amplitude_the_protocol_cannot_take_is_refused_first(tmp_path, amplitude):
+    out = tmp_path / "o"
+    argv = ["--robot", str(OTHER_TOML), "steer", "--amplitude-mm", amplitude, "-o", str(out)]
+    failed(runner.invoke(app, argv), "amplitude", "mm")
+    assert not out.exists()
