@@ -191,6 +191,16 @@ class HandIK:
             mujoco.mju_mulMatVec3(pos, xmat, target.position)
             mujoco.mju_addTo3(pos, xpos)
 
+    def world_target(
+        self, target: HandTarget, start: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """``target``'s pose in the world frame with the body frame where ``start`` (a full
+        qpos, rad; not checked) puts it: position (3,) in m and quaternion ``[w, x, y, z]`` (4,),
+        None for a position-only target."""
+        pos, quat = np.zeros(3), np.array([1.0, 0.0, 0.0, 0.0])
+        self._to_world(target, start, pos, quat)
+        return pos, (quat if target.quaternion is not None else None)
+
     def _set_target(self, target: HandTarget, start: np.ndarray) -> Workspace:
         """The workspace of ``target``'s arm with the target set in the world frame."""
         ws = self._ws[target.side]

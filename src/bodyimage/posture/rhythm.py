@@ -18,6 +18,14 @@ procedure then applies the largest share ``s`` of the rhythm's scapula motion (f
 bisection, ``s`` in [0, 1); ``s = 0`` is step 2's posture) with which step 4 converges, and
 reports ``s`` as ``rhythm_scale``; wherever the full rhythm reaches the target, ``s = 1`` and the
 result is the paper's procedure exactly.
+
+Where step 2 cannot converge (a joint limit blocks it, or the target lies out of the fixed
+scapula's reach), the procedure carries on from step 2's closest posture, and the result says so
+(:attr:`RhythmResult.fixed_scapula_converged`).
+
+``procedure="coupled"`` replaces steps 2-4 by one solve that holds the rhythm on the *final*
+posture (:mod:`bodyimage.posture.coupled`): the scapula at A × the final shoulder angle, within
+the ranges of both. The paper's four steps stay the default.
 """
 
 from __future__ import annotations
@@ -28,12 +36,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError, UnknownNameError
+from bodyimage.posture.coupled import CoupledRhythm
 from bodyimage.posture.ik import HandIK, IKResult
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel
 
 #: The paper's human reference value of the rhythm ratio (Kengoro's description has it).
 DEFAULT_RHYTHM_RATIO = 1.0 / 2.7
+#: The rhythm procedures: the paper's four steps (the default) and the coupled solve.
+PROCEDURES = ("paper", "coupled")
 
 
 @dataclass(frozen=True)
@@ -51,6 +62,8 @@ class RhythmResult:
         scapula: whether steps 3 and 4 were run.
         rhythm_scale: share of step 3's scapula motion applied: 1 as the paper states it, less
             when the full motion leaves the target out of reach (see the module docstring).
+        procedure: ``paper`` (the four steps) or ``coupled`` (one solve on the rhythm, whose
+            ``fixed_scapula`` is its ``final``: it has no fixed-scapula stage).
     """
 
     side: str
@@ -61,6 +74,13 @@ class RhythmResult:
     clipped: tuple[str, ...] = ()
     scapula: bool = True
     rhythm_scale: float = 1.0
+    procedure: str = "paper"
+
+    @property
+    def fixed_scapula_converged(self) -> bool:
+        """Whether step 2 reached the target; False: a joint limit (or the fixed scapula's
+        reach) blocked it and steps 3-4 carried on from its closest posture."""
+        return self.fixed_scapula.converged
 
     @property
     def reach_limited(self) -> bool:
@@ -95,6 +115,9 @@ class RhythmIK:
             of it that converges (reported); False: the procedure exactly as stated, which then
             fails for those targets.
         limit_steps: bisection steps of the reach limit (resolution 2^-steps of the motion).
+        procedure: ``paper`` (the four steps, the default) or ``coupled`` (the rhythm held on
+            the final posture, :mod:`bodyimage.posture.coupled`; ``reach_limited`` does not
+            apply: it always holds the full rhythm).
     """
 
     def __init__(
@@ -106,7 +129,11 @@ class RhythmIK:
         initial: np.ndarray | str = "initial",
         reach_limited: bool = True,
         limit_steps: int = 6,
+        procedure: str = "paper",
     ):
+        if procedure not in PROCEDURES:
+            raise UnknownNameError("rhythm procedure", procedure, PROCEDURES)
+        self.procedure = procedure
         self.ik = ik if ik is not None else HandIK()
         self.reach_limited = bool(reach_limited)
         if limit_steps < 1:
@@ -131,6 +158,14 @@ class RhythmIK:
             lim = robot.joint_limits([a for a, _ in coupled])
             self._side[side] = (scap_names, scap_idx, shoulder_idx, lim)
             self._scapula_fixed[side] = self.ik.free_mask(side, scap_names)
+        self.coupled = CoupledRhythm(self.ik, self.pairs, ratio) if procedure == "coupled" else None
+
+    def held_joints(self, side: str) -> tuple[str, ...]:
+        """The scapula joints of ``side`` held in the final solve: all of them in the paper's
+        procedure, those without a rhythm partner in the coupled one."""
+        if self.coupled is not None:
+            return self.coupled.arms[side].held
+        return self._side[side][0]
 
     def solve(
         self, target: HandTarget, *, scapula: bool = True, initial: np.ndarray | None = None
@@ -153,6 +188,8 @@ class RhythmIK:
         scap_names, scap_idx, _, _ = self._side[target.side]
         ik = self.ik
         # Steps 1-2: from the initial posture, scapula fixed.
+        if scapula and self.coupled is not None:
+            return self._coupled_result(target, q_init)
         first = ik.solve(target, q_init, frozen=scap_names)
         if not scapula:
             return RhythmResult(target.side, self.ratio, first, first, {}, (), False)
@@ -171,6 +208,22 @@ class RhythmIK:
         final = None if hopeless else ik.solve(target, q_mid, frozen=scap_names)
         final, scale = self._limit_to_reach(target, first, final, moved)
         return self._result(target.side, first, final, commanded, moved, scale)
+
+    def _coupled_result(self, target: HandTarget, q_init: np.ndarray) -> RhythmResult:
+        """The coupled procedure's result: one solve, the rhythm exact on the final posture."""
+        assert self.coupled is not None
+        final = self.coupled.solve(target, q_init)
+        _, scap_idx, shoulder_idx, _ = self._side[target.side]
+        names = [self.robot.joint_names[i] for i in scap_idx]
+        commanded = self.ratio * final.qpos[shoulder_idx]
+        return RhythmResult(
+            side=target.side,
+            ratio=self.ratio,
+            fixed_scapula=final,
+            final=final,
+            scapula_commanded=dict(zip(names, commanded.tolist(), strict=True)),
+            procedure="coupled",
+        )
 
     def _limit_to_reach(
         self, target: HandTarget, first: IKResult, final: IKResult | None, moved: np.ndarray
@@ -234,7 +287,7 @@ class RhythmIK:
         With ``vectorized``, steps 2 and 4 are each solved for all targets together
         (:meth:`HandIK.solve_many`); otherwise target by target with :meth:`solve`.
         """
-        if not vectorized:
+        if not vectorized or (scapula and self.coupled is not None):
             return [self.solve(t, scapula=scapula) for t in targets]
         for i, t in enumerate(targets):
             if not isinstance(t, HandTarget):
