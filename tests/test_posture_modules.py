@@ -23,6 +23,7 @@ ORDER = (
     "schedule",
     "batch",
     "ik",
+    "coupled",
     "rhythm",
     "table1",
 )

@@ -54,6 +54,21 @@ def test_every_solver_reaches_the_seen_hand_pose_and_uses_the_scapula_its_own_wa
     np.testing.assert_allclose(solved["scapula-fixed"][scap], initial[scap], atol=1e-9)
     assert np.abs(solved["rhythm"][scap] - initial[scap]).max() > np.radians(0.5)
     assert not np.allclose(solved["plain"], solved["rhythm"], atol=1e-3)
+    # The coupled rhythm: the scapula exactly A × the final shoulder angle, pitch held.
+    coupled = solved["coupled-rhythm"]
+    shoulder = robot.qpos_index(["left_shoulder_roll", "left_shoulder_yaw"])
+    np.testing.assert_allclose(coupled[scap[[0, 2]]], coupled[shoulder] / 2.7, atol=1e-12)
+    assert coupled[scap[1]] == initial[scap[1]]
+
+
+def test_the_coupled_teacher_needs_the_coupled_posture_ik(setup):
+    robot, estimators = setup
+    paper = estimators["rhythm"].posture
+    with pytest.raises(InvalidInputError, match="coupled-rhythm estimation IK needs the coupled"):
+        JointAngleEstimator(
+            robot, MarkerLayout.nominal(robot), 320, 240, posture=paper, solver="coupled-rhythm"
+        )
+    assert estimators["coupled-rhythm"].posture.procedure == "coupled"
 
 
 def test_the_anchored_teacher_moves_the_belief_only_as_far_as_the_seen_hand_needs(setup):

@@ -369,6 +369,29 @@ def network_option():
     )
 
 
+def procedure_option():
+    """--procedure: the rhythm procedure of ``ik`` (posture/rhythm.py, PROCEDURES)."""
+    return typer.Option(
+        "paper",
+        "--procedure",
+        help="The rhythm procedure: paper (its four steps: the scapula at A × the shoulder "
+        "angle solved with the scapula held) or coupled (one solve holding the rhythm on the "
+        "final posture, within the ranges of scapula and shoulder: reaches every target a "
+        "posture on the rhythm reaches).",
+    )
+
+
+def check_procedure(procedure: str) -> None:
+    """Refuse a ``--procedure`` that is not one of ``posture.rhythm.PROCEDURES``."""
+    from bodyimage.formats import excerpt
+    from bodyimage.posture.rhythm import PROCEDURES
+
+    if procedure not in PROCEDURES:
+        raise InvalidInputError(
+            f"--procedure must be {' or '.join(PROCEDURES)}; got {excerpt(procedure)}."
+        )
+
+
 def fail(message: str) -> None:
     """Print an error (one line, on stderr, as plain text) and exit with status 2."""
     line = one_line(str(message))
@@ -670,6 +693,7 @@ def ik_command(
         help="Always apply the full rhythm, even where it leaves the target out of reach "
         "(default: apply the largest share that reaches it, reported as rhythm_scale).",
     ),
+    procedure: str = procedure_option(),
     workers: int = typer.Option(
         1,
         "--workers",
@@ -691,6 +715,7 @@ def ik_command(
     from bodyimage.io import check_output_file
     from bodyimage.posture import files
 
+    check_procedure(procedure)
     to_stdout = str(output) == files.STDIO
     if not to_stdout:
         check_output_file(output, *([] if str(input_path) == files.STDIO else [input_path]))
@@ -702,6 +727,7 @@ def ik_command(
         rhythm_ratio,
         reach_limited=not strict_rhythm,
         scapula=not no_scapula,
+        procedure=procedure,
     )
     rhythm = spec.build(_hand_ik(robot))  # the cached hand IK (fuzzing runs ik in-process)
     targets = files.read_targets(input_path, robot.arms)

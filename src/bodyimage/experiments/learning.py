@@ -41,6 +41,7 @@ from bodyimage.formats import FORMAT_VERSION, cut, excerpt
 from bodyimage.io import atomic_write_json, json_bytes, json_loads, write_new_file
 from bodyimage.loop import MuscleSensors, PostureSolver, look, move_to
 from bodyimage.loop.targets import TargetSpread, wheel_targets
+from bodyimage.posture import HandIK, RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel, robot_or_default
 from bodyimage.robot.wheel import WheelGeometry
@@ -129,7 +130,9 @@ class LearningConfig:
         tilt_deg: largest extra rotation of a target's orientation, deg.
         relative_to: ``object`` (the paper's estimate) or ``camera`` (the ablation).
         estimator_ik: the IK that turns a seen hand pose into teacher joint angles: ``rhythm``
-            (the paper: the same IK as posture generation), ``scapula-fixed`` or ``plain``
+            (the paper: the same IK as posture generation), ``coupled-rhythm`` (the coupled
+            rhythm procedure, posture/coupled.py, for posture generation and the teacher
+            alike: the same IK), ``scapula-fixed`` or ``plain``
             (ablations), or ``anchored`` (the hand pose solved from, and pulled toward, the
             body image's prediction from the measured lengths and tensions; servo joints at
             their commands) and ``anchored-arm`` (the same, the servo joints held there)
@@ -570,7 +573,10 @@ class LearningRun:
         self.update_config = update_config or ONLINE_UPDATE
         self.cache_dir = cache_dir
         self.progress = progress or (lambda done, total, msg: None)
-        self.posture = PostureSolver(self.robot)
+        procedure = "coupled" if self.config.estimator_ik == "coupled-rhythm" else "paper"
+        self.posture = PostureSolver(
+            self.robot, RhythmIK(HandIK(self.robot), procedure=procedure)
+        )
         self._servo = self.robot.qpos_index(self.robot.servo_joint_names)
         self._learned = self.robot.qpos_index(self.robot.learned_joint_names)
         self._arm = {s: self.robot.qpos_index(self.robot.arm_joints(s)) for s in self.robot.arms}

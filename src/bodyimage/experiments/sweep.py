@@ -75,6 +75,13 @@ CONDITIONS: dict[str, Condition] = {
             {"estimator_ik": "plain"},
         ),
         Condition(
+            "coupled-rhythm",
+            "posture generation and the teacher's IK hold the rhythm on the final posture (the "
+            "scapula at A × the final shoulder angle, one coupled solve: posture/coupled.py) "
+            "instead of the paper's four steps",
+            {"estimator_ik": "coupled-rhythm"},
+        ),
+        Condition(
             "scapula-fixed",
             "teacher joint angles from the IK with the scapula fixed at the initial posture",
             {"estimator_ik": "scapula-fixed"},

@@ -136,7 +136,7 @@ class CoupledRhythm:
             on the rhythm and within the joint ranges.
         """
         arm = self.arms[target.side]
-        chain, cfg = arm.chain, self.cfg
+        chain = arm.chain
         sl = chain.qslice
         world = self.ik.world_target(target, start)
         held = start[sl]

@@ -3,7 +3,7 @@
 Two formats each way (docs/formats.md, "ik"):
 
 - JSON, one document: ``{"targets": [...]}`` in (schema ``ik_targets``), ``{"format_version",
-  "rhythm_ratio", "scapula", "strict_rhythm", "results": [...]}`` out (schema ``ik_result``);
+  "rhythm_ratio", "scapula", "strict_rhythm", "procedure", "results": [...]}`` out (schema ``ik_result``);
 - JSON Lines (a name ending ``.jsonl``, or ``-`` for standard input or output): one target a line
   in (schema ``ik_target``); out, a header line with the four settings, then one result a line.
 
@@ -246,12 +246,15 @@ class SolverSpec:
         ratio: rhythm ratio A, None for the description's.
         reach_limited: apply only the share of the rhythm that keeps the target in reach.
         scapula: run the rhythm's steps 3 and 4 (False: the fixed-scapula IK only).
+        procedure: ``paper`` (the four steps) or ``coupled`` (the rhythm held on the final
+            posture, ``posture.coupled``).
     """
 
     robot_file: str | None
     ratio: float | None
     reach_limited: bool
     scapula: bool
+    procedure: str = "paper"
 
     def build(self, hand_ik=None):
         """The solver (``hand_ik``: an already built ``HandIK`` of this spec's robot, else one
@@ -264,7 +267,9 @@ class SolverSpec:
             file = self.robot_file
             robot = default_robot() if file is None else RobotModel.from_file(file)
             hand_ik = HandIK(robot)
-        return RhythmIK(hand_ik, ratio=self.ratio, reach_limited=self.reach_limited)
+        return RhythmIK(
+            hand_ik, ratio=self.ratio, reach_limited=self.reach_limited, procedure=self.procedure
+        )
 
 
 def solve_record(rhythm, spec: SolverSpec, index: int, target: HandTarget) -> dict[str, Any]:
@@ -406,6 +411,7 @@ def result_header(rhythm_ratio: float, spec: SolverSpec) -> dict[str, Any]:
         "rhythm_ratio": rhythm_ratio,
         "scapula": spec.scapula,
         "strict_rhythm": not spec.reach_limited,
+        "procedure": spec.procedure,
     }
 
 

@@ -17,25 +17,31 @@ FAILURES = ("out_of_reach", "joint_limits", "not_converged")
 LIMIT_TOLERANCE = 1e-6
 
 
-def joints_at_limit(rhythm: RhythmIK, result: RhythmResult) -> list[str]:
-    """The arm's joints whose final angle lies at a bound of its range."""
+def joints_at_limit(rhythm: RhythmIK, result: RhythmResult, stage: str = "final") -> list[str]:
+    """The arm's joints whose angle in ``stage`` (``final`` or ``fixed_scapula``, step 2's
+    posture) lies at a bound of its range."""
     robot = rhythm.robot
     names = robot.arm_joints(result.side)
-    q = result.qpos[robot.qpos_index(names)]
+    q = getattr(result, stage).qpos[robot.qpos_index(names)]
     lim = robot.joint_limits(names)
     at = (q <= lim[:, 0] + LIMIT_TOLERANCE) | (q >= lim[:, 1] - LIMIT_TOLERANCE)
     return [n for n, a in zip(names, at, strict=True) if a]
 
 
+def _blocking(rhythm: RhythmIK, result: RhythmResult) -> list[str]:
+    """The joints step 2 moves (not the held scapula) at a bound in its closest posture."""
+    held = rhythm.robot.scapula_joints(result.side)
+    return [j for j in joints_at_limit(rhythm, result, "fixed_scapula") if j not in held]
+
+
 def failure_reason(rhythm: RhythmIK, target: HandTarget, result: RhythmResult) -> str | None:
     """None if ``result`` converged; else ``out_of_reach`` (no posture of the arm, with the
-    scapula where the procedure put it, reaches the target: exact chain geometry),
-    ``joint_limits`` (the closest posture found has joints the IK moves, not the held scapula,
-    at their limits) or
-    ``not_converged``."""
+    scapula where the procedure put it, reaches the target: exact chain geometry; in the coupled
+    procedure with its coupled scapula joints free), ``joint_limits`` (the closest posture found
+    has joints the IK moves, not the held scapula, at their limits) or ``not_converged``."""
     if result.converged:
         return None
-    scapula = list(rhythm.robot.scapula_joints(target.side))
+    scapula = list(rhythm.held_joints(target.side))
     if rhythm.ik.out_of_reach(target, result.qpos, frozen=scapula):
         return "out_of_reach"
     free_at_limit = [j for j in joints_at_limit(rhythm, result) if j not in scapula]
@@ -52,6 +58,8 @@ def result_record(
     fixed = robot.as_dict(result.fixed_scapula.qpos, arm)
     ori = result.final.orientation_error
     clipped = list(result.clipped)
+    paper = result.procedure == "paper" and result.scapula
+    step2 = result.fixed_scapula_converged
     return {
         "index": index,
         "arm": target.side,
@@ -64,6 +72,8 @@ def result_record(
         "joint_angles_rad": final,
         "joint_angles_deg": {k: float(np.degrees(v)) for k, v in final.items()},
         "fixed_scapula_joint_angles_rad": fixed,
+        "fixed_scapula_converged": step2 if paper else None,
+        "fixed_scapula_joints_at_limit": _blocking(rhythm, result) if paper and not step2 else [],
         "joints_at_limit": joints_at_limit(rhythm, result),
         "clipped_scapula_joints": clipped,
         "rhythm_scale": result.rhythm_scale,

@@ -156,7 +156,9 @@ class Observation:
 
 
 #: The IKs an estimator can use (see :class:`JointAngleEstimator`).
-ESTIMATION_SOLVERS = ("rhythm", "scapula-fixed", "plain", "anchored", "anchored-arm")
+ESTIMATION_SOLVERS = (
+    "rhythm", "coupled-rhythm", "scapula-fixed", "plain", "anchored", "anchored-arm"
+)  # fmt: skip
 #: The solvers that need an anchor posture.
 ANCHORED_SOLVERS = ("anchored", "anchored-arm")
 
@@ -174,7 +176,10 @@ class JointAngleEstimator:
             ``robot``).
         ik_tolerance: largest IK position residual accepted as an estimate (m).
         solver: which IK turns the hand pose into joint angles: ``rhythm`` (the paper: the same
-            four-step rhythm IK as posture generation), ``scapula-fixed`` (its steps 1-2 only:
+            four-step rhythm IK as posture generation), ``coupled-rhythm`` (the coupled rhythm
+            procedure, the rhythm held on the final posture: ``posture`` must be a
+            ``RhythmIK(procedure="coupled")``, the one posture generation uses; default one on
+            ``robot``), ``scapula-fixed`` (its steps 1-2 only:
             the scapula stays at the initial posture) or ``plain`` (one solve with the scapula
             free and no rhythm: the redundancy goes to the IK's posture term). The last two are
             ablations (docs/architecture.md, "Sweeps"). ``anchored``: one solve with the scapula
@@ -204,7 +209,15 @@ class JointAngleEstimator:
         cam = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, robot.head_camera)
         self.intrinsics = intrinsics_from_fovy(np.radians(robot.model.cam_fovy[cam]), width, height)
         self.detector = MarkerDetector(self.intrinsics, layout.sizes)
-        self.posture = posture if posture is not None else RhythmIK(HandIK(robot))
+        procedure = "coupled" if solver == "coupled-rhythm" else "paper"
+        if posture is None:
+            posture = RhythmIK(HandIK(robot), procedure=procedure)
+        elif solver in ("rhythm", "coupled-rhythm") and posture.procedure != procedure:
+            raise InvalidInputError(
+                f"The {solver} estimation IK needs the {procedure} rhythm procedure; the posture "
+                f"IK given runs the {posture.procedure} one."
+            )
+        self.posture = posture
         self.ik_tolerance = ik_tolerance
         self.camera_in_body_nominal = nominal_camera_in_body(robot)
 
@@ -298,5 +311,5 @@ class JointAngleEstimator:
             frozen = self.robot.servo_joints(target.side) if self.solver == "anchored-arm" else ()
             result = self.posture.ik.solve(target, anchor, reference=anchor, frozen=frozen)
             return result.qpos, result.converged, result.position_error
-        rhythm = self.posture.solve(target, scapula=self.solver == "rhythm")
+        rhythm = self.posture.solve(target, scapula=self.solver != "scapula-fixed")
         return rhythm.qpos, rhythm.converged, rhythm.final.position_error
