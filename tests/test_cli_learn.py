@@ -57,3 +57,11 @@ def test_a_long_unknown_name_is_quoted_cut_short(tmp_path):
     said = " ".join(result.output.split())
     assert result.exit_code == 2 and "Unknown condition" in said
     assert "x" * (NAME_CHARS + 1) not in said and len(said) < 400, len(said)
+
+
+def test_an_unknown_procedure_is_refused_before_anything_is_made(tmp_path):
+    out = tmp_path / "new"
+    result = runner.invoke(app, ["learn", "-o", str(out), "--procedure", "fast"])
+    assert result.exit_code == 2
+    assert "--procedure must be paper or coupled; got 'fast'" in " ".join(result.output.split())
+    assert not out.exists()

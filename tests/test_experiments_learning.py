@@ -217,3 +217,24 @@ def test_observers_see_each_posture_and_can_change_what_vision_estimated(tmp_pat
     groups = list(teacher.groups)
     assert not teacher.valid[:, groups.index("left_arm")].any()
     assert result.final.hand_error_mm_median > 0
+
+
+def test_the_coupled_rhythm_condition_commands_postures_on_the_rhythm(tmp_path):
+    """estimator_ik="coupled-rhythm" (`learn --procedure coupled`, the sweep's coupled-rhythm):
+    posture generation and the teacher share one coupled rhythm IK, so every commanded θ* has
+    the scapula exactly at A × its final shoulder angle; the paper's run does not."""
+    coupled = LearningRun(0, tmp_path / "c", replace(TINY, estimator_ik="coupled-rhythm"))
+    paper = LearningRun(0, tmp_path / "p", TINY)
+    assert coupled.posture.rhythm.procedure == "coupled"
+    assert paper.posture.rhythm.procedure == "paper"
+    robot = coupled.robot
+    pairs = [(a, b) for side in robot.arms for a, b in robot.rhythm_pairs(side)]
+    scap, shoulder = (robot.qpos_index([p[k] for p in pairs]) for k in (0, 1))
+    gaps = {"coupled": [], "paper": []}
+    for pair in task_targets(np.random.default_rng(3), 5, TINY):
+        for name, run in (("coupled", coupled), ("paper", paper)):
+            theta = run.posture.solve(pair)
+            assert theta is not None
+            gaps[name].append(np.abs(theta[scap] - robot.rhythm_ratio * theta[shoulder]).max())
+    assert max(gaps["coupled"]) < 1e-12
+    assert max(gaps["paper"]) > 1e-4  # A × step 2's shoulder, not the final one

@@ -369,15 +369,16 @@ def network_option():
     )
 
 
-def procedure_option():
-    """--procedure: the rhythm procedure of ``ik`` (posture/rhythm.py, PROCEDURES)."""
+def procedure_option(more: str = ""):
+    """--procedure: the rhythm procedure (posture/rhythm.py, PROCEDURES); ``more``: what the
+    command does with it."""
     return typer.Option(
         "paper",
         "--procedure",
         help="The rhythm procedure: paper (its four steps: the scapula at A × the shoulder "
         "angle solved with the scapula held) or coupled (one solve holding the rhythm on the "
         "final posture, within the ranges of scapula and shoulder: reaches every target a "
-        "posture on the rhythm reaches).",
+        "posture on the rhythm reaches)." + more,
     )
 
 
@@ -443,11 +444,19 @@ def model_info(
     as_json: bool = typer.Option(
         False, "--json", help="Print JSON instead of tables (docs/formats.md, model_info)."
     ),
+    run_pretraining: bool = typer.Option(
+        False,
+        "--pretrain",
+        help="Pretrain the body image on the geometric model if the cache has no pretraining "
+        "of this robot yet (minutes), to report each group's fit.",
+    ),
+    cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """The robot (name, body frame, camera, tensions) and its model's joints, muscles, groups,
-    arms and masses, as tables (or JSON)."""
+    """The robot (name, body frame, camera, tensions) and its model's joints, muscles, groups
+    (with each network's size and its pretraining's fit), arms and masses, as tables (or
+    JSON)."""
     import json
 
     from bodyimage.robot.model import RobotModel
@@ -456,11 +465,41 @@ def model_info(
     if model_path is not None:
         robot = RobotModel(model_path, description=robot.description)
     info = model_description(robot)
+    add_pretraining(info, robot, cache, run_pretraining)
     if as_json:
         typer.echo(json.dumps(info, indent=2))
         return
     for table in (_robot_table, _joints_table, _groups_table, _arms_table, _bodies_table):
         print_whole(table(info))
+
+
+def add_pretraining(info: dict, robot, cache: Path | None, run: bool) -> None:
+    """Each group's network size and its pretraining's fit (deg RMS on held-out geometric
+    samples, from the pretraining cache; with ``run``, pretrained first where the cache has
+    none) into the ``model info`` document ``info``."""
+    from bodyimage.selfimage.pretrain import (
+        FIT_WARNING_DEG,
+        PretrainConfig,
+        cached_report,
+        pretrain,
+    )
+
+    config = PretrainConfig.for_robot(robot)
+    folder = Path(cache) if cache is not None else default_cache_dir()
+    report = cached_report(robot, config, folder) if folder.is_dir() else None
+    if report is None and run:
+        report = pretrain(robot, config, pretraining_cache(cache, robot))[1]
+    fits = {} if report is None else report.fit_rms_deg
+    for group in info["groups"]:
+        group["hidden"] = config.hidden_of(group["name"])
+        group["fit_rms_deg"] = fits.get(group["name"])
+    samples = None if report is None else "held-out" if report.heldout_rms_deg else "training"
+    info["pretraining"] = {
+        "network": config.network,
+        "pretrained": report is not None,
+        "fit_samples": samples,
+        "fit_warning_deg": FIT_WARNING_DEG,
+    }
 
 
 def _robot_table(info: dict) -> Table:
@@ -511,13 +550,26 @@ def _joints_table(info: dict) -> Table:
 
 
 def _groups_table(info: dict) -> Table:
-    """The body image's muscle groups: joints and muscles."""
-    groups = Table(title="Muscle groups")
+    """The body image's muscle groups: joints, muscles, network size and pretraining fit."""
+    pre = info["pretraining"]
+    if pre["pretrained"]:
+        note = f"fit: deg RMS on {pre['fit_samples']} geometric samples"
+    else:
+        note = "fit: not pretrained yet (model info --pretrain)"
+    groups = Table(title="Muscle groups", caption=f"{pre['network']} networks; {note}")
     for col, key in (("group", "name"), ("joints", "joints"), ("muscles", "muscles")):
         longest = max(len(n) for g in info["groups"] for n in np.atleast_1d(g[key]))
         groups.add_column(col, no_wrap=True, min_width=longest)
+    groups.add_column("hidden units", justify="right")
+    groups.add_column("fit (deg)", justify="right", no_wrap=True)
     for g in info["groups"]:
-        groups.add_row(g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]))
+        fit = g["fit_rms_deg"]
+        shown = "-" if fit is None else f"{fit:.2f}"
+        if fit is not None and fit > pre["fit_warning_deg"]:
+            shown += f" (worse than {pre['fit_warning_deg']:g})"
+        groups.add_row(
+            g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]), str(g["hidden"]), shown
+        )
     return groups
 
 
@@ -975,12 +1027,16 @@ def learn_command(
         "swapped marker, blur, noise) before the software sees them.",
     ),
     network: str = network_option(),
+    procedure: str = procedure_option(
+        " Posture generation and the teacher's joint-angle estimate use the same one."
+    ),
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
     """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
     from bodyimage.io import output_folder
 
+    check_procedure(procedure)
     robot = plant_robot(ctx, robot_file, "learn")
     _check_learning_folder(output, resume, overwrite)
     from bodyimage.experiments.learning import LearningConfig, LearningRun
@@ -993,6 +1049,7 @@ def learn_command(
         min_frames=frames,
         corrupt_frames=corrupt_frames,
         network=network,
+        estimator_ik="coupled-rhythm" if procedure == "coupled" else "rhythm",
     )
     cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()

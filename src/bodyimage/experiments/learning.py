@@ -643,7 +643,7 @@ class LearningRun:
             "seed": self.seed,
             "config": asdict(self.config),
             "update": asdict(self.update_config),
-            "pretrain": json.loads(json.dumps(asdict(self.pretrain_config), default=str)),
+            "pretrain": self.pretrain_config.as_dict(),
         }
 
     def new_replay(self) -> Replay:

@@ -37,6 +37,9 @@ TABLE1_TARGETS = ("wheel", "initial")
 MAX_NAME_CHARS = 100
 #: The longest path of a model file (``model``, ``scene``): Linux's PATH_MAX.
 MAX_PATH_CHARS = 4096
+#: The most hidden units ``body_image.hidden`` may give a group network (a saved body image's
+#: bound, ``selfimage.body_image.MAX_HIDDEN``, is far above; 4096 units fit any muscle group).
+MAX_HIDDEN = 4096
 
 
 @dataclass(frozen=True)
@@ -116,6 +119,8 @@ class RobotDescription:
         pretraining_domain: (joint name or ``_``-suffix of joint names, low, high) in rad: joint
             ranges narrowed for the body image's pretraining.
         table1: Table I's arm, columns and target.
+        network_hidden: (group, hidden units) of the groups whose network size the description
+            gives (``body_image.hidden``); the others are sized by the network type.
         source: the TOML file it was read from (None: built in memory); not compared.
     """
 
@@ -132,6 +137,7 @@ class RobotDescription:
     pretraining_domain: tuple[tuple[str, float, float], ...]
     table1: Table1Description
     source: Path | None = field(default=None, compare=False)
+    network_hidden: tuple[tuple[str, int], ...] = ()
 
     @property
     def where(self) -> str:
@@ -291,7 +297,9 @@ class _Parser:
         tensions = self.table(top["tensions"], "tensions", ("working_N", "holding_N"))
         arms = self.arms(top["arms"])
         groups = self.groups(top["groups"], arms)
-        image = self.table(top.get("body_image", {}), "body_image", (), ("domain_deg",))
+        image = self.table(
+            top.get("body_image", {}), "body_image", (), ("domain_deg", "hidden")
+        )
         return RobotDescription(
             name=self.text(top["name"], "name"),
             model=self.file(top["model"], "model"),
@@ -306,6 +314,7 @@ class _Parser:
             pretraining_domain=self.domain(image.get("domain_deg", {}), arms),
             table1=self.table1(top.get("table1"), arms, groups),
             source=self.path,
+            network_hidden=self.hidden(image.get("hidden", {}), groups),
         )
 
     def arms(self, value: Any) -> tuple[ArmDescription, ...]:
@@ -419,6 +428,26 @@ class _Parser:
                 )
             lo, hi = self.interval(interval, f"{key}.{joint}")
             out.append((joint, math.radians(lo), math.radians(hi)))
+        return tuple(out)
+
+    def hidden(self, value: Any, groups: tuple[MuscleGroup, ...]) -> tuple[tuple[str, int], ...]:
+        """``body_image.hidden``: ``{group = hidden units}``, each a whole number in
+        [1, :data:`MAX_HIDDEN`], each key a group of the description."""
+        key = "body_image.hidden"
+        if not isinstance(value, dict):
+            raise self.fail(key, f"must be a table {{group = hidden units}}; got {_shown(value)}")
+        names = [g.name for g in groups]
+        out = []
+        for group, units in value.items():
+            gkey = f"{key}.{cut(group, 40)}"
+            if group not in names:
+                raise self.fail(gkey, f"names no muscle group (the groups: {', '.join(names)})")
+            if isinstance(units, bool) or not isinstance(units, int) or not 1 <= units <= MAX_HIDDEN:
+                raise self.fail(
+                    gkey, f"must be a whole number of hidden units from 1 to {MAX_HIDDEN:,}; "
+                    f"got {_shown(units)}",
+                )  # fmt: skip
+            out.append((group, int(units)))
         return tuple(out)
 
     def table1(

@@ -16,6 +16,7 @@ import json
 import numbers
 import pickle
 import warnings
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -135,18 +136,20 @@ class BodyImage:
     def untrained(
         cls,
         robot: RobotModel,
-        hidden: int = 64,
+        hidden: int | Mapping[str, int] = 64,
         normalisations: dict[str, Normalisation] | None = None,
         seed: int = 0,
         network: str = DEFAULT_NETWORK,
     ) -> BodyImage:
-        """Randomly initialised networks of type ``network`` (tension weights zero), seeded."""
+        """Randomly initialised networks of type ``network`` (tension weights zero), seeded;
+        ``hidden``: the hidden units of every group, or of each group by name."""
         kind = network_type(network)
         gen = torch.Generator().manual_seed(seed)
         nets = {}
         for name, g in robot.groups.items():
             norm = None if normalisations is None else normalisations[name]
-            nets[name] = kind(len(g.muscles), len(g.joints), hidden, norm)
+            units = hidden if isinstance(hidden, int) else hidden[name]
+            nets[name] = kind(len(g.muscles), len(g.joints), units, norm)
             nets[name].initialise(gen)
         return cls(robot, nets)
 

@@ -106,6 +106,10 @@ class Normalisation:
         }
 
 
+#: The most joints of a group sized at its type's default (:meth:`GroupNetwork.sized_hidden`).
+SIZED_JOINTS = 4
+
+
 class GroupNetwork(torch.nn.Module):
     """The interface of a group network: (lengths, tensions) of a group to its joint angles.
 
@@ -127,8 +131,16 @@ class GroupNetwork(torch.nn.Module):
     kind: ClassVar[str] = ""
     #: What the type is, in words (``--network`` help, docs).
     description: ClassVar[str] = ""
-    #: Hidden units (of each hidden layer) unless told otherwise.
+    #: Hidden units (of each hidden layer) unless told otherwise: what a group of up to
+    #: :data:`SIZED_JOINTS` joints gets (Kengoro's have 3 and 4).
     default_hidden: ClassVar[int] = 64
+
+    @classmethod
+    def sized_hidden(cls, n_joints: int) -> int:
+        """The hidden units (of each hidden layer) of a group of ``n_joints`` joints: the
+        type's default up to :data:`SIZED_JOINTS` joints, in proportion to the joints beyond
+        (Kengoro's groups keep the default; a six-joint group of the paper's type gets 96)."""
+        return cls.default_hidden * max(SIZED_JOINTS, int(n_joints)) // SIZED_JOINTS
 
     def __init__(
         self, n_muscles: int, n_joints: int, hidden: int, normalisation: Normalisation | None = None

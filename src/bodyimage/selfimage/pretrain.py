@@ -64,7 +64,11 @@ class PretrainConfig:
 
     Attributes:
         network: the group networks' type (``selfimage.network.NETWORK_TYPES``).
-        hidden: hidden units per group network (of each hidden layer).
+        hidden: hidden units per group network (of each hidden layer), of every group not in
+            ``group_hidden``.
+        group_hidden: (group, hidden units) of the groups sized otherwise (:meth:`for_robot`:
+            the description's ``body_image.hidden``, else the type's size for the group's
+            joints, ``GroupNetwork.sized_hidden``); empty for Kengoro.
         range_samples: training postures drawn uniformly over the domain, per group.
         task_samples: training postures drawn around keyframe ``initial``, per group.
         task_std: standard deviation of the task-region postures about ``initial``, rad.
@@ -94,24 +98,48 @@ class PretrainConfig:
     lbfgs_iterations: int = 800
     target_rms_deg: float = 0.05
     seed: int = 0
+    group_hidden: tuple[tuple[str, int], ...] = ()
 
     def __post_init__(self) -> None:
         network_type(self.network)  # a known type, or refused by name
+        sizes = tuple((str(g), int(h)) for g, h in self.group_hidden)
+        object.__setattr__(self, "group_hidden", sizes)
+        for group, units in ((None, self.hidden), *sizes):
+            if units < 1:
+                where = "hidden" if group is None else f"group_hidden of {group!r}"
+                raise InvalidInputError(f"{where} must be at least 1 hidden unit; got {units}.")
+
+    def hidden_of(self, group: str) -> int:
+        """The hidden units (of each hidden layer) of ``group``'s network."""
+        return dict(self.group_hidden).get(group, self.hidden)
 
     def as_dict(self) -> dict[str, Any]:
-        return json.loads(json.dumps(dataclasses.asdict(self)))
+        """The settings as JSON values; ``group_hidden`` only where it names a group (so the
+        settings, and the cache key, of a pretraining without it stay what they were)."""
+        out = json.loads(json.dumps(dataclasses.asdict(self)))
+        if not self.group_hidden:
+            del out["group_hidden"]
+        return out
 
     @classmethod
     def for_robot(cls, robot: RobotModel, **settings: Any) -> PretrainConfig:
         """The settings for ``robot``: its working tension range and pretraining domain (robot
-        description, docs/robot.md), the network type's default size, the other defaults, and
-        ``settings`` on top. Kengoro's are the plain defaults."""
+        description, docs/robot.md), each group's network size (the description's
+        ``body_image.hidden``, else the type's size for the group's joints, or ``hidden`` where
+        ``settings`` gives it), the other defaults, and ``settings`` on top. Kengoro's are the
+        plain defaults."""
         kind = network_type(settings.get("network", DEFAULT_NETWORK))
+        hidden = int(settings.get("hidden", kind.default_hidden))
+        sizes = {}
+        for name, g in robot.groups.items():
+            sizes[name] = hidden if "hidden" in settings else kind.sized_hidden(len(g.joints))
+        sizes.update(robot.description.network_hidden)
         return cls(
             **{
                 "tension_range": tuple(robot.working_tensions),
                 "range_overrides": tuple(robot.description.pretraining_domain),
-                "hidden": kind.default_hidden,
+                "hidden": hidden,
+                "group_hidden": tuple((g, h) for g, h in sizes.items() if h != hidden),
                 **settings,
             }
         )
@@ -123,12 +151,20 @@ def _resolve(robot: RobotModel, config: PretrainConfig | None) -> PretrainConfig
 
 @dataclass
 class PretrainReport:
-    """What pretraining did: per-group training RMS (deg), seconds, and shared fits."""
+    """What pretraining did, per group: the fit's RMS error (deg) on its own training samples
+    and on held-out geometric samples (:func:`heldout_fit`: the fit a user relies on; empty in
+    a pretraining of an earlier version), seconds, and shared fits."""
 
     train_rms_deg: dict[str, float] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
     copied_from: dict[str, str] = field(default_factory=dict)
     cached: bool = False
+    heldout_rms_deg: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def fit_rms_deg(self) -> dict[str, float]:
+        """Each group's fit, deg RMS: held-out where recorded, else on the training samples."""
+        return self.heldout_rms_deg or self.train_rms_deg
 
     def as_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -315,18 +351,63 @@ def cache_key(robot: RobotModel, config: PretrainConfig) -> str:
     return hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def poor_fits(report: PretrainReport) -> dict[str, float]:
+    """The groups whose fit (:attr:`PretrainReport.fit_rms_deg`, deg) is worse than
+    :data:`FIT_WARNING_DEG`."""
+    return {g: rms for g, rms in report.fit_rms_deg.items() if rms > FIT_WARNING_DEG}
+
+
 def warn_poor_fits(report: PretrainReport) -> None:
     """Warn about every group fit worse than :data:`FIT_WARNING_DEG` (one warning, all of
     them named)."""
-    poor = {g: rms for g, rms in report.train_rms_deg.items() if rms > FIT_WARNING_DEG}
+    poor = poor_fits(report)
     if poor:
         listed = ", ".join(f"{g} {rms:.2f}°" for g, rms in poor.items())
+        samples = "held-out geometric" if report.heldout_rms_deg else "its own training"
         warnings.warn(
-            f"pretraining fit {listed} RMS on the geometric model's own samples, worse than "
-            f"{FIT_WARNING_DEG}°: give the networks more hidden units (PretrainConfig.hidden) "
-            "or a longer fit (lbfgs_iterations)",
+            f"pretraining fit {listed} RMS on {samples} samples, worse than {FIT_WARNING_DEG}°: "
+            "give the group more hidden units (body_image.hidden in the robot description, "
+            "docs/robot.md; PretrainConfig.group_hidden) or a longer fit (lbfgs_iterations)",
             stacklevel=3,
         )
+
+
+#: Held-out postures per region (range and task) of :func:`heldout_fit`, per group.
+HELDOUT_SAMPLES = 2000
+
+
+def heldout_fit(
+    image: BodyImage, config: PretrainConfig, n: int = HELDOUT_SAMPLES
+) -> dict[str, float]:
+    """Each group's RMS error (deg) on held-out geometric samples: ``n`` postures of each
+    region (``range``, ``task``) and tensions drawn as for training, with a salt (2) that no
+    training set uses (:func:`evaluate_geometric`'s default held-out set is salt 1)."""
+    robot = image.robot
+    geo = GeometricMuscleModel(robot)
+    out = {}
+    for name, g in robot.groups.items():
+        errors = []
+        for region in REGIONS:
+            s = geometric_samples(robot, g, n, region, config, HELDOUT_SALT, geo)
+            errors.append(image.group_angles(name, s.lengths, s.tensions) - s.angles)
+        out[name] = float(np.degrees(np.sqrt(np.mean(np.concatenate(errors) ** 2))))
+    return out
+
+
+#: The salt of :func:`heldout_fit`'s samples (0 is the training set).
+HELDOUT_SALT = 2
+
+
+def cached_report(
+    robot: RobotModel, config: PretrainConfig, cache_dir: str | Path
+) -> PretrainReport | None:
+    """The report of ``robot``'s pretraining with ``config`` in ``cache_dir``, None where there
+    is none (nothing is trained)."""
+    cache = Path(cache_dir) / f"pretrain-{cache_key(robot, config)}"
+    if not (cache / "body_image.json").is_file():
+        return None
+    image = BodyImage.load(cache, robot)
+    return PretrainReport(**{**image.info.get("pretrain_report", {}), "cached": True})
 
 
 def pretrain(
@@ -352,6 +433,7 @@ def pretrain(
         image = BodyImage.load(cache, robot)
         report = PretrainReport(**image.info.get("pretrain_report", {}))
         report.cached = True
+        warn_poor_fits(report)
         return image, report
     samples = training_samples(robot, config)
     domain = pretraining_domain(robot, config)
@@ -359,7 +441,8 @@ def pretrain(
         name: Normalisation.fit(samples[name], domain[robot.qpos_index(g.joints)])
         for name, g in robot.groups.items()
     }
-    image = BodyImage.untrained(robot, config.hidden, norms, config.seed, config.network)
+    hidden = {name: config.hidden_of(name) for name in robot.groups}
+    image = BodyImage.untrained(robot, hidden, norms, config.seed, config.network)
     report = PretrainReport()
     done: dict[str, str] = {}
     for name in robot.groups:
@@ -375,6 +458,7 @@ def pretrain(
             done[key] = name
         report.seconds[name] = time.perf_counter() - start
     image.mark_changed()
+    report.heldout_rms_deg = heldout_fit(image, config)
     warn_poor_fits(report)
     image.info = {"pretrain_config": config.as_dict(), "pretrain_report": report.as_dict()}
     if cache is not None:
