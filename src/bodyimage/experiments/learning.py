@@ -574,9 +574,7 @@ class LearningRun:
         self.cache_dir = cache_dir
         self.progress = progress or (lambda done, total, msg: None)
         procedure = "coupled" if self.config.estimator_ik == "coupled-rhythm" else "paper"
-        self.posture = PostureSolver(
-            self.robot, RhythmIK(HandIK(self.robot), procedure=procedure)
-        )
+        self.posture = PostureSolver(self.robot, RhythmIK(HandIK(self.robot), procedure=procedure))
         self._servo = self.robot.qpos_index(self.robot.servo_joint_names)
         self._learned = self.robot.qpos_index(self.robot.learned_joint_names)
         self._arm = {s: self.robot.qpos_index(self.robot.arm_joints(s)) for s in self.robot.arms}

@@ -109,9 +109,7 @@ class CoupledRhythm:
         ratio: the rhythm ratio ``A``.
     """
 
-    def __init__(
-        self, ik: HandIK, pairs: dict[str, tuple[tuple[str, str], ...]], ratio: float
-    ):
+    def __init__(self, ik: HandIK, pairs: dict[str, tuple[tuple[str, str], ...]], ratio: float):
         self.ik = ik
         self.cfg = cfg = ik.config
         self.arms = {side: CoupledArm(ik, side, p, ratio) for side, p in pairs.items()}

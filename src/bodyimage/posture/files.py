@@ -3,9 +3,10 @@
 Two formats each way (docs/formats.md, "ik"):
 
 - JSON, one document: ``{"targets": [...]}`` in (schema ``ik_targets``), ``{"format_version",
-  "rhythm_ratio", "scapula", "strict_rhythm", "procedure", "results": [...]}`` out (schema ``ik_result``);
+  "rhythm_ratio", "scapula", "strict_rhythm", "procedure", "results": [...]}`` out (schema
+  ``ik_result``);
 - JSON Lines (a name ending ``.jsonl``, or ``-`` for standard input or output): one target a line
-  in (schema ``ik_target``); out, a header line with the four settings, then one result a line.
+  in (schema ``ik_target``); out, a header line with the five settings, then one result a line.
 
 Targets are read one at a time from JSON Lines (a JSON document is parsed whole) and each result is
 written as soon as it is solved, so memory does not grow with the number of targets. A JSON

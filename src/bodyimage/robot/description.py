@@ -297,9 +297,7 @@ class _Parser:
         tensions = self.table(top["tensions"], "tensions", ("working_N", "holding_N"))
         arms = self.arms(top["arms"])
         groups = self.groups(top["groups"], arms)
-        image = self.table(
-            top.get("body_image", {}), "body_image", (), ("domain_deg", "hidden")
-        )
+        image = self.table(top.get("body_image", {}), "body_image", (), ("domain_deg", "hidden"))
         return RobotDescription(
             name=self.text(top["name"], "name"),
             model=self.file(top["model"], "model"),
@@ -442,11 +440,13 @@ class _Parser:
             gkey = f"{key}.{cut(group, 40)}"
             if group not in names:
                 raise self.fail(gkey, f"names no muscle group (the groups: {', '.join(names)})")
-            if isinstance(units, bool) or not isinstance(units, int) or not 1 <= units <= MAX_HIDDEN:
+            whole = isinstance(units, int) and not isinstance(units, bool)
+            if not whole or not 1 <= units <= MAX_HIDDEN:
                 raise self.fail(
-                    gkey, f"must be a whole number of hidden units from 1 to {MAX_HIDDEN:,}; "
+                    gkey,
+                    f"must be a whole number of hidden units from 1 to {MAX_HIDDEN:,}; "
                     f"got {_shown(units)}",
-                )  # fmt: skip
+                )
             out.append((group, int(units)))
         return tuple(out)
 
