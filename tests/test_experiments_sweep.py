@@ -79,6 +79,18 @@ def test_seeds_parse_and_bad_settings_are_refused():
         SweepSettings(seeds=(1, 1))
 
 
+def test_the_coupled_rhythm_condition_learns_with_the_coupled_procedure():
+    """``coupled-rhythm`` runs the learning with the estimator's coupled-rhythm IK (posture
+    generation and the teacher: the coupled procedure); the paper's run keeps the four steps."""
+    from bodyimage.experiments.sweep import _configs
+
+    settings = SweepSettings(seeds=(0,), conditions=("paper", "coupled-rhythm"), quick=True)
+    coupled, _ = _configs(settings, Task(0, 1.0, "coupled-rhythm"))
+    paper, _ = _configs(settings, Task(0, 1.0, "paper"))
+    assert coupled.estimator_ik == "coupled-rhythm" and paper.estimator_ik == "rhythm"
+    assert settings.key() == SweepSettings(seeds=(0,), quick=True).key()  # cells keep
+
+
 def test_geometric_tasks_are_shared_by_the_conditions():
     s = SweepSettings(seeds=(0, 1), conditions=("paper", "camera-relative"), severities=(0.0, 1.0))
     tasks = tasks_of(s)
