@@ -137,6 +137,7 @@ class CoupledRhythm:
         chain = arm.chain
         sl = chain.qslice
         world = self.ik.world_target(target, start)
+        self.ik.data.qpos[:] = start  # the joints outside the arm stay at the start
         held = start[sl]
         u_ref = arm.reduce(self.ik.reference[sl])
         seeds = (arm.reduce(held), *self._starts[target.side])
