@@ -77,10 +77,11 @@ class RhythmResult:
     procedure: str = "paper"
 
     @property
-    def fixed_scapula_converged(self) -> bool:
+    def fixed_scapula_converged(self) -> bool | None:
         """Whether step 2 reached the target; False: a joint limit (or the fixed scapula's
-        reach) blocked it and steps 3-4 carried on from its closest posture."""
-        return self.fixed_scapula.converged
+        reach) blocked it and steps 3-4 carried on from its closest posture; None in the
+        coupled procedure, which has no step 2."""
+        return None if self.procedure == "coupled" else self.fixed_scapula.converged
 
     @property
     def reach_limited(self) -> bool:
