@@ -182,6 +182,13 @@ def test_ik_command_runs_the_coupled_procedure(narrow, narrow_solved, tmp_path):
         assert record["converged"] and record["fixed_scapula_converged"] is None
         q = narrow.as_qpos(record["joint_angles_rad"])
         assert on_rhythm(narrow, "right", q) < 1e-12
+    # Worker processes build the same solver (the procedure travels with the solver's spec).
+    two = ["--overwrite", "--procedure", "coupled", "--workers", "2"]
+    res = CliRunner().invoke(app, [*args, *two])
+    assert res.exit_code == 0, res.output
+    parallel = json.loads(out.read_text())["results"]
+    strip = [{k: v for k, v in r.items() if k != "time_s"} for r in written["results"]]
+    assert [{k: v for k, v in r.items() if k != "time_s"} for r in parallel] == strip
     res = CliRunner().invoke(app, [*args, "--overwrite", "--procedure", "fast"])
     assert res.exit_code == 2
     assert res.output.strip() == "error: --procedure must be paper or coupled; got 'fast'."
