@@ -27,6 +27,9 @@ from bodyimage.selfimage import (
 from bodyimage.selfimage.screening import TeacherScreen
 from robot_files import OTHER_TOML
 
+#: Its coarse fit is warned about (a group beyond 0.5° on held-out samples): expected here.
+pytestmark = pytest.mark.filterwarnings("ignore:pretraining fit")
+
 #: A small pretraining (seconds): what the tests need of it, not the default's accuracy.
 SMALL = {"range_samples": 3000, "task_samples": 1500, "hidden": 32, "lbfgs_iterations": 300}
 
