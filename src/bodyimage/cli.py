@@ -398,6 +398,30 @@ def network_option():
     )
 
 
+def procedure_option(more: str = ""):
+    """--procedure: the rhythm procedure (posture/rhythm.py, PROCEDURES); ``more``: what the
+    command does with it."""
+    return typer.Option(
+        "paper",
+        "--procedure",
+        help="The rhythm procedure: paper (its four steps: the scapula at A × the shoulder "
+        "angle solved with the scapula held) or coupled (one solve holding the rhythm on the "
+        "final posture, within the ranges of scapula and shoulder: reaches every target a "
+        "posture on the rhythm reaches)." + more,
+    )
+
+
+def check_procedure(procedure: str) -> None:
+    """Refuse a ``--procedure`` that is not one of ``posture.rhythm.PROCEDURES``."""
+    from bodyimage.formats import excerpt
+    from bodyimage.posture.rhythm import PROCEDURES
+
+    if procedure not in PROCEDURES:
+        raise InvalidInputError(
+            f"--procedure must be {' or '.join(PROCEDURES)}; got {excerpt(procedure)}."
+        )
+
+
 def fail(message: str) -> None:
     """Print an error (one line, on stderr, as plain text) and exit with status 2."""
     line = one_line(str(message))
@@ -449,11 +473,19 @@ def model_info(
     as_json: bool = typer.Option(
         False, "--json", help="Print JSON instead of tables (docs/formats.md, model_info)."
     ),
+    run_pretraining: bool = typer.Option(
+        False,
+        "--pretrain",
+        help="Pretrain the body image on the geometric model if the cache has no pretraining "
+        "of this robot yet (minutes), to report each group's fit.",
+    ),
+    cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """The robot (name, body frame, camera, tensions) and its model's joints, muscles, groups,
-    arms and masses, as tables (or JSON)."""
+    """The robot (name, body frame, camera, tensions) and its model's joints, muscles, groups
+    (with each network's size and its pretraining's fit), arms and masses, as tables (or
+    JSON)."""
     import json
 
     from bodyimage.robot.model import RobotModel
@@ -462,11 +494,41 @@ def model_info(
     if model_path is not None:
         robot = RobotModel(model_path, description=robot.description)
     info = model_description(robot)
+    add_pretraining(info, robot, cache, run_pretraining)
     if as_json:
         typer.echo(json.dumps(info, indent=2))
         return
     for table in (_robot_table, _joints_table, _groups_table, _arms_table, _bodies_table):
         print_whole(table(info))
+
+
+def add_pretraining(info: dict, robot, cache: Path | None, run: bool) -> None:
+    """Each group's network size and its pretraining's fit (deg RMS on held-out geometric
+    samples, from the pretraining cache; with ``run``, pretrained first where the cache has
+    none) into the ``model info`` document ``info``."""
+    from bodyimage.selfimage.pretrain import (
+        FIT_WARNING_DEG,
+        PretrainConfig,
+        cached_report,
+        pretrain,
+    )
+
+    config = PretrainConfig.for_robot(robot)
+    folder = Path(cache) if cache is not None else default_cache_dir()
+    report = cached_report(robot, config, folder) if folder.is_dir() else None
+    if report is None and run:
+        report = pretrain(robot, config, pretraining_cache(cache, robot))[1]
+    fits = {} if report is None else report.fit_rms_deg
+    for group in info["groups"]:
+        group["hidden"] = config.hidden_of(group["name"])
+        group["fit_rms_deg"] = fits.get(group["name"])
+    samples = None if report is None else "held-out" if report.heldout_rms_deg else "training"
+    info["pretraining"] = {
+        "network": config.network,
+        "pretrained": report is not None,
+        "fit_samples": samples,
+        "fit_warning_deg": FIT_WARNING_DEG,
+    }
 
 
 def _robot_table(info: dict) -> Table:
@@ -517,13 +579,26 @@ def _joints_table(info: dict) -> Table:
 
 
 def _groups_table(info: dict) -> Table:
-    """The body image's muscle groups: joints and muscles."""
-    groups = Table(title="Muscle groups")
+    """The body image's muscle groups: joints, muscles, network size and pretraining fit."""
+    pre = info["pretraining"]
+    if pre["pretrained"]:
+        note = f"fit: deg RMS on {pre['fit_samples']} geometric samples"
+    else:
+        note = "fit: not pretrained yet (model info --pretrain)"
+    groups = Table(title="Muscle groups", caption=f"{pre['network']} networks; {note}")
     for col, key in (("group", "name"), ("joints", "joints"), ("muscles", "muscles")):
         longest = max(len(n) for g in info["groups"] for n in np.atleast_1d(g[key]))
         groups.add_column(col, no_wrap=True, min_width=longest)
+    groups.add_column("hidden units", justify="right")
+    groups.add_column("fit (deg)", justify="right", no_wrap=True)
     for g in info["groups"]:
-        groups.add_row(g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]))
+        fit = g["fit_rms_deg"]
+        shown = "-" if fit is None else f"{fit:.2f}"
+        if fit is not None and fit > pre["fit_warning_deg"]:
+            shown += f" (worse than {pre['fit_warning_deg']:g})"
+        groups.add_row(
+            g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]), str(g["hidden"]), shown
+        )
     return groups
 
 
@@ -699,6 +774,7 @@ def ik_command(
         help="Always apply the full rhythm, even where it leaves the target out of reach "
         "(default: apply the largest share that reaches it, reported as rhythm_scale).",
     ),
+    procedure: str = procedure_option(),
     workers: int = typer.Option(
         1,
         "--workers",
@@ -720,6 +796,7 @@ def ik_command(
     from bodyimage.io import check_output_file
     from bodyimage.posture import files
 
+    check_procedure(procedure)
     to_stdout = str(output) == files.STDIO
     if not to_stdout:
         check_output_file(output, *([] if str(input_path) == files.STDIO else [input_path]))
@@ -731,6 +808,7 @@ def ik_command(
         rhythm_ratio,
         reach_limited=not strict_rhythm,
         scapula=not no_scapula,
+        procedure=procedure,
     )
     rhythm = spec.build(_hand_ik(robot))  # the cached hand IK (fuzzing runs ik in-process)
     targets = files.read_targets(input_path, robot.arms)
@@ -979,6 +1057,9 @@ def learn_command(
     ),
     network: str = network_option(),
     task: str | None = task_option(),
+    procedure: str = procedure_option(
+        " Posture generation and the teacher's joint-angle estimate use the same one."
+    ),
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
@@ -986,6 +1067,7 @@ def learn_command(
     the wheel removed; the reach task: with the marker board)."""
     from bodyimage.io import output_folder
 
+    check_procedure(procedure)
     robot, task = task_robot(ctx, robot_file, "learn", task)
     _check_learning_folder(output, resume, overwrite)
     from bodyimage.experiments.learning import LearningConfig, LearningRun
@@ -998,6 +1080,7 @@ def learn_command(
         min_frames=frames,
         corrupt_frames=corrupt_frames,
         network=network,
+        estimator_ik="coupled-rhythm" if procedure == "coupled" else "rhythm",
     )
     cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()

@@ -37,6 +37,9 @@ TABLE1_TARGETS = ("wheel", "initial")
 MAX_NAME_CHARS = 100
 #: The longest path of a model file (``model``, ``scene``): Linux's PATH_MAX.
 MAX_PATH_CHARS = 4096
+#: The most hidden units ``body_image.hidden`` may give a group network (a saved body image's
+#: bound, ``selfimage.body_image.MAX_HIDDEN``, is far above; 4096 units fit any muscle group).
+MAX_HIDDEN = 4096
 
 
 @dataclass(frozen=True)
@@ -212,6 +215,8 @@ class RobotDescription:
         pretraining_domain: (joint name or ``_``-suffix of joint names, low, high) in rad: joint
             ranges narrowed for the body image's pretraining.
         table1: Table I's arm, columns and target.
+        network_hidden: (group, hidden units) of the groups whose network size the description
+            gives (``body_image.hidden``); the others are sized by the network type.
         compliance: the simulated robot's compliant hinges (``[simulator.compliance]``).
         wraps: the simulated robot's wrapping surfaces (``[simulator.wraps]``).
         joint_play: the simulated robot's open joints (``[simulator.joint_play]``).
@@ -230,6 +235,7 @@ class RobotDescription:
     holding_tensions: tuple[float, float]
     pretraining_domain: tuple[tuple[str, float, float], ...]
     table1: Table1Description
+    network_hidden: tuple[tuple[str, int], ...] = ()
     compliance: tuple[ComplianceDescription, ...] = ()
     wraps: tuple[WrapDescription, ...] = ()
     joint_play: tuple[JointPlayDescription, ...] = ()
@@ -393,7 +399,7 @@ class _Parser:
         tensions = self.table(top["tensions"], "tensions", ("working_N", "holding_N"))
         arms = self.arms(top["arms"])
         groups = self.groups(top["groups"], arms)
-        image = self.table(top.get("body_image", {}), "body_image", (), ("domain_deg",))
+        image = self.table(top.get("body_image", {}), "body_image", (), ("domain_deg", "hidden"))
         return RobotDescription(
             name=self.text(top["name"], "name"),
             model=self.file(top["model"], "model"),
@@ -407,6 +413,7 @@ class _Parser:
             holding_tensions=self.interval(tensions["holding_N"], "tensions.holding_N", 0.0),
             pretraining_domain=self.domain(image.get("domain_deg", {}), arms),
             table1=self.table1(top.get("table1"), arms, groups),
+            network_hidden=self.hidden(image.get("hidden", {}), groups),
             **self.simulator(top.get("simulator", {})),
             source=self.path,
         )
@@ -641,6 +648,28 @@ class _Parser:
                 )
             lo, hi = self.interval(interval, f"{key}.{joint}")
             out.append((joint, math.radians(lo), math.radians(hi)))
+        return tuple(out)
+
+    def hidden(self, value: Any, groups: tuple[MuscleGroup, ...]) -> tuple[tuple[str, int], ...]:
+        """``body_image.hidden``: ``{group = hidden units}``, each a whole number in
+        [1, :data:`MAX_HIDDEN`], each key a group of the description."""
+        key = "body_image.hidden"
+        if not isinstance(value, dict):
+            raise self.fail(key, f"must be a table {{group = hidden units}}; got {_shown(value)}")
+        names = [g.name for g in groups]
+        out = []
+        for group, units in value.items():
+            gkey = f"{key}.{cut(group, 40)}"
+            if group not in names:
+                raise self.fail(gkey, f"names no muscle group (the groups: {', '.join(names)})")
+            whole = isinstance(units, int) and not isinstance(units, bool)
+            if not whole or not 1 <= units <= MAX_HIDDEN:
+                raise self.fail(
+                    gkey,
+                    f"must be a whole number of hidden units from 1 to {MAX_HIDDEN:,}; "
+                    f"got {_shown(units)}",
+                )
+            out.append((group, int(units)))
         return tuple(out)
 
     def table1(
