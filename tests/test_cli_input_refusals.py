@@ -193,6 +193,6 @@ def test_a_robot_file_larger_than_the_bound_is_refused_before_it_is_read(tmp_pat
     path = tmp_path / "robot.toml"
     with path.open("wb") as f:  # sparse: nothing is written to disk
         f.truncate(MAX_ROBOT_FILE_BYTES + 1)
-    _info_refuses(path, "holds more than 1 MiB")
+    _info_refuses(path, "holds more than 4 MiB")
     path.write_bytes(kengoro_copy(tmp_path).read_bytes().ljust(MAX_ROBOT_FILE_BYTES, b"\n"))
     assert runner.invoke(app, ["--robot", str(path), "model", "info", "--json"]).exit_code == 0
