@@ -29,6 +29,7 @@ from bodyimage.experiments.results import ReachingResult
 from bodyimage.io import atomic_write_json, relative_path
 from bodyimage.loop import PostureSolver
 from bodyimage.loop.interface import MuscleSensors, RobotInterface
+from bodyimage.loop.targets import protocol_value
 from bodyimage.posture.target import HandTarget
 from bodyimage.report.plots import plot_hand_tracking
 from bodyimage.robot.model import RobotModel
@@ -45,8 +46,6 @@ HAND_ERROR_PLOT = "hand_error.png"
 AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 #: What the body image can be inverted at (:attr:`ReachingConfig.tensions`).
 TENSION_SOURCES = ("planned", "measured")
-#: The sweep's levels, in units of the amplitude: 0 → +1 → 0 → −1 → 0.
-_LEVELS = ((0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0))
 
 
 @dataclass(frozen=True)
@@ -103,18 +102,12 @@ class ReachingConfig:
 
 def target_offset(t: float, config: ReachingConfig) -> np.ndarray:
     """The hand targets' displacement from the initial hand pose at protocol time ``t`` (s):
-    (3,) m, body frame."""
-    t = t - config.hold_s
-    seg = config.ramp_s + config.hold_s
-    if t <= 0 or t >= config.cycles * len(config.axes) * 4 * seg:
+    (3,) m, body frame (``loop.targets.protocol_value``, four segments an axis)."""
+    segments = config.cycles * len(config.axes) * 4
+    n, level = protocol_value(t, 1.0, config.ramp_s, config.hold_s, segments)
+    if n < 0:
         return np.zeros(3)
-    n, tau = divmod(t, seg)
-    n = int(n)
     axis = config.axes[(n // 4) % len(config.axes)]
-    start, end = _LEVELS[n % 4]
-    frac = min(tau / config.ramp_s, 1.0)
-    frac = 0.5 - 0.5 * np.cos(np.pi * frac)  # smooth ramp (zero velocity at both ends)
-    level = start + (end - start) * frac
     return 1e-3 * config.amplitude_mm * level * np.array(AXES[axis])
 
 

@@ -22,6 +22,7 @@ from bodyimage.exceptions import InvalidInputError
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.experiments.results import GripLoss, SteeringResult
 from bodyimage.loop import PostureSolver
+from bodyimage.loop.targets import protocol_value
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
@@ -86,21 +87,9 @@ class SteeringConfig:
 
 
 def target_angle(t: float, config: SteeringConfig) -> float:
-    """Target wheel angle (rad) at protocol time ``t`` (s)."""
-    a = np.radians(config.amplitude_deg)
-    t = t - config.hold_s
-    if t <= 0:
-        return 0.0
-    seg = config.ramp_s + config.hold_s
-    k, tau = divmod(t, seg)
-    k = int(k) % 4
-    levels = [(0.0, a), (a, 0.0), (0.0, -a), (-a, 0.0)]
-    start, end = levels[k]
-    if t >= config.cycles * 4 * seg:
-        return 0.0
-    frac = min(tau / config.ramp_s, 1.0)
-    frac = 0.5 - 0.5 * np.cos(np.pi * frac)  # smooth ramp (zero velocity at both ends)
-    return float(start + (end - start) * frac)
+    """Target wheel angle (rad) at protocol time ``t`` (s) (``loop.targets.protocol_value``)."""
+    amplitude = np.radians(config.amplitude_deg)
+    return protocol_value(t, amplitude, config.ramp_s, config.hold_s, config.cycles * 4)[1]
 
 
 @dataclass

@@ -4,6 +4,8 @@
   (``robot.wheel.WheelGeometry``, body frame).
 - Reach: hand poses of postures drawn around keyframe ``initial`` (the task's average posture)
   with the scapula on the rhythm, so that a rhythm-consistent posture reaches each.
+- The protocol of a run (the paper's steering, a reach task's tracking): 0 → +A → 0 → −A → 0,
+  smooth ramps and holds (:func:`protocol_value`).
 """
 
 from __future__ import annotations
@@ -16,6 +18,25 @@ from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.transforms import rotation_about
+
+
+def protocol_value(
+    t: float, amplitude: float, ramp_s: float, hold_s: float, segments: int
+) -> tuple[int, float]:
+    """The paper's protocol at time ``t`` (s): after a hold, ``segments`` ramps (each ``ramp_s``
+    then a hold of ``hold_s``) through 0 → +A → 0 → −A → 0 → …, each ramp a half cosine (zero
+    velocity at both ends). Returns (the segment it is in, -1 before or after them; the value,
+    in ``amplitude``'s unit)."""
+    t = t - hold_s
+    seg = ramp_s + hold_s
+    if t <= 0 or t >= segments * seg:
+        return -1, 0.0
+    n, tau = divmod(t, seg)
+    n = int(n)
+    start, end = ((0.0, amplitude), (amplitude, 0.0), (0.0, -amplitude), (-amplitude, 0.0))[n % 4]
+    frac = min(tau / ramp_s, 1.0)
+    frac = 0.5 - 0.5 * np.cos(np.pi * frac)
+    return n, float(start + (end - start) * frac)
 
 
 @dataclass(frozen=True)
