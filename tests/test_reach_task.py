@@ -26,6 +26,11 @@ from selfimage_helpers import cache_dir
 SMALL = {"range_samples": 3000, "task_samples": 1500, "hidden": 32, "lbfgs_iterations": 300}
 
 
+def tern_with(tmp_path, toml: str) -> RobotModel:
+    """Tern with ``toml`` added at the end of its description."""
+    return RobotModel.from_file(other_copy(tmp_path, (r"\Z", toml)))
+
+
 @pytest.fixture(scope="module")
 def tern() -> RobotModel:
     return RobotModel.from_file(OTHER_TOML)
@@ -115,9 +120,7 @@ def test_a_description_declares_the_compliant_hinges_the_simulator_adds(tmp_path
         "\n[simulator.compliance.neck]\nbody = \"head\"\n"
         "stiffness_Nm_per_rad = { pitch = 30.0, yaw = 20.0 }\ndamping_Nms_per_rad = 0.5\n"
     )
-    path = other_copy(tmp_path, (r"\Z", neck))
-    robot = RobotModel.from_file(path)
-    plant = Plant(1, robot=robot, task="reach", wheel="none")
+    plant = Plant(1, robot=tern_with(tmp_path, neck), task="reach", wheel="none")
     compliance = plant.deformation.compliance
     assert set(compliance) == {"neck_pitch", "neck_yaw"}
     assert 20.0 < compliance["neck_pitch"]["stiffness"] < 45.0  # 30 N m/rad, ±20 % per robot
@@ -138,9 +141,9 @@ def test_a_description_declares_the_compliant_hinges_the_simulator_adds(tmp_path
     ],
 )  # fmt: skip
 def test_a_wrong_compliance_entry_is_refused_by_its_key(tmp_path, entry, named):
-    path = other_copy(tmp_path, (r"\Z", f"\n[simulator.compliance.neck]\n{entry}\n"))
     with pytest.raises((InvalidInputError, ModelError), match=named):
-        Plant(1, robot=RobotModel.from_file(path), task="reach", wheel="none")
+        robot = tern_with(tmp_path, f"\n[simulator.compliance.neck]\n{entry}\n")
+        Plant(1, robot=robot, task="reach", wheel="none")
 
 
 def test_a_description_declares_the_surfaces_its_wires_wrap_over(tmp_path):
@@ -152,8 +155,7 @@ def test_a_description_declares_the_surfaces_its_wires_wrap_over(tmp_path):
         'half_length_m = 0.03\nmuscles = [{ muscle = "extensor", before = "extensor_insertion",'
         " side_radii = [-2.5, 0.0, 0.0] }]\n"
     )
-    robot = RobotModel.from_file(other_copy(tmp_path, (r"\Z", wrap)))
-    plant = Plant(1, robot=robot, task="reach", wheel="none")
+    plant = Plant(1, robot=tern_with(tmp_path, wrap), task="reach", wheel="none")
     wrapped = plant.deformation.wraps["extensor"]
     assert (wrapped["geom"], wrapped["type"]) == ("elbow_wrap", "cylinder")
     assert wrapped["radius"] == 0.02  # no radius_std_m: no spread
@@ -164,8 +166,7 @@ def test_a_description_declares_the_surfaces_its_wires_wrap_over(tmp_path):
     plant.close()
     bad = wrap.replace('before = "extensor_insertion"', 'before = "flexor_insertion"')
     with pytest.raises(ModelError, match="simulator.wraps.elbow: muscle 'extensor'.*not a site"):
-        Plant(1, robot=RobotModel.from_file(other_copy(tmp_path, (r"\Z", bad))), task="reach",
-              wheel="none")  # fmt: skip
+        Plant(1, robot=tern_with(tmp_path, bad), task="reach", wheel="none")
 
 
 def test_a_description_declares_its_open_joints(tmp_path):
@@ -177,8 +178,7 @@ def test_a_description_declares_its_open_joints(tmp_path):
         "stiffness_N_per_m = { x = 2.0e4, y = 8.0e4, z = 2.0e4 }\nstop_m = 0.003\n"
         "moving_mass_kg = 0.8\n"
     )
-    robot = RobotModel.from_file(other_copy(tmp_path, (r"\Z", play)))
-    plant = Plant(1, robot=robot, task="reach", wheel="none")
+    plant = Plant(1, robot=tern_with(tmp_path, play), task="reach", wheel="none")
     plant.initial_posture()
     m, d = plant.physics
     slides = [f"humerus_slide_{a}" for a in "xyz"]
