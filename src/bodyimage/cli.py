@@ -313,10 +313,36 @@ def load_robot(ctx: typer.Context | None, path: Path | None = None):
 
 
 def plant_robot(ctx: typer.Context, path: Path | None, command: str):
-    """:func:`load_robot` for a command that runs the simulated robot: Kengoro only (a clear
-    error for any other robot, docs/robot.md, "What needs Kengoro")."""
-    what = f"`bodyimage {command}` runs the simulated robot, which"
+    """:func:`load_robot` for a command that runs the simulated robot on the wheel: Kengoro only
+    (a clear error for any other robot, docs/robot.md, "What needs Kengoro")."""
+    what = f"`bodyimage {command}` runs the simulated robot on the wheel, which"
     return load_robot(ctx, path).require_kengoro(what)
+
+
+def task_robot(ctx: typer.Context, path: Path | None, command: str, task: str | None):
+    """(robot, task) for a command that runs the simulated robot on a task (robot/reach.py,
+    TASKS): the wheel by default for Kengoro, reach for any other robot; the wheel on another
+    robot is a clear error."""
+    robot = load_robot(ctx, path)
+    task = task or ("wheel" if robot.is_kengoro else "reach")
+    if task not in ("wheel", "reach"):
+        fail(f"unknown task {task!r}; choose wheel or reach.")
+    if task == "wheel" and not robot.is_kengoro:
+        fail(
+            f"the wheel task is Kengoro's (docs/robot.md, 'What needs Kengoro'); "
+            f"{robot.name!r} runs --task reach."
+        )
+    return robot, task
+
+
+def task_option():
+    """--task: what the simulated robot does (docs/architecture.md, "Tasks")."""
+    return typer.Option(
+        None,
+        help="wheel (Kengoro's steering wheel; its default) or reach (any robot: hand targets "
+        "around the initial posture, a marker board as the object; the default for a robot "
+        "other than Kengoro).",
+    )
 
 
 def _version(value: bool) -> None:
@@ -359,15 +385,18 @@ def severity_option():
     )
 
 
-def grip_squeeze_option():
-    """The ``--grip-squeeze`` option of the commands that put the hands on the wheel."""
+def grip_squeeze_option(wheel_only: bool = False):
+    """The ``--grip-squeeze`` option of the commands that put the hands on the wheel; with
+    ``wheel_only`` (a command of either task) its default is None, so that not giving it is
+    told apart, and the help says the task."""
     from bodyimage.sim.squeeze import FINGER_SQUEEZE, GRIP_SQUEEZE_RANGE
 
     lo, hi = GRIP_SQUEEZE_RANGE
+    unset = f"; default {FINGER_SQUEEZE:g} N; the wheel task only" if wheel_only else ""
     return typer.Option(
-        FINGER_SQUEEZE,
+        None if wheel_only else FINGER_SQUEEZE,
         help=f"The hands' squeeze on the rim, N: the finger motors' current limit, an operator's "
-        f"setting ({lo:g} to {hi:g} N; sim/squeeze.py).",
+        f"setting ({lo:g} to {hi:g} N; sim/squeeze.py{unset}).",
     )
 
 
@@ -380,11 +409,15 @@ def network_option():
     )
 
 
-def check_record(record: Path | None, overwrite: bool) -> None:
+def check_record(record: Path | None, overwrite: bool, task: str = "wheel") -> None:
     """Before any work: the Rerun SDK is there and the recording ``record`` can be written (an
-    existing one only with ``overwrite``); nothing of Rerun is imported without ``record``."""
+    existing one only with ``overwrite``); nothing of Rerun is imported without ``record``.
+    The recorder draws the wheel task's scene (Kengoro's markers and wheel): the reach task is
+    refused."""
     if record is None:
         return
+    if task != "wheel":
+        fail("--record records the wheel task (Kengoro's); the reach task has no recorder yet.")
     from bodyimage.io import existing_output
     from bodyimage.report.rerun import check_recording_path, rerun_module
 
@@ -407,6 +440,30 @@ def recorders(record: Path | None, name: str, robot, kind: str):
 
     with RecordingFile(record, name) as recording:
         yield run_recorders(recording, robot, [("", kind, name)])
+
+
+def procedure_option(more: str = ""):
+    """--procedure: the rhythm procedure (posture/rhythm.py, PROCEDURES); ``more``: what the
+    command does with it."""
+    return typer.Option(
+        "paper",
+        "--procedure",
+        help="The rhythm procedure: paper (its four steps: the scapula at A × the shoulder "
+        "angle solved with the scapula held) or coupled (one solve holding the rhythm on the "
+        "final posture, within the ranges of scapula and shoulder: reaches every target a "
+        "posture on the rhythm reaches)." + more,
+    )
+
+
+def check_procedure(procedure: str) -> None:
+    """Refuse a ``--procedure`` that is not one of ``posture.rhythm.PROCEDURES``."""
+    from bodyimage.formats import excerpt
+    from bodyimage.posture.rhythm import PROCEDURES
+
+    if procedure not in PROCEDURES:
+        raise InvalidInputError(
+            f"--procedure must be {' or '.join(PROCEDURES)}; got {excerpt(procedure)}."
+        )
 
 
 def fail(message: str) -> None:
@@ -460,11 +517,19 @@ def model_info(
     as_json: bool = typer.Option(
         False, "--json", help="Print JSON instead of tables (docs/formats.md, model_info)."
     ),
+    run_pretraining: bool = typer.Option(
+        False,
+        "--pretrain",
+        help="Pretrain the body image on the geometric model if the cache has no pretraining "
+        "of this robot yet (minutes), to report each group's fit.",
+    ),
+    cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """The robot (name, body frame, camera, tensions) and its model's joints, muscles, groups,
-    arms and masses, as tables (or JSON)."""
+    """The robot (name, body frame, camera, tensions) and its model's joints, muscles, groups
+    (with each network's size and its pretraining's fit), arms and masses, as tables (or
+    JSON)."""
     import json
 
     from bodyimage.robot.model import RobotModel
@@ -473,11 +538,41 @@ def model_info(
     if model_path is not None:
         robot = RobotModel(model_path, description=robot.description)
     info = model_description(robot)
+    add_pretraining(info, robot, cache, run_pretraining)
     if as_json:
         typer.echo(json.dumps(info, indent=2))
         return
     for table in (_robot_table, _joints_table, _groups_table, _arms_table, _bodies_table):
         print_whole(table(info))
+
+
+def add_pretraining(info: dict, robot, cache: Path | None, run: bool) -> None:
+    """Each group's network size and its pretraining's fit (deg RMS on held-out geometric
+    samples, from the pretraining cache; with ``run``, pretrained first where the cache has
+    none) into the ``model info`` document ``info``."""
+    from bodyimage.selfimage.pretrain import (
+        FIT_WARNING_DEG,
+        PretrainConfig,
+        cached_report,
+        pretrain,
+    )
+
+    config = PretrainConfig.for_robot(robot)
+    folder = Path(cache) if cache is not None else default_cache_dir()
+    report = cached_report(robot, config, folder) if folder.is_dir() else None
+    if report is None and run:
+        report = pretrain(robot, config, pretraining_cache(cache, robot))[1]
+    fits = {} if report is None else report.fit_rms_deg
+    for group in info["groups"]:
+        group["hidden"] = config.hidden_of(group["name"])
+        group["fit_rms_deg"] = fits.get(group["name"])
+    samples = None if report is None else "held-out" if report.heldout_rms_deg else "training"
+    info["pretraining"] = {
+        "network": config.network,
+        "pretrained": report is not None,
+        "fit_samples": samples,
+        "fit_warning_deg": FIT_WARNING_DEG,
+    }
 
 
 def _robot_table(info: dict) -> Table:
@@ -528,13 +623,26 @@ def _joints_table(info: dict) -> Table:
 
 
 def _groups_table(info: dict) -> Table:
-    """The body image's muscle groups: joints and muscles."""
-    groups = Table(title="Muscle groups")
+    """The body image's muscle groups: joints, muscles, network size and pretraining fit."""
+    pre = info["pretraining"]
+    if pre["pretrained"]:
+        note = f"fit: deg RMS on {pre['fit_samples']} geometric samples"
+    else:
+        note = "fit: not pretrained yet (model info --pretrain)"
+    groups = Table(title="Muscle groups", caption=f"{pre['network']} networks; {note}")
     for col, key in (("group", "name"), ("joints", "joints"), ("muscles", "muscles")):
         longest = max(len(n) for g in info["groups"] for n in np.atleast_1d(g[key]))
         groups.add_column(col, no_wrap=True, min_width=longest)
+    groups.add_column("hidden units", justify="right")
+    groups.add_column("fit (deg)", justify="right", no_wrap=True)
     for g in info["groups"]:
-        groups.add_row(g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]))
+        fit = g["fit_rms_deg"]
+        shown = "-" if fit is None else f"{fit:.2f}"
+        if fit is not None and fit > pre["fit_warning_deg"]:
+            shown += f" (worse than {pre['fit_warning_deg']:g})"
+        groups.add_row(
+            g["name"], "\n".join(g["joints"]), "\n".join(g["muscles"]), str(g["hidden"]), shown
+        )
     return groups
 
 
@@ -710,6 +818,7 @@ def ik_command(
         help="Always apply the full rhythm, even where it leaves the target out of reach "
         "(default: apply the largest share that reaches it, reported as rhythm_scale).",
     ),
+    procedure: str = procedure_option(),
     workers: int = typer.Option(
         1,
         "--workers",
@@ -731,6 +840,7 @@ def ik_command(
     from bodyimage.io import check_output_file
     from bodyimage.posture import files
 
+    check_procedure(procedure)
     to_stdout = str(output) == files.STDIO
     if not to_stdout:
         check_output_file(output, *([] if str(input_path) == files.STDIO else [input_path]))
@@ -742,6 +852,7 @@ def ik_command(
         rhythm_ratio,
         reach_limited=not strict_rhythm,
         scapula=not no_scapula,
+        procedure=procedure,
     )
     rhythm = spec.build(_hand_ik(robot))  # the cached hand IK (fuzzing runs ik in-process)
     targets = files.read_targets(input_path, robot.arms)
@@ -989,16 +1100,22 @@ def learn_command(
         "swapped marker, blur, noise) before the software sees them.",
     ),
     network: str = network_option(),
+    task: str | None = task_option(),
+    procedure: str = procedure_option(
+        " Posture generation and the teacher's joint-angle estimate use the same one."
+    ),
     record: Path | None = RECORD_OPTION,
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """Online self-body-image learning from vision on the simulated robot (wheel removed)."""
+    """Online self-body-image learning from vision on the simulated robot (the wheel task: with
+    the wheel removed; the reach task: with the marker board)."""
     from bodyimage.io import output_folder
 
-    robot = plant_robot(ctx, robot_file, "learn")
+    check_procedure(procedure)
+    robot, task = task_robot(ctx, robot_file, "learn", task)
     _check_learning_folder(output, resume, overwrite)
-    check_record(record, overwrite)
+    check_record(record, overwrite, task)
     from bodyimage.experiments.learning import LearningConfig, LearningRun
 
     config = LearningConfig(
@@ -1009,6 +1126,7 @@ def learn_command(
         min_frames=frames,
         corrupt_frames=corrupt_frames,
         network=network,
+        estimator_ik="coupled-rhythm" if procedure == "coupled" else "rhythm",
     )
     cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()
@@ -1022,6 +1140,7 @@ def learn_command(
             progress=lambda done, total, note: update(f"learning, seed {seed}", done, total, note),
             warn=lambda message: say(f"warning: {message}"),
             robot=robot,
+            task=task,
             observers=watch,
         )
         result = run.run(resume=resume)
@@ -1111,34 +1230,43 @@ def steer_command(
     body_image: str = typer.Option(
         "geometric", help="'geometric' (pretrained on the geometric model) or a learning folder."
     ),
-    amplitude_deg: float = typer.Option(10.0, help="Wheel-angle amplitude A (deg)."),
-    cycles: int = typer.Option(1, min=1, help="Cycles of 0 -> +A -> 0 -> -A -> 0."),
+    amplitude_deg: float | None = typer.Option(
+        None, help="The wheel task: wheel-angle amplitude A (deg; default 10). Not for reach."
+    ),
+    amplitude_mm: float | None = typer.Option(
+        None,
+        help="The reach task: how far the hand target moves from the initial hand pose, along "
+        "the body's y, then its z (mm; default 30). Not for the wheel.",
+    ),
+    cycles: int = typer.Option(
+        1, min=1, help="Cycles of 0 -> +A -> 0 -> -A -> 0 (reach: one such sweep per axis)."
+    ),
     output: Path = typer.Option(..., "--output", "-o", help="Output folder."),
     overwrite: bool = typer.Option(
         False,
         help="Write into a non-empty output folder, replacing its metrics.json, trace.csv and "
-        "wheel_angle.png (default: refuse).",
+        "wheel_angle.png or hand_error.png (default: refuse).",
     ),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
-    grip_squeeze: float = grip_squeeze_option(),
+    grip_squeeze: float | None = grip_squeeze_option(wheel_only=True),
+    task: str | None = task_option(),
     record: Path | None = RECORD_OPTION,
     debug: bool = DEBUG_OPTION,
     robot_file: Path | None = ROBOT_OPTION,
 ) -> None:
-    """The steering-wheel experiment on the simulated robot: metrics.json and a wheel-angle plot."""
+    """The steering-wheel experiment on the simulated robot (metrics.json, trace.csv and a
+    wheel-angle plot), or with --task reach the hand tracking a moving target (metrics.json,
+    trace.csv and a hand-error plot). --amplitude-deg and --grip-squeeze are the wheel's,
+    --amplitude-mm the reach task's: the other task refuses them."""
     from bodyimage.io import check_output_dir, output_folder
 
-    robot = plant_robot(ctx, robot_file, "steer")
+    robot, task = task_robot(ctx, robot_file, "steer", task)
+    _refuse_other_tasks_options(task, amplitude_deg, amplitude_mm, grip_squeeze)
     refuse_used_folder(output, overwrite)
     check_body_image_sizes(body_image)
-    check_record(record, overwrite)
-    from bodyimage.experiments.demo import steer_and_record
-    from bodyimage.experiments.steering import SteeringConfig
-
-    config = SteeringConfig(
-        amplitude_deg=amplitude_deg, cycles=cycles, severity=severity, grip_squeeze=grip_squeeze
-    )
+    check_record(record, overwrite, task)
+    config = _steer_config(task, amplitude_deg, amplitude_mm, grip_squeeze, cycles, severity)
     if body_image == "geometric":  # before the pretraining, which may take minutes
         check_output_dir(output)
         pretraining_cache(cache, robot)
@@ -1146,16 +1274,20 @@ def steer_command(
     bars, update = progress_bars()
     name = f"bodyimage steer, seed {seed}, {body_image} body image"
     with output_folder(output), bars, recorders(record, name, robot, "steering") as watch:
-        result, _ = steer_and_record(
+        run = _record_reach if task == "reach" else _record_wheel
+        result = run(
             seed,
             image,
             body_image,
             config,
             output,
-            None,
             lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
             watch,
         )
+    if task == "reach":
+        say(result.in_words())
+        say(f"wrote {output}/metrics.json, trace.csv, hand_error.png")
+        return
     lost = (
         f"{result.grip_lost.side} hand came off at {result.grip_lost.at_s:.2f} s"
         if result.grip_lost is not None
@@ -1173,6 +1305,64 @@ def steer_command(
     say(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
     if record is not None:
         say(f"wrote {record} (bodyimage view --recording {record})")
+
+
+def _refuse_other_tasks_options(
+    task: str, amplitude_deg: float | None, amplitude_mm: float | None, squeeze: float | None
+) -> None:
+    """Refuse, before any work, an option of ``steer`` that belongs to the other task."""
+    if task == "reach":
+        options = (("--amplitude-deg", amplitude_deg), ("--grip-squeeze", squeeze))
+        given = [name for name, value in options if value is not None]
+        if given:
+            fail(
+                f"{' and '.join(given)} belong to the wheel task; the reach task moves the hand "
+                "target by --amplitude-mm."
+            )
+    elif amplitude_mm is not None:
+        fail("--amplitude-mm belongs to the reach task; the wheel turns by --amplitude-deg.")
+
+
+def _steer_config(
+    task: str,
+    amplitude_deg: float | None,
+    amplitude_mm: float | None,
+    grip_squeeze: float | None,
+    cycles: int,
+    severity: float,
+):
+    """The protocol of ``steer``'s task (checked before any work): a ``ReachingConfig`` or a
+    ``SteeringConfig``, the defaults where an option was not given."""
+    if task == "reach":
+        from bodyimage.experiments.reaching import ReachingConfig
+
+        amplitude = ReachingConfig.amplitude_mm if amplitude_mm is None else amplitude_mm
+        return ReachingConfig(amplitude_mm=amplitude, cycles=cycles, severity=severity)
+    from bodyimage.experiments.steering import SteeringConfig
+    from bodyimage.sim.squeeze import FINGER_SQUEEZE
+
+    return SteeringConfig(
+        amplitude_deg=SteeringConfig.amplitude_deg if amplitude_deg is None else amplitude_deg,
+        cycles=cycles,
+        severity=severity,
+        grip_squeeze=FINGER_SQUEEZE if grip_squeeze is None else grip_squeeze,
+    )
+
+
+def _record_wheel(seed: int, image, name: str, config, output: Path, progress, observers=()):
+    """The steering-wheel run of ``steer``: its files in ``output``; returns its result.
+    ``observers``: the run's ``SteeringObserver`` hooks (a Rerun recorder)."""
+    from bodyimage.experiments.demo import steer_and_record
+
+    return steer_and_record(seed, image, name, config, output, None, progress, observers)[0]
+
+
+def _record_reach(seed: int, image, name: str, config, output: Path, progress, observers=()):
+    """The reach task's run of ``steer``: its files in ``output``; returns its result (no
+    observers: ``check_record`` refuses a recording of it)."""
+    from bodyimage.experiments.reaching import reach_and_record
+
+    return reach_and_record(seed, image, name, config, output, progress)[0]
 
 
 @app.command("view")

@@ -1,4 +1,5 @@
-"""Experiments: Table I, learning, steering, the demo and sweeps; each returns its metrics."""
+"""Experiments: Table I, learning, steering, reaching, the demo and sweeps; each returns its
+metrics."""
 
 from typing import TYPE_CHECKING
 
@@ -13,12 +14,14 @@ if TYPE_CHECKING:  # what static tools (type checkers, the API reference) read
         ScreenEvent,
         task_targets,
     )
+    from bodyimage.experiments.reaching import ReachingConfig, run_reaching
     from bodyimage.experiments.rerun_recording import RerunRecorder
     from bodyimage.experiments.results import (
         DemoResult,
         Evaluation,
         GripLoss,
         LearningResult,
+        ReachingResult,
         SteeringResult,
     )
     from bodyimage.experiments.statistics import (
@@ -50,6 +53,8 @@ __all__ = [
     "LearningObserver",
     "LearningResult",
     "LearningRun",
+    "ReachingConfig",
+    "ReachingResult",
     "RerunRecorder",
     "ScreenEvent",
     "SteeringConfig",
@@ -62,6 +67,7 @@ __all__ = [
     "paired_difference",
     "parse_seeds",
     "run_demo",
+    "run_reaching",
     "run_steering",
     "run_sweep",
     "steer_and_record",
@@ -84,7 +90,10 @@ _HOME = {
     "Evaluation": "bodyimage.experiments.results",
     "GripLoss": "bodyimage.experiments.results",
     "LearningResult": "bodyimage.experiments.results",
+    "ReachingResult": "bodyimage.experiments.results",
     "SteeringResult": "bodyimage.experiments.results",
+    "ReachingConfig": "bodyimage.experiments.reaching",
+    "run_reaching": "bodyimage.experiments.reaching",
     "bootstrap_median_interval": "bodyimage.experiments.statistics",
     "paired_difference": "bodyimage.experiments.statistics",
     "wilson_interval": "bodyimage.experiments.statistics",

@@ -23,7 +23,7 @@ import zipfile
 import zlib
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -40,18 +40,19 @@ from bodyimage.experiments.results import LearningResult
 from bodyimage.formats import FORMAT_VERSION, cut, excerpt
 from bodyimage.io import atomic_write_json, json_bytes, json_loads, write_new_file
 from bodyimage.loop import MuscleSensors, PostureSolver, look, move_to
-from bodyimage.loop.targets import TargetSpread, wheel_targets
+from bodyimage.loop.learning import OnlineUpdater, TeacherCollector
+from bodyimage.loop.targets import TargetSpread, reach_targets, wheel_targets
+from bodyimage.posture import HandIK, RhythmIK
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel, robot_or_default
+from bodyimage.robot.reach import check_task
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.averaging import (
-    average_into,
-    averaging_weight,
     weights_bytes,
     with_weights,
 )
 from bodyimage.selfimage.body_image import BodyImage, load_tensors
-from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport, update
+from bodyimage.selfimage.learning import Replay, TeacherData, UpdateConfig, UpdateReport
 from bodyimage.selfimage.network import DEFAULT_NETWORK, network_type
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain
 from bodyimage.selfimage.screening import TeacherScreen
@@ -129,7 +130,9 @@ class LearningConfig:
         tilt_deg: largest extra rotation of a target's orientation, deg.
         relative_to: ``object`` (the paper's estimate) or ``camera`` (the ablation).
         estimator_ik: the IK that turns a seen hand pose into teacher joint angles: ``rhythm``
-            (the paper: the same IK as posture generation), ``scapula-fixed`` or ``plain``
+            (the paper: the same IK as posture generation), ``coupled-rhythm`` (the coupled
+            rhythm procedure, posture/coupled.py, for posture generation and the teacher
+            alike: the same IK), ``scapula-fixed`` or ``plain``
             (ablations), or ``anchored`` (the hand pose solved from, and pulled toward, the
             body image's prediction from the measured lengths and tensions; servo joints at
             their commands) and ``anchored-arm`` (the same, the servo joints held there)
@@ -435,19 +438,27 @@ class _Tools:
     consensus: FrameConsensus
     corruptor: FrameCorruptor
     controller: BodyImageController
-    servo: ServoCalibration
-    screen: TeacherScreen
+    collector: TeacherCollector
+    updater: OnlineUpdater
     record: TraceRecorder
     oracle: Oracle
 
+    @property
+    def servo(self) -> ServoCalibration:
+        return self.collector.servo
 
-def _outcomes(est, valid: dict[str, bool]) -> dict[str, str | None]:
+    @property
+    def screen(self) -> TeacherScreen:
+        return self.collector.screen
+
+
+def _outcomes(est, usable: dict[str, bool]) -> dict[str, str | None]:
     """Per arm, why its sample was not used (``experiments.frame_faults.OUTCOMES``; None: it
     was). An arm without agreeing frames either had a pose in some frame (no agreement) or in
     none (not in view, which the ledger skips)."""
     out: dict[str, str | None] = {}
     for side, hand in est.hands.items():
-        if valid[f"{side}_arm"]:
+        if usable[side]:
             out[side] = None
         elif hand.joints is not None:
             out[side] = "screening"
@@ -540,6 +551,10 @@ class LearningRun:
         after_update: called with the body image and the update's report after every network
             update (e.g. to record the weights as they evolve); it must not change the image.
         observers: :class:`LearningObserver` hooks, called in order.
+        task: ``wheel`` (Kengoro's: the initial posture on the wheel, which is then removed, its
+            marker on a stand; targets around the rim) or ``reach`` (any robot: the marker board
+            of ``robot.reach`` as the object; targets from postures around ``initial``,
+            ``loop.targets.reach_targets``).
     """
 
     def __init__(
@@ -555,8 +570,12 @@ class LearningRun:
         robot: RobotModel | None = None,
         after_update: Callable[[BodyImage, UpdateReport], None] | None = None,
         observers: Sequence[LearningObserver] = (),
+        task: str = "wheel",
     ):
-        self.robot = robot_or_default(robot).require_kengoro("Learning")
+        self.task = check_task(task)
+        self.robot = robot_or_default(robot)
+        if self.task == "wheel":
+            self.robot.require_kengoro("Learning on the wheel task")
         self.after_update = after_update
         self.observers = tuple(observers)
         self.seed = int(seed)
@@ -574,7 +593,8 @@ class LearningRun:
         self.update_config = update_config or ONLINE_UPDATE
         self.cache_dir = cache_dir
         self.progress = progress or (lambda done, total, msg: None)
-        self.posture = PostureSolver(self.robot)
+        procedure = "coupled" if self.config.estimator_ik == "coupled-rhythm" else "paper"
+        self.posture = PostureSolver(self.robot, RhythmIK(HandIK(self.robot), procedure=procedure))
         self._servo = self.robot.qpos_index(self.robot.servo_joint_names)
         self._learned = self.robot.qpos_index(self.robot.learned_joint_names)
         self._arm = {s: self.robot.qpos_index(self.robot.arm_joints(s)) for s in self.robot.arms}
@@ -588,9 +608,10 @@ class LearningRun:
         plant = Plant(
             self.seed,
             severity=self.config.severity,
-            wheel="removed",
+            wheel="removed" if self.task == "wheel" else "none",
             robot=self.robot,
             grip_squeeze=self.config.grip_squeeze,
+            task=self.task,
         )
         plant.initial_posture()
         return plant
@@ -636,13 +657,23 @@ class LearningRun:
 
     # ------------------------------------------------------------------ the run
     def identity(self) -> dict:
-        """What a checkpoint must have been made with to be resumed by this run."""
-        return {
+        """What a checkpoint must have been made with to be resumed by this run (the task only
+        where it is not the wheel, so that the wheel's checkpoints stay as they were)."""
+        identity = {
             "seed": self.seed,
             "config": asdict(self.config),
             "update": asdict(self.update_config),
-            "pretrain": json.loads(json.dumps(asdict(self.pretrain_config), default=str)),
+            "pretrain": self.pretrain_config.as_dict(),
         }
+        if self.task != "wheel":
+            identity["task"] = self.task
+        return identity
+
+    def targets(self, rng: np.random.Generator) -> dict[str, HandTarget]:
+        """One set of hand targets of the run's task (one per arm, body frame)."""
+        if self.task == "reach":
+            return reach_targets(self.robot, rng, 1)[0]
+        return task_targets(rng, 1, self.config, sides=self.robot.arms)[0]
 
     def new_replay(self) -> Replay:
         """The replay of the pretraining samples, as a run starts it."""
@@ -655,7 +686,7 @@ class LearningRun:
         rng_eval = np.random.default_rng([self.seed, 61])
         targets, thetas = [], []
         while len(targets) < cfg.eval_postures:
-            pair = task_targets(rng_eval, 1, cfg, sides=self.robot.arms)[0]
+            pair = self.targets(rng_eval)
             theta = self.posture.solve(pair)
             if theta is not None:
                 targets.append(pair)
@@ -984,13 +1015,13 @@ class LearningRun:
             n_round = min(cfg.postures_per_round, cfg.postures - seen)
             done = 0
             while done < n_round:
-                theta = self.posture.solve(task_targets(run.rng, 1, cfg, sides=self.robot.arms)[0])
+                theta = self.posture.solve(self.targets(run.rng))
                 if theta is None:
                     continue
                 self._learn_posture(run, tools, theta, seen + done, round_index)
                 done += 1
                 if (seen + done) % cfg.update_every == 0 or done == n_round:
-                    self._update(run, np.arange(len(run.teacher)) >= last_update)
+                    self._update(run, tools, np.arange(len(run.teacher)) >= last_update)
                     last_update = len(run.teacher)
                 self.progress(seen + done, cfg.postures, f"round {round_index + 1}")
             counters["postures_seen"] = seen + n_round
@@ -1007,21 +1038,33 @@ class LearningRun:
         cfg = self.config
         estimator = JointAngleEstimator(
             self.robot,
-            MarkerLayout.nominal(self.robot),
+            MarkerLayout.nominal(self.robot, self.task),
             cfg.width,
             cfg.height,
             posture=self.posture.rhythm,
             solver=cfg.estimator_ik,
         )
+        screen = TeacherScreen(run.image, self.robot, state=run.screen)
+        counts, history = run.servo["counts"], run.servo["history"]
+        servo = ServoCalibration(run.image, counts=counts, history=history)
         return _Tools(
             estimator=estimator,
             consensus=FrameConsensus(estimator, cfg.consensus()),
             corruptor=FrameCorruptor(cfg.corrupt_frames, run.faults),
             controller=BodyImageController(run.image, self.robot),
-            servo=ServoCalibration(
-                run.image, counts=run.servo["counts"], history=run.servo["history"]
+            collector=TeacherCollector(
+                self.robot, run.teacher, screen, servo, cfg.screening, cfg.servo_calibration
             ),
-            screen=TeacherScreen(run.image, self.robot, state=run.screen),
+            updater=OnlineUpdater(
+                run.image,
+                run.replay,
+                self.update_config,
+                cfg.lr_decay_updates,
+                adam=run.adam,
+                updates=run.counters["updates"],
+                fast=run.fast,
+                average_window=cfg.average_window,
+            ),
             record=TraceRecorder(self.robot, None),
             oracle=Oracle(run.plant),
         )
@@ -1042,30 +1085,23 @@ class LearningRun:
         est, frames, faults = self._look(plant, tools.consensus, tools.corruptor, anchor, posture)
         for observer in self.observers:
             est = observer.after_look(est, posture)
-        q_est = self.robot.keyframe("initial")
-        valid, usable = {}, {}
-        for side in self.robot.arms:
-            hand = est.hands[side]
-            if hand.joints is not None:
-                q_est = self.robot.as_qpos(hand.joints, q_est)
-            before = self._limits(tools.screen) if self.observers else {}
-            usable[side] = self._screen(tools, side, hand.joints is not None, q_est, theta, sensors)
-            if self.observers:
+        on_screened = None
+        if self.observers:
+
+            def on_screened(side, estimated, usable, q_est, theta, sensors, before):
                 event = ScreenEvent(
-                    posture, side, hand.joints is not None, usable[side], q_est.copy(), theta,
-                    sensors, tools.screen, before, tools.oracle,
+                    posture, side, estimated, usable, q_est.copy(), theta, sensors,
+                    tools.screen, before, tools.oracle,
                 )  # fmt: skip
                 for observer in self.observers:
                     observer.screened(event)
-            for group in self.robot.groups.values():
-                if group.side == side:
-                    valid[group.name] = usable[side]
-        run.teacher.append(sensors.lengths, sensors.tensions, q_est, valid, round_index)
+
+        q_est, usable = tools.collector.keep(est, theta, sensors, round_index, on_screened)
         truth = [
             (f, None if f is None else tools.estimator.observe(c, relative_to=cfg.relative_to))
             for f, c in faults
         ]
-        run.ledger.record(truth, frames, est.frames, _outcomes(est, valid))
+        run.ledger.record(truth, frames, est.frames, _outcomes(est, usable))
         estimate = q_est.copy()
         for side in self.robot.arms:
             if not usable[side]:
@@ -1090,42 +1126,10 @@ class LearningRun:
         )
         self._count_unusable(run, any(usable.values()), tools.screen)
 
-    @staticmethod
-    def _limits(screen: TeacherScreen) -> dict[str, float]:
-        """Each screening check's threshold now, rad."""
-        return {check: t.limit() for check, t in screen.thresholds.items()}
-
-    def _screen(self, tools: _Tools, side: str, estimated: bool, q_est, theta, sensors) -> bool:
-        """Whether one arm's estimate is used (screened when there is one; the servo offsets
-        learn from the ones that are)."""
-        cfg = self.config
-        ok = estimated
-        if ok and cfg.screening:
-            ok = tools.screen.check(side, q_est, theta, sensors.lengths, sensors.tensions) is None
-        elif not ok:
-            tools.screen.check(side, None, theta, sensors.lengths, sensors.tensions)
-        if ok and cfg.servo_calibration:
-            tools.servo.observe(side, q_est, theta)
-        return ok
-
-    def _update(self, run: _RunState, new: np.ndarray) -> None:
+    def _update(self, run: _RunState, tools: _Tools, new: np.ndarray) -> None:
         """One online update of the body image on the teacher samples ``new`` (a mask)."""
-        counters = run.counters
-        lr = self.update_config.lr / (1.0 + counters["updates"] / self.config.lr_decay_updates)
-        trained = run.image if run.fast is None else run.fast
-        report = update(
-            trained,
-            run.teacher,
-            run.replay,
-            replace(self.update_config, lr=lr),
-            new=new,
-            optimizer_state=run.adam,
-        )
-        if report.new_samples:  # the schedule advances only when something trained
-            counters["updates"] += 1
-            if run.fast is not None:
-                weight = averaging_weight(counters["updates"], self.config.average_window)
-                average_into(run.image, run.fast, weight)
+        report = tools.updater.update(run.teacher, new)
+        run.counters["updates"] = tools.updater.updates
         if self.after_update is not None:
             self.after_update(run.image, report)
         for observer in self.observers:

@@ -37,6 +37,9 @@ TABLE1_TARGETS = ("wheel", "initial")
 MAX_NAME_CHARS = 100
 #: The longest path of a model file (``model``, ``scene``): Linux's PATH_MAX.
 MAX_PATH_CHARS = 4096
+#: The most hidden units ``body_image.hidden`` may give a group network (a saved body image's
+#: bound, ``selfimage.body_image.MAX_HIDDEN``, is far above; 4096 units fit any muscle group).
+MAX_HIDDEN = 4096
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,102 @@ class ArmDescription:
 
 
 @dataclass(frozen=True)
+class ComplianceDescription:
+    """Compliant hinges the simulated robot adds at a body (``[simulator.compliance.NAME]``):
+    a spine, a neck, any joint the nominal model takes as rigid.
+
+    Attributes:
+        name: the entry's name; its hinges are ``{name}_{axis}``.
+        body: the body that moves on them (on its parent).
+        pivot: the hinges' position in the body's frame, m.
+        stiffness: (axis, N m/rad) per hinge, in order; axis ``pitch`` (y), ``roll`` (x) or
+            ``yaw`` (z) of the body's frame.
+        damping: each hinge's damping, N m s/rad.
+        upright: the springs' references cancel the gravity load at keyframe ``initial`` (the
+            body is set up where the nominal model has it); False: it hangs where they put it.
+    """
+
+    name: str
+    body: str
+    pivot: tuple[float, float, float]
+    stiffness: tuple[tuple[str, float], ...]
+    damping: float
+    upright: bool = False
+
+
+@dataclass(frozen=True)
+class WrapMuscle:
+    """A muscle's path over a wrapping surface (``muscles`` of ``[simulator.wraps.NAME]``).
+
+    Attributes:
+        muscle: the muscle (a spatial tendon of the model).
+        before: the site of its path the wrap goes before (the wire lies on the surface on its
+            way to that site).
+        side_radii: its side site (which side of the surface the wire passes), from the
+            surface's centre in its body's frame, in radii; None: twice the radius toward
+            ``before``, which is then kept at least 1 mm proud of the surface (a guide on it).
+        side_site: the side site's name (muscles may share one).
+    """
+
+    muscle: str
+    before: str
+    side_radii: tuple[float, float, float] | None
+    side_site: str
+
+
+@dataclass(frozen=True)
+class WrapDescription:
+    """A wrapping surface the simulated robot's muscles lie on (``[simulator.wraps.NAME]``):
+    the geometric model draws them straight through their via points.
+
+    Attributes:
+        name: the entry's name; the surface is the geom ``{name}_wrap``.
+        body: the body that carries it.
+        shape: ``sphere`` or ``cylinder``.
+        radius: its nominal radius, m.
+        radius_std: the spread of the radius per robot, m (scaled by the severity).
+        pos: its centre in the body's frame, m.
+        quat: its orientation in the body's frame [w, x, y, z] (a cylinder's axis is its z).
+        half_length: a cylinder's half-length, m.
+        muscles: the muscles that wrap over it, in order.
+    """
+
+    name: str
+    body: str
+    shape: str
+    radius: float
+    radius_std: float
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float]
+    half_length: float
+    muscles: tuple[WrapMuscle, ...]
+
+
+@dataclass(frozen=True)
+class JointPlayDescription:
+    """Translation in an open joint (``[simulator.joint_play.NAME]``): spring-loaded slides
+    before a body's rotations, so that its centre of rotation moves in its parent's frame.
+
+    Attributes:
+        name: the entry's name; its slides are ``{body}_slide_{label}``.
+        body: the body whose rotations get a movable centre.
+        slides: (label, axis (3,) in the parent's frame, stiffness N/m) per slide, in order.
+        stop: each slide's stop, ± m (the socket's rim).
+        moving_mass: the mass the slides carry, kg (their damping ratio is set against it).
+    """
+
+    name: str
+    body: str
+    slides: tuple[tuple[str, tuple[float, float, float], float], ...]
+    stop: float
+    moving_mass: float
+
+
+#: The axes a compliant hinge may turn about, in its body's frame.
+COMPLIANT_AXES = {"pitch": (0.0, 1.0, 0.0), "roll": (1.0, 0.0, 0.0), "yaw": (0.0, 0.0, 1.0)}
+
+
+@dataclass(frozen=True)
 class Table1Description:
     """What the paper's Table I shows for this robot.
 
@@ -116,6 +215,11 @@ class RobotDescription:
         pretraining_domain: (joint name or ``_``-suffix of joint names, low, high) in rad: joint
             ranges narrowed for the body image's pretraining.
         table1: Table I's arm, columns and target.
+        network_hidden: (group, hidden units) of the groups whose network size the description
+            gives (``body_image.hidden``); the others are sized by the network type.
+        compliance: the simulated robot's compliant hinges (``[simulator.compliance]``).
+        wraps: the simulated robot's wrapping surfaces (``[simulator.wraps]``).
+        joint_play: the simulated robot's open joints (``[simulator.joint_play]``).
         source: the TOML file it was read from (None: built in memory); not compared.
     """
 
@@ -131,6 +235,10 @@ class RobotDescription:
     holding_tensions: tuple[float, float]
     pretraining_domain: tuple[tuple[str, float, float], ...]
     table1: Table1Description
+    network_hidden: tuple[tuple[str, int], ...] = ()
+    compliance: tuple[ComplianceDescription, ...] = ()
+    wraps: tuple[WrapDescription, ...] = ()
+    joint_play: tuple[JointPlayDescription, ...] = ()
     source: Path | None = field(default=None, compare=False)
 
     @property
@@ -281,7 +389,7 @@ class _Parser:
             data,
             "",
             ("name", "model", "body_frame", "head_camera", "tensions", "arms", "groups"),
-            ("format_version", "scene", "rhythm", "body_image", "table1"),
+            ("format_version", "scene", "rhythm", "body_image", "table1", "simulator"),
         )
         version = top.get("format_version", FORMAT_VERSION)
         if isinstance(version, bool) or version != FORMAT_VERSION:
@@ -291,7 +399,7 @@ class _Parser:
         tensions = self.table(top["tensions"], "tensions", ("working_N", "holding_N"))
         arms = self.arms(top["arms"])
         groups = self.groups(top["groups"], arms)
-        image = self.table(top.get("body_image", {}), "body_image", (), ("domain_deg",))
+        image = self.table(top.get("body_image", {}), "body_image", (), ("domain_deg", "hidden"))
         return RobotDescription(
             name=self.text(top["name"], "name"),
             model=self.file(top["model"], "model"),
@@ -305,7 +413,128 @@ class _Parser:
             holding_tensions=self.interval(tensions["holding_N"], "tensions.holding_N", 0.0),
             pretraining_domain=self.domain(image.get("domain_deg", {}), arms),
             table1=self.table1(top.get("table1"), arms, groups),
+            network_hidden=self.hidden(image.get("hidden", {}), groups),
+            **self.simulator(top.get("simulator", {})),
             source=self.path,
+        )
+
+    def simulator(self, value: Any) -> dict[str, tuple]:
+        """``[simulator]``: what the simulated robot adds to the nominal model (its
+        ``compliance``, ``wraps`` and ``joint_play``)."""
+        readers = {"compliance": self.compliance, "wraps": self.wrap, "joint_play": self.play}
+        sim = self.table(value, "simulator", (), tuple(readers))
+        out = {}
+        for key, read in readers.items():
+            entries = sim.get(key, {})
+            if not isinstance(entries, dict):
+                raise self.fail(f"simulator.{key}", f"must be a table; got {_shown(entries)}")
+            out[key] = tuple(read(name, entry) for name, entry in entries.items())
+        return out
+
+    def play(self, name: str, value: Any) -> JointPlayDescription:
+        key = f"simulator.joint_play.{name}"
+        entry = self.table(
+            value, key, ("body", "axes", "stiffness_N_per_m", "stop_m", "moving_mass_kg")
+        )
+        axes = entry["axes"]
+        stiffness = entry["stiffness_N_per_m"]
+        for sub, table in (("axes", axes), ("stiffness_N_per_m", stiffness)):
+            if not isinstance(table, dict) or not table:
+                shown = _shown(table)
+                raise self.fail(f"{key}.{sub}", f"must be a table {{label = ...}}; got {shown}")
+        if set(axes) != set(stiffness):
+            raise self.fail(f"{key}.axes", "must name the same slides as stiffness_N_per_m")
+        slides = []
+        for label, k in stiffness.items():
+            k = self.number(k, f"{key}.stiffness_N_per_m.{label}")
+            if not k > 0:
+                raise self.fail(f"{key}.stiffness_N_per_m.{label}", f"must be > 0; got {k}")
+            slides.append((label, self.vector(axes[label], f"{key}.axes.{label}", 3), k))
+        numbers = {}
+        for sub in ("stop_m", "moving_mass_kg"):
+            numbers[sub] = self.number(entry[sub], f"{key}.{sub}")
+            if not numbers[sub] > 0:
+                raise self.fail(f"{key}.{sub}", f"must be > 0; got {numbers[sub]}")
+        return JointPlayDescription(
+            name=self.text(name, key),
+            body=self.text(entry["body"], f"{key}.body"),
+            slides=tuple(slides),
+            stop=numbers["stop_m"],
+            moving_mass=numbers["moving_mass_kg"],
+        )
+
+    def wrap(self, name: str, value: Any) -> WrapDescription:
+        key = f"simulator.wraps.{name}"
+        entry = self.table(
+            value, key, ("body", "shape", "radius_m", "muscles"),
+            ("radius_std_m", "pos_m", "quat", "half_length_m"),
+        )  # fmt: skip
+        shape = entry["shape"]
+        if shape not in ("sphere", "cylinder"):
+            raise self.fail(f"{key}.shape", f"must be 'sphere' or 'cylinder'; got {_shown(shape)}")
+        numbers = {}
+        for field_, default in (("radius_m", None), ("radius_std_m", 0.0), ("half_length_m", 0.0)):
+            numbers[field_] = self.number(entry.get(field_, default), f"{key}.{field_}")
+            if numbers[field_] < 0 or (field_ == "radius_m" and numbers[field_] == 0):
+                raise self.fail(f"{key}.{field_}", f"must be > 0; got {numbers[field_]}")
+        if shape == "cylinder" and numbers["half_length_m"] == 0:
+            raise self.fail(f"{key}.half_length_m", "a cylinder needs its half-length (> 0)")
+        muscles = entry["muscles"]
+        if not isinstance(muscles, list) or not muscles:
+            raise self.fail(f"{key}.muscles", f"must be a list of tables; got {_shown(muscles)}")
+        return WrapDescription(
+            name=self.text(name, key),
+            body=self.text(entry["body"], f"{key}.body"),
+            shape=shape,
+            radius=numbers["radius_m"],
+            radius_std=numbers["radius_std_m"],
+            pos=self.vector(entry.get("pos_m", [0.0, 0.0, 0.0]), f"{key}.pos_m", 3),
+            quat=self.vector(entry.get("quat", [1.0, 0.0, 0.0, 0.0]), f"{key}.quat", 4),
+            half_length=numbers["half_length_m"],
+            muscles=tuple(
+                self.wrap_muscle(m, f"{key}.muscles[{i}]") for i, m in enumerate(muscles)
+            ),
+        )
+
+    def wrap_muscle(self, value: Any, key: str) -> WrapMuscle:
+        entry = self.table(value, key, ("muscle", "before"), ("side_radii", "side_site"))
+        muscle = self.text(entry["muscle"], f"{key}.muscle")
+        side = entry.get("side_radii")
+        return WrapMuscle(
+            muscle=muscle,
+            before=self.text(entry["before"], f"{key}.before"),
+            side_radii=None if side is None else self.vector(side, f"{key}.side_radii", 3),
+            side_site=self.text(entry.get("side_site", f"{muscle}_wrap_side"), f"{key}.side_site"),
+        )
+
+    def compliance(self, name: str, value: Any) -> ComplianceDescription:
+        key = f"simulator.compliance.{name}"
+        entry = self.table(
+            value, key, ("body", "stiffness_Nm_per_rad", "damping_Nms_per_rad"),
+            ("pivot_m", "upright"),
+        )  # fmt: skip
+        stiffness = self.table(
+            entry["stiffness_Nm_per_rad"], f"{key}.stiffness_Nm_per_rad", (), tuple(COMPLIANT_AXES)
+        )
+        hinges = []
+        for axis, k in stiffness.items():
+            k = self.number(k, f"{key}.stiffness_Nm_per_rad.{axis}")
+            if not k > 0:
+                raise self.fail(f"{key}.stiffness_Nm_per_rad.{axis}", f"must be > 0; got {k}")
+            hinges.append((axis, k))
+        upright = entry.get("upright", False)
+        if not isinstance(upright, bool):
+            raise self.fail(f"{key}.upright", f"must be true or false; got {_shown(upright)}")
+        damping = self.number(entry["damping_Nms_per_rad"], f"{key}.damping_Nms_per_rad")
+        if damping < 0:
+            raise self.fail(f"{key}.damping_Nms_per_rad", f"must be >= 0; got {damping}")
+        return ComplianceDescription(
+            name=self.text(name, key),
+            body=self.text(entry["body"], f"{key}.body"),
+            pivot=self.vector(entry.get("pivot_m", [0.0, 0.0, 0.0]), f"{key}.pivot_m", 3),
+            stiffness=tuple(hinges),
+            damping=damping,
+            upright=upright,
         )
 
     def arms(self, value: Any) -> tuple[ArmDescription, ...]:
@@ -419,6 +648,28 @@ class _Parser:
                 )
             lo, hi = self.interval(interval, f"{key}.{joint}")
             out.append((joint, math.radians(lo), math.radians(hi)))
+        return tuple(out)
+
+    def hidden(self, value: Any, groups: tuple[MuscleGroup, ...]) -> tuple[tuple[str, int], ...]:
+        """``body_image.hidden``: ``{group = hidden units}``, each a whole number in
+        [1, :data:`MAX_HIDDEN`], each key a group of the description."""
+        key = "body_image.hidden"
+        if not isinstance(value, dict):
+            raise self.fail(key, f"must be a table {{group = hidden units}}; got {_shown(value)}")
+        names = [g.name for g in groups]
+        out = []
+        for group, units in value.items():
+            gkey = f"{key}.{cut(group, 40)}"
+            if group not in names:
+                raise self.fail(gkey, f"names no muscle group (the groups: {', '.join(names)})")
+            whole = isinstance(units, int) and not isinstance(units, bool)
+            if not whole or not 1 <= units <= MAX_HIDDEN:
+                raise self.fail(
+                    gkey,
+                    f"must be a whole number of hidden units from 1 to {MAX_HIDDEN:,}; "
+                    f"got {_shown(units)}",
+                )
+            out.append((group, int(units)))
         return tuple(out)
 
     def table1(

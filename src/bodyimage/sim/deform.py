@@ -1,36 +1,39 @@
 """The actual robot: the nominal model plus seeded deformations a geometric model does not know.
 
-:func:`build_plant_spec` starts from the packaged scene (``robot/scene.xml``) and edits it with
-``mujoco.MjSpec``. It is Kengoro's: the edits name Kengoro's bodies, sites and muscles (the
-deltoids' wraps, the spine and neck, the masses, the hand markers), so it builds only from the
-packaged Kengoro (docs/robot.md, "What needs Kengoro"). Every magnitude below is a physical
-estimate for a Kengoro-class robot, with its reasoning beside it; none was chosen to make a
-result look better or worse. The seed selects
-one robot: the same seed gives the same robot bit for bit. ``severity`` scales every spread,
-offset, friction and compliance together (docs/architecture.md, "Severity"); severity 0 (or
-``ideal=True``) switches every deformation off and makes the wires nearly inextensible, to check
+:func:`build_plant_spec` starts from the description's scene (Kengoro's ``robot/scene.xml``) and
+edits it with ``mujoco.MjSpec``. The generic mechanisms find their bodies, sites and joints from
+the description, the wrapping surfaces, compliant hinges and open joints (Kengoro's humeral
+heads, elbows, spine, neck, glenohumeral joints and scapulae) are the description's data
+(``[simulator]``, docs/robot.md, "Simulator"); the hand markers' brackets are written for
+Kengoro's hands and apply to Kengoro only (docs/architecture.md, "The simulated robot"). Every
+magnitude below is a physical estimate for a Kengoro-class robot, with its reasoning beside it;
+none was chosen to make a result look better or worse. The seed selects one robot: the same
+seed gives the same robot bit for bit. ``severity`` scales every spread, offset, friction and
+compliance together (docs/architecture.md, "Severity"); severity 0 (or ``ideal=True``) switches
+every deformation off and makes the wires nearly inextensible, to check
 control chains end to end.
 
 Deformations (all on top of the nominal kinematics, which stay exact: bones are rigid and their
 lengths are known from CAD), at severity 1:
 1. Via-point errors: every muscle site moves by N(0, 2 mm) per axis, clipped at 5 mm.
-2. Wrapping: the deltoids lie on the humeral head on their way to their guides, the
-   supraspinatus wraps over the top of the head, the triceps over the distal humerus at the
-   elbow; the geometric model draws straight lines through via points.
+2. Wrapping surfaces of the description (Kengoro's: the deltoids lie on the humeral head on
+   their way to their guides, the supraspinatus wraps over the top of the head, the triceps over
+   the distal humerus at the elbow); the geometric model draws straight lines through via points.
 3. Elastic wires: a stiffening law with a few mm of stretch between 40 N and 300 N and a
    per-muscle spread (``actuator.WireLaw``), with creep and hysteresis (two relaxing creep
    components); the encoder sees the wound length, not the path.
-4. Spine and neck compliance: three compliant hinges in the lumbar spine (the chest moves on the
-   pelvis) and three at the neck base (the head, with the camera, moves; the upper trapezius
-   pulls on the neck).
+4. Compliant hinges of the description (Kengoro's: three in the lumbar spine, the chest moving
+   on the pelvis, and three at the neck base, the head with the camera moving and the upper
+   trapezius pulling on the neck).
 5. Friction: ``frictionloss`` on every joint; on every wire a constant part plus guide friction
    that grows with tension (capstan, ``actuator``).
 6. Segment masses off by a few percent (cables, screws, electronics not in CAD).
 7. Camera mounting error in the head.
 8. Hand-marker mounting error on the hands' brackets.
 9. Sensors: tension-sensor bias and noise, encoder resolution; motor lag (``actuator``).
-10. Translation in the open joints: the humeral head in its glenoid and the scapula at its
-   pivot move a few mm against springs as the muscles' pull changes (``joint_play``).
+10. Translation in the description's open joints (Kengoro's: the humeral head in its glenoid
+   and the scapula at its pivot move a few mm against springs as the muscles' pull changes;
+   ``joint_play``).
 11. Routes that shift with posture and load: each wire guide gives under the wire's pull, by up
    to 3 mm (``routes``).
 """
@@ -43,12 +46,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.markers import MarkerSpec, hand_marker
-from bodyimage.robot.model import SIDES, RobotModel, default_scene_path, robot_or_default
+from bodyimage.exceptions import InvalidInputError, ModelError
+from bodyimage.robot.description import COMPLIANT_AXES
+from bodyimage.robot.markers import MarkerSpec
+from bodyimage.robot.model import RobotModel, default_scene_path, robot_or_default
+from bodyimage.robot.reach import board_in_body, check_task, task_hand_marker
 from bodyimage.sim.actuator import MuscleUnitParams, WireLaw
 from bodyimage.sim.joint_play import add_joint_play
-from bodyimage.sim.markers import add_marker
+from bodyimage.sim.markers import add_marker, add_marker_board
 from bodyimage.sim.routes import GuideParams, draw_guides, guide_sites
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.wheel import WHEEL_MODES, add_wheel
@@ -67,16 +72,8 @@ from bodyimage.transforms import quaternion
 VIA_POINT_STD = 0.002  # m per axis
 VIA_POINT_CLIP = 0.005  # m per axis
 
-# 2. Wrapping surfaces. Humeral head: 25 mm radius (the nominal geom) plus ~1 mm of cartilage-like
-# cover; the deltoid wires keep their guides (the nominal via points) and lie on the head on the
-# way to them, the supraspinatus runs over its top. Elbow: the trochlea / olecranon region of the
-# distal humerus, ~20 mm radius. A 1 mm spread stands for the printed part and the wire's own
-# position on it.
-HEAD_WRAP_RADIUS = 0.026  # m
-ELBOW_WRAP_RADIUS = 0.020  # m
-WRAP_RADIUS_STD = 0.001  # m
-DELTOIDS = ("deltoid_anterior", "deltoid_middle", "deltoid_posterior")
-TRICEPS = ("triceps_long", "triceps_lateral")
+# 2. Wrapping surfaces: the description's ``[simulator.wraps]`` with their reasoning (Kengoro's
+# humeral heads and elbows in robot/kengoro.toml).
 
 # 3. Wires. Kengoro's muscles are Dyneema (UHMWPE) wires of ~1.5–2 mm through pulleys, wound on
 # a drum. The bare fibre stretches <1 mm at 300 N over a 0.5 m run (E ~ 100 GPa), but the braid
@@ -156,20 +153,10 @@ TENSION_NOISE = 0.7  # N
 TENSION_BIAS_STD = 1.5  # N
 ENCODER_RESOLUTION = 1e-6  # m
 
-# 4. Spine and neck. Lumbar pivot mid-lumbar, 0.34 m below and 0.15 m behind the jugular notch.
-# A seated robot's lumbar spine held by its own muscles: ~1–2 kN m/rad (a 10 N m change of load
-# tilts the chest by ~0.4°); the neck, a light structure with small muscles: 40–60 N m/rad (the
-# head nods ~2° under its own weight and the trapezius). ±20 % per robot. Damping gives a damping
-# ratio of ~0.3. The chest is set up upright on the seat in the initial posture (the spring
-# reference cancels the gravity load there), so the wheel's pose in the body frame is what the
-# robot's software assumes; the neck is not set up: the head hangs where its springs put it.
-SPINE_PIVOT = np.array([-0.15, 0.0, -0.34])  # m, torso frame
-SPINE_STIFFNESS = {"spine_pitch": 1500.0, "spine_roll": 2000.0, "spine_yaw": 1000.0}  # N m/rad
-SPINE_DAMPING = 40.0  # N m s/rad
-NECK_STIFFNESS = {"neck_pitch": 60.0, "neck_roll": 60.0, "neck_yaw": 40.0}  # N m/rad
-NECK_DAMPING = 1.5  # N m s/rad
+# 4. Compliant hinges (a spine, a neck): the description's ``[simulator.compliance]`` with their
+# reasoning (Kengoro's in robot/kengoro.toml). Each hinge's stiffness ±20 % per robot; the
+# compliance (1 / stiffness) scales with the severity.
 COMPLIANCE_STD = 0.2  # relative
-COMPLIANT_AXES = {"pitch": [0.0, 1.0, 0.0], "roll": [1.0, 0.0, 0.0], "yaw": [0.0, 0.0, 1.0]}
 
 # 5. Joint friction. Ball bearings with seals and the servo gears: 0.02–0.05 N m, ×U(0.5, 1.5).
 FRICTION = {
@@ -185,7 +172,6 @@ DRY_FRICTION_SOLIMP = [0.99, 0.99, 0.001, 0.5, 2.0]
 
 # 6. Masses: arm segments and head ±3 % (cables, screws, electronics).
 MASS_STD = 0.03
-MASS_BODIES = ("scapula", "upper_arm", "forearm", "radius", "hand")
 
 # 7. Camera mount: the head camera is screwed to a printed bracket: ±2 mm per axis, ±1° per axis.
 CAMERA_POS_STD = 0.002  # m
@@ -228,7 +214,7 @@ class DeformationReport:
         via_point_offsets: {site: offset (3,)} in the site's body frame, m.
         wraps: {muscle: {"geom", "type", "radius"}}.
         muscle_units: wire laws, motor and sensor properties, per muscle in tendon order.
-        compliance: {joint: {"stiffness", "damping", "springref"}} for spine and neck joints.
+        compliance: {joint: {"stiffness", "damping", "springref"}} of the compliant hinges.
         frictionloss: {joint: N m}.
         wire_friction: {muscle: N}, the constant part of the wire's friction (seals and
             preload; the capstan part that grows with tension is in ``muscle_units``).
@@ -354,131 +340,87 @@ def _via_point_errors(
 
 
 def _add_wraps(
-    spec: mujoco.MjSpec, rng, report: DeformationReport, severity: float
+    spec: mujoco.MjSpec, robot: RobotModel, paths, rng, report: DeformationReport, severity: float
 ) -> dict[str, list]:
-    """Add wrapping geoms and side sites; return {muscle: new path} for the wrapped muscles.
+    """The description's wrapping surfaces (``[simulator.wraps]``: Kengoro's humeral heads and
+    elbows) with their side sites; return {muscle: new path} for the wrapped muscles.
 
     The wrapping surfaces are the robot's shape, present at any severity > 0; the severity scales
-    the spread of their radii.
+    the spread of their radii (one draw per surface, in the description's order).
     """
+    nominal = {name: sites for name, sites, _ in paths}
     new_paths: dict[str, list] = {}
-    for side in SIDES:
-        arm = spec.body(f"{side}_upper_arm")
-        r_head = HEAD_WRAP_RADIUS + severity * rng.normal(0.0, WRAP_RADIUS_STD)
-        r_elbow = ELBOW_WRAP_RADIUS + severity * rng.normal(0.0, WRAP_RADIUS_STD)
-        _add_wrap_geoms(arm, side, r_head, r_elbow)
-        new_paths |= _wrap_deltoids(spec, arm, side, r_head, report)
-        new_paths |= _wrap_supraspinatus(arm, side, r_head, report)
-        new_paths |= _wrap_triceps(arm, side, r_elbow, report)
+    for wrap in robot.description.wraps:
+        body = _wrap_body(spec, robot, wrap)
+        radius = wrap.radius + severity * rng.normal(0.0, wrap.radius_std)
+        _add_wrap_geom(body, wrap, radius)
+        for item in wrap.muscles:
+            sites = new_paths.get(item.muscle)
+            sites = sites or [("site", s) for s in nominal.get(item.muscle, [])]
+            where = f"simulator.wraps.{wrap.name}: muscle {item.muscle!r}"
+            if ("site", item.before) not in sites:
+                raise ModelError(
+                    f"{robot.description.where}: {where}: {item.before!r} is not a site of its "
+                    "path (docs/robot.md, 'Simulator')."
+                )
+            _add_side_site(spec, body, wrap, item, radius, report)
+            k = sites.index(("site", item.before))
+            wrapped = ("geom", f"{wrap.name}_wrap", item.side_site)
+            new_paths[item.muscle] = [*sites[:k], wrapped, *sites[k:]]
+            report.wraps[item.muscle] = {
+                "geom": f"{wrap.name}_wrap", "type": wrap.shape, "radius": float(radius),
+            }  # fmt: skip
     return new_paths
 
 
-def _add_wrap_geoms(arm: mujoco.MjsBody, side: str, r_head: float, r_elbow: float) -> None:
-    """The wrapping surfaces on the upper arm (hidden, massless, no contact): a sphere of radius
-    ``r_head`` (m) for the humeral head and a cylinder of radius ``r_elbow`` at the elbow."""
-    arm.add_geom(
-        name=f"{side}_head_wrap",
-        type=mujoco.mjtGeom.mjGEOM_SPHERE,
-        size=[r_head, 0.0, 0.0],
+def _wrap_body(spec: mujoco.MjSpec, robot: RobotModel, wrap) -> mujoco.MjsBody:
+    body = spec.body(wrap.body)
+    if body is None:
+        raise ModelError(
+            f"{robot.description.where}: simulator.wraps.{wrap.name}.body: {wrap.body!r} is no "
+            "body of the model (docs/robot.md, 'Simulator')."
+        )
+    return body
+
+
+def _add_wrap_geom(body: mujoco.MjsBody, wrap, radius: float) -> None:
+    """The wrapping surface on its body (hidden, massless, no contact), radius ``radius`` m."""
+    sphere = wrap.shape == "sphere"
+    body.add_geom(
+        name=f"{wrap.name}_wrap",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE if sphere else mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[radius, 0.0 if sphere else wrap.half_length, 0.0],
+        pos=list(wrap.pos),
+        quat=list(wrap.quat),
         contype=0,
         conaffinity=0,
         group=3,
         mass=0.0,
         rgba=[0.5, 0.5, 0.9, 0.3],
     )
-    # Cylinder axis along the elbow's hinge axis (y): rotate the geom's z onto y.
-    arm.add_geom(
-        name=f"{side}_elbow_wrap",
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[r_elbow, 0.03, 0.0],
-        pos=[0.0, 0.0, -0.28],
-        quat=[np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0],
-        contype=0,
-        conaffinity=0,
-        group=3,
-        mass=0.0,
-        rgba=[0.5, 0.5, 0.9, 0.3],
-    )
 
 
-def _wrap_deltoids(
-    spec: mujoco.MjSpec, arm: mujoco.MjsBody, side: str, r_head: float, report: DeformationReport
-) -> dict[str, list]:
-    """The deltoids' paths over the humeral head (radius ``r_head``, m), with their side sites."""
-    new_paths: dict[str, list] = {}
-    for muscle in DELTOIDS:
-        # The wire runs through its guide on the head (the nominal via point, with its
-        # error) but on the way from the origin it lies on the humeral head whenever the
-        # straight line would cut into it. A guide cannot sit inside the head: keep it at
-        # least 1 mm proud of the wrapping surface.
-        via_site = spec.site(f"{side}_{muscle}_via")
-        via = np.array(via_site.pos)
-        dist = float(np.linalg.norm(via))
-        if dist < r_head + 0.001:
-            via_site.pos = via * (r_head + 0.001) / dist
-            report.via_point_offsets[via_site.name] = (
-                report.via_point_offsets.get(via_site.name, np.zeros(3))
-                + np.array(via_site.pos)
-                - via
-            )
-        side_site = f"{side}_{muscle}_wrap_side"
-        arm.add_site(name=side_site, pos=via / np.linalg.norm(via) * 2.0 * r_head)
-        new_paths[f"{side}_{muscle}"] = [
-            ("site", f"{side}_{muscle}_origin"),
-            ("geom", f"{side}_head_wrap", side_site),
-            ("site", f"{side}_{muscle}_via"),
-            ("site", f"{side}_deltoid_insertion"),
-        ]
-        report.wraps[f"{side}_{muscle}"] = {
-            "geom": f"{side}_head_wrap",
-            "type": "sphere",
-            "radius": float(r_head),
-        }
-    return new_paths
-
-
-def _wrap_supraspinatus(
-    arm: mujoco.MjsBody, side: str, r_head: float, report: DeformationReport
-) -> dict[str, list]:
-    """The supraspinatus's path over the top of the humeral head (radius ``r_head``, m)."""
-    arm.add_site(name=f"{side}_supraspinatus_wrap_side", pos=[0.0, 0.0, 2.0 * r_head])
-    report.wraps[f"{side}_supraspinatus"] = {
-        "geom": f"{side}_head_wrap",
-        "type": "sphere",
-        "radius": float(r_head),
-    }
-    return {
-        f"{side}_supraspinatus": [
-            ("site", f"{side}_supraspinatus_origin"),
-            ("geom", f"{side}_head_wrap", f"{side}_supraspinatus_wrap_side"),
-            ("site", f"{side}_supraspinatus_insertion"),
-        ]
-    }
-
-
-def _wrap_triceps(
-    arm: mujoco.MjsBody, side: str, r_elbow: float, report: DeformationReport
-) -> dict[str, list]:
-    """The triceps' paths over the distal humerus at the elbow (radius ``r_elbow``, m)."""
-    arm.add_site(name=f"{side}_triceps_wrap_side", pos=[-2.5 * r_elbow, 0.0, -0.28])
-    new_paths: dict[str, list] = {}
-    for muscle in TRICEPS:
-        first = "triceps_long_origin" if muscle == "triceps_long" else "triceps_lateral_origin"
-        path = [("site", f"{side}_{first}")]
-        if muscle == "triceps_long":
-            path.append(("site", f"{side}_triceps_long_via"))
-        path += [
-            ("site", f"{side}_triceps_via_distal"),
-            ("geom", f"{side}_elbow_wrap", f"{side}_triceps_wrap_side"),
-            ("site", f"{side}_triceps_insertion"),
-        ]
-        new_paths[f"{side}_{muscle}"] = path
-        report.wraps[f"{side}_{muscle}"] = {
-            "geom": f"{side}_elbow_wrap",
-            "type": "cylinder",
-            "radius": float(r_elbow),
-        }
-    return new_paths
+def _add_side_site(spec, body, wrap, item, radius: float, report: DeformationReport) -> None:
+    """``item``'s side site (once per name). Without ``side_radii`` it lies twice the radius
+    from the centre toward the site the wrap goes before, a guide on the surface, which cannot
+    sit inside it: that site is kept at least 1 mm proud of it."""
+    if spec.site(item.side_site) is not None:
+        return
+    centre = np.array(wrap.pos)
+    if item.side_radii is not None:
+        body.add_site(name=item.side_site, pos=centre + radius * np.array(item.side_radii))
+        return
+    guide = spec.site(item.before)
+    offset = np.array(guide.pos) - centre
+    dist = float(np.linalg.norm(offset))
+    if dist < radius + 0.001:
+        moved = centre + offset * (radius + 0.001) / dist
+        shift = moved - np.array(guide.pos)
+        guide.pos = moved
+        report.via_point_offsets[guide.name] = (
+            report.via_point_offsets.get(guide.name, np.zeros(3)) + shift
+        )
+    body.add_site(name=item.side_site, pos=centre + offset / dist * 2.0 * radius)
 
 
 def _wire_friction(spec: mujoco.MjSpec, rng, report: DeformationReport, scale: float = 1.0) -> None:
@@ -510,57 +452,95 @@ def _rebuild_tendons(spec: mujoco.MjSpec, paths, new_paths: dict[str, list]) -> 
 
 
 def _add_compliance(
-    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float, torso: str
-) -> None:
-    """Compliant lumbar and neck hinges (the ``torso`` body on the spine); the compliance
-    (1 / stiffness) and its spread scale with the severity."""
+    spec: mujoco.MjSpec, robot: RobotModel, rng, ideal: bool, report: DeformationReport,
+    severity: float,
+) -> None:  # fmt: skip
+    """The description's compliant hinges (``[simulator.compliance]``: Kengoro's lumbar spine and
+    neck); the compliance (1 / stiffness) and its spread scale with the severity."""
     if ideal:
         return
-    torso, neck = spec.body(torso), spec.body("neck")
-    for body, table, damping, pos in (
-        (torso, SPINE_STIFFNESS, SPINE_DAMPING, SPINE_PIVOT),
-        (neck, NECK_STIFFNESS, NECK_DAMPING, np.zeros(3)),
-    ):
-        for name, k0 in table.items():
+    for entry in robot.description.compliance:
+        body = spec.body(entry.body)
+        if body is None:
+            raise ModelError(
+                f"{robot.description.where}: simulator.compliance.{entry.name}.body: "
+                f"{entry.body!r} is no body of the model (docs/robot.md, 'Simulator')."
+            )
+        for axis, k0 in entry.stiffness:
+            name = f"{entry.name}_{axis}"
             k = float(k0 * np.exp(severity * rng.normal(0.0, COMPLIANCE_STD)) / severity)
             body.add_joint(
                 name=name,
                 type=mujoco.mjtJoint.mjJNT_HINGE,
-                axis=COMPLIANT_AXES[name.split("_")[1]],
-                pos=pos,
+                axis=list(COMPLIANT_AXES[axis]),
+                pos=np.array(entry.pivot),
                 stiffness=[k, 0.0, 0.0],
-                damping=[damping, 0.0, 0.0],
+                damping=[entry.damping, 0.0, 0.0],
                 armature=0.0,
                 range=[-15.0, 15.0],  # the scene compiles angles in degrees
                 limited=mujoco.mjtLimited.mjLIMITED_TRUE,
             )
-            report.compliance[name] = {"stiffness": k, "damping": damping, "springref": 0.0}
+            report.compliance[name] = {"stiffness": k, "damping": entry.damping, "springref": 0.0}
 
 
-def _joint_kind(name: str) -> str:
-    for kind in ("scapula", "shoulder", "elbow"):
-        if f"_{kind}_" in name:
-            return kind
-    return "servo"
+def _joint_kinds(robot: RobotModel) -> dict[str, str]:
+    """Each joint's friction kind (FRICTION), from the description: the scapula's joints
+    (``scapula``), the servos' (``servo``), the joints of the first body past the scapula
+    (``shoulder``: the glenohumeral joint) and the rest of the muscle-driven arm (``elbow``)."""
+    m, kinds = robot.model, {}
+    for side in robot.arms:
+        scapula, servos = set(robot.scapula_joints(side)), set(robot.servo_joints(side))
+        shoulder_body = None
+        for name in robot.arm_joints(side):
+            body = int(m.jnt_bodyid[robot.joint_id(name)])
+            if name in scapula or name in servos:
+                kinds[name] = "scapula" if name in scapula else "servo"
+                continue
+            shoulder_body = body if shoulder_body is None else shoulder_body
+            kinds[name] = "shoulder" if body == shoulder_body else "elbow"
+    for name in robot.joint_names:  # a joint outside the arms (none on Kengoro): a servo's
+        kinds.setdefault(name, "servo")
+    return kinds
 
 
 def _add_friction(spec: mujoco.MjSpec, robot: RobotModel, rng, ideal, report, severity) -> None:
+    kinds = _joint_kinds(robot)
     for name in robot.joint_names:
         draw = rng.uniform(-0.5, 0.5)
-        value = 0.0 if ideal else severity * FRICTION[_joint_kind(name)] * (1.0 + draw)
+        value = 0.0 if ideal else severity * FRICTION[kinds[name]] * (1.0 + draw)
         joint = spec.joint(name)
         joint.frictionloss = value
         joint.solimp_friction = DRY_FRICTION_SOLIMP
         report.frictionloss[name] = float(value)
 
 
+def _mass_bodies(robot: RobotModel) -> list[str]:
+    """The bodies whose masses vary: each arm's segments (the bodies of its joints, from the
+    body outward, arm by arm) and the head (the camera's body)."""
+    m, names = robot.model, []
+    for side in robot.arms:
+        for joint in robot.arm_joints(side):
+            body = mujoco.mj_id2name(
+                m, mujoco.mjtObj.mjOBJ_BODY, m.jnt_bodyid[robot.joint_id(joint)]
+            )
+            if body not in names:
+                names.append(body)
+    camera = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, robot.head_camera)
+    head = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, m.cam_bodyid[camera])
+    return names + ([head] if head not in names else [])
+
+
 def _scale_masses(
-    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float
+    spec: mujoco.MjSpec,
+    robot: RobotModel,
+    rng,
+    ideal: bool,
+    report: DeformationReport,
+    severity: float,
 ) -> None:
     if ideal:
         return
-    names = [f"{side}_{b}" for side in SIDES for b in MASS_BODIES] + ["head"]
-    for name in names:
+    for name in _mass_bodies(robot):
         factor = float(np.exp(severity * rng.normal(0.0, MASS_STD)))
         for g in spec.body(name).geoms:
             if not np.isnan(g.mass):
@@ -684,18 +664,25 @@ def _muscle_actuators(spec: mujoco.MjSpec, names: list[str], units: MuscleUnitPa
 
 
 def _add_hand_markers(
-    spec: mujoco.MjSpec, rng, ideal: bool, report: DeformationReport, severity: float
+    spec: mujoco.MjSpec,
+    robot: RobotModel,
+    rng,
+    ideal: bool,
+    report: DeformationReport,
+    severity: float,
 ) -> None:
     """Hand markers on their brackets, each mounted with its error (see MARKER_POS_STD)."""
-    for side in SIDES:
+    for side in robot.arms:
         dpos = severity * rng.normal(0.0, MARKER_POS_STD, 3)
         drot = severity * rng.normal(0.0, MARKER_ROT_STD, 3)
         report.marker_pos_error[side] = np.zeros(3) if ideal else dpos
         report.marker_rot_error[side] = np.zeros(3) if ideal else drot
-        marker = mounted_hand_marker(report, side)
+        marker = mounted_hand_marker(report, side, robot)
         body = spec.body(marker.body)
-        # Bracket from the back of the fist (thumb side) to the plate.
-        base = np.array([0.04, 0.0, -0.03])
+        if robot.is_kengoro:  # from the back of the fist (thumb side) to the plate
+            base = np.array([0.04, 0.0, -0.03])
+        else:  # from the hand site (robot.reach)
+            base = np.array(spec.site(robot.hand_site(side)).pos, dtype=float)
         tip = marker.pos - marker.rotation[:, 2] * 0.009  # capsule end stays behind the plate
         body.add_geom(
             name=f"{side}_marker_bracket",
@@ -711,9 +698,11 @@ def _add_hand_markers(
         add_marker(spec, marker, body)
 
 
-def mounted_hand_marker(report: DeformationReport, side: str) -> MarkerSpec:
+def mounted_hand_marker(
+    report: DeformationReport, side: str, robot: RobotModel | None = None
+) -> MarkerSpec:
     """``side``'s hand marker as this robot has it mounted (nominal pose plus its error)."""
-    nominal = hand_marker(side)
+    nominal = task_hand_marker(robot_or_default(robot), side)
     return replace(
         nominal,
         pos=nominal.pos + report.marker_pos_error.get(side, np.zeros(3)),
@@ -729,10 +718,19 @@ def _nominal_torso_pose(spec: mujoco.MjSpec, torso: str) -> tuple[np.ndarray, np
     return d.xpos[b].copy(), d.xmat[b].reshape(3, 3).copy()
 
 
-def _set_spine_reference(spec: mujoco.MjSpec, robot: RobotModel, report: DeformationReport) -> None:
-    """Spring references of the lumbar joints that put the chest upright at keyframe ``initial``."""
-    spine = [j for j in report.compliance if j.startswith("spine_")]
-    if not spine:
+def _set_upright_references(
+    spec: mujoco.MjSpec, robot: RobotModel, report: DeformationReport
+) -> None:
+    """Spring references of the upright compliant hinges (Kengoro's lumbar spine) that put their
+    body where the nominal model has it at keyframe ``initial``."""
+    upright = [
+        f"{entry.name}_{axis}"
+        for entry in robot.description.compliance
+        if entry.upright
+        for axis, _ in entry.stiffness
+    ]
+    hinges = [name for name in upright if name in report.compliance]
+    if not hinges:
         return
     m = spec.compile()
     d = mujoco.MjData(m)
@@ -740,13 +738,49 @@ def _set_spine_reference(spec: mujoco.MjSpec, robot: RobotModel, report: Deforma
     for name, value in zip(robot.joint_names, q0, strict=True):
         d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = value
     mujoco.mj_forward(m, d)
-    for name in spine:
+    for name in hinges:
         jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
         dof = m.jnt_dofadr[jid]
         k = report.compliance[name]["stiffness"]
         ref = float(d.qfrc_bias[dof] / k)  # −k (0 − ref) = gravity load at q = 0
         spec.joint(name).springref = float(np.degrees(ref))  # degrees in the spec
         report.compliance[name]["springref"] = ref
+
+
+def _robot_for_task(robot: RobotModel, task: str, wheel: str) -> RobotModel:
+    """``robot`` if the simulator can run ``task`` on it, else a clear error."""
+    if check_task(task) == "wheel":
+        return robot.require_kengoro("The wheel task")
+    if wheel != "none":
+        raise InvalidInputError(
+            f"The reach task has no wheel: its wheel mode is 'none', not {wheel!r}."
+        )
+    return robot
+
+
+def _deform(spec: mujoco.MjSpec, robot: RobotModel, paths, report: DeformationReport) -> None:
+    """Every deformation of robot ``report.seed`` at ``report.severity``, with the description's
+    ``[simulator]`` parts (docs/architecture.md, "The simulated robot"); each draws from its own
+    stream, in this order."""
+    seed, ideal, severity = report.seed, report.ideal, report.severity
+    if not ideal:
+        _via_point_errors(spec, paths, _rng(seed, "via"), report, severity)
+        new_paths = _add_wraps(spec, robot, paths, _rng(seed, "wrap"), report, severity)
+        _rebuild_tendons(spec, paths, new_paths)
+        _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
+    _add_compliance(spec, robot, _rng(seed, "compliance"), ideal, report, severity)
+    if not ideal:
+        open_joints = robot.description.joint_play
+        report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity, open_joints)
+        sites = guide_sites([p[1] for p in paths])
+        report.guides = draw_guides(sites, _rng(seed, "routes"), severity)
+    _add_friction(spec, robot, _rng(seed, "friction"), ideal, report, severity)
+    _scale_masses(spec, robot, _rng(seed, "mass"), ideal, report, severity)
+    _camera_error(spec, _rng(seed, "camera"), ideal, report, severity, robot.head_camera)
+    report.muscle_units = _muscle_units(seed, ideal, len(paths), scale=severity)
+    _muscle_actuators(spec, [p[0] for p in paths], report.muscle_units)
+    _add_hand_markers(spec, robot, _rng(seed, "marker"), ideal, report, severity)
+    _set_upright_references(spec, robot, report)
 
 
 def build_plant_spec(
@@ -756,6 +790,7 @@ def build_plant_spec(
     severity: float = DEFAULT_SEVERITY,
     *,
     robot: RobotModel | None = None,
+    task: str = "wheel",
 ) -> tuple[mujoco.MjSpec, DeformationReport]:
     """The actual robot's model for ``seed``, as an editable spec, with what was deformed.
 
@@ -769,7 +804,11 @@ def build_plant_spec(
             wrong.
         wheel: ``mounted`` (steering wheel with hub marker), ``removed`` (marker on a stand at
             the wheel's centre of rotation) or ``none``.
-        robot: the nominal robot (its names; default Kengoro, the only robot this builds).
+        robot: the nominal robot (default Kengoro). Any description builds: the generic
+            mechanisms (with the description's wrapping surfaces, compliant hinges and open
+            joints) apply to every robot.
+        task: ``wheel`` (Kengoro's; ``wheel`` says its mode) or ``reach`` (any robot: the marker
+            board of ``robot.reach`` as the object, no wheel; ``wheel`` must be ``none``).
 
     Returns:
         (spec, report). Compile with ``spec.compile()``.
@@ -780,8 +819,9 @@ def build_plant_spec(
         raise UnknownNameError("wheel mode", wheel, WHEEL_MODES)
     severity = 0.0 if ideal else check_severity(severity)
     ideal = severity == 0.0
-    robot = robot_or_default(robot).require_kengoro("The plant builder")
-    spec = mujoco.MjSpec.from_file(str(default_scene_path()))
+    robot = _robot_for_task(robot_or_default(robot), task, wheel)
+    scene = default_scene_path() if robot.is_kengoro else robot.scene_path
+    spec = mujoco.MjSpec.from_file(str(scene))
     report = DeformationReport(seed=int(seed), ideal=ideal, wheel=wheel, severity=severity)
     # Keyframes are in the nominal qpos layout, which the added joints change: the plant maps
     # nominal postures by joint name instead.
@@ -795,24 +835,11 @@ def build_plant_spec(
     paths = _muscle_paths(spec)
     if [p[0] for p in paths] != list(robot.muscle_names):
         raise InvalidInputError("The nominal model's muscles are not in the expected order.")
-    if not ideal:
-        _via_point_errors(spec, paths, _rng(seed, "via"), report, severity)
-        new_paths = _add_wraps(spec, _rng(seed, "wrap"), report, severity)
-        _rebuild_tendons(spec, paths, new_paths)
-        _wire_friction(spec, _rng(seed, "wire_friction"), report, scale=severity)
-    _add_compliance(spec, _rng(seed, "compliance"), ideal, report, severity, robot.body_frame)
-    if not ideal:
-        report.joint_play = add_joint_play(spec, _rng(seed, "joint_play"), severity)
-        sites = guide_sites([s.name for s in spec.sites])
-        report.guides = draw_guides(sites, _rng(seed, "routes"), severity)
-    _add_friction(spec, robot, _rng(seed, "friction"), ideal, report, severity)
-    _scale_masses(spec, _rng(seed, "mass"), ideal, report, severity)
-    _camera_error(spec, _rng(seed, "camera"), ideal, report, severity, robot.head_camera)
-    report.muscle_units = _muscle_units(seed, ideal, len(paths), scale=severity)
-    _muscle_actuators(spec, [p[0] for p in paths], report.muscle_units)
-    _add_hand_markers(spec, _rng(seed, "marker"), ideal, report, severity)
-    _set_spine_reference(spec, robot, report)
-    add_wheel(spec, wheel, torso_pos, torso_rot)
+    _deform(spec, robot, paths, report)
+    if task == "wheel":
+        add_wheel(spec, wheel, torso_pos, torso_rot)
+    else:
+        add_marker_board(spec, board_in_body(robot), torso_pos, torso_rot)
     # Integrator: implicitfast, which integrates the muscle units' velocity terms (the wires'
     # damping, on the tendon velocities) implicitly along with the joints' damping. Semi-implicit
     # Euler treats only joint damping implicitly; with it, under strong co-contraction (the

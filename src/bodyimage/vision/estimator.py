@@ -62,28 +62,33 @@ class MarkerLayout:
     object_in_body: np.ndarray
 
     @classmethod
-    def nominal(cls, robot: RobotModel) -> MarkerLayout:
-        """The layout of :mod:`bodyimage.vision.markers` on the nominal robot and wheel.
+    def nominal(cls, robot: RobotModel, task: str = "wheel") -> MarkerLayout:
+        """The markers of ``task`` (``robot.reach.TASKS``) on the nominal robot.
 
-        The object marker is the hub marker at wheel angle 0, which is also where the stand puts
-        it when the wheel is removed. Kengoro's markers (on its hands, the wheel's hub): Kengoro
-        only (docs/robot.md, "What needs Kengoro").
+        ``wheel``: Kengoro's markers (on its hands, the wheel's hub; Kengoro only, docs/robot.md,
+        "What needs Kengoro"); the object marker is the hub marker at wheel angle 0, which is
+        also where the stand puts it when the wheel is removed. ``reach``: any robot's hand
+        markers and the marker board of :mod:`bodyimage.robot.reach`.
         """
-        from bodyimage.robot import markers
+        from bodyimage.robot import markers, reach
 
-        robot.require_kengoro("The marker layout")
-
-        ids = dict(markers.HAND_MARKER_IDS)
-        sizes = {markers.OBJECT_MARKER_ID: markers.HUB_MARKER_SIZE}
+        if reach.check_task(task) == "reach":
+            ids = {s: reach.hand_marker_id(robot, s) for s in robot.arms}
+            grips = {s: reach.grip_in_task_hand_marker(robot, s) for s in robot.arms}
+            obj, obj_size = reach.board_in_body(robot), reach.board_marker().size
+        else:
+            robot.require_kengoro("The wheel task's marker layout")
+            ids = dict(markers.HAND_MARKER_IDS)
+            grips = {s: markers.grip_in_hand_marker(robot.model, s) for s in robot.arms}
+            obj, obj_size = markers.object_marker_in_body(0.0), markers.HUB_MARKER_SIZE
+        sizes = {markers.OBJECT_MARKER_ID: obj_size}
         sizes.update({i: markers.HAND_MARKER_SIZE for i in ids.values()})
         return cls(
             hand_marker_id=ids,
             object_marker_id=markers.OBJECT_MARKER_ID,
             sizes=sizes,
-            grip_from_hand_marker={
-                s: markers.grip_in_hand_marker(robot.model, s) for s in robot.arms
-            },
-            object_in_body=markers.object_marker_in_body(0.0),
+            grip_from_hand_marker=grips,
+            object_in_body=obj,
         )
 
 
@@ -156,7 +161,9 @@ class Observation:
 
 
 #: The IKs an estimator can use (see :class:`JointAngleEstimator`).
-ESTIMATION_SOLVERS = ("rhythm", "scapula-fixed", "plain", "anchored", "anchored-arm")
+ESTIMATION_SOLVERS = (
+    "rhythm", "coupled-rhythm", "scapula-fixed", "plain", "anchored", "anchored-arm"
+)  # fmt: skip
 #: The solvers that need an anchor posture.
 ANCHORED_SOLVERS = ("anchored", "anchored-arm")
 
@@ -174,7 +181,10 @@ class JointAngleEstimator:
             ``robot``).
         ik_tolerance: largest IK position residual accepted as an estimate (m).
         solver: which IK turns the hand pose into joint angles: ``rhythm`` (the paper: the same
-            four-step rhythm IK as posture generation), ``scapula-fixed`` (its steps 1-2 only:
+            four-step rhythm IK as posture generation), ``coupled-rhythm`` (the coupled rhythm
+            procedure, the rhythm held on the final posture: ``posture`` must be a
+            ``RhythmIK(procedure="coupled")``, the one posture generation uses; default one on
+            ``robot``), ``scapula-fixed`` (its steps 1-2 only:
             the scapula stays at the initial posture) or ``plain`` (one solve with the scapula
             free and no rhythm: the redundancy goes to the IK's posture term). The last two are
             ablations (docs/architecture.md, "Sweeps"). ``anchored``: one solve with the scapula
@@ -204,7 +214,15 @@ class JointAngleEstimator:
         cam = mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_CAMERA, robot.head_camera)
         self.intrinsics = intrinsics_from_fovy(np.radians(robot.model.cam_fovy[cam]), width, height)
         self.detector = MarkerDetector(self.intrinsics, layout.sizes)
-        self.posture = posture if posture is not None else RhythmIK(HandIK(robot))
+        procedure = "coupled" if solver == "coupled-rhythm" else "paper"
+        if posture is None:
+            posture = RhythmIK(HandIK(robot), procedure=procedure)
+        elif solver in ("rhythm", "coupled-rhythm") and posture.procedure != procedure:
+            raise InvalidInputError(
+                f"The {solver} estimation IK needs the {procedure} rhythm procedure; the posture "
+                f"IK given runs the {posture.procedure} one."
+            )
+        self.posture = posture
         self.ik_tolerance = ik_tolerance
         self.camera_in_body_nominal = nominal_camera_in_body(robot)
 
@@ -298,5 +316,5 @@ class JointAngleEstimator:
             frozen = self.robot.servo_joints(target.side) if self.solver == "anchored-arm" else ()
             result = self.posture.ik.solve(target, anchor, reference=anchor, frozen=frozen)
             return result.qpos, result.converged, result.position_error
-        rhythm = self.posture.solve(target, scapula=self.solver == "rhythm")
+        rhythm = self.posture.solve(target, scapula=self.solver != "scapula-fixed")
         return rhythm.qpos, rhythm.converged, rhythm.final.position_error
