@@ -64,8 +64,11 @@ def _usage_failure(exc) -> None:
     """A command line that does not parse: one line (``bodyimage`` alone still shows the help)."""
     if type(exc).__name__ == "NoArgsIsHelpError":
         raise exc
+    from bodyimage.formats import cut
+
     where = exc.ctx.command_path if exc.ctx is not None else "bodyimage"
-    fail(f"{exc.format_message()} (see `{where} --help`)")
+    # Cut short: click quotes what it could not parse whole (extra arguments after `--`).
+    fail(f"{cut(exc.format_message(), 300)} (see `{where} --help`)")
 
 
 #: Exit status of a run stopped by Ctrl-C (SIGINT): 128 + 2, as a shell reports a program the
