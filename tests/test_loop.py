@@ -165,3 +165,34 @@ def test_the_loop_learns_from_what_the_robot_senses(robot, software):
         g.name for g in robot.groups.values() if g.side == "left"
     }
     assert updater.updates == 1 and updater.adam
+
+
+def test_steering_runs_through_the_interface_only(robot, software):
+    """The steering software on the fake robot: it reads the first frame (no hub there, so the
+    nominal grips), then each tick commands lengths and servos, steps, senses, and at a camera
+    tick looks; nothing else."""
+    from bodyimage.loop import SteeringLoop, WheelSteering
+
+    image = software[0]
+    fake = FakeRobot(robot.model.ntendon)
+    settings = SteeringLoop(0.02, camera_every=2, angle_gain=2.0, max_correction=0.1,
+                            width=320, height=240)  # fmt: skip
+    steering = WheelSteering(robot, image, PostureSolver(robot), settings, fake)
+    assert steering.grips_at_zero == {"left": None, "right": None}
+    assert fake.calls == ["camera", "sensors"]
+    fake.calls.clear()
+    first = steering.tick(fake, 0, target_angle=np.radians(2.0))
+    second = steering.tick(fake, 1, target_angle=np.radians(2.0))
+    assert fake.calls == [
+        "lengths", "servos", "step 0.0200", "sensors", "camera",
+        "lengths", "servos", "step 0.0200", "sensors",
+    ]  # fmt: skip
+    assert first.image is not None and first.measured_angle is None  # a grey wall: no hub
+    assert second.image is None and steering.correction == 0.0
+    # The wheel turned 2°: the targets are the nominal grips turned with it.
+    from bodyimage.loop.steering import hand_targets
+    from bodyimage.robot.wheel import WheelGeometry
+
+    turned = hand_targets(WheelGeometry(), steering.grips_at_zero, np.radians(2.0))
+    for side in robot.arms:
+        np.testing.assert_array_equal(first.targets[side].position, turned[side].position)

@@ -1066,6 +1066,23 @@ def progress_bars():
     return bars, update
 
 
+#: ``learn``'s camera frames per estimate and its fault injection.
+FRAMES_OPTION = typer.Option(
+    2,
+    min=1,
+    max=4,
+    help="Camera frames per estimate; a hand pose counts once two agree (1: one frame, "
+    "unchecked).",
+)
+CORRUPT_FRAMES_OPTION = typer.Option(
+    0.0,
+    min=0.0,
+    max=1.0,
+    help="Fault injection: share of camera frames corrupted (shift, zoom, occlusion, "
+    "swapped marker, blur, noise) before the software sees them.",
+)
+
+
 @app.command("learn")
 def learn_command(
     ctx: typer.Context,
@@ -1088,20 +1105,8 @@ def learn_command(
     ),
     cache: Path | None = typer.Option(None, help="Pretraining cache folder."),
     severity: float = severity_option(),
-    frames: int = typer.Option(
-        2,
-        min=1,
-        max=4,
-        help="Camera frames per estimate; a hand pose counts once two agree (1: one frame, "
-        "unchecked).",
-    ),
-    corrupt_frames: float = typer.Option(
-        0.0,
-        min=0.0,
-        max=1.0,
-        help="Fault injection: share of camera frames corrupted (shift, zoom, occlusion, "
-        "swapped marker, blur, noise) before the software sees them.",
-    ),
+    frames: int = FRAMES_OPTION,
+    corrupt_frames: float = CORRUPT_FRAMES_OPTION,
     network: str = network_option(),
     task: str | None = task_option(),
     procedure: str = procedure_option(
@@ -1287,6 +1292,11 @@ def steer_command(
             lambda done, total, note: update(f"steering, seed {seed}", done, total, note),
             watch,
         )
+    _say_steered(task, result, output, record)
+
+
+def _say_steered(task: str, result, output: Path, record: Path | None) -> None:
+    """What a steering or reaching run did, and the files it wrote."""
     if task == "reach":
         say(result.in_words())
         say(f"wrote {output}/metrics.json, trace.csv, hand_error.png")

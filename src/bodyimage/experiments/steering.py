@@ -6,7 +6,9 @@ where each hand grips the rim — seen once by the head camera relative to the h
 with the wheel to the target angle; the rhythm IK gives θ*, the body image turns θ* into muscle
 lengths, and the slack guard keeps every wire taut. The wheel angle is measured from the hub
 marker (10 Hz, as in the paper's figure), which also closes a slow integral loop on the target
-angle against the wheel's resistance; the simulator's angle (truth) is used for the metrics only.
+angle against the wheel's resistance. That is the robot's software, ``loop.steering``
+(``WheelSteering``, against the robot interface); this module runs it on the simulated robot
+and measures it with the simulator's truth (the wheel angle, the grips), for the metrics only.
 """
 
 from __future__ import annotations
@@ -16,24 +18,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bodyimage.control.controller import BodyImageController
-from bodyimage.control.slack import SlackGuard
 from bodyimage.exceptions import InvalidInputError
 from bodyimage.experiments.recording import TraceRecorder
 from bodyimage.experiments.results import GripLoss, SteeringResult
 from bodyimage.loop import PostureSolver
+from bodyimage.loop.steering import (  # noqa: F401  (grip_poses, hand_targets: public here too)
+    SteeringLoop,
+    WheelSteering,
+    grip_poses,
+    hand_targets,
+)
 from bodyimage.loop.targets import protocol_value
 from bodyimage.posture.target import HandTarget
-from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.sim.oracle import Oracle
 from bodyimage.sim.plant import Plant
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
 from bodyimage.sim.squeeze import FINGER_SQUEEZE, check_squeeze
 from bodyimage.trace import Trace
-from bodyimage.transforms import invert, transform
-from bodyimage.vision.estimator import JointAngleEstimator, MarkerLayout
-from bodyimage.vision.wheel_angle import WheelAngleMeter
 
 
 @dataclass(frozen=True)
@@ -106,43 +108,6 @@ class SteeringTrace:
     true_at_camera_deg: list[float] = field(default_factory=list)
 
 
-def grip_poses(
-    estimate, wheel: WheelGeometry, sides: tuple[str, ...] = ("left", "right")
-) -> dict[str, np.ndarray | None]:
-    """Where each hand grips, as T_wheel←grip at wheel angle 0, from the object-relative estimate.
-
-    The person placed the hands near, not exactly on, the nominal grip points; targets that keep
-    each hand where it holds the rim avoid pulling it along the rim at the start. None where the
-    hand was not seen (the nominal grip point is used then).
-    """
-    centre, rot = wheel.pose(0.0)
-    body_to_wheel = invert(transform(rot, centre))
-    out: dict[str, np.ndarray | None] = {}
-    for side in sides:
-        hand = estimate.hands[side].hand_in_body
-        out[side] = None if hand is None else body_to_wheel @ hand
-    return out
-
-
-def hand_targets(
-    wheel: WheelGeometry, grips: dict[str, np.ndarray | None], angle: float
-) -> dict[str, HandTarget]:
-    """Hand targets (body frame) with the wheel turned to ``angle`` (rad), one per side of
-    ``grips``."""
-    centre, rot = wheel.pose(angle)
-    wheel_pose = transform(rot, centre)
-    out = {}
-    for side in grips:
-        grip = grips.get(side)
-        if grip is None:
-            pos, r = wheel.grip_point(side, angle), wheel.grip_rotation(side, angle)
-        else:
-            pose = wheel_pose @ grip
-            pos, r = pose[:3, 3], pose[:3, :3]
-        out[side] = HandTarget.from_pose(side, pos, r)
-    return out
-
-
 @dataclass
 class _Tally:
     """What the protocol measures as it runs (the simulator's truth, for the metrics only)."""
@@ -175,45 +140,27 @@ class _Tally:
                 self.peak_pull[s] = max(self.peak_pull[s], float(grips[s]["opening_pull_N"]))
 
 
-@dataclass
-class _Rig:
-    """The robot at the wheel after the initial posture, and what its software has seen."""
-
-    plant: Plant
-    oracle: Oracle
-    estimator: JointAngleEstimator
-    meter: WheelAngleMeter
-    grips_at_zero: dict[str, np.ndarray | None]
-
-    @classmethod
-    def set_up(cls, seed: int, robot, config: SteeringConfig, posture: PostureSolver) -> _Rig:
-        """Initial posture on the mounted wheel; the first frame sets the wheel's zero and
-        where each hand grips."""
-        plant = Plant(
-            seed,
-            severity=config.severity,
-            wheel="mounted",
-            robot=robot,
-            grip_squeeze=config.grip_squeeze,
-        )
-        plant.initial_posture()
-        layout = MarkerLayout.nominal(robot)
-        estimator = JointAngleEstimator(robot, layout, config.width, config.height, posture.rhythm)
-        meter = WheelAngleMeter(
-            layout.object_marker_id,
-            (invert(estimator.camera_in_body_nominal) @ layout.object_in_body)[:3, :3],
-        )
-        first = estimator.estimate(plant.camera_image(config.width, config.height))
-        meter.set_zero(first.detections)
-        grips = grip_poses(first, wheel=WheelGeometry(), sides=robot.arms)
-        return cls(plant, Oracle(plant), estimator, meter, grips)
-
-    def wheel_angle(self, config: SteeringConfig) -> tuple[float | None, np.ndarray, object]:
-        """The wheel angle from the hub marker in a new frame, rad (None: not seen), with the
-        frame and its detections."""
-        image = self.plant.camera_image(config.width, config.height)
-        det = self.estimator.detector.detect(image)
-        return self.meter.angle(det), image, det
+def _set_up(seed: int, robot, body_image: BodyImage, config: SteeringConfig):
+    """The robot after the initial posture on the mounted wheel, and its steering software
+    (whose first frame sets the wheel's zero and where each hand grips)."""
+    plant = Plant(
+        seed,
+        severity=config.severity,
+        wheel="mounted",
+        robot=robot,
+        grip_squeeze=config.grip_squeeze,
+    )
+    plant.initial_posture()
+    settings = SteeringLoop(
+        control_dt=config.control_dt,
+        camera_every=max(1, int(round(config.camera_dt / config.control_dt))),
+        angle_gain=config.angle_gain,
+        max_correction=float(np.radians(config.max_correction_deg)),
+        width=config.width,
+        height=config.height,
+    )
+    software = WheelSteering(robot, body_image, PostureSolver(robot), settings, plant)
+    return plant, software
 
 
 @dataclass(frozen=True)
@@ -279,59 +226,45 @@ def run_steering(
     """
     robot = body_image.robot.require_kengoro("Steering")
     sides = robot.arms
-    wheel = WheelGeometry()
-    posture = PostureSolver(robot)
-    controller = BodyImageController(body_image, robot)
-    rig = _Rig.set_up(seed, robot, config, posture)
-    plant, oracle = rig.plant, rig.oracle
+    plant, software = _set_up(seed, robot, body_image, config)
+    oracle = Oracle(plant)
     trace, tally = SteeringTrace(), _Tally(sides)
     ticks = int(round(config.duration / config.control_dt))
-    cam_every = max(1, int(round(config.camera_dt / config.control_dt)))
-    theta_prev = robot.keyframe("initial")
-    correction, limit = 0.0, np.radians(config.max_correction_deg)
-    guard = SlackGuard(len(robot.muscle_names))
-    sensors = plant.sensors()
     record = TraceRecorder(robot, body_image)
     for k in range(ticks):
         t = k * config.control_dt
         phi = target_angle(t, config)
-        targets = hand_targets(wheel, rig.grips_at_zero, phi + correction)
-        theta = posture.solve(targets)
-        theta = theta_prev if theta is None else theta
-        theta_prev = theta
-        cmd = controller.command(theta)
-        lengths = guard.lengths(cmd.lengths, sensors.tensions, config.control_dt)
-        plant.command_lengths(lengths)
-        plant.command_servos(cmd.servo_angles)
-        plant.step(config.control_dt)
-        sensors = plant.sensors()
+        step = software.tick(plant, k, phi)
+        sensors, measured = step.sensors, step.measured_angle
         grips = oracle.grip_state()
         tally.add(t, sensors, grips, oracle)
         trace.time_s.append(plant.time)
         trace.target_deg.append(float(np.degrees(phi)))
         trace.true_deg.append(float(np.degrees(oracle.wheel_angle())))
-        measured, image, det = None, None, None
-        if k % cam_every == 0:
-            measured, image, det = rig.wheel_angle(config)
-            if measured is not None and config.angle_gain > 0:
-                dt = cam_every * config.control_dt
-                correction += config.angle_gain * (phi - measured) * dt
-                correction = float(np.clip(correction, -limit, limit))
+        if step.image is not None:
             trace.camera_time_s.append(plant.time)
             trace.measured_deg.append(None if measured is None else float(np.degrees(measured)))
             trace.true_at_camera_deg.append(trace.true_deg[-1])
             if frame_callback is not None:
                 frame_callback(plant)
         row = _wheel_and_grip_columns(plant.time, trace, measured, grips, sides)
-        trace.table.append(record.row(row, lengths, cmd.servo_angles, sensors, theta, oracle))
-        seen = (plant.time, phi, measured, targets, theta, sensors, body_image, image, det)
-        _notify(observers, *seen, oracle)
+        cmd = step.command
+        trace.table.append(
+            record.row(row, step.lengths, cmd.servo_angles, sensors, step.theta, oracle)
+        )
+        seen = (plant.time, phi, measured, step.targets, step.theta, sensors, body_image)
+        _notify(observers, *seen, step.image, step.detections, oracle)
         if progress is not None:
             progress(k + 1, ticks, f"target {np.degrees(phi):+.1f} deg")
     grips = oracle.grip_state()
     plant.close()
     t0 = trace.time_s[0] - config.control_dt
-    result = _result(seed, body_image, body_image_name, config, rig, tally, trace, grips, t0)
+    seen_grips = {s: software.grips_at_zero[s] is not None for s in sides}
+    calibration = oracle.calibration_error()
+    result = _result(
+        seed, body_image, body_image_name, config, (calibration, seen_grips), tally, trace,
+        grips, t0,
+    )  # fmt: skip
     _shift_times(trace, t0)
     return result, trace
 
@@ -383,14 +316,16 @@ def _result(
     body_image: BodyImage,
     body_image_name: str,
     config: SteeringConfig,
-    rig: _Rig,
+    set_up: tuple[dict[str, float], dict[str, bool]],
     tally: _Tally,
     trace: SteeringTrace,
     grips: dict,
     t0: float,
 ) -> SteeringResult:
-    """The run's metrics from what it measured; times from the protocol's start ``t0`` (s)."""
+    """The run's metrics from what it measured; times from the protocol's start ``t0`` (s).
+    ``set_up``: the calibration error (rad, truth) and which hands' grips vision saw."""
     sides = tally.sides
+    calibration, seen_grips = set_up
     lost = [(s, grips[s]["lost_at_s"]) for s in sides if grips[s]["lost_at_s"] is not None]
     lost.sort(key=lambda x: x[1])
     grip_mask = np.array(tally.both_gripping)
@@ -408,7 +343,7 @@ def _result(
         # Which robot the body image was learned on (None: the geometric model).
         body_image_learned_on=body_image.info.get("learned_on"),
         calibration_error_deg={
-            k: float(np.degrees(v)) for k, v in rig.oracle.calibration_error().items()
+            k: float(np.degrees(v)) for k, v in calibration.items()
         },
         amplitude_deg=config.amplitude_deg,
         cycles=config.cycles,
@@ -433,5 +368,5 @@ def _result(
         # Against the finger's squeeze (sim.hand.FINGER_SQUEEZE, 25 N), which a larger pull
         # overcomes: how close each hand came to being pulled open.
         grip_peak_opening_pull_N=tally.peak_pull,
-        grip_from_vision={s: rig.grips_at_zero[s] is not None for s in sides},
+        grip_from_vision=seen_grips,
     )
