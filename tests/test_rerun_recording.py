@@ -264,3 +264,13 @@ def test_the_oracle_draws_the_scene_as_the_simulator_has_it():
     assert np.allclose(np.linalg.norm(rim - rim[:-1].mean(axis=0), axis=1), 0.185, atol=1e-3)
     assert oracle.bones().shape[1:] == (2, 3)
     plant.close()
+
+
+def test_record_refuses_the_reach_task(tmp_path):
+    """The recorder draws the wheel task's scene: a reach task's run is refused before any work."""
+    other = str(ROOT / "tests" / "data" / "other_robot" / "other.toml")
+    for command in ("learn", "steer"):
+        out = tmp_path / command
+        argv = ["--robot", other, command, "-o", str(out), "--record", str(tmp_path / "r.rrd")]
+        failed(CliRunner().invoke(app, argv), "--record records the wheel task")
+        assert not out.exists()

@@ -431,18 +431,25 @@ def check_record(record: Path | None, overwrite: bool, task: str = "wheel") -> N
 
 
 @contextmanager
-def recorders(record: Path | None, name: str, robot, kind: str):
-    """The observers of a run (``kind``: ``learning`` or ``steering``) that write the
-    recording ``record`` (none without one; Rerun is not imported then), written when the
-    block ends without an error."""
+def recorders(record: Path | None, name: str, robot, kind: str = "learning"):
+    """The observers of a run (``kind``: ``learning`` or ``steering``; ``name``: what it is,
+    after "bodyimage ") that write the recording ``record`` (none without one; Rerun is not
+    imported then), written when the block ends without an error."""
     if record is None:
         yield []
         return
     from bodyimage.experiments.rerun_recording import recorders as run_recorders
     from bodyimage.report.rerun import RecordingFile
 
+    name = f"bodyimage {name}"
     with RecordingFile(record, name) as recording:
         yield run_recorders(recording, robot, [("", kind, name)])
+
+
+def say_recorded(record: Path | None) -> None:
+    """Where a run's recording went, and how to open it (nothing without one)."""
+    if record is not None:
+        say(f"wrote {record} (bodyimage view --recording {record})")
 
 
 def procedure_option(more: str = ""):
@@ -1133,8 +1140,7 @@ def learn_command(
     )
     cache = pretraining_cache(cache, robot)
     bars, update = progress_bars()
-    name = f"bodyimage learn, seed {seed}"
-    with output_folder(output), bars, recorders(record, name, robot, "learning") as watch:
+    with output_folder(output), bars, recorders(record, f"learn, seed {seed}", robot) as watch:
         run = LearningRun(
             seed,
             output,
@@ -1147,9 +1153,7 @@ def learn_command(
             observers=watch,
         )
         result = run.run(resume=resume)
-    _say_learned(result, output, corrupt_frames > 0)
-    if record is not None:
-        say(f"wrote {record} (bodyimage view --recording {record})")
+    _say_learned(result, output, corrupt_frames > 0, record)
 
 
 def _check_learning_folder(output: Path, resume: bool, overwrite: bool) -> None:
@@ -1172,8 +1176,9 @@ def _check_learning_folder(output: Path, resume: bool, overwrite: bool) -> None:
         refuse_used_folder(output, overwrite, "--resume continues the run saved there, ")
 
 
-def _say_learned(result, output: Path, corrupted: bool) -> None:
-    """What a learning run did, in three lines: the errors, the corrupted frames, the files."""
+def _say_learned(result, output: Path, corrupted: bool, record: Path | None = None) -> None:
+    """What a learning run did, in three lines: the errors, the corrupted frames, the files
+    (and its recording, ``record``)."""
     geo, fin = result.geometric, result.final
     say(
         f"hand error (median): geometric {geo.hand_error_mm_median:.1f} mm -> learned "
@@ -1191,6 +1196,7 @@ def _say_learned(result, output: Path, corrupted: bool) -> None:
         f"wrote {output}/metrics.json, body_image.pt, teacher_data.npz, trace.csv, "
         "learning_curve.png"
     )
+    say_recorded(record)
 
 
 #: A saved body image's files, what its reader calls them, and the most bytes it reads of each
@@ -1275,7 +1281,7 @@ def steer_command(
         pretraining_cache(cache, robot)
     image = load_body_image(body_image, robot, cache)
     bars, update = progress_bars()
-    name = f"bodyimage steer, seed {seed}, {body_image} body image"
+    name = f"steer, seed {seed}, {body_image} body image"
     with output_folder(output), bars, recorders(record, name, robot, "steering") as watch:
         run = _record_reach if task == "reach" else _record_wheel
         result = run(
@@ -1306,8 +1312,7 @@ def steer_command(
         )
     )
     say(f"wrote {output}/metrics.json, trace.csv, wheel_angle.png")
-    if record is not None:
-        say(f"wrote {record} (bodyimage view --recording {record})")
+    say_recorded(record)
 
 
 def _refuse_other_tasks_options(
