@@ -22,6 +22,7 @@ ORDER = (
     "dls",
     "schedule",
     "batch",
+    "reduced",
     "ik",
     "coupled",
     "rhythm",

@@ -7,6 +7,11 @@ damped-least-squares iteration (:mod:`bodyimage.posture.dls`) on the arm's chain
 (:mod:`bodyimage.posture.batch`). Its constants are an :class:`IKConfig`. Targets and results are
 in the body frame (the robot description's ``body_frame``, Kengoro's ``torso``); angles in rad,
 positions in m, quaternions ``[w, x, y, z]``.
+
+An arm with joints coupled by the model's joint equalities (docs/robot.md, "Coupled joints")
+is solved in reduced coordinates instead (:mod:`bodyimage.posture.reduced`): the independent
+joints move, each coupled joint follows its partner exactly; a frozen coupled joint is held
+where the start has it. Arms without couplings (Kengoro's) take the compiled path.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from bodyimage.posture.batch import solve_group
 from bodyimage.posture.chain import ArmChain
 from bodyimage.posture.config import IKConfig
 from bodyimage.posture.dls import Workspace
+from bodyimage.posture.reduced import ReducedArm, ReducedSolver
 from bodyimage.posture.schedule import AttemptSchedule, IKResult, out_of_reach, solve_one
 from bodyimage.posture.target import HandTarget
 from bodyimage.robot.model import RobotModel, robot_or_default
@@ -97,6 +103,10 @@ class HandIK:
         weight = self.config.orientation_weight
         self._ws = {s: Workspace(c, self.data, weight) for s, c in self._chains.items()}
         self._schedules = {s: AttemptSchedule(c, self.config) for s, c in self._chains.items()}
+        self._coupled = {s: self.robot.couplings(s) for s in self.robot.arms}
+        self._coupled = {s: c for s, c in self._coupled.items() if c}
+        self._reduced: dict[tuple[str, tuple[str, ...]], ReducedArm] = {}
+        self._reduced_solver = ReducedSolver(self.model, self.data, self.config)
 
     # ------------------------------------------------------------------------ settings
     @property
@@ -233,8 +243,28 @@ class HandIK:
         start = self.as_qpos(q0, "q0")
         ref = self.reference if reference is None else self.as_qpos(reference, "reference")
         mask = self.chain(target.side).free_mask(frozen)
+        if target.side in self._coupled:
+            arm = self.reduced_arm(target.side, frozen)
+            world = self.world_target(target, start)
+            return self._reduced_solver.solve(arm, world, start, ref)
         ws = self._set_target(target, start)
         return solve_one(ws, self.config, self._schedules[target.side], start, ref, mask)
+
+    def reduced_arm(self, side: str, frozen: Iterable[str] = ()) -> ReducedArm:
+        """The reduced coordinates of ``side``'s arm with its model couplings and ``frozen``
+        held (cached); for an arm the model couples (:attr:`coupled_sides`)."""
+        key = (side, tuple(frozen))
+        arm = self._reduced.get(key)
+        if arm is None:
+            self.chain(side).free_mask(key[1])  # checks the names
+            arm = ReducedArm(self.chain(side), self._coupled.get(side, ()), key[1])
+            self._reduced[key] = arm
+        return arm
+
+    @property
+    def coupled_sides(self) -> tuple[str, ...]:
+        """The arms with joints coupled by the model's joint equalities."""
+        return tuple(self._coupled)
 
     def solve_many(
         self,
@@ -274,6 +304,10 @@ class HandIK:
         for side, chain in self._chains.items():
             masks[side] = chain.free_mask(tuple(j for j in frozen if j in chain.names))
         cfg = self.config
+        if self._coupled:  # reduced coordinates: target by target
+            own = {s: tuple(j for j in frozen if j in c.names) for s, c in self._chains.items()}
+            pairs = zip(starts, targets, strict=True)
+            return [self.solve(t, s, frozen=own[t.side], reference=ref) for s, t in pairs]
         if not vectorized:
             out = []
             for start, t in zip(starts, targets, strict=True):

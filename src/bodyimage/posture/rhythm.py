@@ -141,6 +141,12 @@ class RhythmIK:
             raise InvalidInputError(f"limit_steps must be at least 1; got {limit_steps}.")
         self.limit_steps = int(limit_steps)
         self.robot = robot = self.ik.robot
+        model_sides = [s for s in robot.arms if robot.arm(s).rhythm_model] if pairs is None else []
+        if ratio is not None and model_sides:
+            raise InvalidInputError(
+                f"the rhythm of the {model_sides[0]} arm is the model's coupling (rhythm = "
+                '"model" in the robot description); a rhythm ratio does not apply to it.'
+            )
         ratio = float(robot.rhythm_ratio if ratio is None else ratio)
         if not np.isfinite(ratio):
             raise InvalidInputError(f"rhythm ratio must be a finite number; got {ratio}.")
@@ -150,16 +156,21 @@ class RhythmIK:
         self.pairs: dict[str, tuple[tuple[str, str], ...]] = {}  # per arm, joint names
         self._side = {}
         self._scapula_fixed = {}  # free-joint masks of each arm with the scapula fixed
+        self._laws = {}  # per arm: each pair's θ_scapula as a function of θ_partner (rad)
         for side in robot.arms:
             scap_names = robot.scapula_joints(side)
             coupled = robot.rhythm_pairs(side) if given is None else _arm_pairs(robot, side, given)
             self.pairs[side] = coupled
+            self._laws[side] = _laws(robot, side, coupled, ratio, side in model_sides)
             scap_idx = robot.qpos_index([a for a, _ in coupled])
             shoulder_idx = robot.qpos_index([b for _, b in coupled])
             lim = robot.joint_limits([a for a, _ in coupled])
             self._side[side] = (scap_names, scap_idx, shoulder_idx, lim)
             self._scapula_fixed[side] = self.ik.free_mask(side, scap_names)
-        self.coupled = CoupledRhythm(self.ik, self.pairs, ratio) if procedure == "coupled" else None
+        ratio_pairs = {s: () if s in model_sides else p for s, p in self.pairs.items()}
+        self.coupled = (
+            CoupledRhythm(self.ik, ratio_pairs, ratio) if procedure == "coupled" else None
+        )
 
     def held_joints(self, side: str) -> tuple[str, ...]:
         """The scapula joints of ``side`` held in the final solve: all of them in the paper's
@@ -216,7 +227,7 @@ class RhythmIK:
         final = self.coupled.solve(target, q_init)
         _, scap_idx, shoulder_idx, _ = self._side[target.side]
         names = [self.robot.joint_names[i] for i in scap_idx]
-        commanded = self.ratio * final.qpos[shoulder_idx]
+        commanded = self._law(target.side, final.qpos[shoulder_idx])
         return RhythmResult(
             side=target.side,
             ratio=self.ratio,
@@ -256,8 +267,16 @@ class RhythmIK:
     def _rhythm(self, side: str, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Step 3 for ``side``: (A × shoulder angles, the same clipped to the scapula ranges)."""
         _, _, shoulder_idx, lim = self._side[side]
-        commanded = self.ratio * qpos[shoulder_idx]
+        commanded = self._law(side, qpos[shoulder_idx])
         return commanded, np.minimum(np.maximum(commanded, lim[:, 0]), lim[:, 1])
+
+    def _law(self, side: str, partners: np.ndarray) -> np.ndarray:
+        """Step 3's scapula angles (rad) of ``side``'s pairs at their partners' angles (rad):
+        ``A ×`` them, or the model's couplings with ``rhythm = "model"``."""
+        laws = self._laws[side]
+        if laws is None:
+            return self.ratio * partners
+        return np.array([float(law.value(x)) for law, x in zip(laws, partners, strict=True)])
 
     def _result(
         self,
@@ -312,6 +331,23 @@ class RhythmIK:
             r2, scale = self._limit_to_reach(t, r1, r2, moved)
             out.append(self._result(t.side, r1, r2, commanded, moved, scale))
         return out
+
+
+def _laws(robot: RobotModel, side: str, pairs, ratio: float, model: bool):
+    """The rhythm of ``side``: None for ``A ×`` each partner, or with ``model`` (``rhythm =
+    "model"``) the model's coupling of each pair, in ``pairs``' order. A ratio pair may not
+    hold a joint the model couples (it would contradict the model's equality)."""
+    if model:
+        return robot.rhythm_couplings(side)
+    coupled = {c.joint: c for c in robot.couplings(side)}
+    for scap, partner in pairs:
+        for joint in (scap, partner):
+            if joint in coupled:
+                raise InvalidInputError(
+                    f"rhythm pair ({scap!r}, {partner!r}): {joint!r} is coupled by the model's "
+                    f"joint equality {coupled[joint].name!r}; a ratio rhythm may not move it."
+                )
+    return None
 
 
 def _arm_pairs(

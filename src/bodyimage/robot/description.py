@@ -72,6 +72,9 @@ class ArmDescription:
         rhythm: (scapula joint, shoulder joint) pairs of the scapulohumeral rhythm:
             ``θ_scapula = A · θ_shoulder``.
         servos: joints driven by position servos, not by muscles (not learned).
+        rhythm_model: ``rhythm = "model"``: the rhythm is the model's own coupling of the
+            scapula joints (its joint equalities, docs/robot.md "Coupled joints"), not a ratio;
+            ``rhythm`` is then empty and the model gives the pairs.
     """
 
     side: str
@@ -80,6 +83,7 @@ class ArmDescription:
     scapula: tuple[str, ...]
     rhythm: tuple[tuple[str, str], ...]
     servos: tuple[str, ...]
+    rhythm_model: bool = False
 
 
 @dataclass(frozen=True)
@@ -563,10 +567,14 @@ class _Parser:
             if both:
                 raise self.fail(f"{key}.servos", f"{both[0]!r} is a scapula joint too")
             pairs = arm.get("rhythm", {})
+            rhythm_model = pairs == "model"
+            if rhythm_model:
+                pairs = {}
             if not isinstance(pairs, dict):
                 raise self.fail(
                     f"{key}.rhythm",
-                    f"must be a table {{scapula joint = shoulder joint}}; got {_shown(pairs)}",
+                    "must be a table {scapula joint = shoulder joint} or \"model\"; got "
+                    f"{_shown(pairs)}",
                 )
             rhythm = []
             for scap, partner in pairs.items():
@@ -589,6 +597,7 @@ class _Parser:
                     scapula=scapula,
                     rhythm=tuple(rhythm),
                     servos=servos,
+                    rhythm_model=rhythm_model,
                 )
             )
         return tuple(out)

@@ -19,6 +19,12 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError, ModelError, UnknownNameError
+from bodyimage.robot.couplings import (
+    JointCoupling,
+    apply_couplings,
+    joint_couplings,
+    other_equalities,
+)
 from bodyimage.robot.description import (
     ARM_NAMES,
     DOC,
@@ -197,8 +203,56 @@ class RobotModel:
         return self.arm(side).hand_site
 
     def rhythm_pairs(self, side: str) -> tuple[tuple[str, str], ...]:
-        """(scapula joint, shoulder joint) pairs of the scapulohumeral rhythm of one arm."""
+        """(scapula joint, shoulder joint) pairs of the scapulohumeral rhythm of one arm: the
+        description's, or with ``rhythm = "model"`` each coupled scapula joint and its partner
+        (:meth:`rhythm_couplings`)."""
+        if self.arm(side).rhythm_model:
+            return tuple((c.joint, c.partner) for c in self.rhythm_couplings(side))  # type: ignore[misc]
         return self.arm(side).rhythm
+
+    def rhythm_couplings(self, side: str) -> tuple[JointCoupling, ...]:
+        """With ``rhythm = "model"``: the model's couplings of the arm's scapula joints to a
+        joint outside the scapula, in the scapula's order (the rhythm); else empty."""
+        if not self.arm(side).rhythm_model:
+            return ()
+        scapula = self.scapula_joints(side)
+        deps = self._dependents
+        return tuple(
+            deps[j] for j in scapula if j in deps and deps[j].partner not in (None, *scapula)
+        )
+
+    def couplings(self, side: str) -> tuple[JointCoupling, ...]:
+        """The model's joint equalities whose dependent joint is one of ``side``'s arm joints,
+        in chain order (docs/robot.md, "Coupled joints"): the IK computes those joints from
+        their partners."""
+        return tuple(self._dependents[j] for j in self.arm_joints(side) if j in self._dependents)
+
+    @property
+    def has_couplings(self) -> bool:
+        """Whether any arm joint is coupled by a joint equality of the model."""
+        return bool(self._dependents)
+
+    def coupled_limits(self, side: str) -> np.ndarray:
+        """The arm's joint ranges (n, 2), rad, chain order, each partner's narrowed to the
+        angles that keep every joint coupled to it within its range (one interval each)."""
+        names = self.arm_joints(side)
+        lim = self.joint_limits(names)
+        for c in self.couplings(side):
+            if c.partner is None:
+                continue
+            k = names.index(c.partner)
+            lo, hi = self.joint_limits([c.joint])[0]
+            try:
+                lim[k] = c.preimage(float(lo), float(hi), (float(lim[k, 0]), float(lim[k, 1])))
+            except InvalidInputError as exc:
+                raise self._fail(f"arms.{side}.joints", str(exc)) from None
+        return lim
+
+    def satisfy_couplings(self, qpos: np.ndarray) -> np.ndarray:
+        """``qpos`` (nq,) or (N, nq), rad, with every coupled arm joint set from its partner
+        (in place; returned): the posture on the model's joint equalities."""
+        index = {n: i for i, n in enumerate(self.joint_names)}
+        return apply_couplings(qpos, tuple(self._dependents.values()), index)
 
     @property
     def rhythm_ratio(self) -> float:
@@ -293,6 +347,7 @@ class RobotModel:
             raise self._fail("head_camera", f"{where} lacks the camera {d.head_camera!r}")
         for arm in d.arms:
             self._check_chain(arm)
+        self._check_couplings()
         ungrouped = [
             t for t in self.muscle_names if t not in {x for g in d.groups for x in g.muscles}
         ]
@@ -329,6 +384,111 @@ class RobotModel:
                 f"{key}.hand_site",
                 f"{arm.hand_site!r} is not on the body of {arm.joints[-1]!r} or one below it",
             )
+
+    def _check_couplings(self) -> None:
+        """The model's equalities on the arms: only joint equalities, each coupling an arm
+        joint to a joint of its own arm that is not coupled itself; no coupled joint a servo
+        or in a ratio rhythm pair; each partner's range
+        keeps its coupled joints within theirs (docs/robot.md, "Coupled joints")."""
+        side_of = {j: a.side for a in self.description.arms for j in a.joints}
+        deps: dict[str, JointCoupling] = {}
+        for c in joint_couplings(self.model):
+            side = side_of.get(c.joint)
+            if side is None:
+                continue  # a joint outside the arms: not the IK's, nor the body image's
+            key, what = (
+                f"arms.{side}.joints",
+                f"{c.joint!r} is coupled by the model's joint equality {c.name!r}",
+            )
+            if c.joint in deps:
+                raise self._fail(key, f"{what} and by {deps[c.joint].name!r}: one coupling a joint")
+            if c.partner is not None and side_of.get(c.partner) != side:
+                raise self._fail(
+                    key,
+                    f"{what} to {c.partner!r}, a joint outside the arm; a coupled joint must "
+                    "follow a joint of its own arm",
+                )
+            deps[c.joint] = c
+        self._dependents = deps
+        for c in deps.values():
+            self._check_coupled_joint(c, self.arm(side_of[c.joint]))
+        self._check_other_equalities(side_of)
+        for arm in self.description.arms:
+            self.coupled_limits(arm.side)
+            if arm.rhythm_model and not self.rhythm_couplings(arm.side):
+                raise self._fail(
+                    f"arms.{arm.side}.rhythm",
+                    '"model" takes the model\'s coupling as the rhythm, but no joint equality '
+                    f"of the model couples a joint of arms.{arm.side}.scapula to a joint "
+                    "outside it",
+                )
+
+    def _check_coupled_joint(self, c: JointCoupling, arm: ArmDescription) -> None:
+        """One coupled arm joint against the description (see :meth:`_check_couplings`)."""
+        what = f"{c.joint!r} is coupled by the model's joint equality {c.name!r}"
+        if c.partner in self._dependents:
+            other = self._dependents[c.partner].name
+            raise self._fail(
+                f"arms.{arm.side}.joints",
+                f"{what} to {c.partner!r}, which {other!r} couples in turn; a chain of couplings "
+                "is not supported",
+            )
+        if c.joint in arm.servos:
+            raise self._fail(
+                f"arms.{arm.side}.servos", f"{what}: it follows {c.partner!r} and cannot be a servo"
+            )
+        for scap, partner in arm.rhythm:
+            if c.joint in (scap, partner) or (c.partner is None and scap == c.joint):
+                raise self._fail(
+                    f"arms.{arm.side}.rhythm.{scap}",
+                    f"{what}; a ratio rhythm pair may not hold a coupled joint (rhythm = "
+                    '"model" takes the model\'s coupling as the rhythm)',
+                )
+
+    def _check_other_equalities(self, side_of: dict[str, str]) -> None:
+        """No connect, weld or tendon equality of the model on an arm: the IK keeps joint
+        equalities only."""
+        m = self.model
+        moved_by: dict[int, str] = {}  # body -> an arm joint that moves it
+        for b in range(1, m.nbody):
+            chain, body = [], b
+            while body > 0:
+                first, count = int(m.body_jntadr[body]), int(m.body_jntnum[body])
+                chain += [self.joint_names[j] for j in range(first, first + count)]
+                body = int(m.body_parentid[body])
+            arm_joint_ = next((j for j in chain if j in side_of), None)
+            if arm_joint_ is not None:
+                moved_by[b] = arm_joint_
+        arms = None
+        for name, kind, objtype, id1, id2 in other_equalities(m):
+            touched = None
+            if kind in ("connect", "weld"):
+                for obj in (id1, id2):
+                    if obj < 0:
+                        continue
+                    body = int(m.site_bodyid[obj]) if objtype == mujoco.mjtObj.mjOBJ_SITE else obj
+                    touched = touched or moved_by.get(body)
+            elif kind == "tendon":
+                arms = moment_arms_at(m, self.keyframe("initial")) if arms is None else arms
+                for obj in (id1, id2):
+                    if obj >= 0:
+                        moved = [
+                            self.joint_names[j]
+                            for j in np.flatnonzero(np.abs(arms[obj]) > MOMENT_ARM_ZERO)
+                        ]
+                        touched = touched or next((j for j in moved if j in side_of), None)
+            else:
+                raise self._fail(
+                    "model",
+                    f"the model's {kind} equality {name!r}: only joint equalities "
+                    "(polycoef) are supported",
+                )
+            if touched is not None:
+                raise self._fail(
+                    f"arms.{side_of[touched]}.joints",
+                    f"the model's {kind} equality {name!r} constrains the arm's joint "
+                    f"{touched!r}; only joint equalities (polycoef) are supported on an arm",
+                )
 
     def _check_muscles(self) -> None:
         """At keyframe ``initial``: every group's muscles move only joints of the group (so
