@@ -209,6 +209,10 @@ def sample_group_postures(
         region: ``range`` (uniform over the domain) or ``task`` (Gaussian about ``initial`` with
             ``config.task_std``, clipped to the domain).
 
+    On a model with joint equalities only the independent joints are drawn (with the partners
+    of the group's coupled joints) and the coupled joints computed from them, so that every
+    posture keeps the equalities.
+
     Returns:
         Full qpos, shape (n, nq), rad.
     """
@@ -216,8 +220,12 @@ def sample_group_postures(
         raise InvalidInputError(f"Region must be one of {REGIONS}; got {region!r}.")
     config = _resolve(robot, config)
     rng = rng or np.random.default_rng(config.seed)
-    idx = robot.qpos_index(group.joints)
-    lim = pretraining_domain(robot, config)[idx]
+    joints = _sampled_joints(robot, group)
+    idx = robot.qpos_index(joints)
+    domain = pretraining_domain(robot, config)
+    if robot.has_couplings:  # each partner narrowed to keep its coupled joints in range
+        domain = _coupled_domain(robot, domain)
+    lim = domain[idx]
     q0 = robot.keyframe("initial")
     if region == "range":
         angles = rng.uniform(lim[:, 0], lim[:, 1], (n, len(idx)))
@@ -225,7 +233,34 @@ def sample_group_postures(
         angles = np.clip(q0[idx] + rng.normal(0.0, config.task_std, (n, len(idx))), *lim.T)
     q = np.tile(q0, (n, 1))
     q[:, idx] = angles
-    return q
+    return robot.satisfy_couplings(q) if robot.has_couplings else q
+
+
+def _sampled_joints(robot: RobotModel, group: MuscleGroup) -> tuple[str, ...]:
+    """The joints a group's postures draw: its joints, or on a model with joint equalities its
+    independent joints and the partners of its coupled ones (docs/robot.md, "Coupled
+    joints"): the coupled joints are then computed, so every posture keeps the equalities."""
+    if not robot.has_couplings:
+        return group.joints
+    coupled = {c.joint: c.partner for c in robot.couplings(group.side)}
+    out: list[str] = []
+    for j in group.joints:
+        drawn = coupled.get(j, j) if j in coupled else j
+        if drawn is not None and drawn not in out:
+            out.append(drawn)
+    return tuple(out)
+
+
+def _coupled_domain(robot: RobotModel, domain: np.ndarray) -> np.ndarray:
+    """``domain`` (nq, 2), rad, with each arm's partners narrowed to the angles that keep
+    their coupled joints within range (:meth:`RobotModel.coupled_limits`)."""
+    out = domain.copy()
+    for side in robot.arms:
+        idx = robot.qpos_index(robot.arm_joints(side))
+        lim = robot.coupled_limits(side)
+        out[idx, 0] = np.maximum(out[idx, 0], lim[:, 0])
+        out[idx, 1] = np.minimum(out[idx, 1], lim[:, 1])
+    return out
 
 
 def geometric_samples(
