@@ -173,7 +173,10 @@ def _refused(tmp_path, xml_edits=(), toml_edits=(), source=COUPLED_TOML) -> str:
     return message
 
 
-SWING = '<joint name="swing_rhythm" joint1="girdle_swing" joint2="shoulder_flex" polycoef="0 -0.15 0.04 0 0"/>'
+SWING = (
+    '<joint name="swing_rhythm" joint1="girdle_swing" joint2="shoulder_flex" '
+    'polycoef="0 -0.15 0.04 0 0"/>'
+)
 
 
 @pytest.mark.parametrize(
@@ -186,7 +189,7 @@ SWING = '<joint name="swing_rhythm" joint1="girdle_swing" joint2="shoulder_flex"
         ([('<body name="head" pos="-0.02 0 0.13">',
            '<body name="head" pos="-0.02 0 0.13"><joint name="neck" axis="0 0 1" range="-1 1"/>'),
           (SWING, SWING.replace('joint2="shoulder_flex"', 'joint2="neck"'))],
-         (), r"arms\.right\.joints: 'girdle_swing' is coupled .* to 'neck', a joint outside the arm"),
+         (), r"arms\.right\.joints: 'girdle_swing' is coupled .* 'neck', a joint outside the arm"),
         ([("</equality>", '<joint joint1="wrist_bend" joint2="wrist_turn"/></equality>')],
          (), r"arms\.right\.servos: 'wrist_bend' is coupled"),
         ([("</equality>", '<joint joint1="shoulder_abduct" joint2="shoulder_twist"/></equality>')],

@@ -573,7 +573,7 @@ class _Parser:
             if not isinstance(pairs, dict):
                 raise self.fail(
                     f"{key}.rhythm",
-                    "must be a table {scapula joint = shoulder joint} or \"model\"; got "
+                    'must be a table {scapula joint = shoulder joint} or "model"; got '
                     f"{_shown(pairs)}",
                 )
             rhythm = []
