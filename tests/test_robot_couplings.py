@@ -213,3 +213,25 @@ def test_rhythm_model_without_a_coupling_is_refused(tmp_path):
         RobotModel.from_file(path)
     kengoro = RobotModel()
     assert not kengoro.has_couplings and HandIK(kengoro).coupled_sides == ()
+
+
+def test_a_group_spans_its_coupled_joints_through_their_partners(tmp_path):
+    """A coupled joint no muscle moves on its own (MyoArm's clavicle and scapula) is driven
+    through its partner: the group's spanning is checked in its independent coordinates."""
+    xml = COUPLED_XML.read_text()
+    for muscle in ("levator", "subclavius", "retractor"):
+        xml = re.sub(rf'\s*<spatial name="{muscle}">.*?</spatial>', "", xml)
+        xml = re.sub(rf'\s*<motor name="{muscle}" tendon="{muscle}"/>', "", xml)
+    (tmp_path / "m.xml").write_text(xml)
+    edits = (
+        (r'^model = "[^"]+"', f'model = "{tmp_path / "m.xml"}"'),
+        (r"^\[groups\.girdle\].*\narm = .*\njoints = .*\nmuscles = .*\n", ""),
+        (
+            r'^joints = \["shoulder_abduct"',
+            'joints = ["girdle_lift", "girdle_swing", "shoulder_abduct"',
+        ),
+    )
+    robot = RobotModel.from_file(edited_copy(tmp_path, COUPLED_TOML, *edits, name="r.toml"))
+    assert robot.group("shoulder").joints[:2] == ("girdle_lift", "girdle_swing")
+    q = coupled_postures(robot, 1, seed=4)[0]
+    assert RhythmIK(HandIK(robot), procedure="coupled").solve(target_of(robot, q)).converged

@@ -520,9 +520,9 @@ class RobotModel:
                     raise self._fail(
                         f"{key}.muscles", f"{muscle!r} moves none of the group's joints"
                     )
-            group_arms = rows[:, self.qpos_index(g.joints)]
+            joints, group_arms = self._independent_arms(g, rows)
             if not positively_spans(group_arms):
-                idle = [j for j, col in zip(g.joints, group_arms.T, strict=True) if not np.any(col)]
+                idle = [j for j, col in zip(joints, group_arms.T, strict=True) if not np.any(col)]
                 why = (
                     f"no muscle of it moves {idle}"
                     if idle
@@ -531,6 +531,26 @@ class RobotModel:
                 raise self._fail(
                     key, f"the group does not span its joints at keyframe 'initial': {why}"
                 )
+
+    def _independent_arms(
+        self, group: MuscleGroup, rows: np.ndarray
+    ) -> tuple[tuple[str, ...], np.ndarray]:
+        """The group's joints and its muscles' moment arms (m) on them at keyframe
+        ``initial``; with coupled joints in the group, on its independent coordinates instead
+        (its uncoupled joints and the partners of its coupled ones): R_u = R_q E, E = ∂q/∂u by
+        the chain rule, since tensions drive a coupled joint only through its partner."""
+        deps = {j: self._dependents[j] for j in group.joints if j in self._dependents}
+        if not deps:
+            return group.joints, rows[:, self.qpos_index(group.joints)]
+        coords = [j for j in group.joints if j not in deps]
+        coords += [c.partner for c in deps.values() if c.partner and c.partner not in coords]
+        q0 = self.keyframe("initial")
+        out = rows[:, self.qpos_index(coords)].copy()
+        for c in deps.values():
+            if c.partner is not None:
+                x = q0[self.qpos_index(c.partner)[0]]
+                out[:, coords.index(c.partner)] += rows[:, self.qpos_index(c.joint)[0]] * c.slope(x)
+        return tuple(coords), out
 
     # ----------------------------------------------------------------------------- indices
     def joint_id(self, name: str) -> int:
