@@ -1,0 +1,124 @@
+"""Write MyoArm's MJCF for bodyimage from the installed ``myo-sim`` package (issue 28, part 5).
+
+MyoSuite's MyoArm (``myo_sim.load_spec("myoarm_r")``, from the MoBL-ARMS OpenSim model of
+Holzbaur et al. 2005) is the right arm from the shoulder girdle to the hand: its clavicle and
+scapula joints follow the humerus's elevation by joint equality constraints (``polycoef``),
+which bodyimage takes as coupled joints and as the arm's rhythm (docs/robot.md, "Coupled
+joints"). This script adds what a robot description needs and leaves out what bodyimage's
+format cannot hold (README.md beside it):
+
+- the hand and finger muscles (every tendon that moves a finger joint) and the four passive
+  glenohumeral ligaments are removed: a muscle may move only joints of its group, and the finger
+  joints are no arm's (the fingers are not solved; they stay where the keyframes put them);
+- a body ``body_frame`` on the torso with x forward, y left, z up (docs/architecture.md,
+  "Conventions"; MyoArm's world has the person facing −y);
+- the hand site ``hand_grip`` at the third metacarpal, and a head camera ``head_camera``;
+- keyframes ``home`` and ``initial`` on the equalities (``initial`` the arm raised forward, the
+  elbow bent).
+
+Usage: ``python write_model.py [--output myoarm.xml]`` (needs ``pip install
+'bodyimage[myosuite]'``). The meshes stay in the installed package: the file names them there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import warnings
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+#: Tendons that are not muscles of the arm's groups (passive ligaments).
+LIGAMENTS = ("s_glenohum_ligament", "m_glenohum_ligament", "i_glenohum_ligament",
+             "coracohum_ligament")  # fmt: skip
+#: The independent joints of the keyframes (rad); the coupled ones follow their equalities.
+KEYFRAMES = {
+    "home": {"elv_angle_r": 0.2, "shoulder_elv_r": 0.3, "elbow_flexion_r": 0.5},
+    "initial": {"elv_angle_r": 0.6, "shoulder_elv_r": 0.7, "elbow_flexion_r": 1.4},
+}
+
+
+def finger_tendons(model: mujoco.MjModel, arm_last_joint: str = "flexion_r") -> list[str]:
+    """The tendons whose moment arms move a joint beyond the wrist (a finger's), at qpos0."""
+    from bodyimage.robot.tendons import moment_arms_at
+
+    last = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, arm_last_joint)
+    arms = moment_arms_at(model, model.qpos0.copy())
+    beyond = np.arange(model.nv) > model.jnt_dofadr[last]
+    return [
+        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_TENDON, t)
+        for t in range(model.ntendon)
+        if np.any(np.abs(arms[t, beyond]) > 1e-9)
+    ]
+
+
+def build() -> mujoco.MjSpec:
+    """MyoArm's spec with the changes of the module docstring."""
+    import myo_sim
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # myo_sim's "empty prefix" note on attaching
+        spec = myo_sim.load_spec("myoarm_r")
+        model = spec.compile()
+    drop = set(finger_tendons(model)) | set(LIGAMENTS)
+    for actuator in list(spec.actuators):
+        if actuator.target in drop:
+            spec.delete(actuator)
+    for tendon in list(spec.tendons):
+        if tendon.name in drop:
+            spec.delete(tendon)
+    torso = spec.body("torso")
+    frame = torso.add_body(name="body_frame", quat=[math.sqrt(0.5), 0.0, 0.0, -math.sqrt(0.5)])
+    frame.add_site(name="body_frame_origin", size=[0.005, 0, 0])
+    spec.body("thirdmc_r").add_site(name="hand_grip", size=[0.008, 0, 0])
+    head = spec.body("head")
+    cam = head.add_camera(name="head_camera", pos=[0.0, -0.08, 0.05], fovy=70.0)
+    cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    cam.alt.xyaxes = [-1.0, 0.0, 0.0, 0.0, -0.643, 0.766]  # facing −y, 40° down
+    model = spec.compile()
+    for name, joints in KEYFRAMES.items():
+        spec.add_key(name=name, qpos=keyframe(model, joints))
+    return spec
+
+
+def keyframe(model: mujoco.MjModel, joints: dict[str, float]) -> np.ndarray:
+    """qpos0 with ``joints`` set (rad) and every joint equality applied (MuJoCo's polycoef)."""
+    q = model.qpos0.copy()
+    for name, value in joints.items():
+        q[model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]] = value
+    for i in range(model.neq):
+        if model.eq_type[i] != mujoco.mjtEq.mjEQ_JOINT:
+            continue
+        a1 = model.jnt_qposadr[model.eq_obj1id[i]]
+        c = model.eq_data[i, :5]
+        d = 0.0
+        if model.eq_obj2id[i] >= 0:
+            a2 = model.jnt_qposadr[model.eq_obj2id[i]]
+            d = q[a2] - model.qpos0[a2]
+        q[a1] = model.qpos0[a1] + c[0] + d * (c[1] + d * (c[2] + d * (c[3] + d * c[4])))
+    return q
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--output", type=Path, default=HERE / "myoarm.xml")
+    args = parser.parse_args()
+    spec = build()
+    spec.compile()
+    xml = spec.to_xml()
+    import myo_sim
+
+    meshes = str(Path(myo_sim.MODELS_DIR))
+    xml = re.sub(r'meshdir="[^"]*"', f'meshdir="{meshes}"', xml)
+    xml = re.sub(r'texturedir="[^"]*"', f'texturedir="{meshes}"', xml)
+    args.output.write_text(xml)
+    mujoco.MjModel.from_xml_path(str(args.output))  # it loads
+    print(f"wrote {args.output}")
+
+
+if __name__ == "__main__":
+    main()
