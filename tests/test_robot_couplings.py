@@ -12,9 +12,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from bodyimage.control import BodyImageController
 from bodyimage.exceptions import InvalidInputError, ModelError
 from bodyimage.posture import HandIK, HandTarget, RhythmIK
 from bodyimage.robot.model import RobotModel
+from bodyimage.selfimage import BodyImage
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain, sample_group_postures
 from robot_files import OTHER_TOML, edited_copy, other_copy
 
@@ -235,3 +237,8 @@ def test_a_group_spans_its_coupled_joints_through_their_partners(tmp_path):
     assert robot.group("shoulder").joints[:2] == ("girdle_lift", "girdle_swing")
     q = coupled_postures(robot, 1, seed=4)[0]
     assert RhythmIK(HandIK(robot), procedure="coupled").solve(target_of(robot, q)).converged
+    # Control's holding tensions balance the independent coordinates: the girdle's torque is
+    # carried onto the shoulder by the chain rule (no muscle could hold the girdle alone).
+    command = BodyImageController(BodyImage.untrained(robot, hidden=4)).command({})
+    assert command.feasible, command.torque_residual
+    assert np.abs(command.torque_residual["shoulder"]).max() < 1e-9

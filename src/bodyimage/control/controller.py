@@ -5,6 +5,13 @@ load) on the geometric moment arms (a QP, ``tensions.py``), then lengths l* from
 inverse (``inverse.py``) starting at the geometric lengths l_geo(θ*). Forearm and wrist joints go
 to their position servos directly. One MuJoCo pass at θ* gives l_geo, the moment arms and the
 gravity torques; the networks are evaluated with NumPy from their weights.
+
+On a model whose joint equalities couple arm joints (docs/robot.md, "Coupled joints") a group's
+holding tensions balance the torques of its independent coordinates (its uncoupled joints and
+its coupled joints' partners), its coupled joints' torques carried onto their partners by the
+chain rule (τ_u = Eᵀ τ, R_u = R E, E = ∂q/∂u at θ*): the equality's constraint force, not the
+muscles, holds a coupled joint to its partner. A partner in another group has that group
+balance its own torque; this group carries only its coupled joints' share.
 """
 
 from __future__ import annotations
@@ -86,6 +93,41 @@ class BodyImageController:
             mi, ji = self.robot.muscle_index(g.muscles), self.robot.qpos_index(g.joints)
             self._groups[name] = (mi, ji, np.ix_(mi, ji))
         self._jac_flat, self._jac_src = tendon_jacobian_scatter(m)
+        self._coupled = self._coupled_groups() if self.robot.has_couplings else {}
+
+    def _coupled_groups(self) -> dict[str, tuple[np.ndarray, tuple]]:
+        """Per group with coupled joints: the qpos indices of its independent coordinates (its
+        uncoupled joints and its coupled joints' partners, as the description's spanning check
+        has them) and its couplings, ``(coupling, joint index, partner index, column)``."""
+        robot = self.robot
+        coupled = {c.joint: c for side in robot.arms for c in robot.couplings(side)}
+        out = {}
+        for name, g in robot.groups.items():
+            mine = [coupled[j] for j in g.joints if j in coupled and coupled[j].partner]
+            if not mine:
+                continue
+            own = [j for j in g.joints if j not in coupled]
+            own += [c.partner for c in mine if c.partner not in own]
+            links = tuple(
+                (c, robot.qpos_index(c.joint)[0], robot.qpos_index(c.partner)[0],
+                 own.index(c.partner))
+                for c in mine
+            )  # fmt: skip
+            out[name] = (robot.qpos_index(own), links)
+        return out
+
+    def _reduced(self, name: str, q: np.ndarray, arms: np.ndarray, tau: np.ndarray):
+        """A coupled group's (R_u (muscles, k) m, τ_u (k,) N m) on its independent coordinates
+        at ``q`` (rad), from the full moment arms (muscles, nv) and torques (nv,); a partner of
+        another group counts only its coupled joints' torques here."""
+        own, links = self._coupled[name]
+        mine = set(self.robot.qpos_index(self.robot.group(name).joints).tolist())
+        emap = np.zeros((self.model.nv, own.size))
+        for col, k in enumerate(own.tolist()):
+            emap[k, col] = 1.0 if k in mine else 0.0
+        for c, k, p, col in links:
+            emap[k, col] = c.slope(q[p])
+        return arms @ emap, emap.T @ tau
 
     def _qpos(self, theta_star: np.ndarray | dict[str, float]) -> np.ndarray:
         if isinstance(theta_star, dict):
@@ -177,7 +219,11 @@ class BodyImageController:
                     f"{measured_tensions.shape}."
                 )
         for name, (mi, ji, mesh) in self._groups.items():
-            sol = solve_tensions(arms[mesh], tau[ji], self.limits, self.reference[mi])
+            if name in self._coupled:
+                r_u, tau_u = self._reduced(name, q, arms[mi], tau)
+                sol = solve_tensions(r_u, tau_u, self.limits, self.reference[mi])
+            else:
+                sol = solve_tensions(arms[mesh], tau[ji], self.limits, self.reference[mi])
             tensions[mi] = sol.tensions
             residual[name] = sol.residual
             feasible &= sol.feasible

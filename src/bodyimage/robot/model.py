@@ -668,7 +668,8 @@ class RobotModel:
             return self.model
         spec = mujoco.MjSpec.from_file(str(self.path))
         keep = {self.hand_site(side) for side in self.arms}
-        for element in [*spec.tendons, *spec.actuators, *spec.sensors, *spec.cameras]:
+        parts = [*spec.tendons, *spec.actuators, *spec.sensors, *spec.cameras, *spec.pairs]
+        for element in parts:  # contact pairs name geoms, which go
             spec.delete(element)
         for site in list(spec.sites):
             if site.name not in keep:
