@@ -1,0 +1,111 @@
+"""MyoArm as a worked example (issue 28, part 5; examples/robots/myoarm): runs where the
+``myo-sim`` package is installed, skipped otherwise. Its model is written from the package into
+a temporary folder; on it: the description's checks, the IK with the model's rhythm (20
+targets of postures on the equalities), a reduced pretraining, control for a posture."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("myo_sim")
+
+from bodyimage.control import BodyImageController  # noqa: E402
+from bodyimage.exceptions import InvalidInputError  # noqa: E402
+from bodyimage.posture import HandIK, HandTarget, RhythmIK  # noqa: E402
+from bodyimage.posture.results import FAILURES, failure_reason  # noqa: E402
+from bodyimage.robot.model import RobotModel  # noqa: E402
+from bodyimage.selfimage import PretrainConfig, pretrain  # noqa: E402
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "myoarm"
+TARGETS = 20
+
+
+def _writer():
+    spec = importlib.util.spec_from_file_location("myoarm_write_model", EXAMPLE / "write_model.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def robot(tmp_path_factory) -> RobotModel:
+    folder = tmp_path_factory.mktemp("myoarm")
+    writer = _writer()
+    argv = sys.argv
+    sys.argv = ["write_model.py", "--output", str(folder / "myoarm.xml")]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            writer.main()
+    finally:
+        sys.argv = argv
+    text = (EXAMPLE / "myoarm.toml").read_text()
+    (folder / "myoarm.toml").write_text(text)
+    return RobotModel.from_file(folder / "myoarm.toml")
+
+
+def postures(robot: RobotModel, n: int, seed: int) -> np.ndarray:
+    """Postures within the ranges and on the equalities: the independent joints drawn around
+    keyframe ``initial`` (σ 0.3 rad), clipped to their ranges narrowed by the couplings."""
+    rng = np.random.default_rng(seed)
+    names, lim = robot.arm_joints("right"), robot.coupled_limits("right")
+    deps = {c.joint for c in robot.couplings("right")}
+    q0 = robot.keyframe("initial")
+    q = np.tile(q0, (n, 1))
+    for k, j in enumerate(names):
+        if j not in deps:
+            i = robot.qpos_index([j])[0]
+            q[:, i] = np.clip(q0[i] + rng.normal(0.0, 0.3, n), *lim[k])
+    robot.satisfy_couplings(q)
+    assert all(robot.within_limits(x) for x in q)
+    return q
+
+
+def test_myoarm_is_described_with_its_own_rhythm(robot):
+    couplings = robot.couplings("right")
+    assert len(couplings) == 11 and len(robot.rhythm_couplings("right")) == 10
+    ac3 = next(c for c in couplings if c.joint == "acromioclavicular_r3_r")
+    assert ac3.partner == "shoulder_elv_r" and ac3.coefficients[1] == pytest.approx(0.396)
+    with pytest.raises(InvalidInputError, match="rhythm ratio does not apply"):
+        RhythmIK(HandIK(robot), ratio=0.4)
+
+
+def test_myoarm_ik_with_the_models_rhythm(robot):
+    targets = [HandTarget.from_pose("right", *robot.site_pose(q, "hand_grip"))
+               for q in postures(robot, TARGETS, seed=0)]  # fmt: skip
+    ik = HandIK(robot)
+    coupled, paper = RhythmIK(ik, procedure="coupled"), RhythmIK(ik)
+    times, reached = [], 0
+    for t in targets:
+        t0 = time.perf_counter()
+        r = coupled.solve(t)
+        times.append(time.perf_counter() - t0)
+        pos, rot = robot.site_pose(r.qpos, "hand_grip")
+        angle = math.acos(min(1.0, (np.trace(t.rotation.T @ rot) - 1.0) / 2.0))
+        reached += r.converged and np.linalg.norm(pos - t.position) <= 1e-4 and angle <= 1.75e-3
+        np.testing.assert_array_equal(r.qpos, robot.satisfy_couplings(r.qpos.copy()))
+    assert reached >= TARGETS - 1, reached  # 200 of 200 targets when this was written
+    assert np.median(times) <= 2e-3, np.median(times)  # 0.38 ms when this was written
+    for t in targets:  # the paper's procedure: converged, or a reason why not
+        r = paper.solve(t)
+        assert r.converged or failure_reason(paper, t, r) in FAILURES
+
+
+def test_myoarm_pretraining_and_control(robot):
+    quick = {"range_samples": 2000, "task_samples": 1000, "adam_epochs": 5,
+             "lbfgs_iterations": 50}  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a coarse fit at these settings, and says so
+        image, report = pretrain(robot, PretrainConfig.for_robot(robot, **quick))
+    assert list(image.networks) == ["arm"] and report.fit_rms_deg["arm"] < 15.0
+    command = BodyImageController(image).command({})
+    assert command.feasible and np.all(np.isfinite(command.lengths))
+    assert np.all(command.tensions >= robot.holding_tensions[0] - 1e-9)
