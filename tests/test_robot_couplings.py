@@ -242,3 +242,30 @@ def test_a_group_spans_its_coupled_joints_through_their_partners(tmp_path):
     command = BodyImageController(BodyImage.untrained(robot, hidden=4)).command({})
     assert command.feasible, command.torque_residual
     assert np.abs(command.torque_residual["shoulder"]).max() < 1e-9
+
+
+def test_ik_command_on_the_coupled_robot_says_whose_rhythm_is_the_models(robot, solved, tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from bodyimage.cli import app
+    from bodyimage.formats import validate
+
+    entries = [{"arm": "right", "position": t.position.tolist()} for t in solved[0][:4]]
+    source = tmp_path / "targets.json"
+    source.write_text(json.dumps({"format_version": 1, "targets": entries}))
+    for procedure in ("paper", "coupled"):
+        out = tmp_path / f"{procedure}.json"
+        args = ["--robot", str(COUPLED_TOML), "ik", "--input", str(source), "-o", str(out)]
+        res = CliRunner().invoke(app, [*args, "--procedure", procedure])
+        assert res.exit_code == 0, res.output
+        written = json.loads(out.read_text())
+        validate(written, "ik_result")
+        assert written["model_rhythm_arms"] == ["right"]
+        if procedure == "coupled":
+            for record in written["results"]:
+                q = robot.as_qpos(record["joint_angles_rad"])
+                assert record["converged"] and violation(robot, q) < 1e-12
+    res = CliRunner().invoke(app, [*args, "--overwrite", "--rhythm-ratio", "0.4"])
+    assert res.exit_code == 2 and "rhythm ratio does not apply" in res.output

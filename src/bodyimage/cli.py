@@ -819,7 +819,7 @@ def ik_command(
         records = files.solve_all(targets, spec, rhythm, workers)
         files.write_results(
             stream,
-            files.result_header(rhythm.ratio, spec),
+            files.result_header(rhythm.ratio, spec, rhythm.model_rhythm_arms),
             records,
             lines=files.is_lines(output),
             on_record=lambda r: (tally.add(r), advance()),

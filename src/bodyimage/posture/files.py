@@ -405,15 +405,21 @@ def write_results(
     return count
 
 
-def result_header(rhythm_ratio: float, spec: SolverSpec) -> dict[str, Any]:
-    """The settings every ``ik`` output starts with."""
-    return {
+def result_header(
+    rhythm_ratio: float, spec: SolverSpec, model_rhythm: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    """The settings every ``ik`` output starts with; ``model_rhythm``: the arms whose rhythm is
+    the model's coupling (``rhythm = "model"``, not ``rhythm_ratio``), written only if any."""
+    header = {
         "format_version": FORMAT_VERSION,
         "rhythm_ratio": rhythm_ratio,
         "scapula": spec.scapula,
         "strict_rhythm": not spec.reach_limited,
         "procedure": spec.procedure,
     }
+    if model_rhythm:
+        header["model_rhythm_arms"] = list(model_rhythm)
+    return header
 
 
 def _dumps(obj: Any) -> str:

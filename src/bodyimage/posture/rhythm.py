@@ -167,6 +167,8 @@ class RhythmIK:
             lim = robot.joint_limits([a for a, _ in coupled])
             self._side[side] = (scap_names, scap_idx, shoulder_idx, lim)
             self._scapula_fixed[side] = self.ik.free_mask(side, scap_names)
+        #: The arms whose rhythm is the model's coupling (``rhythm = "model"``), not ``ratio``.
+        self.model_rhythm_arms = tuple(model_sides)
         ratio_pairs = {s: () if s in model_sides else p for s, p in self.pairs.items()}
         self.coupled = (
             CoupledRhythm(self.ik, ratio_pairs, ratio) if procedure == "coupled" else None
