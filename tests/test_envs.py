@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import bodyimage.envs  # noqa: E402, F401  (registers the environments)
 from bodyimage.envs.tasks import ReachEnv, SteeringEnv  # noqa: E402
+from bodyimage.exceptions import InvalidInputError  # noqa: E402
 
 SENSED = ("length_measured_m.", "tension_N.", "servo_commanded_rad.")
 
@@ -84,7 +85,7 @@ def test_steering_ends_when_a_hand_comes_off():
 
 def test_steering_reward_is_the_wheel_angle_error_and_the_episode_is_the_protocol():
     env = SteeringEnv(amplitude_deg=5.0)
-    assert env.max_steps == round(env.protocol.duration / env.control_dt) == 650
+    assert env.max_steps == round(env.duration / env.control_dt) == 650
     env.reset(seed=4)
     _, reward, terminated, truncated, info = env.step(np.zeros(40, np.float32))
     assert reward == pytest.approx(-info["wheel_angle_error_rad"]) and not terminated
@@ -119,3 +120,18 @@ def test_reach_runs_on_any_robot_and_steering_is_kengoros():
     env.close()
     with pytest.raises(ModelError, match="SteeringEnv, a task on the wheel.*Kengoro only"):
         SteeringEnv(robot=tern)
+
+
+def test_the_steering_environment_follows_the_experiments_protocol():
+    """The environment's targets come from the loop's protocol, tick for tick the steering
+    experiment's."""
+    from bodyimage.experiments.steering import SteeringConfig, target_angle
+
+    env = SteeringEnv(amplitude_deg=7.0, cycles=2)
+    config = SteeringConfig(amplitude_deg=7.0, cycles=2, control_dt=env.control_dt)
+    assert env.duration == config.duration
+    for k in range(env.max_steps):
+        env.steps = k
+        assert env.task_observation()[0] == target_angle(k * env.control_dt, config)
+    with pytest.raises(InvalidInputError, match="cycles must be >= 1"):
+        SteeringEnv(cycles=0)

@@ -21,8 +21,15 @@ from typing import Any
 import numpy as np
 
 from bodyimage.envs.robot import RobotEnv
-from bodyimage.experiments.steering import SteeringConfig, target_angle
-from bodyimage.loop.targets import reach_targets, wheel_targets
+from bodyimage.exceptions import InvalidInputError
+from bodyimage.loop.targets import (
+    PROTOCOL_HOLD_S,
+    PROTOCOL_RAMP_S,
+    protocol_duration,
+    protocol_value,
+    reach_targets,
+    wheel_targets,
+)
 
 
 class SteeringEnv(RobotEnv):
@@ -45,17 +52,23 @@ class SteeringEnv(RobotEnv):
         **kwargs: Any,
     ):
         super().__init__(**kwargs)
-        self.protocol = SteeringConfig(
-            amplitude_deg=amplitude_deg, cycles=cycles, control_dt=self.control_dt
-        )
+        if int(cycles) < 1 or not 0 < amplitude_deg <= 90:
+            raise InvalidInputError(
+                f"cycles must be >= 1 and the amplitude in (0, 90] deg; got {cycles} and "
+                f"{amplitude_deg}."
+            )
+        #: The protocol's segments (four a cycle) and amplitude, rad (``loop.targets``).
+        self.segments, self.amplitude = 4 * int(cycles), float(np.radians(amplitude_deg))
+        self.duration = protocol_duration(PROTOCOL_RAMP_S, PROTOCOL_HOLD_S, self.segments)
         self.grip_lost_penalty = float(grip_lost_penalty)
-        self.max_steps = int(round(self.protocol.duration / self.control_dt))
+        self.max_steps = int(round(self.duration / self.control_dt))
 
     def task_observation_names(self) -> tuple[str, ...]:
         return ("wheel_angle_target_rad", "protocol_time_s")
 
     def _target(self) -> float:
-        return target_angle(self.steps * self.control_dt, self.protocol)
+        t = self.steps * self.control_dt
+        return protocol_value(t, self.amplitude, PROTOCOL_RAMP_S, PROTOCOL_HOLD_S, self.segments)[1]
 
     def task_observation(self) -> np.ndarray:
         return np.array([self._target(), self.steps * self.control_dt])

@@ -29,7 +29,12 @@ from bodyimage.experiments.results import ReachingResult
 from bodyimage.io import atomic_write_json, relative_path
 from bodyimage.loop import PostureSolver
 from bodyimage.loop.interface import MuscleSensors, RobotInterface
-from bodyimage.loop.targets import protocol_value
+from bodyimage.loop.targets import (
+    PROTOCOL_HOLD_S,
+    PROTOCOL_RAMP_S,
+    protocol_duration,
+    protocol_value,
+)
 from bodyimage.posture.target import HandTarget
 from bodyimage.report.plots import plot_hand_tracking
 from bodyimage.robot.model import RobotModel
@@ -71,8 +76,8 @@ class ReachingConfig:
     amplitude_mm: float = 30.0
     axes: tuple[str, ...] = ("y", "z")
     cycles: int = 1
-    ramp_s: float = 2.0
-    hold_s: float = 1.0
+    ramp_s: float = PROTOCOL_RAMP_S
+    hold_s: float = PROTOCOL_HOLD_S
     control_dt: float = 0.02
     camera_dt: float = 0.1
     width: int = 960
@@ -97,7 +102,7 @@ class ReachingConfig:
     @property
     def duration(self) -> float:
         """Total protocol time, s (a hold at the initial pose first, then the cycles)."""
-        return self.hold_s + self.cycles * len(self.axes) * 4 * (self.ramp_s + self.hold_s)
+        return protocol_duration(self.ramp_s, self.hold_s, self.cycles * len(self.axes) * 4)
 
 
 def target_offset(t: float, config: ReachingConfig) -> np.ndarray:

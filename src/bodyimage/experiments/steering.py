@@ -28,7 +28,12 @@ from bodyimage.loop.steering import (  # noqa: F401  (grip_poses, hand_targets: 
     grip_poses,
     hand_targets,
 )
-from bodyimage.loop.targets import protocol_value
+from bodyimage.loop.targets import (
+    PROTOCOL_HOLD_S,
+    PROTOCOL_RAMP_S,
+    protocol_duration,
+    protocol_value,
+)
 from bodyimage.posture.target import HandTarget
 from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.sim.oracle import Oracle
@@ -61,8 +66,8 @@ class SteeringConfig:
 
     amplitude_deg: float = 10.0
     cycles: int = 1
-    ramp_s: float = 2.0
-    hold_s: float = 1.0
+    ramp_s: float = PROTOCOL_RAMP_S
+    hold_s: float = PROTOCOL_HOLD_S
     control_dt: float = 0.02
     camera_dt: float = 0.1
     width: int = 960
@@ -85,7 +90,7 @@ class SteeringConfig:
     @property
     def duration(self) -> float:
         """Total protocol time, s (a hold at 0 first, then the cycles)."""
-        return self.hold_s + self.cycles * 4 * (self.ramp_s + self.hold_s)
+        return protocol_duration(self.ramp_s, self.hold_s, self.cycles * 4)
 
 
 def target_angle(t: float, config: SteeringConfig) -> float:

@@ -19,6 +19,15 @@ from bodyimage.robot.model import RobotModel
 from bodyimage.robot.wheel import WheelGeometry
 from bodyimage.transforms import rotation_about
 
+#: The paper's protocol (§V): ramps of 2 s and holds of 1 s, s.
+PROTOCOL_RAMP_S = 2.0
+PROTOCOL_HOLD_S = 1.0
+
+
+def protocol_duration(ramp_s: float, hold_s: float, segments: int) -> float:
+    """The protocol's length, s: the first hold, then ``segments`` ramps with their holds."""
+    return hold_s + segments * (ramp_s + hold_s)
+
 
 def protocol_value(
     t: float, amplitude: float, ramp_s: float, hold_s: float, segments: int
