@@ -322,14 +322,16 @@ def plant_robot(ctx: typer.Context, path: Path | None, command: str):
     return load_robot(ctx, path).require_kengoro(what)
 
 
-def task_robot(ctx: typer.Context, path: Path | None, command: str, task: str | None):
+def task_robot(ctx: typer.Context, path: Path | None, task: str | None):
     """(robot, task) for a command that runs the simulated robot on a task (robot/reach.py,
     TASKS): the wheel by default for Kengoro, reach for any other robot; the wheel on another
     robot is a clear error."""
+    from bodyimage.robot.reach import TASKS
+
     robot = load_robot(ctx, path)
     task = task or ("wheel" if robot.is_kengoro else "reach")
-    if task not in ("wheel", "reach"):
-        fail(f"unknown task {task!r}; choose wheel or reach.")
+    if task not in TASKS:
+        fail(f"unknown task {task!r}; choose {' or '.join(TASKS)}.")
     if task == "wheel" and not robot.is_kengoro:
         fail(
             f"the wheel task is Kengoro's (docs/robot.md, 'What needs Kengoro'); "
@@ -1128,7 +1130,7 @@ def learn_command(
     from bodyimage.io import output_folder
 
     check_procedure(procedure)
-    robot, task = task_robot(ctx, robot_file, "learn", task)
+    robot, task = task_robot(ctx, robot_file, task)
     _check_learning_folder(output, resume, overwrite)
     check_record(record, overwrite, task)
     from bodyimage.experiments.learning import LearningConfig, LearningRun
@@ -1275,7 +1277,7 @@ def steer_command(
     --amplitude-mm the reach task's: the other task refuses them."""
     from bodyimage.io import check_output_dir, output_folder
 
-    robot, task = task_robot(ctx, robot_file, "steer", task)
+    robot, task = task_robot(ctx, robot_file, task)
     _refuse_other_tasks_options(task, amplitude_deg, amplitude_mm, grip_squeeze)
     refuse_used_folder(output, overwrite)
     check_body_image_sizes(body_image)

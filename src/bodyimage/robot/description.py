@@ -366,6 +366,13 @@ class _Parser:
             raise self.fail(key, f"must be finite; got {value}")
         return float(value)
 
+    def positive(self, value: Any, key: str, zero: bool = False) -> float:
+        """A number > 0 (``zero``: ≥ 0), else an error naming ``key``."""
+        number = self.number(value, key)
+        if number < 0 or (number == 0 and not zero):
+            raise self.fail(key, f"must be {'>=' if zero else '>'} 0; got {number}")
+        return number
+
     def interval(self, value: Any, key: str, minimum: float | None = None) -> tuple[float, float]:
         if not isinstance(value, list) or len(value) != 2:
             raise self.fail(key, f"must be [low, high]; got {_shown(value)}")
@@ -448,23 +455,20 @@ class _Parser:
                 raise self.fail(f"{key}.{sub}", f"must be a table {{label = ...}}; got {shown}")
         if set(axes) != set(stiffness):
             raise self.fail(f"{key}.axes", "must name the same slides as stiffness_N_per_m")
-        slides = []
-        for label, k in stiffness.items():
-            k = self.number(k, f"{key}.stiffness_N_per_m.{label}")
-            if not k > 0:
-                raise self.fail(f"{key}.stiffness_N_per_m.{label}", f"must be > 0; got {k}")
-            slides.append((label, self.vector(axes[label], f"{key}.axes.{label}", 3), k))
-        numbers = {}
-        for sub in ("stop_m", "moving_mass_kg"):
-            numbers[sub] = self.number(entry[sub], f"{key}.{sub}")
-            if not numbers[sub] > 0:
-                raise self.fail(f"{key}.{sub}", f"must be > 0; got {numbers[sub]}")
+        slides = [
+            (
+                label,
+                self.vector(axes[label], f"{key}.axes.{label}", 3),
+                self.positive(k, f"{key}.stiffness_N_per_m.{label}"),
+            )
+            for label, k in stiffness.items()
+        ]
         return JointPlayDescription(
             name=self.text(name, key),
             body=self.text(entry["body"], f"{key}.body"),
             slides=tuple(slides),
-            stop=numbers["stop_m"],
-            moving_mass=numbers["moving_mass_kg"],
+            stop=self.positive(entry["stop_m"], f"{key}.stop_m"),
+            moving_mass=self.positive(entry["moving_mass_kg"], f"{key}.moving_mass_kg"),
         )
 
     def wrap(self, name: str, value: Any) -> WrapDescription:
@@ -476,12 +480,10 @@ class _Parser:
         shape = entry["shape"]
         if shape not in ("sphere", "cylinder"):
             raise self.fail(f"{key}.shape", f"must be 'sphere' or 'cylinder'; got {_shown(shape)}")
-        numbers = {}
-        for field_, default in (("radius_m", None), ("radius_std_m", 0.0), ("half_length_m", 0.0)):
-            numbers[field_] = self.number(entry.get(field_, default), f"{key}.{field_}")
-            if numbers[field_] < 0 or (field_ == "radius_m" and numbers[field_] == 0):
-                raise self.fail(f"{key}.{field_}", f"must be > 0; got {numbers[field_]}")
-        if shape == "cylinder" and numbers["half_length_m"] == 0:
+        half_length = self.positive(
+            entry.get("half_length_m", 0.0), f"{key}.half_length_m", zero=True
+        )
+        if shape == "cylinder" and half_length == 0:
             raise self.fail(f"{key}.half_length_m", "a cylinder needs its half-length (> 0)")
         muscles = entry["muscles"]
         if not isinstance(muscles, list) or not muscles:
@@ -490,11 +492,11 @@ class _Parser:
             name=self.text(name, key),
             body=self.text(entry["body"], f"{key}.body"),
             shape=shape,
-            radius=numbers["radius_m"],
-            radius_std=numbers["radius_std_m"],
+            radius=self.positive(entry["radius_m"], f"{key}.radius_m"),
+            radius_std=self.positive(entry.get("radius_std_m", 0.0), f"{key}.radius_std_m", True),
             pos=self.vector(entry.get("pos_m", [0.0, 0.0, 0.0]), f"{key}.pos_m", 3),
             quat=self.vector(entry.get("quat", [1.0, 0.0, 0.0, 0.0]), f"{key}.quat", 4),
-            half_length=numbers["half_length_m"],
+            half_length=half_length,
             muscles=tuple(
                 self.wrap_muscle(m, f"{key}.muscles[{i}]") for i, m in enumerate(muscles)
             ),
@@ -520,18 +522,14 @@ class _Parser:
         stiffness = self.table(
             entry["stiffness_Nm_per_rad"], f"{key}.stiffness_Nm_per_rad", (), tuple(COMPLIANT_AXES)
         )
-        hinges = []
-        for axis, k in stiffness.items():
-            k = self.number(k, f"{key}.stiffness_Nm_per_rad.{axis}")
-            if not k > 0:
-                raise self.fail(f"{key}.stiffness_Nm_per_rad.{axis}", f"must be > 0; got {k}")
-            hinges.append((axis, k))
+        hinges = [
+            (axis, self.positive(k, f"{key}.stiffness_Nm_per_rad.{axis}"))
+            for axis, k in stiffness.items()
+        ]
         upright = entry.get("upright", False)
         if not isinstance(upright, bool):
             raise self.fail(f"{key}.upright", f"must be true or false; got {_shown(upright)}")
-        damping = self.number(entry["damping_Nms_per_rad"], f"{key}.damping_Nms_per_rad")
-        if damping < 0:
-            raise self.fail(f"{key}.damping_Nms_per_rad", f"must be >= 0; got {damping}")
+        damping = self.positive(entry["damping_Nms_per_rad"], f"{key}.damping_Nms_per_rad", True)
         return ComplianceDescription(
             name=self.text(name, key),
             body=self.text(entry["body"], f"{key}.body"),

@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 
 from bodyimage.exceptions import InvalidInputError
-from bodyimage.robot.markers import object_marker
+from bodyimage.robot.markers import MarkerSpec, object_marker
 from bodyimage.robot.reach import board_marker
 from bodyimage.sim.deform import mounted_hand_marker
 from bodyimage.sim.plant import Plant
@@ -101,24 +101,26 @@ class Oracle:
 
     def marker_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """True marker-frame pose, body frame (``object``, or ``{side}_hand`` for an arm)."""
-        hands = [f"{side}_hand" for side in self.plant.robot.arms]
-        if name == "object":
-            if self.plant.task == "reach":
-                marker = board_marker()
-            elif self.plant.wheel == "none":
-                raise InvalidInputError("This plant has no object marker (wheel='none').")
-            else:
-                marker = object_marker(self.plant.wheel)
-        elif name in hands:
-            side = name.removesuffix("_hand")
-            marker = mounted_hand_marker(self.plant.deformation, side, self.plant.robot)
-        else:
-            known = ", ".join(repr(n) for n in ["object", *hands])
-            raise InvalidInputError(f"Unknown marker {name!r}; known: {known}.")
+        marker = self._marker(name)
         d = self._d
         b = mujoco.mj_name2id(self._m, mujoco.mjtObj.mjOBJ_BODY, marker.body)
         r = d.xmat[b].reshape(3, 3)
         return self._in_torso(d.xpos[b] + r @ marker.pos, r @ marker.rotation)
+
+    def _marker(self, name: str) -> MarkerSpec:
+        """Marker ``name`` as this plant carries it (a hand's with its mounting error)."""
+        hands = [f"{side}_hand" for side in self.plant.robot.arms]
+        if name == "object":
+            if self.plant.task == "reach":
+                return board_marker()
+            if self.plant.wheel == "none":
+                raise InvalidInputError("This plant has no object marker (wheel='none').")
+            return object_marker(self.plant.wheel)
+        if name in hands:
+            side = name.removesuffix("_hand")
+            return mounted_hand_marker(self.plant.deformation, side, self.plant.robot)
+        known = ", ".join(repr(n) for n in ["object", *hands])
+        raise InvalidInputError(f"Unknown marker {name!r}; known: {known}.")
 
     # ------------------------------------------------------------------ wheel and grip
     def wheel_angle(self) -> float:
@@ -231,14 +233,11 @@ class Oracle:
     def marker_names(self) -> tuple[str, ...]:
         """The markers this plant carries (``marker_pose``'s names)."""
         hands = tuple(f"{side}_hand" for side in self.robot.arms)
-        return hands if self.plant.wheel == "none" else ("object", *hands)
+        no_object = self.plant.task == "wheel" and self.plant.wheel == "none"
+        return hands if no_object else ("object", *hands)
 
     def marker_corners(self, name: str) -> np.ndarray:
         """The true corners (4, 3) of marker ``name``'s black square, body frame, m, in OpenCV's
         order (top-left, top-right, bottom-right, bottom-left, seen from the front)."""
-        from bodyimage.robot.markers import HAND_MARKER_SIZE, HUB_MARKER_SIZE
-
         pos, rot = self.marker_pose(name)
-        half = 0.5 * (HUB_MARKER_SIZE if name == "object" else HAND_MARKER_SIZE)
-        square = half * np.array([[-1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [1.0, -1.0, 0.0], [-1, -1, 0]])
-        return square @ rot.T + pos
+        return self._marker(name).corners() @ rot.T + pos
