@@ -228,3 +228,12 @@ def test_a_bad_robot_file_is_refused_by_name(tmp_path, case, command):
     line = failed(runner.invoke(app, ["--robot", str(path), *argv]), str(path), *expected)
     assert "docs/robot.md" in line
     assert not (tmp_path / "r.json").exists()
+
+
+def test_an_unknown_task_is_refused_naming_every_task(tmp_path):
+    from bodyimage.robot.reach import TASKS
+
+    result = runner.invoke(app, ["learn", "--task", "swim", "-o", str(tmp_path / "o")])
+    line = failed(result, "unknown task 'swim'")
+    assert all(task in line for task in TASKS)
+    assert not (tmp_path / "o").exists()

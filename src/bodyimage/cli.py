@@ -326,12 +326,12 @@ def task_robot(ctx: typer.Context, path: Path | None, task: str | None):
     """(robot, task) for a command that runs the simulated robot on a task (robot/reach.py,
     TASKS): the wheel by default for Kengoro, reach for any other robot; the wheel on another
     robot is a clear error."""
-    from bodyimage.robot.reach import TASKS
-
     robot = load_robot(ctx, path)
     task = task or ("wheel" if robot.is_kengoro else "reach")
-    if task not in TASKS:
-        fail(f"unknown task {task!r}; choose {' or '.join(TASKS)}.")
+    # robot/reach.py's TASKS, not imported: it loads OpenCV, which a refused run never needs
+    # (tests/test_huge_inputs.py bounds a refusal's memory).
+    if task not in ("wheel", "reach"):
+        fail(f"unknown task {task!r}; choose wheel or reach.")
     if task == "wheel" and not robot.is_kengoro:
         fail(
             f"the wheel task is Kengoro's (docs/robot.md, 'What needs Kengoro'); "
