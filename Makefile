@@ -22,11 +22,15 @@ export MUJOCO_GL ?= egl
 # (torch-2.13.0+cpu), which pip prefers (a local version label sorts above the bare version);
 # with only PyPI's index, the same pin on Linux installs the CUDA build (several GB). Elsewhere,
 # point this line at PyTorch's own CPU wheel index (--index-url) for the CPU build.
-$(STAMP): pyproject.toml
+# myo-sim (MyoSuite's models, the extra `myosuite`: examples/robots/myoarm) goes in without its
+# dependencies: it asks for mujoco<4, but its models are data that MuJoCo 4 loads, and the suite's
+# MyoArm test (tests/test_myoarm.py) runs on the MuJoCo the project's results are measured with.
+$(STAMP): pyproject.toml Makefile
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.13.0
 	$(PY) -m pip install --quiet -e '.[test,docs,rerun]'
+	$(PY) -m pip install --quiet --no-deps myo-sim==0.2.4
 	touch $(STAMP)
 
 demo: $(STAMP)

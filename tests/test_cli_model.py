@@ -85,7 +85,7 @@ def test_model_info_shows_the_robot_its_frames_and_tensions():
     assert str(robot.description.source) in row("description")
     assert robot.body_frame in row("body frame")
     assert robot.head_camera in row("head camera")
-    assert "0.3704" in row("rhythm ratio A")
+    assert "ratio A = 0.3704" in row("rhythm")
     low, high = robot.working_tensions
     assert f"{low:g}" in row("working tensions (N)") and f"{high:g}" in row("working tensions (N)")
     low, high = robot.holding_tensions

@@ -1,5 +1,6 @@
 """MyoArm as a worked example (issue 28, part 5; examples/robots/myoarm): runs where the
-``myo-sim`` package is installed, skipped otherwise. Its model is written from the package into
+``myo-sim`` package is installed (the set-up installs it, Makefile), skipped otherwise, except in
+CI (``CI`` set), where it fails. Its model is written from the package into
 a temporary folder; on it: the description's checks, the IK with the model's rhythm (20
 targets of postures on the equalities), a reduced pretraining, control for a posture."""
 
@@ -7,6 +8,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
 import sys
 import time
 import warnings
@@ -15,7 +17,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("myo_sim")
+if importlib.util.find_spec("myo_sim") is None:
+    if os.environ.get("CI"):
+        raise ImportError("tests/test_myoarm.py needs myo-sim in CI: `make test` installs it")
+    pytest.skip("needs myo-sim (pip install --no-deps myo-sim==0.2.4)", allow_module_level=True)
 
 from bodyimage.control import BodyImageController  # noqa: E402
 from bodyimage.exceptions import InvalidInputError  # noqa: E402
@@ -23,6 +28,7 @@ from bodyimage.posture import HandIK, HandTarget, RhythmIK  # noqa: E402
 from bodyimage.posture.results import FAILURES, failure_reason  # noqa: E402
 from bodyimage.robot.model import RobotModel  # noqa: E402
 from bodyimage.selfimage import PretrainConfig, pretrain  # noqa: E402
+from bodyimage.selfimage.pretrain import pretraining_domain, sample_group_postures  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "myoarm"
 TARGETS = 20
@@ -97,6 +103,20 @@ def test_myoarm_ik_with_the_models_rhythm(robot):
     for t in targets:  # the paper's procedure: converged, or a reason why not
         r = paper.solve(t)
         assert r.converged or failure_reason(paper, t, r) in FAILURES
+
+
+def test_myoarm_pretrains_on_its_sized_samples_away_from_the_elevation_singularity(robot):
+    """The default pretraining (0.47° held-out when this was written, 4 min: README) draws
+    7/4 of a small group's samples for the group's 7 independent joints, and keeps the
+    humerus's elevation in [10°, 150°], away from where the plane of elevation turns nothing."""
+    config = PretrainConfig.for_robot(robot)
+    assert config.samples_of("arm") == (21000, 10500) and config.hidden_of("arm") == 288
+    elevation = robot.qpos_index(["shoulder_elv_r"])[0]
+    low, high = np.degrees(pretraining_domain(robot, config)[elevation])
+    assert (low, high) == pytest.approx((10.0, 150.0))
+    q = sample_group_postures(robot, robot.groups["arm"], 500, "range", config)
+    assert np.all(np.degrees(q[:, elevation]) >= 10.0 - 1e-9)
+    assert np.all(np.degrees(q[:, elevation]) <= 150.0 + 1e-9)
 
 
 def test_myoarm_pretraining_and_control(robot):

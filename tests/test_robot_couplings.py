@@ -269,3 +269,31 @@ def test_ik_command_on_the_coupled_robot_says_whose_rhythm_is_the_models(robot, 
                 assert record["converged"] and violation(robot, q) < 1e-12
     res = CliRunner().invoke(app, [*args, "--overwrite", "--rhythm-ratio", "0.4"])
     assert res.exit_code == 2 and "rhythm ratio does not apply" in res.output
+
+
+def test_model_info_names_each_coupling_and_the_models_rhythm():
+    """``model info`` says which joints the model's equalities set, from which partner, and
+    that the arm's rhythm is the model's (not the ratio A): tables and schema-valid JSON."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from bodyimage.cli import app
+    from bodyimage.formats import validate
+
+    runner = CliRunner()
+    args = ["--robot", str(COUPLED_TOML), "model", "info"]
+    doc = json.loads(runner.invoke(app, [*args, "--json"]).output)
+    validate(doc, "model_info")
+    drive = {j["name"]: j for j in doc["joints"]}
+    lift = drive["girdle_lift"]
+    assert lift["drive"] == "coupled" and lift["coupled_to"]["joint"] == "shoulder_abduct"
+    assert lift["coupled_to"]["coefficients"] == [0.0, 0.3, 0.0, 0.0, 0.0]
+    assert drive["shoulder_abduct"]["drive"] == "muscles"
+    assert drive["wrist_turn"]["drive"] == "servo"
+    assert doc["arms"][0]["rhythm_kind"] == "model"
+    table = runner.invoke(app, args, env={"COLUMNS": "200"}).output
+    assert "coupled: 0.3 x shoulder_abduct" in table
+    assert "coupled to shoulder_flex (polycoef)" in table  # the quadratic one
+    assert "the model's joint equalities (rhythm = \"model\")" in table
+    assert "ratio A" not in table

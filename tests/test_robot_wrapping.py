@@ -10,9 +10,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+from bodyimage.cli import app
+from bodyimage.exceptions import InvalidInputError
 from bodyimage.robot.model import RobotModel
 from bodyimage.robot.muscles import GeometricMuscleModel
+from bodyimage.sim import Plant
 
 OTHER = Path(__file__).resolve().parent / "data" / "other_robot"
 
@@ -104,3 +108,23 @@ def test_kengoros_straight_tendons_keep_the_fast_path(robot):
         d.qpos[:] = q
         mujoco.mj_forward(robot.model, d)
         np.testing.assert_allclose(geo.lengths(q), d.ten_length, atol=1e-12)
+
+
+@pytest.mark.parametrize("command", ["learn", "steer"])
+def test_the_simulated_robot_refuses_wrapping_muscles_before_it_pretrains(
+    wrapped, tmp_path, command
+):
+    """The simulated robot rebuilds its muscles from their sites, so a wrapping muscle would
+    lose its wrap: ``learn`` and ``steer`` refuse such a robot in one line naming the file, the
+    muscle and the surface, before any pretraining (nothing is cached or written)."""
+    cache, out = tmp_path / "cache", tmp_path / "out"
+    toml = wrapped.path.parent / "other.toml"
+    args = ["--robot", str(toml), command, "--cache", str(cache)]
+    result = CliRunner().invoke(app, [*args, "-o", str(out)])
+    assert result.exit_code == 2, result.output
+    line = result.output.strip()
+    assert "\n" not in line and str(wrapped.path) in line
+    assert "muscle 'flexor' wraps over geom 'biceps_wrap'" in line
+    assert not cache.exists() and not out.exists()
+    with pytest.raises(InvalidInputError, match="'flexor' wraps over geom 'biceps_wrap'"):
+        Plant(0, wheel="none", robot=wrapped, task="reach")

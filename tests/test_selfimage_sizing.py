@@ -49,7 +49,8 @@ def test_kengoros_networks_and_settings_stay_as_they_were():
     assert PretrainConfig.for_robot(robot) == PretrainConfig()
     two = PretrainConfig.for_robot(robot, network="two-hidden-layers")
     assert two.hidden == 32 and two.group_hidden == ()
-    assert "group_hidden" not in PretrainConfig.for_robot(robot).as_dict()
+    assert not {"group_hidden", "group_samples"} & set(PretrainConfig.for_robot(robot).as_dict())
+    assert {PretrainConfig().samples_of(g) for g in robot.groups} == {(12000, 6000)}
     assert {PretrainConfig().hidden_of(g) for g in robot.groups} == {64}
 
 
@@ -60,10 +61,15 @@ def test_a_six_joint_group_gets_a_network_sized_to_it(tmp_path):
     config = PretrainConfig.for_robot(robot)
     assert config.hidden_of("arm") == 96 and config.group_hidden == (("arm", 96),)
     assert PretrainConfig.for_robot(robot, network="two-hidden-layers").hidden_of("arm") == 48
-    image, _ = pretrain(robot, PretrainConfig.for_robot(robot, **SMALL))
+    # Its domain has six dimensions: 6/4 of the samples of a group of up to four joints.
+    assert config.samples_of("arm") == (18000, 9000)
+    assert config.group_samples == (("arm", 18000, 9000),)
+    small = PretrainConfig.for_robot(robot, **SMALL)  # counts given: every group takes them
+    assert small.samples_of("arm") == (1500, 500) and small.group_samples == ()
+    image, _ = pretrain(robot, small)
     assert image.networks["arm"].hidden_size == 96
     other = PretrainConfig.for_robot(RobotModel.from_file(OTHER_TOML))
-    assert other.group_hidden == ()  # groups of 2, 3 and 1 joints: the default
+    assert other.group_hidden == () and other.group_samples == ()  # groups of 2, 3 and 1 joints
 
 
 @pytest.mark.filterwarnings("ignore:pretraining fit")
@@ -146,3 +152,16 @@ def test_model_info_shows_each_groups_size_and_fit(tmp_path, request):
     said = " ".join(res.output.split())
     assert "hidden units" in said and "held-out geometric samples" in said
     assert f"{heldout['left_arm']:.2f}" in said
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"range_samples": 0, "task_samples": 0}, "samples: range and task samples"),
+        ({"task_samples": -5}, "got 12000 and -5"),
+        ({"group_samples": (("arm", 100, -1),)}, "group_samples of 'arm'"),
+    ],
+)
+def test_sample_counts_that_draw_nothing_are_refused(settings, message):
+    with pytest.raises(InvalidInputError, match=message):
+        PretrainConfig(**settings)

@@ -337,6 +337,9 @@ def task_robot(ctx: typer.Context, path: Path | None, task: str | None):
             f"the wheel task is Kengoro's (docs/robot.md, 'What needs Kengoro'); "
             f"{robot.name!r} runs --task reach."
         )
+    from bodyimage.sim.simulable import check_simulable
+
+    check_simulable(robot)  # before a pretraining of minutes, not after
     return robot, task
 
 
@@ -598,7 +601,7 @@ def _robot_table(info: dict) -> Table:
         ("description", info["robot"]["description"] or "-"),
         ("body frame", f"{info['body_frame']} (the body whose frame targets are given in)"),
         ("head camera", info["head_camera"]),
-        ("rhythm ratio A", f"{info['rhythm_ratio']:.4f} (scapula angle = A x shoulder angle)"),
+        ("rhythm", _rhythm_words(info)),
         (
             "working tensions (N)",
             "{:g} to {:g} (normal use; pretraining)".format(*tensions["working_N"]),
@@ -611,6 +614,30 @@ def _robot_table(info: dict) -> Table:
     ):
         about.add_row(label, Text(str(value)))
     return about
+
+
+def _rhythm_words(info: dict) -> str:
+    """What the arms' rhythm is: the ratio A, or the model's coupling (``rhythm = "model"``)."""
+    ratio = f"ratio A = {info['rhythm_ratio']:.4f} (scapula angle = A x shoulder angle)"
+    kinds = {a["rhythm_kind"] for a in info["arms"]}
+    if kinds == {"model"}:
+        return "the model's joint equalities (rhythm = \"model\")"
+    if "model" in kinds:
+        return f"{ratio}; the model's joint equalities on an arm with rhythm = \"model\""
+    return ratio
+
+
+def _drive_words(joint: dict) -> str:
+    """A joint's drive in words: muscles, servo, none, or its coupling to its partner."""
+    c = joint.get("coupled_to")
+    if joint["drive"] != "coupled" or c is None:
+        return joint["drive"]
+    if c["joint"] is None:
+        return "coupled: held fixed"
+    a = c["coefficients"]
+    if a[0] == 0 and not any(a[2:]) and c["reference_deg"] == c["partner_reference_deg"] == 0:
+        return f"coupled: {a[1]:g} x {c['joint']}"
+    return f"coupled to {c['joint']} (polycoef)"
 
 
 def _joints_table(info: dict) -> Table:
@@ -629,7 +656,7 @@ def _joints_table(info: dict) -> Table:
             f"{j['max_deg']:.1f}",
             f"{j['home_deg']:.1f}",
             f"{j['initial_deg']:.1f}",
-            j["drive"],
+            _drive_words(j),
         )
     return joints
 
@@ -660,7 +687,7 @@ def _groups_table(info: dict) -> Table:
 
 def _arms_table(info: dict) -> Table:
     """The arms: joints, hand site, scapula joints and their rhythm partners, servos."""
-    arms = Table(title=f"Arms (rhythm ratio A = {info['rhythm_ratio']:.4f})")
+    arms = Table(title=f"Arms (rhythm: {_rhythm_words(info)})")
     for col in ("arm", "joints", "hand site", "scapula", "rhythm partner", "servos"):
         arms.add_column(col, no_wrap=True)
     for a in info["arms"]:
@@ -712,6 +739,23 @@ def model_description(robot) -> dict:
     m = robot.model
     home, init = robot.keyframe("home"), robot.keyframe("initial")
     servo = set(robot.servo_joint_names)
+    grouped = {j for g in robot.groups.values() for j in g.joints}
+    coupled = {c.joint: c for side in robot.arms for c in robot.couplings(side)}
+
+    def drive(name: str) -> dict:
+        if name in servo:
+            return {"drive": "servo"}
+        if name in coupled:
+            c = coupled[name]
+            to = {
+                "joint": c.partner,
+                "coefficients": [tidy(x) for x in c.coefficients],
+                "reference_deg": deg(c.reference),
+                "partner_reference_deg": deg(c.partner_reference),
+            }
+            return {"drive": "coupled", "coupled_to": to}
+        return {"drive": "muscles" if name in grouped else "none"}
+
     joints = [
         {
             "name": name,
@@ -719,7 +763,7 @@ def model_description(robot) -> dict:
             "max_deg": deg(hi),
             "home_deg": deg(home[i]),
             "initial_deg": deg(init[i]),
-            "drive": "servo" if name in servo else "muscles",
+            **drive(name),
         }
         for name, (lo, hi), i in zip(
             robot.joint_names,
@@ -739,6 +783,7 @@ def model_description(robot) -> dict:
             "hand_site": robot.hand_site(side),
             "scapula": list(robot.scapula_joints(side)),
             "rhythm": [{"scapula": a, "shoulder": b} for a, b in robot.rhythm_pairs(side)],
+            "rhythm_kind": "model" if robot.arm(side).rhythm_model else "ratio",
             "servos": list(robot.servo_joints(side)),
         }
         for side in robot.arms

@@ -41,6 +41,7 @@ from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.network import (
     DEFAULT_NETWORK,
     DTYPE,
+    SIZED_JOINTS,
     GroupNetwork,
     Normalisation,
     network_type,
@@ -69,8 +70,13 @@ class PretrainConfig:
         group_hidden: (group, hidden units) of the groups sized otherwise (:meth:`for_robot`:
             the description's ``body_image.hidden``, else the type's size for the group's
             joints, ``GroupNetwork.sized_hidden``); empty for Kengoro.
-        range_samples: training postures drawn uniformly over the domain, per group.
-        task_samples: training postures drawn around keyframe ``initial``, per group.
+        range_samples: training postures drawn uniformly over the domain, per group not in
+            ``group_samples``.
+        task_samples: training postures drawn around keyframe ``initial``, per group not in
+            ``group_samples``.
+        group_samples: (group, range samples, task samples) of the groups sized otherwise
+            (:meth:`for_robot`: a group that draws more than ``SIZED_JOINTS`` joints gets samples
+            in proportion, :func:`sized_samples`); empty for Kengoro.
         task_std: standard deviation of the task-region postures about ``initial``, rad.
         tension_range: working tension range the inputs are drawn from, N.
         range_overrides: (joint name or suffix, low, high) replacing the range of that joint, or
@@ -99,6 +105,7 @@ class PretrainConfig:
     target_rms_deg: float = 0.05
     seed: int = 0
     group_hidden: tuple[tuple[str, int], ...] = ()
+    group_samples: tuple[tuple[str, int, int], ...] = ()
 
     def __post_init__(self) -> None:
         network_type(self.network)  # a known type, or refused by name
@@ -108,17 +115,33 @@ class PretrainConfig:
             if units < 1:
                 where = "hidden" if group is None else f"group_hidden of {group!r}"
                 raise InvalidInputError(f"{where} must be at least 1 hidden unit; got {units}.")
+        counts = tuple((str(g), int(r), int(t)) for g, r, t in self.group_samples)
+        object.__setattr__(self, "group_samples", counts)
+        for group, n_range, n_task in ((None, self.range_samples, self.task_samples), *counts):
+            if n_range < 0 or n_task < 0 or n_range + n_task < 1:
+                where = "samples" if group is None else f"group_samples of {group!r}"
+                raise InvalidInputError(
+                    f"{where}: range and task samples must be whole numbers ≥ 0, not both 0; "
+                    f"got {n_range} and {n_task}."
+                )
 
     def hidden_of(self, group: str) -> int:
         """The hidden units (of each hidden layer) of ``group``'s network."""
         return dict(self.group_hidden).get(group, self.hidden)
 
+    def samples_of(self, group: str) -> tuple[int, int]:
+        """(range, task) training postures of ``group``."""
+        counts = {g: (r, t) for g, r, t in self.group_samples}
+        return counts.get(group, (self.range_samples, self.task_samples))
+
     def as_dict(self) -> dict[str, Any]:
-        """The settings as JSON values; ``group_hidden`` only where it names a group (so the
-        settings, and the cache key, of a pretraining without it stay what they were)."""
+        """The settings as JSON values; ``group_hidden`` and ``group_samples`` only where they
+        name a group (so the settings, and the cache key, of a pretraining without them stay
+        what they were)."""
         out = json.loads(json.dumps(dataclasses.asdict(self)))
-        if not self.group_hidden:
-            del out["group_hidden"]
+        for key in ("group_hidden", "group_samples"):
+            if not getattr(self, key):
+                del out[key]
         return out
 
     @classmethod
@@ -126,23 +149,43 @@ class PretrainConfig:
         """The settings for ``robot``: its working tension range and pretraining domain (robot
         description, docs/robot.md), each group's network size (the description's
         ``body_image.hidden``, else the type's size for the group's joints, or ``hidden`` where
-        ``settings`` gives it), the other defaults, and ``settings`` on top. Kengoro's are the
-        plain defaults."""
+        ``settings`` gives it), each group's samples (:func:`sized_samples`, unless
+        ``settings`` gives ``range_samples`` or ``task_samples``), the other defaults, and
+        ``settings`` on top. Kengoro's are the plain defaults."""
         kind = network_type(settings.get("network", DEFAULT_NETWORK))
         hidden = int(settings.get("hidden", kind.default_hidden))
         sizes = {}
         for name, g in robot.groups.items():
             sizes[name] = hidden if "hidden" in settings else kind.sized_hidden(len(g.joints))
         sizes.update(robot.description.network_hidden)
+        counts = {}
+        if not {"range_samples", "task_samples"} & set(settings):
+            for name, g in robot.groups.items():
+                counts[name] = sized_samples(len(_sampled_joints(robot, g)))
+        default = (cls.range_samples, cls.task_samples)
         return cls(
             **{
                 "tension_range": tuple(robot.working_tensions),
                 "range_overrides": tuple(robot.description.pretraining_domain),
                 "hidden": hidden,
                 "group_hidden": tuple((g, h) for g, h in sizes.items() if h != hidden),
+                "group_samples": tuple((g, *c) for g, c in counts.items() if c != default),
                 **settings,
             }
         )
+
+
+def sized_samples(n_drawn: int) -> tuple[int, int]:
+    """(range, task) training postures of a group that draws ``n_drawn`` joints (its joints, or
+    on a model with joint equalities its independent ones): the defaults up to
+    ``SIZED_JOINTS`` joints, as Kengoro's groups have, and in proportion beyond, as the
+    hidden units are (``GroupNetwork.sized_hidden``): a domain of more dimensions needs more
+    postures to cover (examples/robots/myoarm/README.md)."""
+    scale = max(SIZED_JOINTS, int(n_drawn))
+    return (
+        PretrainConfig.range_samples * scale // SIZED_JOINTS,
+        PretrainConfig.task_samples * scale // SIZED_JOINTS,
+    )
 
 
 def _resolve(robot: RobotModel, config: PretrainConfig | None) -> PretrainConfig:
@@ -293,9 +336,10 @@ def training_samples(
     geo = GeometricMuscleModel(robot)
     out = {}
     for name, g in robot.groups.items():
+        n_range, n_task = config.samples_of(name)
         parts = [
-            geometric_samples(robot, g, config.range_samples, "range", config, salt, geo),
-            geometric_samples(robot, g, config.task_samples, "task", config, salt, geo),
+            geometric_samples(robot, g, n_range, "range", config, salt, geo),
+            geometric_samples(robot, g, n_task, "task", config, salt, geo),
         ]
         out[name] = GroupSamples.concatenate(parts)
     return out

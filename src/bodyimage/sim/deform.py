@@ -56,6 +56,7 @@ from bodyimage.sim.joint_play import add_joint_play
 from bodyimage.sim.markers import add_marker, add_marker_board
 from bodyimage.sim.routes import GuideParams, draw_guides, guide_sites
 from bodyimage.sim.severity import DEFAULT_SEVERITY, check_severity
+from bodyimage.sim.simulable import check_simulable
 from bodyimage.sim.wheel import WHEEL_MODES, add_wheel
 from bodyimage.transforms import quaternion
 
@@ -320,7 +321,7 @@ def _muscle_paths(spec: mujoco.MjSpec) -> list[tuple[str, list[str], dict[str, A
     for t in spec.tendons:
         sites = []
         for w in t.path:
-            if w.type != mujoco.mjtWrap.mjWRAP_SITE:
+            if w.type != mujoco.mjtWrap.mjWRAP_SITE:  # check_simulable refused it already
                 raise InvalidInputError(f"Nominal muscle {t.name!r} is not a straight site path.")
             sites.append(w.target.name)
         out.append((t.name, sites, {"width": t.width, "rgba": np.array(t.rgba)}))
@@ -820,6 +821,7 @@ def build_plant_spec(
     severity = 0.0 if ideal else check_severity(severity)
     ideal = severity == 0.0
     robot = _robot_for_task(robot_or_default(robot), task, wheel)
+    check_simulable(robot)
     scene = default_scene_path() if robot.is_kengoro else robot.scene_path
     spec = mujoco.MjSpec.from_file(str(scene))
     report = DeformationReport(seed=int(seed), ideal=ideal, wheel=wheel, severity=severity)
