@@ -38,9 +38,16 @@ FIXED = {
 
 
 def _reset(root: Path) -> None:
-    """The sandbox's files as they were (a successful command may have replaced one)."""
+    """The sandbox's files as they were (a successful command may have replaced one, or
+    written ``new_out``, which would turn a later case's ``new_out/deeper/...`` into a path
+    under a file)."""
     for name, data in FIXED.items():
         (root / name).write_bytes(data)
+    made = root / "new_out"
+    if made.is_dir() and not made.is_symlink():
+        shutil.rmtree(made)
+    elif made.exists() or made.is_symlink():
+        made.unlink()
 
 
 @pytest.fixture(scope="module")

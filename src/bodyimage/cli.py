@@ -728,6 +728,32 @@ def print_whole(table: Table, talk: Console | None = None) -> None:
     Console(file=talk.file, width=natural, force_terminal=talk.is_terminal).print(table)
 
 
+def _joint_drives(robot, deg) -> dict[str, dict]:
+    """Each joint's ``drive`` (and a coupled joint's ``coupled_to``) in ``model info --json``;
+    ``deg`` converts radians as the document writes them."""
+    from bodyimage.formats import tidy
+
+    servo = set(robot.servo_joint_names)
+    grouped = {j for g in robot.groups.values() for j in g.joints}
+    coupled = {c.joint: c for side in robot.arms for c in robot.couplings(side)}
+    out: dict[str, dict] = {}
+    for name in robot.joint_names:
+        if name in servo:
+            out[name] = {"drive": "servo"}
+        elif name in coupled:
+            c = coupled[name]
+            to = {
+                "joint": c.partner,
+                "coefficients": [tidy(x) for x in c.coefficients],
+                "reference_deg": deg(c.reference),
+                "partner_reference_deg": deg(c.partner_reference),
+            }
+            out[name] = {"drive": "coupled", "coupled_to": to}
+        else:
+            out[name] = {"drive": "muscles" if name in grouped else "none"}
+    return out
+
+
 def model_description(robot) -> dict:
     """The ``model info --json`` document (schema ``model_info``): degrees (to 1e-9), kg, kg m²,
     N, written without binary noise (:func:`bodyimage.formats.tidy`)."""
@@ -738,24 +764,7 @@ def model_description(robot) -> dict:
 
     m = robot.model
     home, init = robot.keyframe("home"), robot.keyframe("initial")
-    servo = set(robot.servo_joint_names)
-    grouped = {j for g in robot.groups.values() for j in g.joints}
-    coupled = {c.joint: c for side in robot.arms for c in robot.couplings(side)}
-
-    def drive(name: str) -> dict:
-        if name in servo:
-            return {"drive": "servo"}
-        if name in coupled:
-            c = coupled[name]
-            to = {
-                "joint": c.partner,
-                "coefficients": [tidy(x) for x in c.coefficients],
-                "reference_deg": deg(c.reference),
-                "partner_reference_deg": deg(c.partner_reference),
-            }
-            return {"drive": "coupled", "coupled_to": to}
-        return {"drive": "muscles" if name in grouped else "none"}
-
+    drive = _joint_drives(robot, deg)
     joints = [
         {
             "name": name,
@@ -763,7 +772,7 @@ def model_description(robot) -> dict:
             "max_deg": deg(hi),
             "home_deg": deg(home[i]),
             "initial_deg": deg(init[i]),
-            **drive(name),
+            **drive[name],
         }
         for name, (lo, hi), i in zip(
             robot.joint_names,
