@@ -14,6 +14,7 @@ import time
 import warnings
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -129,3 +130,28 @@ def test_myoarm_pretraining_and_control(robot):
     command = BodyImageController(image).command({})
     assert command.feasible and np.all(np.isfinite(command.lengths))
     assert np.all(command.tensions >= robot.holding_tensions[0] - 1e-9)
+
+
+def test_myoarm_simulated_with_its_wraps_and_its_equalities(robot):
+    """The simulated robot builds MyoArm's muscles with their wrapping surfaces: each guide's
+    point of a path is its site's, also between two wraps (DELT1 wraps before and after its
+    via points), and MuJoCo keeps the model's equalities on the plant."""
+    from bodyimage.sim import Plant
+
+    plant = Plant(0, wheel="none", robot=robot, task="reach")
+    m, d = plant.physics
+    guides = plant.guides
+    between = 0
+    for t, g in zip(guides._t, guides._g, strict=True):
+        path = slice(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t])
+        geom = m.wrap_type[path] != mujoco.mjtWrap.mjWRAP_SITE
+        site = np.flatnonzero(~geom & (m.wrap_objid[path] == guides.sites[g]))[0]
+        between += bool(geom[:site].any() and geom[site + 1 :].any())
+    assert between > 0
+    plant.step(0.3)
+    points, sites = guides.path_points()
+    np.testing.assert_allclose(points, d.site_xpos[sites], atol=1e-12)
+    elv = robot.qpos_index(["shoulder_elv_r"])[0]
+    ac3 = robot.qpos_index(["acromioclavicular_r3_r"])[0]
+    q = d.qpos[plant.nominal_addresses[0]]
+    assert abs(q[ac3] - 0.396 * q[elv]) < math.radians(0.5)

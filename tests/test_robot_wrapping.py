@@ -110,21 +110,48 @@ def test_kengoros_straight_tendons_keep_the_fast_path(robot):
         np.testing.assert_allclose(geo.lengths(q), d.ten_length, atol=1e-12)
 
 
+def test_the_simulated_robot_keeps_a_models_own_wraps(wrapped):
+    """The simulated robot rebuilds every muscle with its wires, via-point offsets and guides,
+    and keeps the model's own wrapping surfaces in the path: at each guide the path passes
+    the guide's site, whichever wraps are engaged before and after it."""
+    plant = Plant(0, wheel="none", robot=wrapped, task="reach")
+    m, d = plant.physics
+    for muscle, geom in (("flexor", "biceps_wrap"), ("extensor", "elbow_wrap")):
+        t = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, muscle)
+        path = range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t])
+        names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, m.wrap_objid[k]) for k in path
+                 if m.wrap_type[k] != mujoco.mjtWrap.mjWRAP_SITE]  # fmt: skip
+        assert names == [geom]
+    plant.step(0.2)
+    points, sites = plant.guides.path_points()
+    np.testing.assert_allclose(points, d.site_xpos[sites], atol=1e-12)
+
+
+def _with_pulley(folder: Path) -> Path:
+    """The second test robot with its flexor split by a pulley (a branching tendon)."""
+    shutil.copy(OTHER / "other.toml", folder / "other.toml")
+    xml = (OTHER / "other.xml").read_text()
+    old = '<site site="flexor_origin"/><site site="flexor_insertion"/>'
+    new = ('<site site="flexor_origin"/><site site="flexor_insertion"/><pulley divisor="2"/>'
+           '<site site="flexor_origin"/><site site="flexor_insertion"/>')  # fmt: skip
+    assert xml.count(old) == 1
+    (folder / "other.xml").write_text(xml.replace(old, new))
+    return folder / "other.toml"
+
+
 @pytest.mark.parametrize("command", ["learn", "steer"])
-def test_the_simulated_robot_refuses_wrapping_muscles_before_it_pretrains(
-    wrapped, tmp_path, command
-):
-    """The simulated robot rebuilds its muscles from their sites, so a wrapping muscle would
-    lose its wrap: ``learn`` and ``steer`` refuse such a robot in one line naming the file, the
-    muscle and the surface, before any pretraining (nothing is cached or written)."""
+def test_the_simulated_robot_refuses_a_pulley_before_it_pretrains(tmp_path, command):
+    """A muscle the simulated robot cannot rebuild (a pulley: a branching tendon) is refused by
+    ``learn`` and ``steer`` in one line naming the file and the muscle, before any pretraining
+    (nothing is cached or written)."""
+    toml = _with_pulley(tmp_path)
     cache, out = tmp_path / "cache", tmp_path / "out"
-    toml = wrapped.path.parent / "other.toml"
-    args = ["--robot", str(toml), command, "--cache", str(cache)]
-    result = CliRunner().invoke(app, [*args, "-o", str(out)])
+    args = ["--robot", str(toml), command, "--cache", str(cache), "-o", str(out)]
+    result = CliRunner().invoke(app, args)
     assert result.exit_code == 2, result.output
     line = result.output.strip()
-    assert "\n" not in line and str(wrapped.path) in line
-    assert "muscle 'flexor' wraps over geom 'biceps_wrap'" in line
+    assert "\n" not in line and str(tmp_path / "other.xml") in line
+    assert "muscle 'flexor' has a pulley element" in line
     assert not cache.exists() and not out.exists()
-    with pytest.raises(InvalidInputError, match="'flexor' wraps over geom 'biceps_wrap'"):
-        Plant(0, wheel="none", robot=wrapped, task="reach")
+    with pytest.raises(InvalidInputError, match="'flexor' has a pulley element"):
+        Plant(0, wheel="none", robot=RobotModel.from_file(toml), task="reach")

@@ -36,6 +36,8 @@ HERE = Path(__file__).resolve().parent
 LIGAMENTS = ("s_glenohum_ligament", "m_glenohum_ligament", "i_glenohum_ligament",
              "coracohum_ligament")  # fmt: skip
 #: The independent joints of the keyframes (rad); the coupled ones follow their equalities.
+#: How far the head camera is turned toward the right hand, degrees (see build).
+CAMERA_TURN_DEG = 15.0
 KEYFRAMES = {
     "home": {"elv_angle_r": 0.2, "shoulder_elv_r": 0.3, "elbow_flexion_r": 0.5},
     "initial": {"elv_angle_r": 0.6, "shoulder_elv_r": 0.7, "elbow_flexion_r": 1.4},
@@ -71,18 +73,50 @@ def build() -> mujoco.MjSpec:
     for tendon in list(spec.tendons):
         if tendon.name in drop:
             spec.delete(tendon)
-    torso = spec.body("torso")
-    frame = torso.add_body(name="body_frame", quat=[math.sqrt(0.5), 0.0, 0.0, -math.sqrt(0.5)])
-    frame.add_site(name="body_frame_origin", size=[0.005, 0, 0])
     spec.body("thirdmc_r").add_site(name="hand_grip", size=[0.008, 0, 0])
-    head = spec.body("head")
-    cam = head.add_camera(name="head_camera", pos=[0.0, -0.08, 0.05], fovy=70.0)
-    cam.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
-    cam.alt.xyaxes = [-1.0, 0.0, 0.0, 0.0, -0.643, 0.766]  # facing −y, 40° down
+    data = mujoco.MjData(model)
+    model_keys = {name: keyframe(model, joints) for name, joints in KEYFRAMES.items()}
+    data.qpos[:] = model_keys["initial"]
+    mujoco.mj_forward(model, data)
+    torso, head = (data.xmat[model.body(b).id].reshape(3, 3) for b in ("torso", "head"))
+    # The body frame: x forward (the person faces world −y), y left (world +x), z up; MyoArm's
+    # torso and head frames are turned from the world's, so the axes are set in the world.
+    forward, left, up = np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.eye(3)[2]
+    frame = spec.body("torso").add_body(
+        name="body_frame", quat=_quat(torso.T @ np.column_stack([forward, left, up]))
+    )
+    frame.add_site(name="body_frame_origin", size=[0.005, 0, 0])
+    # The head camera, 11 cm before the head's centre and 5 cm above it, looks down at the hand's
+    # height at keyframe `initial` and is turned toward the hand by CAMERA_TURN_DEG, so that the
+    # hand is right of the image's centre and the reach task's marker board, placed across the
+    # image from the hand (bodyimage.robot.reach), as far left.
+    head_pos = data.xpos[model.body("head").id]
+    cam_pos = head_pos + 0.11 * forward + 0.05 * up
+    hand = data.xpos[model.body("thirdmc_r").id] - cam_pos
+    down = math.atan2(-hand @ up, hand @ forward)
+    turn = math.radians(CAMERA_TURN_DEG)
+    ahead = math.cos(turn) * forward - math.sin(turn) * left  # turned to the right
+    look = math.cos(down) * ahead - math.sin(down) * up
+    image_right = np.cross(look, up)
+    image_right /= np.linalg.norm(image_right)
+    image_up = np.cross(image_right, look)
+    spec.body("head").add_camera(
+        name="head_camera",
+        pos=head.T @ (cam_pos - head_pos),
+        quat=_quat(head.T @ np.column_stack([image_right, image_up, -look])),
+        fovy=70.0,
+    )
     model = spec.compile()
     for name, joints in KEYFRAMES.items():
         spec.add_key(name=name, qpos=keyframe(model, joints))
     return spec
+
+
+def _quat(rotation: np.ndarray) -> list[float]:
+    """The unit quaternion (w, x, y, z) of a rotation matrix."""
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(rotation).reshape(-1))
+    return q.tolist()
 
 
 def keyframe(model: mujoco.MjModel, joints: dict[str, float]) -> np.ndarray:

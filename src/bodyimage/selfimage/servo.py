@@ -67,6 +67,8 @@ class ServoCalibration:
     def observe(self, side: str, estimate: np.ndarray, target: np.ndarray) -> None:
         """One accepted estimate of ``side``: full qpos estimated (rad) and θ* commanded (rad)."""
         own, qi = self._index[self.body_image.robot.check_side(side)]
+        if not len(qi):  # an arm without servos (MyoArm's): nothing to calibrate
+            return
         residual = np.asarray(estimate, dtype=float)[qi] - np.asarray(target, dtype=float)[qi]
         if not np.all(np.isfinite(residual)):
             raise InvalidInputError(f"Servo calibration of the {side} arm got non-finite angles.")

@@ -317,14 +317,23 @@ def _rotvec_matrix(v: np.ndarray) -> np.ndarray:
 
 
 def _muscle_paths(spec: mujoco.MjSpec) -> list[tuple[str, list[str], dict[str, Any]]]:
+    """(name, sites, attributes) of each muscle in the model's order: the sites of its path
+    (via-point offsets and guides act on them; side sites are not among them) and, in
+    ``attributes["path"]``, the whole path as ``("site", name)`` and ``("geom", name, side
+    site)`` items (a model's own wrapping surfaces, check_simulable)."""
     out = []
     for t in spec.tendons:
-        sites = []
+        sites, path = [], []
         for w in t.path:
-            if w.type != mujoco.mjtWrap.mjWRAP_SITE:  # check_simulable refused it already
-                raise InvalidInputError(f"Nominal muscle {t.name!r} is not a straight site path.")
-            sites.append(w.target.name)
-        out.append((t.name, sites, {"width": t.width, "rgba": np.array(t.rgba)}))
+            if w.type == mujoco.mjtWrap.mjWRAP_SITE:
+                sites.append(w.target.name)
+                path.append(("site", w.target.name))
+            elif w.type in (mujoco.mjtWrap.mjWRAP_SPHERE, mujoco.mjtWrap.mjWRAP_CYLINDER):
+                path.append(("geom", w.target.name, w.sidesite.name if w.sidesite else ""))
+            else:  # check_simulable refused it already
+                raise InvalidInputError(f"Nominal muscle {t.name!r} is not a path of sites.")
+        attrs = {"width": t.width, "rgba": np.array(t.rgba), "path": path}
+        out.append((t.name, sites, attrs))
     return out
 
 
@@ -349,7 +358,7 @@ def _add_wraps(
     The wrapping surfaces are the robot's shape, present at any severity > 0; the severity scales
     the spread of their radii (one draw per surface, in the description's order).
     """
-    nominal = {name: sites for name, sites, _ in paths}
+    nominal = {name: attrs["path"] for name, _, attrs in paths}
     new_paths: dict[str, list] = {}
     for wrap in robot.description.wraps:
         body = _wrap_body(spec, robot, wrap)
@@ -357,7 +366,7 @@ def _add_wraps(
         _add_wrap_geom(body, wrap, radius)
         for item in wrap.muscles:
             sites = new_paths.get(item.muscle)
-            sites = sites or [("site", s) for s in nominal.get(item.muscle, [])]
+            sites = sites or list(nominal.get(item.muscle, []))
             where = f"simulator.wraps.{wrap.name}: muscle {item.muscle!r}"
             if ("site", item.before) not in sites:
                 raise ModelError(
@@ -441,11 +450,11 @@ def _rebuild_tendons(spec: mujoco.MjSpec, paths, new_paths: dict[str, list]) -> 
     """Replace the tendons, in their original order, wrapping where ``new_paths`` says."""
     for t in list(spec.tendons):
         spec.delete(t)
-    for name, sites, attrs in paths:
+    for name, _, attrs in paths:
         t = spec.add_tendon(name=name)
         t.width = attrs["width"]
         t.rgba = attrs["rgba"]
-        for item in new_paths.get(name, [("site", s) for s in sites]):
+        for item in new_paths.get(name, attrs["path"]):
             if item[0] == "site":
                 t.wrap_site(item[1])
             else:
@@ -640,6 +649,21 @@ def _muscle_units(seed: int, ideal: bool, n: int, scale: float = 1.0) -> MuscleU
     )
 
 
+def muscle_actuator(spec: mujoco.MjSpec, muscle: str) -> mujoco.MjsActuator:
+    """The actuator that pulls ``muscle``: the one of its name (Kengoro's tension motors), else
+    the one whose target it is (MyoArm's muscles ``DELT1`` on tendon ``DELT1_tendon``)."""
+    act = spec.actuator(muscle)
+    if act is not None and act.target == muscle:
+        return act
+    found = [a for a in spec.actuators if a.target == muscle]
+    if len(found) != 1:
+        raise InvalidInputError(
+            f"Muscle {muscle!r} is pulled by {len(found)} actuators of the model; the simulated "
+            "robot needs exactly one (docs/robot.md, 'Simulator')."
+        )
+    return found[0]
+
+
 def _muscle_actuators(spec: mujoco.MjSpec, names: list[str], units: MuscleUnitParams) -> None:
     """Turn the nominal tension motors into muscle units (see ``actuator.MuscleUnits``).
 
@@ -649,7 +673,7 @@ def _muscle_actuators(spec: mujoco.MjSpec, names: list[str], units: MuscleUnitPa
     """
     w = units.wire
     for i, name in enumerate(names):
-        act = spec.actuator(name)
+        act = muscle_actuator(spec, name)
         act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
         act.dynprm[0] = float(units.lag[i])
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED

@@ -73,6 +73,14 @@ SERVO_INTEGRAL_LIMIT = 0.05  # rad of target offset: at most 0.5 N m more (anti-
 SENSOR_OFFSAMPLES = 0
 
 
+def _actuator_of_tendon(m: mujoco.MjModel, tendon: int) -> int:
+    """The actuator that pulls tendon ``tendon`` (its transmission), -1 where none does."""
+    for a in range(m.nu):
+        if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_TENDON and m.actuator_trnid[a, 0] == tendon:
+            return a
+    return -1
+
+
 class Plant:
     """The actual robot for one seed; what its software reads and commands is
     :class:`~bodyimage.loop.interface.RobotInterface`.
@@ -142,9 +150,7 @@ class Plant:
             ]
         )
         self._set_up_servos()
-        self._muscle_act = np.array(
-            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in self.muscle_names]
-        )
+        self._muscle_act = np.array([_actuator_of_tendon(m, t) for t in range(self._n)])
         if not np.array_equal(self._muscle_act, np.arange(self._n)):
             raise InvalidInputError("The muscle actuators must come first, in muscle order.")
         self._calibration_truth: dict[str, np.ndarray | float] | None = None
@@ -176,7 +182,7 @@ class Plant:
         ]
         self._held_j = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in held])
         self._servo_act = np.array(
-            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j) for j in servo_names]
+            [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, j) for j in servo_names], dtype=int
         )
         self._servo_nominal = self.robot.qpos_index(servo_names)
         self._servo_q = self._qadr[self._servo_nominal]
@@ -186,7 +192,7 @@ class Plant:
         self._refreshes = 0
         self._servo_err = np.zeros(len(servo_names))
         self._servo_limit = np.full(len(servo_names), SERVO_INTEGRAL_LIMIT)
-        first = int(self._servo_act[0])
+        first = int(self._servo_act[0]) if servo_names else 0
         if not np.array_equal(self._servo_act, np.arange(first, first + len(servo_names))):
             raise InvalidInputError("The servo actuators must be contiguous, in servo order.")
         self._servo_ctrl = self._data.ctrl[first : first + len(servo_names)]

@@ -94,31 +94,25 @@ class CompliantGuides:
         self.built = model.site_pos[self._site].copy()  # the guides' positions as built, m
         self._compliance = 1.0 / np.asarray(params.stiffness, float)
         self._stop = float(params.stop)
-        # Each (tendon, guide) pair and where the guide sits in the tendon's wrapping path:
-        # counted from the path's start if no wrapping geom comes before it (a wrapping geom
-        # adds 0 or 2 tangent points), else from its end (one geom at most on either side).
+        # Each (tendon, guide) pair and the guide's rank among the sites of the tendon's path:
+        # at run time its point is that site's among the path's points (a wrapping geom adds 0
+        # or 2 tangent points, ``wrap_obj`` ≥ 0; a site one, ``wrap_obj`` −1).
         index = {int(s): g for g, s in enumerate(self._site)}
-        tendons, guides, from_start, offset = [], [], [], []
+        tendons, guides, rank = [], [], []
         for t in range(n_muscles):
             adr, num = model.tendon_adr[t], model.tendon_num[t]
             kinds = model.wrap_type[adr : adr + num]
             objs = model.wrap_objid[adr : adr + num]
+            is_site = kinds == mujoco.mjtWrap.mjWRAP_SITE
             for w in range(1, num - 1):  # interior points only
-                if kinds[w] != mujoco.mjtWrap.mjWRAP_SITE or int(objs[w]) not in index:
+                if not is_site[w] or int(objs[w]) not in index:
                     continue
-                geom = kinds == mujoco.mjtWrap.mjWRAP_SPHERE
-                geom |= kinds == mujoco.mjtWrap.mjWRAP_CYLINDER
-                before, after = bool(geom[:w].any()), bool(geom[w + 1 :].any())
-                if before and after:
-                    raise InvalidInputError("A guide between two wrapping geoms is not supported.")
                 tendons.append(t)
                 guides.append(index[int(objs[w])])
-                from_start.append(not before)
-                offset.append(w if not before else num - 1 - w)
+                rank.append(int(np.count_nonzero(is_site[:w])))
         self._t = np.array(tendons, dtype=int)
         self._g = np.array(guides, dtype=int)
-        self._from_start = np.array(from_start, dtype=bool)
-        self._offset = np.array(offset, dtype=int)
+        self._rank = np.array(rank, dtype=int)
         self.shift = np.zeros((len(ids), 3))  # current shift of each guide, bone frame, m
 
     def reset(self) -> None:
@@ -138,8 +132,13 @@ class CompliantGuides:
 
     def _path_index(self) -> np.ndarray:
         d = self.data
-        adr, num = d.ten_wrapadr[self._t], d.ten_wrapnum[self._t]
-        return np.where(self._from_start, adr + self._offset, adr + num - 1 - self._offset)
+        return np.array(
+            [
+                _site_point(d.wrap_obj.reshape(-1), d.ten_wrapadr[t], d.ten_wrapnum[t], r)
+                for t, r in zip(self._t, self._rank, strict=True)
+            ],
+            dtype=int,
+        )
 
     def update(self) -> None:
         """Move each guide a share of the way to its equilibrium under the present pull.
@@ -148,15 +147,28 @@ class CompliantGuides:
         (``tests/sim_refresh_reference.py``), operation by operation, bit for bit."""
         d = self.data
         _move_guides(
-            self._force, self._t, self._from_start, self._offset, d.ten_wrapadr, d.ten_wrapnum,
+            self._force, self._t, self._rank, d.wrap_obj.reshape(-1), d.ten_wrapadr, d.ten_wrapnum,
             d.wrap_xpos.reshape(-1, 3), self._g, d.xmat, self._body, self._compliance,
             self._stop, self.shift, self.built, self.model.site_pos, self._site,
         )  # fmt: skip
 
 
 @numba.njit(cache=True, nogil=True)
+def _site_point(wrap_obj, adr, num, rank):
+    """Index in the path points of the ``rank``-th site point (0-based) of the tendon whose
+    points are ``adr`` … ``adr + num - 1`` (``wrap_obj`` −1 marks a site's point)."""
+    seen = 0
+    for k in range(adr, adr + num):
+        if wrap_obj[k] == -1:
+            if seen == rank:
+                return k
+            seen += 1
+    return -1
+
+
+@numba.njit(cache=True, nogil=True)
 def _move_guides(
-    actuator_force, tendon, from_start, offset, wrapadr, wrapnum, points, guide, xmat, body,
+    actuator_force, tendon, rank, wrap_obj, wrapadr, wrapnum, points, guide, xmat, body,
     compliance, stop, shift, built, site_pos, site,
 ):  # fmt: skip
     """The guides' refresh (module docstring) on MuJoCo's arrays. Sums run in the order
@@ -165,8 +177,7 @@ def _move_guides(
     for j in range(tendon.shape[0]):
         t = tendon[j]
         tension = maximum(-actuator_force[t], 0.0)
-        adr, num = wrapadr[t], wrapnum[t]
-        k = adr + offset[j] if from_start[j] else adr + num - 1 - offset[j]
+        k = _site_point(wrap_obj, wrapadr[t], wrapnum[t], rank[j])
         px, py, pz = points[k, 0], points[k, 1], points[k, 2]
         ax, ay, az = points[k - 1, 0] - px, points[k - 1, 1] - py, points[k - 1, 2] - pz
         bx, by, bz = points[k + 1, 0] - px, points[k + 1, 1] - py, points[k + 1, 2] - pz
