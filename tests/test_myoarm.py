@@ -2,7 +2,9 @@
 ``myo-sim`` package is installed (the set-up installs it, Makefile), skipped otherwise, except in
 CI (``CI`` set), where it fails. Its model is written from the package into
 a temporary folder; on it: the description's checks, the IK with the model's rhythm (20
-targets of postures on the equalities), a reduced pretraining, control for a posture."""
+targets of postures on the equalities), a reduced pretraining, control for a posture; and the
+model with the girdle set free of the humerus (``write_model.py --girdle free``), which a ratio
+rhythm would need and which no description can hold (README.md, "With the paper's ratio")."""
 
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import time
 import warnings
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -23,39 +26,54 @@ if importlib.util.find_spec("myo_sim") is None:
     pytest.skip("needs myo-sim (pip install --no-deps myo-sim==0.2.4)", allow_module_level=True)
 
 from bodyimage.control import BodyImageController  # noqa: E402
-from bodyimage.exceptions import InvalidInputError  # noqa: E402
+from bodyimage.exceptions import InvalidInputError, ModelError  # noqa: E402
 from bodyimage.posture import HandIK, HandTarget, RhythmIK  # noqa: E402
 from bodyimage.posture.results import FAILURES, failure_reason  # noqa: E402
+from bodyimage.robot.couplings import joint_couplings  # noqa: E402
 from bodyimage.robot.model import RobotModel  # noqa: E402
 from bodyimage.selfimage import PretrainConfig, pretrain  # noqa: E402
 from bodyimage.selfimage.pretrain import pretraining_domain, sample_group_postures  # noqa: E402
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "robots" / "myoarm"
 TARGETS = 20
+#: The paper's ratio rhythm on the scapula's upward rotation, as a description's arm has it.
+RATIO_RHYTHM = 'rhythm = { acromioclavicular_r3_r = "shoulder_elv_r" }'
 
 
-def _writer():
-    spec = importlib.util.spec_from_file_location("myoarm_write_model", EXAMPLE / "write_model.py")
+def _writer(script: str = "write_model"):
+    spec = importlib.util.spec_from_file_location(f"myoarm_{script}", EXAMPLE / f"{script}.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
 
 
-@pytest.fixture(scope="module")
-def robot(tmp_path_factory) -> RobotModel:
-    folder = tmp_path_factory.mktemp("myoarm")
+def _write(output: Path, *options: str) -> None:
     writer = _writer()
     argv = sys.argv
-    sys.argv = ["write_model.py", "--output", str(folder / "myoarm.xml")]
+    sys.argv = ["write_model.py", *options, "--output", str(output)]
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             writer.main()
     finally:
         sys.argv = argv
+
+
+@pytest.fixture(scope="module")
+def robot(tmp_path_factory) -> RobotModel:
+    folder = tmp_path_factory.mktemp("myoarm")
+    _write(folder / "myoarm.xml")
     text = (EXAMPLE / "myoarm.toml").read_text()
     (folder / "myoarm.toml").write_text(text)
     return RobotModel.from_file(folder / "myoarm.toml")
+
+
+@pytest.fixture(scope="module")
+def free_model(robot) -> Path:
+    """``write_model.py --girdle free`` beside the model's ``myoarm.xml``."""
+    path = Path(robot.path).parent / "myoarm_free.xml"
+    _write(path, "--girdle", "free")
+    return path
 
 
 def postures(robot: RobotModel, n: int, seed: int) -> np.ndarray:
@@ -129,3 +147,51 @@ def test_myoarm_pretraining_and_control(robot):
     command = BodyImageController(image).command({})
     assert command.feasible and np.all(np.isfinite(command.lengths))
     assert np.all(command.tensions >= robot.holding_tensions[0] - 1e-9)
+
+
+def test_myoarm_refuses_a_ratio_rhythm_table(robot, tmp_path):
+    """On the model's own girdle a ratio pair would contradict its equalities: refused."""
+    text = (EXAMPLE / "myoarm.toml").read_text()
+    ratio = text.replace('rhythm = "model"', RATIO_RHYTHM)
+    assert ratio != text
+    path = Path(robot.path).parent / "myoarm_table.toml"
+    path.write_text(ratio)
+    with pytest.raises(ModelError, match="a ratio rhythm pair may not hold a coupled joint"):
+        RobotModel.from_file(path)
+
+
+def test_myoarm_free_girdle_writes_and_loads(robot, free_model):
+    """--girdle free: the five girdle joints free, each unrot joint -1 x its girdle joint (the
+    pairs found from the model's coefficients), shoulder1_r2_r = -elv_angle_r kept, and the
+    keyframes the model's own (on every new equality too: write_model checks it)."""
+    model = mujoco.MjModel.from_xml_path(str(free_model))
+    ties = {c.joint: (c.partner, c.coefficients) for c in joint_couplings(model)}
+    unrot = {"unrotscap_r3_r": "sternoclavicular_r3_r", "unrotscap_r2_r": "sternoclavicular_r2_r",
+             "unrothum_r1_r": "acromioclavicular_r1_r", "unrothum_r3_r": "acromioclavicular_r3_r",
+             "unrothum_r2_r": "acromioclavicular_r2_r"}  # fmt: skip
+    assert ties == {
+        **{u: (g, (0.0, -1.0, 0.0, 0.0, 0.0)) for u, g in unrot.items()},
+        "shoulder1_r2_r": ("elv_angle_r", (0.0, -1.0, 0.0, 0.0, 0.0)),
+    }
+    np.testing.assert_array_equal(model.key_qpos, robot.model.key_qpos)
+
+
+def test_myoarm_free_girdle_is_no_robot_description(free_model):
+    """A ratio rhythm on the free girdle is refused by the muscle check: no muscle of MyoArm
+    drives the girdle on its own, so the group's muscles do not span its 12 independent
+    joints (README.md, "With the paper's ratio")."""
+    text = (EXAMPLE / "myoarm.toml").read_text()
+    text = text.replace('model = "myoarm.xml"', 'model = "myoarm_free.xml"')
+    text = text.replace('rhythm = "model"', RATIO_RHYTHM)
+    path = free_model.parent / "myoarm_ratio.toml"
+    path.write_text(text)
+    with pytest.raises(ModelError, match="cannot drive every direction of its joints"):
+        RobotModel.from_file(path)
+
+
+def test_myoarm_girdle_span_agrees_with_the_check(robot):
+    """girdle_span.py's table (README.md) says what the description check says: spanned with
+    the girdle on the model's rhythm (myoarm.toml loads), not with all five free (refused)."""
+    span = _writer("girdle_span")
+    assert span.spans(robot, (), "model") == (7, True)
+    assert span.spans(robot, span.GIRDLE, "held") == (12, False)

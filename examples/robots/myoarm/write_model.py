@@ -16,7 +16,17 @@ format cannot hold (README.md beside it):
 - keyframes ``home`` and ``initial`` on the equalities (``initial`` the arm raised forward, the
   elbow bent).
 
-Usage: ``python write_model.py [--output myoarm.xml]`` (needs ``pip install
+With ``--girdle free`` (default ``--girdle model``) the girdle is set free of the humerus
+(``myoarm_free.xml``): the equalities that tie the five girdle joints (:data:`GIRDLE`) to
+``shoulder_elv_r`` are removed, and each "unrot" joint, tied to ``shoulder_elv_r`` by the
+negative of its girdle joint's coefficient (:func:`unrot_pairs` finds the pairs), is re-tied to
+that girdle joint by ``polycoef="0 -1 0 0 0"``, so it still undoes the girdle's rotation for the
+humerus; ``shoulder1_r2_r = -elv_angle_r`` stays. The keyframes are computed on the model's own
+equalities (the girdle where the model's rhythm puts it) and hold the new ones too. bodyimage
+refuses a description of that model: no muscle of MyoArm drives the girdle on its own
+(README.md, "With the paper's ratio").
+
+Usage: ``python write_model.py [--girdle model|free] [--output myoarm.xml]`` (needs ``pip install
 'bodyimage[myosuite]'``). The meshes stay in the installed package: the file names them there.
 """
 
@@ -40,6 +50,11 @@ KEYFRAMES = {
     "home": {"elv_angle_r": 0.2, "shoulder_elv_r": 0.3, "elbow_flexion_r": 0.5},
     "initial": {"elv_angle_r": 0.6, "shoulder_elv_r": 0.7, "elbow_flexion_r": 1.4},
 }
+#: The clavicle and scapula joints that ``--girdle free`` sets free of the humerus's elevation.
+GIRDLE = ("sternoclavicular_r2_r", "sternoclavicular_r3_r", "acromioclavicular_r2_r",
+          "acromioclavicular_r3_r", "acromioclavicular_r1_r")  # fmt: skip
+#: The output file of each ``--girdle`` choice, beside this script.
+OUTPUTS = {"model": "myoarm.xml", "free": "myoarm_free.xml"}
 
 
 def finger_tendons(model: mujoco.MjModel, arm_last_joint: str = "flexion_r") -> list[str]:
@@ -56,8 +71,9 @@ def finger_tendons(model: mujoco.MjModel, arm_last_joint: str = "flexion_r") -> 
     ]
 
 
-def build() -> mujoco.MjSpec:
-    """MyoArm's spec with the changes of the module docstring."""
+def build(girdle: str = "model") -> mujoco.MjSpec:
+    """MyoArm's spec with the changes of the module docstring; ``girdle="free"``: the girdle
+    set free of the humerus (:func:`free_girdle`), after the keyframes are computed."""
     import myo_sim
 
     with warnings.catch_warnings():
@@ -82,7 +98,42 @@ def build() -> mujoco.MjSpec:
     model = spec.compile()
     for name, joints in KEYFRAMES.items():
         spec.add_key(name=name, qpos=keyframe(model, joints))
+    if girdle == "free":
+        free_girdle(spec)
+    elif girdle != "model":
+        raise ValueError(f"girdle must be 'model' or 'free'; got {girdle!r}")
     return spec
+
+
+def unrot_pairs(spec: mujoco.MjSpec, girdle: tuple[str, ...] = GIRDLE) -> dict[str, str]:
+    """{girdle joint: its unrot joint} from the model's joint equalities: the joint tied to the
+    same partner by the negative of the girdle joint's polynomial (exactly one for each)."""
+    ties = {e.name1: (e.name2, tuple(e.data[:5])) for e in spec.equalities
+            if e.type == mujoco.mjtEq.mjEQ_JOINT and e.active}  # fmt: skip
+    out = {}
+    for joint in girdle:
+        partner, coef = ties[joint]
+        undo = [j for j, (p, c) in ties.items()
+                if j not in girdle and p == partner and c == tuple(-x for x in coef)]  # fmt: skip
+        assert len(undo) == 1, (joint, undo)
+        out[joint] = undo[0]
+    assert len(set(out.values())) == len(girdle), out
+    return out
+
+
+def free_girdle(spec: mujoco.MjSpec) -> None:
+    """Remove the equalities that tie :data:`GIRDLE` to their partner and re-tie each unrot
+    joint to its girdle joint, ``unrot = -girdle`` (module docstring), in place."""
+    pairs = unrot_pairs(spec)
+    unrot = {u: g for g, u in pairs.items()}
+    for e in list(spec.equalities):
+        if e.type != mujoco.mjtEq.mjEQ_JOINT:
+            continue
+        if e.name1 in pairs:
+            spec.delete(e)
+        elif e.name1 in unrot:
+            e.name2 = unrot[e.name1]
+            e.data[:5] = [0.0, -1.0, 0.0, 0.0, 0.0]
 
 
 def keyframe(model: mujoco.MjModel, joints: dict[str, float]) -> np.ndarray:
@@ -103,11 +154,34 @@ def keyframe(model: mujoco.MjModel, joints: dict[str, float]) -> np.ndarray:
     return q
 
 
+def check_keyframes(model: mujoco.MjModel) -> None:
+    """Every keyframe satisfies every active joint equality of ``model`` (to 1e-12 rad)."""
+    for k in range(model.nkey):
+        q = model.key_qpos[k]
+        for i in range(model.neq):
+            if model.eq_type[i] != mujoco.mjtEq.mjEQ_JOINT or not model.eq_active0[i]:
+                continue
+            a1 = model.jnt_qposadr[model.eq_obj1id[i]]
+            c, d = model.eq_data[i, :5], 0.0
+            if model.eq_obj2id[i] >= 0:
+                a2 = model.jnt_qposadr[model.eq_obj2id[i]]
+                d = q[a2] - model.qpos0[a2]
+            y = model.qpos0[a1] + c[0] + d * (c[1] + d * (c[2] + d * (c[3] + d * c[4])))
+            if abs(q[a1] - y) > 1e-12:
+                key = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_KEY, k)
+                name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_EQUALITY, i)
+                raise AssertionError(f"keyframe {key!r} leaves the equality {name!r}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--output", type=Path, default=HERE / "myoarm.xml")
+    parser.add_argument("--girdle", choices=tuple(OUTPUTS), default="model",
+                        help="model: the girdle on the model's equalities (default); free: the "
+                        "girdle free of the humerus (myoarm_free.xml)")  # fmt: skip
+    parser.add_argument("--output", type=Path, help="default: myoarm.xml or myoarm_free.xml")
     args = parser.parse_args()
-    spec = build()
+    output = args.output if args.output is not None else HERE / OUTPUTS[args.girdle]
+    spec = build(args.girdle)
     spec.compile()
     xml = spec.to_xml()
     import myo_sim
@@ -115,9 +189,9 @@ def main() -> None:
     meshes = str(Path(myo_sim.MODELS_DIR))
     xml = re.sub(r'meshdir="[^"]*"', f'meshdir="{meshes}"', xml)
     xml = re.sub(r'texturedir="[^"]*"', f'texturedir="{meshes}"', xml)
-    args.output.write_text(xml)
-    mujoco.MjModel.from_xml_path(str(args.output))  # it loads
-    print(f"wrote {args.output}")
+    output.write_text(xml)
+    check_keyframes(mujoco.MjModel.from_xml_path(str(output)))  # it loads, on its equalities
+    print(f"wrote {output}")
 
 
 if __name__ == "__main__":
