@@ -159,10 +159,10 @@ def test_myoarm_simulated_with_its_wraps_and_its_equalities(robot):
     m, d = plant.physics
     guides = plant.guides
     between = 0
-    for t, g in zip(guides._t, guides._g, strict=True):
+    for t, guide_site in zip(guides.pair_tendons, guides.path_points()[1], strict=True):
         path = slice(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t])
         geom = m.wrap_type[path] != mujoco.mjtWrap.mjWRAP_SITE
-        site = np.flatnonzero(~geom & (m.wrap_objid[path] == guides.sites[g]))[0]
+        site = np.flatnonzero(~geom & (m.wrap_objid[path] == guide_site))[0]
         between += bool(geom[:site].any() and geom[site + 1 :].any())
     assert between > 0
     plant.step(0.3)

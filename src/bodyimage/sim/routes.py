@@ -125,6 +125,11 @@ class CompliantGuides:
         """Site ids of the guides, in the order of :attr:`shift` and :attr:`built`."""
         return self._site.copy()
 
+    @property
+    def pair_tendons(self) -> np.ndarray:
+        """The tendon id of each (tendon, guide) pair, in :meth:`path_points`' order."""
+        return self._t.copy()
+
     def path_points(self) -> tuple[np.ndarray, np.ndarray]:
         """Where each tendon's path passes its guides: (points (P, 3) in the world, m; the site
         id of each point's guide (P,)), one row per (tendon, guide) pair, as last computed."""
