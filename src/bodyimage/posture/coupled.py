@@ -19,9 +19,12 @@ interval of the partner: its own range intersected with the scapula joint's rang
 
 On a model with joint equalities (docs/robot.md, "Coupled joints") the model's coupled joints
 follow their partners here too, and with ``rhythm = "model"`` the rhythm *is* the model's coupling
-of the scapula joints. The reduced coordinates and the iteration are
-:mod:`bodyimage.posture.reduced`'s. The iteration is the hand IK's damped least-squares step with
-the posture term in the task's null space and saturation at the bounds
+of the scapula joints. A joint the model couples to a ratio-paired scapula joint (MyoArm's
+``unrothum_r3_r = −acromioclavicular_r3_r`` with the upward rotation on the ratio) follows the
+pair's partner through the rhythm, ``y = f(A · x)`` (:class:`RhythmChain`): its Jacobian term
+``f'(A x) A`` and the partner's range narrowed to keep it within its own. The reduced coordinates
+and the iteration are :mod:`bodyimage.posture.reduced`'s. The iteration is the hand IK's damped
+least-squares step with the posture term in the task's null space and saturation at the bounds
 (:mod:`bodyimage.posture.dls`; the same constants, :class:`~bodyimage.posture.config.IKConfig`), in
 NumPy: it is not the compiled path of the paper's procedure. The starts follow the hand IK's
 schedule (:mod:`bodyimage.posture.schedule`) in ``u``: the initial posture projected onto the
@@ -51,10 +54,40 @@ def ratio_couplings(pairs: tuple[tuple[str, str], ...], ratio: float) -> tuple[J
     )
 
 
+class RhythmChain:
+    """A model coupling ``y = f(s)`` whose partner ``s`` is a ratio-paired scapula joint, as a
+    coupling of the pair's partner ``x`` (``s = law(x) = A · x``), so that the reduced arm sees
+    no chain: its value is the model's ``f`` at the rhythm's ``s`` (the equality exact on the
+    posture), its slope and its partner's range those of ``f(A · x)`` as one polynomial
+    (:meth:`~bodyimage.robot.couplings.JointCoupling.following`).
+
+    Args:
+        coupling: the model's coupling of ``y`` to ``s``.
+        law: the rhythm of ``s`` (:func:`ratio_couplings`).
+    """
+
+    def __init__(self, coupling: JointCoupling, law: JointCoupling):
+        self.coupling, self.law = coupling, law
+        self.composed = coupling.following(law)
+        self.name, self.joint, self.partner = coupling.name, coupling.joint, law.partner
+
+    def value(self, x):
+        """``y`` (rad) at the partner's angle ``x`` (rad)."""
+        return self.coupling.value(self.law.value(x))
+
+    def slope(self, x):
+        """∂y/∂x at ``x`` (rad): dimensionless."""
+        return self.composed.slope(x)
+
+    def preimage(self, lo: float, hi: float, box: tuple[float, float]) -> tuple[float, float]:
+        """The angles of ``x`` within ``box`` (rad) that keep ``y`` within [lo, hi]."""
+        return self.composed.preimage(lo, hi, box)
+
+
 class CoupledArm(ReducedArm):
     """One arm's reduced coordinates of the coupled rhythm (module docstring): the coupled
-    scapula joints and the model's coupled joints follow their partners, the scapula joints
-    without a partner are held.
+    scapula joints and the model's coupled joints follow their partners (through the rhythm
+    where a partner is a coupled scapula joint), the scapula joints without a partner are held.
 
     Args:
         ik: the hand IK (its chain and robot).
@@ -70,8 +103,12 @@ class CoupledArm(ReducedArm):
 
     def __init__(self, ik: HandIK, side: str, pairs: tuple[tuple[str, str], ...], ratio: float):
         robot = ik.robot
-        model = robot.couplings(side)
-        couplings = (*ratio_couplings(pairs, ratio), *model)
+        laws = {c.joint: c for c in ratio_couplings(pairs, ratio)}
+        model = tuple(
+            RhythmChain(c, laws[c.partner]) if c.partner in laws else c
+            for c in robot.couplings(side)
+        )
+        couplings = (*laws.values(), *model)
         coupled = {c.joint for c in couplings}
         held = tuple(j for j in robot.scapula_joints(side) if j not in coupled)
         super().__init__(ik.chain(side), couplings, held)

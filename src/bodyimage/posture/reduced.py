@@ -1,14 +1,15 @@
 """Damped least squares in reduced coordinates: an arm whose joints are partly computed from
 others (docs/architecture.md, "Posture generation").
 
-An arm's joints are of three kinds here: *free* joints, the coordinates ``u`` the iteration
-moves; *held* joints, kept where the start has them; and *coupled* joints, each a function
-``y = p(x)`` of one partner joint ``x`` (a joint equality of the model, :mod:`bodyimage.robot.
-couplings`, or the rhythm ``θ_scapula = A · θ_partner``, a coupling of slope A). The arm's
-posture is ``q = g(u)`` and the hand Jacobian in ``u`` is ``J_u = J_q E(u)`` with ``E = ∂q/∂u``
-(1 on ``u``'s own joints, ``p'(x)`` at (coupled joint, partner): the chain rule), so every
-coupling holds exactly at every iterate. Each partner's range is narrowed to the angles that
-keep its coupled joints within theirs (one interval each), so the limits are a box in ``u``.
+An arm's joints are of three kinds here: *free* joints, the coordinates ``u`` the iteration moves;
+*held* joints, kept where the start has them; and *coupled* joints, each a function ``y = p(x)`` of
+one partner joint ``x`` (a joint equality of the model, :mod:`bodyimage.robot.couplings`, the
+rhythm ``θ_scapula = A · θ_partner``, a coupling of slope A, or a joint equality of such a scapula
+joint composed with it, :class:`~bodyimage.posture.coupled.RhythmChain`). The arm's posture is
+``q = g(u)`` and the hand Jacobian in ``u`` is ``J_u = J_q E(u)`` with ``E = ∂q/∂u`` (1 on ``u``'s
+own joints, ``p'(x)`` at (coupled joint, partner): the chain rule), so every coupling holds exactly
+at every iterate. Each partner's range is narrowed to the angles that keep its coupled joints
+within theirs (one interval each), so the limits are a box in ``u``.
 
 The iteration is the hand IK's damped least-squares step with the posture term in the task's
 null space and saturation at the bounds (:mod:`bodyimage.posture.dls`; the same constants,

@@ -4,7 +4,9 @@
 2. Fix the scapula and solve the hand IK with the glenohumeral, elbow, forearm and wrist joints.
 3. Set each coupled scapula joint to ``A ×`` the matching shoulder angle of that solution
    (``θ_scapula = A · θ_shoulder`` in the model's joint coordinates, whose zero is the anatomical
-   neutral), clipped to the scapula joint's range; a clip is reported.
+   neutral), clipped to the scapula joint's range; a clip is reported. On a model with joint
+   equalities the arm's coupled joints are then set from their partners, so a joint the model
+   couples to a moved scapula joint follows it (the clip keeps it within its range too).
 4. Fix the moved scapula and solve the hand IK again with the same joints.
 
 ``A`` and the coupled pairs come from the robot description (docs/robot.md); Kengoro's are the
@@ -39,6 +41,7 @@ from bodyimage.exceptions import InvalidInputError, UnknownNameError
 from bodyimage.posture.coupled import CoupledRhythm
 from bodyimage.posture.ik import HandIK, IKResult
 from bodyimage.posture.target import HandTarget
+from bodyimage.robot.couplings import apply_couplings
 from bodyimage.robot.model import RobotModel
 
 #: The paper's human reference value of the rhythm ratio (Kengoro's description has it).
@@ -157,6 +160,8 @@ class RhythmIK:
         self._side = {}
         self._scapula_fixed = {}  # free-joint masks of each arm with the scapula fixed
         self._laws = {}  # per arm: each pair's θ_scapula as a function of θ_partner (rad)
+        self._couplings = {s: robot.couplings(s) for s in robot.arms}  # the model's, per arm
+        self._index = {n: i for i, n in enumerate(robot.joint_names)}
         for side in robot.arms:
             scap_names = robot.scapula_joints(side)
             coupled = robot.rhythm_pairs(side) if given is None else _arm_pairs(robot, side, given)
@@ -164,7 +169,9 @@ class RhythmIK:
             self._laws[side] = _laws(robot, side, coupled, ratio, side in model_sides)
             scap_idx = robot.qpos_index([a for a, _ in coupled])
             shoulder_idx = robot.qpos_index([b for _, b in coupled])
-            lim = robot.joint_limits([a for a, _ in coupled])
+            # Step 3's clip: the scapula ranges, narrowed to keep joints coupled to them in theirs.
+            arm_names = robot.arm_joints(side)
+            lim = robot.coupled_limits(side)[[arm_names.index(a) for a, _ in coupled]]
             self._side[side] = (scap_names, scap_idx, shoulder_idx, lim)
             self._scapula_fixed[side] = self.ik.free_mask(side, scap_names)
         #: The arms whose rhythm is the model's coupling (``rhythm = "model"``), not ``ratio``.
@@ -199,7 +206,7 @@ class RhythmIK:
         if target.side not in self._side:
             raise UnknownNameError("side", target.side, self._side)
         q_init = self.initial if initial is None else self.ik.as_qpos(initial, "initial")
-        scap_names, scap_idx, _, _ = self._side[target.side]
+        scap_names = self._side[target.side][0]
         ik = self.ik
         # Steps 1-2: from the initial posture, scapula fixed.
         if scapula and self.coupled is not None:
@@ -209,8 +216,7 @@ class RhythmIK:
             return RhythmResult(target.side, self.ratio, first, first, {}, (), False)
         # Step 3: the rhythm, clipped to the scapula range.
         commanded, moved = self._rhythm(target.side, first.qpos)
-        q_mid = first.qpos.copy()
-        q_mid[scap_idx] = moved
+        q_mid = self._place(target.side, first.qpos.copy(), moved)
         # Step 4: fix the moved scapula and solve again, starting from step 2's solution (unless
         # the reach limit will act anyway: the moved shoulder provably leaves the target out of
         # reach).
@@ -255,7 +261,7 @@ class RhythmIK:
         q = first.qpos.copy()
         for _ in range(self.limit_steps):
             s = 0.5 * (lo + hi)
-            q[scap_idx] = rest + s * (moved - rest)
+            self._place(target.side, q, rest + s * (moved - rest))
             if self.ik.beyond_reach(target, q, mask):
                 hi = s  # provably: no solve needed
                 continue
@@ -271,6 +277,16 @@ class RhythmIK:
         _, _, shoulder_idx, lim = self._side[side]
         commanded = self._law(side, qpos[shoulder_idx])
         return commanded, np.minimum(np.maximum(commanded, lim[:, 0]), lim[:, 1])
+
+    def _place(self, side: str, qpos: np.ndarray, scapula: np.ndarray) -> np.ndarray:
+        """``qpos`` (nq,) with ``side``'s paired scapula joints at ``scapula`` (rad) and the
+        arm's coupled joints set from their partners (step 3's posture; in place, returned)."""
+        scap_idx = self._side[side][1]
+        qpos[scap_idx] = scapula
+        if self._couplings[side]:
+            apply_couplings(qpos, self._couplings[side], self._index)
+            qpos[scap_idx] = scapula  # rhythm = "model": a clipped scapula joint stays clipped
+        return qpos
 
     def _law(self, side: str, partners: np.ndarray) -> np.ndarray:
         """Step 3's scapula angles (rad) of ``side``'s pairs at their partners' angles (rad):
@@ -325,7 +341,7 @@ class RhythmIK:
         commands = []
         for k, (t, r) in enumerate(zip(targets, first, strict=True)):
             commanded, moved = self._rhythm(t.side, r.qpos)
-            starts[k, self._side[t.side][1]] = moved
+            self._place(t.side, starts[k], moved)
             commands.append((commanded, moved))
         final = self.ik.solve_many(targets, starts, frozen=frozen)
         out = []

@@ -72,6 +72,27 @@ class JointCoupling:
             return 0.0 * d
         return c[1] + d * (2.0 * c[2] + d * (3.0 * c[3] + d * 4.0 * c[4]))
 
+    def following(self, law: JointCoupling) -> JointCoupling:
+        """This coupling with its partner set by ``law``, a linear coupling of the partner to
+        another joint ``x`` (the rhythm's ``θ_scapula = A · x``): ``joint = p(law(x))`` as one
+        polynomial of ``x`` about ``law``'s partner reference, of the same degree. With
+        ``s − s0 = b + A (x − x0)`` (``b`` the law's offset from this coupling's partner
+        reference at ``x0``), ``a_k`` becomes ``a_k A^k`` where ``b = 0`` and the polynomial
+        re-expanded about ``x0`` otherwise."""
+        if law.joint != self.partner or not law.linear or law.partner is None:
+            raise InvalidInputError(f"{law.name!r} is no linear law of {self.partner!r}.")
+        shift = law.reference + law.coefficients[0] - self.partner_reference
+        inner = np.polynomial.Polynomial([shift, law.coefficients[1]])
+        coef = np.polynomial.Polynomial(self.coefficients)(inner).coef
+        return JointCoupling(
+            name=f"{self.name} with {law.name}",
+            joint=self.joint,
+            partner=law.partner,
+            coefficients=tuple(float(v) for v in np.pad(coef, (0, 5 - coef.size))),
+            reference=self.reference,
+            partner_reference=law.partner_reference,
+        )
+
     def preimage(self, lo: float, hi: float, box: tuple[float, float]) -> tuple[float, float]:
         """The partner's angles within ``box`` (rad) whose dependent angle lies in [lo, hi].
 
