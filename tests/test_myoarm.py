@@ -2,9 +2,11 @@
 ``myo-sim`` package is installed (the set-up installs it, Makefile), skipped otherwise, except in
 CI (``CI`` set), where it fails. Its model is written from the package into
 a temporary folder; on it: the description's checks, the IK with the model's rhythm (20
-targets of postures on the equalities), a reduced pretraining, control for a posture; and the
-model with the girdle set free of the humerus (``write_model.py --girdle free``), which a ratio
-rhythm would need and which no description can hold (README.md, "With the paper's ratio")."""
+targets of postures on the equalities), a reduced pretraining, control for a posture; the
+model with the girdle set free of the humerus (``write_model.py --girdle free``), which no
+description can hold; and the model with only the upward rotation free (``--girdle upward``),
+which ``myoarm_ratio.toml`` describes with the paper's ratio (README.md, "With the paper's
+ratio")."""
 
 from __future__ import annotations
 
@@ -183,7 +185,7 @@ def test_myoarm_free_girdle_is_no_robot_description(free_model):
     text = (EXAMPLE / "myoarm.toml").read_text()
     text = text.replace('model = "myoarm.xml"', 'model = "myoarm_free.xml"')
     text = text.replace('rhythm = "model"', RATIO_RHYTHM)
-    path = free_model.parent / "myoarm_ratio.toml"
+    path = free_model.parent / "myoarm_free_ratio.toml"
     path.write_text(text)
     with pytest.raises(ModelError, match="cannot drive every direction of its joints"):
         RobotModel.from_file(path)
@@ -195,3 +197,66 @@ def test_myoarm_girdle_span_agrees_with_the_check(robot):
     span = _writer("girdle_span")
     assert span.spans(robot, (), "model") == (7, True)
     assert span.spans(robot, span.GIRDLE, "held") == (12, False)
+
+
+@pytest.fixture(scope="module")
+def upward(robot) -> RobotModel:
+    """``write_model.py --girdle upward`` and ``myoarm_ratio.toml`` beside the model's files."""
+    folder = Path(robot.path).parent
+    _write(folder / "myoarm_upward.xml", "--girdle", "upward")
+    (folder / "myoarm_ratio.toml").write_text((EXAMPLE / "myoarm_ratio.toml").read_text())
+    return RobotModel.from_file(folder / "myoarm_ratio.toml")
+
+
+def test_myoarm_upward_girdle_writes_and_loads(robot, upward):
+    """--girdle upward: only acromioclavicular_r3_r free of shoulder_elv_r, unrothum_r3_r -1 x
+    it, every other equality and the keyframes the model's; its description has the paper's
+    ratio on the upward rotation, the scapula held in steps 2 and 4 the two joints of it."""
+    model = {c.joint: c for c in robot.couplings("right")}
+    ties = {c.joint: c for c in upward.couplings("right")}
+    assert set(model) - set(ties) == {"acromioclavicular_r3_r"}
+    assert ties.pop("unrothum_r3_r").coefficients == (0.0, -1.0, 0.0, 0.0, 0.0)
+    assert all(ties[j] == model[j] for j in ties)
+    np.testing.assert_array_equal(upward.model.key_qpos, robot.model.key_qpos)
+    assert upward.rhythm_pairs("right") == (("acromioclavicular_r3_r", "shoulder_elv_r"),)
+    assert upward.scapula_joints("right") == ("acromioclavicular_r3_r", "unrothum_r3_r")
+    assert upward.rhythm_ratio == pytest.approx(1.0 / 2.7)
+
+
+@pytest.mark.parametrize("procedure", ["paper", "coupled"])
+def test_myoarm_ratio_rhythm_keeps_every_equality(robot, upward, procedure):
+    """The paper's ratio on the upward rotation, both procedures, on 20 targets of the model's
+    own postures: all but one reached (all 20 when this was written; 199 and 199 of 200 by
+    ratio_vs_model.py), every final posture on every equality to the last bit; the coupled one
+    on the rhythm to the last bit too."""
+    targets = [HandTarget.from_pose("right", *robot.site_pose(q, "hand_grip"))
+               for q in postures(robot, TARGETS, seed=0)]  # fmt: skip
+    rhythm = RhythmIK(HandIK(upward), procedure=procedure)
+    scap, elv = upward.qpos_index(["acromioclavicular_r3_r", "shoulder_elv_r"])
+    reached = 0
+    for t in targets:
+        r = rhythm.solve(t)
+        pos, rot = upward.site_pose(r.qpos, "hand_grip")
+        angle = math.acos(min(1.0, (np.trace(t.rotation.T @ rot) - 1.0) / 2.0))
+        reached += r.converged and np.linalg.norm(pos - t.position) <= 1e-4 and angle <= 1.75e-3
+        np.testing.assert_array_equal(r.qpos, upward.satisfy_couplings(r.qpos.copy()))
+        assert upward.within_limits(r.qpos)
+        if procedure == "coupled":
+            assert r.qpos[scap] == rhythm.ratio * r.qpos[elv]
+    assert reached >= TARGETS - 1, reached
+
+
+def test_ratio_vs_model_script_runs(upward, tmp_path, capsys):
+    """examples/robots/myoarm/ratio_vs_model.py (README.md's numbers, on 200 targets) on 5."""
+    import json
+
+    out = tmp_path / "ratio_vs_model.json"
+    folder = str(Path(upward.path).parent)
+    doc = _writer("ratio_vs_model").main(["--targets", "5", "--folder", folder, "--json", str(out)])
+    assert (
+        json.loads(out.read_text()) == doc
+        and "myoarm_ratio.toml coupled" in capsys.readouterr().out
+    )
+    assert doc["ratio"] == pytest.approx(1.0 / 2.7) and doc["model_ratio"] == pytest.approx(0.396)
+    for r in doc["ratio_procedures"].values():
+        assert r["max_equality_deviation_rad"] == 0.0 and r["vs_model_coupled"]["targets"] >= 4

@@ -24,10 +24,15 @@ that girdle joint by ``polycoef="0 -1 0 0 0"``, so it still undoes the girdle's 
 humerus; ``shoulder1_r2_r = -elv_angle_r`` stays. The keyframes are computed on the model's own
 equalities (the girdle where the model's rhythm puts it) and hold the new ones too. bodyimage
 refuses a description of that model: no muscle of MyoArm drives the girdle on its own
-(README.md, "With the paper's ratio").
+(README.md, "With the paper's ratio"). With ``--girdle upward`` (``myoarm_upward.xml``) only the
+scapula's upward rotation ``acromioclavicular_r3_r`` is set free, its unrot joint
+``unrothum_r3_r`` re-tied to it by -1; the other girdle joints keep following
+``shoulder_elv_r``. That model is described by ``myoarm_ratio.toml``, the paper's ratio on the
+upward rotation.
 
-Usage: ``python write_model.py [--girdle model|free] [--output myoarm.xml]`` (needs ``pip install
-'bodyimage[myosuite]'``). The meshes stay in the installed package: the file names them there.
+Usage: ``python write_model.py [--girdle model|free|upward] [--output myoarm.xml]`` (needs ``pip
+install 'bodyimage[myosuite]'``). The meshes stay in the installed package: the file names them
+there.
 """
 
 from __future__ import annotations
@@ -53,8 +58,10 @@ KEYFRAMES = {
 #: The clavicle and scapula joints that ``--girdle free`` sets free of the humerus's elevation.
 GIRDLE = ("sternoclavicular_r2_r", "sternoclavicular_r3_r", "acromioclavicular_r2_r",
           "acromioclavicular_r3_r", "acromioclavicular_r1_r")  # fmt: skip
+#: The girdle joints each ``--girdle`` choice sets free of the humerus's elevation.
+FREED = {"model": (), "free": GIRDLE, "upward": ("acromioclavicular_r3_r",)}
 #: The output file of each ``--girdle`` choice, beside this script.
-OUTPUTS = {"model": "myoarm.xml", "free": "myoarm_free.xml"}
+OUTPUTS = {"model": "myoarm.xml", "free": "myoarm_free.xml", "upward": "myoarm_upward.xml"}
 
 
 def finger_tendons(model: mujoco.MjModel, arm_last_joint: str = "flexion_r") -> list[str]:
@@ -72,8 +79,9 @@ def finger_tendons(model: mujoco.MjModel, arm_last_joint: str = "flexion_r") -> 
 
 
 def build(girdle: str = "model") -> mujoco.MjSpec:
-    """MyoArm's spec with the changes of the module docstring; ``girdle="free"``: the girdle
-    set free of the humerus (:func:`free_girdle`), after the keyframes are computed."""
+    """MyoArm's spec with the changes of the module docstring; ``girdle="free"`` or
+    ``"upward"``: those girdle joints (:data:`FREED`) set free of the humerus
+    (:func:`free_girdle`), after the keyframes are computed."""
     import myo_sim
 
     with warnings.catch_warnings():
@@ -98,10 +106,10 @@ def build(girdle: str = "model") -> mujoco.MjSpec:
     model = spec.compile()
     for name, joints in KEYFRAMES.items():
         spec.add_key(name=name, qpos=keyframe(model, joints))
-    if girdle == "free":
-        free_girdle(spec)
-    elif girdle != "model":
-        raise ValueError(f"girdle must be 'model' or 'free'; got {girdle!r}")
+    if girdle not in FREED:
+        raise ValueError(f"girdle must be one of {', '.join(FREED)}; got {girdle!r}")
+    if FREED[girdle]:
+        free_girdle(spec, FREED[girdle])
     return spec
 
 
@@ -114,17 +122,17 @@ def unrot_pairs(spec: mujoco.MjSpec, girdle: tuple[str, ...] = GIRDLE) -> dict[s
     for joint in girdle:
         partner, coef = ties[joint]
         undo = [j for j, (p, c) in ties.items()
-                if j not in girdle and p == partner and c == tuple(-x for x in coef)]  # fmt: skip
+                if j not in GIRDLE and p == partner and c == tuple(-x for x in coef)]  # fmt: skip
         assert len(undo) == 1, (joint, undo)
         out[joint] = undo[0]
     assert len(set(out.values())) == len(girdle), out
     return out
 
 
-def free_girdle(spec: mujoco.MjSpec) -> None:
-    """Remove the equalities that tie :data:`GIRDLE` to their partner and re-tie each unrot
-    joint to its girdle joint, ``unrot = -girdle`` (module docstring), in place."""
-    pairs = unrot_pairs(spec)
+def free_girdle(spec: mujoco.MjSpec, girdle: tuple[str, ...] = GIRDLE) -> None:
+    """Remove the equalities that tie ``girdle`` (some of :data:`GIRDLE`) to their partner and
+    re-tie each one's unrot joint to it, ``unrot = -girdle`` (module docstring), in place."""
+    pairs = unrot_pairs(spec, girdle)
     unrot = {u: g for g, u in pairs.items()}
     for e in list(spec.equalities):
         if e.type != mujoco.mjtEq.mjEQ_JOINT:
@@ -177,8 +185,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--girdle", choices=tuple(OUTPUTS), default="model",
                         help="model: the girdle on the model's equalities (default); free: the "
-                        "girdle free of the humerus (myoarm_free.xml)")  # fmt: skip
-    parser.add_argument("--output", type=Path, help="default: myoarm.xml or myoarm_free.xml")
+                        "girdle free of the humerus (myoarm_free.xml); upward: only the "
+                        "scapula's upward rotation free (myoarm_upward.xml)")  # fmt: skip
+    parser.add_argument("--output", type=Path, help="default: " + ", ".join(OUTPUTS.values()))
     args = parser.parse_args()
     output = args.output if args.output is not None else HERE / OUTPUTS[args.girdle]
     spec = build(args.girdle)
