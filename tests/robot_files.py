@@ -1,9 +1,13 @@
-"""Shared helper of the robot-description tests: the second robot's files and edited copies."""
+"""Shared helper of the robot-description tests: the second robot's files and edited copies, and
+MuJoCo's own check of a posture's joint equalities."""
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
+
+import mujoco
+import numpy as np
 
 from bodyimage.robot.description import kengoro_path
 
@@ -43,3 +47,12 @@ def other_copy(folder: Path, *edits: tuple[str, str], model: str | None = None) 
         text = re.sub(r'^model = "[^"]+"', f'model = "{xml}"', path.read_text(), flags=re.M)
         path.write_text(text)
     return path
+
+
+def violation(robot, q: np.ndarray) -> float:
+    """MuJoCo's own residual of the equality rows at ``q`` (rad): the convention checked."""
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = q
+    mujoco.mj_forward(robot.model, data)
+    rows = data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    return float(np.abs(data.efc_pos[rows]).max())

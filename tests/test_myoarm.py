@@ -79,18 +79,10 @@ def free_model(robot) -> Path:
 
 
 def postures(robot: RobotModel, n: int, seed: int) -> np.ndarray:
-    """Postures within the ranges and on the equalities: the independent joints drawn around
-    keyframe ``initial`` (σ 0.3 rad), clipped to their ranges narrowed by the couplings."""
-    rng = np.random.default_rng(seed)
-    names, lim = robot.arm_joints("right"), robot.coupled_limits("right")
-    deps = {c.joint for c in robot.couplings("right")}
-    q0 = robot.keyframe("initial")
-    q = np.tile(q0, (n, 1))
-    for k, j in enumerate(names):
-        if j not in deps:
-            i = robot.qpos_index([j])[0]
-            q[:, i] = np.clip(q0[i] + rng.normal(0.0, 0.3, n), *lim[k])
-    robot.satisfy_couplings(q)
+    """Postures within the ranges and on the equalities, as ratio_vs_model.py draws them (the
+    independent joints around keyframe ``initial``, σ 0.3 rad, clipped to their ranges
+    narrowed by the couplings)."""
+    q = _writer("ratio_vs_model").postures(robot, n, seed)
     assert all(robot.within_limits(x) for x in q)
     return q
 

@@ -18,7 +18,7 @@ import pytest
 from bodyimage.posture import HandIK, HandTarget, RhythmIK
 from bodyimage.robot.couplings import JointCoupling
 from bodyimage.robot.model import RobotModel
-from robot_files import OTHER_XML, other_copy
+from robot_files import OTHER_XML, other_copy, violation
 
 RATIO = 0.4  # the second test robot's
 TARGETS = 40
@@ -42,15 +42,6 @@ def robot(tmp_path_factory) -> RobotModel:
     folder = tmp_path_factory.mktemp("chained")
     rhythm = (r"^rhythm = \{.*\}", 'rhythm = { girdle_lift = "shoulder_abduct" }')
     return RobotModel.from_file(other_copy(folder, rhythm, model=xml))
-
-
-def violation(robot: RobotModel, q: np.ndarray) -> float:
-    """MuJoCo's own residual of the equality rows at ``q`` (rad)."""
-    data = mujoco.MjData(robot.model)
-    data.qpos[:] = q
-    mujoco.mj_forward(robot.model, data)
-    rows = data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-    return float(np.abs(data.efc_pos[rows]).max())
 
 
 def index(robot: RobotModel, name: str) -> int:

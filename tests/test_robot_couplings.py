@@ -18,7 +18,7 @@ from bodyimage.posture import HandIK, HandTarget, RhythmIK
 from bodyimage.robot.model import RobotModel
 from bodyimage.selfimage import BodyImage
 from bodyimage.selfimage.pretrain import PretrainConfig, pretrain, sample_group_postures
-from robot_files import OTHER_TOML, edited_copy, other_copy
+from robot_files import OTHER_TOML, edited_copy, other_copy, violation
 
 COUPLED = OTHER_TOML.parent.parent / "coupled_robot"
 COUPLED_TOML = COUPLED / "coupled.toml"
@@ -45,15 +45,6 @@ def coupled_postures(robot: RobotModel, n: int, seed: int) -> np.ndarray:
     robot.satisfy_couplings(q)
     assert all(robot.within_limits(x) for x in q)
     return q
-
-
-def violation(robot: RobotModel, q: np.ndarray) -> float:
-    """MuJoCo's own residual of the equality rows at ``q`` (rad): the convention checked."""
-    data = mujoco.MjData(robot.model)
-    data.qpos[:] = q
-    mujoco.mj_forward(robot.model, data)
-    rows = data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-    return float(np.abs(data.efc_pos[rows]).max())
 
 
 def target_of(robot: RobotModel, q: np.ndarray) -> HandTarget:
