@@ -165,3 +165,40 @@ def test_model_info_shows_each_groups_size_and_fit(tmp_path, request):
 def test_sample_counts_that_draw_nothing_are_refused(settings, message):
     with pytest.raises(InvalidInputError, match=message):
         PretrainConfig(**settings)
+
+
+def test_the_length_spread_floor_leaves_kengoro_and_tern_as_they_were():
+    """Whitening gives no direction of a group's lengths less than LENGTH_SPREAD_FLOOR of
+    spread; every group of Kengoro and Tern spreads more than that in each direction, so their
+    normalisations, networks and results are what they were without it."""
+    import numpy as np
+
+    from bodyimage.selfimage.network import LENGTH_SPREAD_FLOOR, Normalisation
+    from bodyimage.selfimage.pretrain import training_samples
+
+    for robot in (RobotModel(), RobotModel.from_file(OTHER_TOML)):
+        config = PretrainConfig.for_robot(robot)
+        for name, samples in training_samples(robot, config).items():
+            spread = np.sqrt(np.linalg.eigvalsh(np.cov(samples.lengths.T)).min())
+            assert spread > 1.2 * LENGTH_SPREAD_FLOOR, (robot.name, name, spread)
+            limits = np.zeros((len(robot.groups[name].joints), 2))
+            with_floor = Normalisation.fit(samples, limits)
+            without = Normalisation.fit(samples, limits, spread_floor=0.0)
+            np.testing.assert_array_equal(with_floor.input_transform, without.input_transform)
+
+
+def test_a_direction_the_samples_hardly_spread_in_is_whitened_to_the_floor():
+    """Lengths that spread 0.1 mm in one direction: whitening scales it by 1 / floor, not by
+    1 / 0.1 mm (a millimetre off the geometric model there is two units of input, not ten)."""
+    import numpy as np
+
+    from bodyimage.selfimage.network import LENGTH_SPREAD_FLOOR, Normalisation
+    from bodyimage.selfimage.samples import GroupSamples
+
+    rng = np.random.default_rng(0)
+    lengths = np.column_stack([rng.normal(0.3, 0.02, 4000), rng.normal(0.2, 1e-4, 4000)])
+    samples = GroupSamples(lengths, rng.uniform(10, 300, lengths.shape), np.zeros((4000, 1)))
+    norm = Normalisation.fit(samples, np.array([[-1.0, 1.0]]))
+    gains = np.linalg.svd(norm.input_transform[:2, :2], compute_uv=False)
+    assert gains.max() == pytest.approx(1.0 / LENGTH_SPREAD_FLOOR, rel=1e-6)
+    assert gains.min() == pytest.approx(1.0 / 0.02, rel=0.05)

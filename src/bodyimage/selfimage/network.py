@@ -56,6 +56,18 @@ def hidden_and_output(
     return h, linear(h, w2.T, b2)
 
 
+#: The least spread (m, a standard deviation) whitening gives a direction of a group's muscle
+#: lengths. A robot's measured lengths lie off its geometric model's by millimetres (wire
+#: stretch, via points, calibration: 1-12 mm on MyoArm at the teacher's postures), so a
+#: direction along which the geometric samples spread far less carries nothing the robot can
+#: use, and whitening it to unit spread makes the network extrapolate steeply where the robot's
+#: lengths are: MyoArm's 32 lengths over 7 joints spread 0-0.34 mm in their 5 smallest
+#: directions, and its geometric image put the plane of elevation 20-60 deg from the teacher at
+#: the measured lengths. 0.5 mm is below the smallest spread of Kengoro's groups (0.62 mm) and
+#: Tern's (0.91 mm), whose networks it leaves as they were (examples/robots/myoarm/README.md).
+LENGTH_SPREAD_FLOOR = 0.5e-3
+
+
 @dataclass(frozen=True)
 class Normalisation:
     """Affine normalisation of one group network.
@@ -76,18 +88,25 @@ class Normalisation:
     output_scale: np.ndarray
 
     @staticmethod
-    def fit(samples: GroupSamples, joint_limits: np.ndarray, floor: float = 1e-8) -> Normalisation:
+    def fit(
+        samples: GroupSamples,
+        joint_limits: np.ndarray,
+        floor: float = 1e-8,
+        spread_floor: float | None = None,
+    ) -> Normalisation:
         """Normalisation from training samples and the group's joint limits (n_joints, 2) in rad.
 
-        Lengths are whitened (PCA, eigenvalues floored at ``floor`` times the largest): muscle
-        lengths of a group lie near a manifold of the joint dimension, and whitening gives the
-        optimiser a well-conditioned input. Tensions are standardised per muscle.
+        Lengths are whitened (PCA, eigenvalues floored at ``floor`` times the largest, and at
+        ``spread_floor`` squared, default :data:`LENGTH_SPREAD_FLOOR`): muscle lengths of a
+        group lie near a manifold of the joint dimension, and whitening gives the optimiser a
+        well-conditioned input. Tensions are standardised per muscle.
         """
         n = samples.lengths.shape[1]
         x = np.hstack([samples.lengths, samples.tensions])
         mean = x.mean(axis=0)
         w, v = np.linalg.eigh(np.cov(samples.lengths.T))
-        w = np.maximum(w, w.max() * floor)
+        spread = LENGTH_SPREAD_FLOOR if spread_floor is None else spread_floor
+        w = np.maximum(np.maximum(w, w.max() * floor), spread**2)
         transform = np.zeros((2 * n, 2 * n))
         transform[:n, :n] = (v / np.sqrt(w)) @ v.T
         transform[n:, n:] = np.diag(1.0 / np.maximum(samples.tensions.std(axis=0), 1e-9))

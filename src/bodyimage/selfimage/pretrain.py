@@ -41,6 +41,7 @@ from bodyimage.selfimage.body_image import BodyImage
 from bodyimage.selfimage.network import (
     DEFAULT_NETWORK,
     DTYPE,
+    LENGTH_SPREAD_FLOOR,
     SIZED_JOINTS,
     GroupNetwork,
     Normalisation,
@@ -87,6 +88,8 @@ class PretrainConfig:
         lbfgs_iterations: maximum L-BFGS iterations.
         target_rms_deg: L-BFGS stops early at this training RMS error, degrees.
         seed: seed of the samples and the initial weights.
+        length_spread_floor: the least spread (m) whitening gives a direction of a group's
+            lengths (``network.LENGTH_SPREAD_FLOOR``; 0: none).
     """
 
     network: str = DEFAULT_NETWORK
@@ -106,6 +109,7 @@ class PretrainConfig:
     seed: int = 0
     group_hidden: tuple[tuple[str, int], ...] = ()
     group_samples: tuple[tuple[str, int, int], ...] = ()
+    length_spread_floor: float = LENGTH_SPREAD_FLOOR
 
     def __post_init__(self) -> None:
         network_type(self.network)  # a known type, or refused by name
@@ -115,6 +119,11 @@ class PretrainConfig:
             if units < 1:
                 where = "hidden" if group is None else f"group_hidden of {group!r}"
                 raise InvalidInputError(f"{where} must be at least 1 hidden unit; got {units}.")
+        floor = float(self.length_spread_floor)
+        if not (np.isfinite(floor) and floor >= 0.0):
+            raise InvalidInputError(
+                f"length_spread_floor must be a finite spread >= 0 m; got {floor}."
+            )
         counts = tuple((str(g), int(r), int(t)) for g, r, t in self.group_samples)
         object.__setattr__(self, "group_samples", counts)
         for group, n_range, n_task in ((None, self.range_samples, self.task_samples), *counts):
@@ -136,12 +145,14 @@ class PretrainConfig:
 
     def as_dict(self) -> dict[str, Any]:
         """The settings as JSON values; ``group_hidden`` and ``group_samples`` only where they
-        name a group (so the settings, and the cache key, of a pretraining without them stay
-        what they were)."""
+        name a group, ``length_spread_floor`` only where it is not the default (so the settings,
+        the cache key and a learning run's identity stay what they were without them)."""
         out = json.loads(json.dumps(dataclasses.asdict(self)))
         for key in ("group_hidden", "group_samples"):
             if not getattr(self, key):
                 del out[key]
+        if self.length_spread_floor == LENGTH_SPREAD_FLOOR:  # the default: as before it was one
+            del out["length_spread_floor"]
         return out
 
     @classmethod
@@ -517,7 +528,11 @@ def pretrain(
     samples = training_samples(robot, config)
     domain = pretraining_domain(robot, config)
     norms = {
-        name: Normalisation.fit(samples[name], domain[robot.qpos_index(g.joints)])
+        name: Normalisation.fit(
+            samples[name],
+            domain[robot.qpos_index(g.joints)],
+            spread_floor=config.length_spread_floor,
+        )
         for name, g in robot.groups.items()
     }
     hidden = {name: config.hidden_of(name) for name in robot.groups}
