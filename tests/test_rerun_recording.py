@@ -126,6 +126,13 @@ def test_the_web_viewer_loads_the_recording(recorded_learning, tmp_path, robot):
     assert (tmp_path / "viewer.png").stat().st_size > 20_000  # a drawn page, not a blank one
 
 
+def _python(script: str, timeout: float) -> subprocess.CompletedProcess:
+    """``script`` run by this Python in a process of its own (its output captured as text)."""
+    return subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=timeout, check=False
+    )
+
+
 def test_runs_without_a_recording_never_import_rerun(tmp_path, request):
     """A learning run of the command line, in a process of its own: Rerun is not loaded."""
     script = (
@@ -137,9 +144,7 @@ def test_runs_without_a_recording_never_import_rerun(tmp_path, request):
         "assert r.exit_code == 0, r.output\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rerun', 'rerun_bindings')))\n"
     )
-    done = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, timeout=600, check=False
-    )
+    done = _python(script, timeout=600)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == "[]"
     assert (tmp_path / "run" / "metrics.json").is_file()
@@ -157,9 +162,7 @@ def test_record_without_rerun_names_the_extra(tmp_path):
         "print(r.exit_code)\n"
         "print(r.stderr)\n"
     )
-    done = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, check=False
-    )
+    done = _python(script, timeout=300)
     status, line = done.stdout.strip().splitlines()[:2]
     assert status == "2", done.stdout
     assert "pip install 'bodyimage[rerun]'" in line and "Traceback" not in done.stdout

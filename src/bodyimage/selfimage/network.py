@@ -92,12 +92,12 @@ class Normalisation:
         samples: GroupSamples,
         joint_limits: np.ndarray,
         floor: float = 1e-8,
-        spread_floor: float | None = None,
+        spread_floor: float = LENGTH_SPREAD_FLOOR,
     ) -> Normalisation:
         """Normalisation from training samples and the group's joint limits (n_joints, 2) in rad.
 
         Lengths are whitened (PCA, eigenvalues floored at ``floor`` times the largest, and at
-        ``spread_floor`` squared, default :data:`LENGTH_SPREAD_FLOOR`): muscle lengths of a
+        ``spread_floor`` squared, m²; :data:`LENGTH_SPREAD_FLOOR`): muscle lengths of a
         group lie near a manifold of the joint dimension, and whitening gives the optimiser a
         well-conditioned input. Tensions are standardised per muscle.
         """
@@ -105,8 +105,7 @@ class Normalisation:
         x = np.hstack([samples.lengths, samples.tensions])
         mean = x.mean(axis=0)
         w, v = np.linalg.eigh(np.cov(samples.lengths.T))
-        spread = LENGTH_SPREAD_FLOOR if spread_floor is None else spread_floor
-        w = np.maximum(np.maximum(w, w.max() * floor), spread**2)
+        w = np.maximum(np.maximum(w, w.max() * floor), spread_floor**2)
         transform = np.zeros((2 * n, 2 * n))
         transform[:n, :n] = (v / np.sqrt(w)) @ v.T
         transform[n:, n:] = np.diag(1.0 / np.maximum(samples.tensions.std(axis=0), 1e-9))
@@ -127,6 +126,13 @@ class Normalisation:
 
 #: The most joints of a group sized at its type's default (:meth:`GroupNetwork.sized_hidden`).
 SIZED_JOINTS = 4
+
+
+def sized_to_group(value: int, n_joints: int) -> int:
+    """``value`` (a size for a group of up to :data:`SIZED_JOINTS` joints, as Kengoro's are) for
+    a group of ``n_joints``: the same up to that, in proportion to the joints beyond (hidden
+    units, :meth:`GroupNetwork.sized_hidden`; training postures, ``pretrain.sized_samples``)."""
+    return int(value) * max(SIZED_JOINTS, int(n_joints)) // SIZED_JOINTS
 
 
 class GroupNetwork(torch.nn.Module):
@@ -159,7 +165,7 @@ class GroupNetwork(torch.nn.Module):
         """The hidden units (of each hidden layer) of a group of ``n_joints`` joints: the
         type's default up to :data:`SIZED_JOINTS` joints, in proportion to the joints beyond
         (Kengoro's groups keep the default; a six-joint group of the paper's type gets 96)."""
-        return cls.default_hidden * max(SIZED_JOINTS, int(n_joints)) // SIZED_JOINTS
+        return sized_to_group(cls.default_hidden, n_joints)
 
     def __init__(
         self, n_muscles: int, n_joints: int, hidden: int, normalisation: Normalisation | None = None

@@ -42,10 +42,10 @@ from bodyimage.selfimage.network import (
     DEFAULT_NETWORK,
     DTYPE,
     LENGTH_SPREAD_FLOOR,
-    SIZED_JOINTS,
     GroupNetwork,
     Normalisation,
     network_type,
+    sized_to_group,
 )
 from bodyimage.selfimage.samples import GroupSamples
 
@@ -192,10 +192,9 @@ def sized_samples(n_drawn: int) -> tuple[int, int]:
     ``SIZED_JOINTS`` joints, as Kengoro's groups have, and in proportion beyond, as the
     hidden units are (``GroupNetwork.sized_hidden``): a domain of more dimensions needs more
     postures to cover (examples/robots/myoarm/README.md)."""
-    scale = max(SIZED_JOINTS, int(n_drawn))
     return (
-        PretrainConfig.range_samples * scale // SIZED_JOINTS,
-        PretrainConfig.task_samples * scale // SIZED_JOINTS,
+        sized_to_group(PretrainConfig.range_samples, n_drawn),
+        sized_to_group(PretrainConfig.task_samples, n_drawn),
     )
 
 
